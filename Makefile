@@ -1,0 +1,33 @@
+# Set-up and the two main commands. Everything installs into .venv.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: install test demo bench lint clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	# Pinned: an unpinned torch pulls a multi-GB CUDA build; 2.13.0 is the CPU wheel.
+	$(BIN)/pip install --quiet torch==2.13.0
+	$(BIN)/pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+demo: $(STAMP)
+	$(BIN)/agilequad demo
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/sim_throughput.py
+
+lint: $(STAMP)
+	$(BIN)/ruff check agilequad tests benchmarks
+	$(BIN)/ruff format --check agilequad tests benchmarks
+
+clean:
+	rm -rf $(VENV) build *.egg-info

@@ -1,0 +1,131 @@
+"""The batched simulation every env view shares: N drones, one task, masked autoreset."""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium.utils import seeding
+
+from agilequad.dynamics.params import VehicleParams
+from agilequad.dynamics.rigid_body import INTEGRATORS, STATE_DIM, integrate_inplace
+from agilequad.tasks.base import Task
+
+DT_S = 0.05
+"""Control step of all three tasks (report)."""
+DEFAULT_INTEGRATOR = "rk4"
+DEFAULT_SUBSTEPS = 2
+"""RK4 with two substeps keeps aggressive 2 s manoeuvres within 1 cm of a DOP853 reference."""
+
+
+class QuadBatch:
+    """N drones flying ``task``. All arrays have the drone index as their leading axis.
+
+    ``step`` does dynamics, task evaluation and truncation; ``reset(mask)`` re-samples only
+    the drones in the mask. Each drone has its own random generator, so a batch of N behaves
+    exactly like N single envs seeded alike.
+    """
+
+    def __init__(
+        self,
+        task: Task,
+        num_drones: int = 1,
+        params: VehicleParams | None = None,
+        dt: float = DT_S,
+        integrator: str = DEFAULT_INTEGRATOR,
+        substeps: int = DEFAULT_SUBSTEPS,
+        max_episode_steps: int | None = None,
+    ) -> None:
+        if int(num_drones) != num_drones or num_drones < 1:
+            raise ValueError(f"num_drones must be a positive integer, got {num_drones!r}")
+        if integrator not in INTEGRATORS:
+            raise ValueError(f"unknown integrator {integrator!r}; choose one of {sorted(INTEGRATORS)}")
+        if int(substeps) != substeps or substeps < 1:
+            raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+        if not dt > 0:
+            raise ValueError(f"dt must be positive, got {dt!r}")
+        self.task = task
+        self.n = n = int(num_drones)
+        self.params = params or task.params
+        self.dt = float(dt)
+        self.integrator = integrator
+        self.substeps = int(substeps)
+        self.max_episode_steps = int(max_episode_steps or task.max_episode_steps)
+        if self.max_episode_steps < 1:
+            raise ValueError(f"max_episode_steps must be positive, got {max_episode_steps!r}")
+        self.max_thrust = self.params.max_thrust_n
+        self._method = INTEGRATORS[integrator]
+        self._packed_params = np.ascontiguousarray(np.tile(self.params.packed(), (n, 1)))
+
+        self.states = np.zeros((n, STATE_DIM))  # (N, 13) rigid-body state, see dynamics
+        self.prev_states = np.zeros((n, STATE_DIM))  # (N, 13) state before the last step
+        self.thrusts = np.full((n, 4), self.params.hover_thrust_n)  # (N, 4) N, last applied
+        self.task_state = np.zeros((n, task.n_state_columns))  # (N, K) task bookkeeping
+        self.steps = np.zeros(n, dtype=np.int64)  # (N,) steps since reset
+        self.obs = np.zeros((n, task.obs_dim))  # (N, obs_dim)
+        self.reward = np.zeros(n)  # (N,)
+        self.terms = np.zeros((n, len(task.term_names)))  # (N, T) weighted reward terms
+        self.terminated = np.zeros(n, dtype=bool)
+        self.truncated = np.zeros(n, dtype=bool)
+        self.success = np.zeros(n, dtype=bool)
+        self.rngs = [seeding.np_random()[0] for _ in range(n)]
+        self._all = np.arange(n)
+
+    def seed(self, seeds) -> None:
+        """Re-seed each drone's generator; ``seeds`` is one int per drone."""
+        for i, s in enumerate(seeds):
+            if s is not None:
+                self.rngs[i] = seeding.np_random(int(s))[0]
+
+    def reset(self, idx: np.ndarray | None = None) -> np.ndarray:
+        """Re-sample drones ``idx`` (all if None) and return the observation array (N, obs_dim)."""
+        idx = self._all if idx is None else np.asarray(idx, dtype=np.int64)
+        hover = self.params.hover_thrust_n
+        for i in idx:
+            self.states[i], self.task_state[i] = self.task.sample_initial(self.rngs[i])
+        self.prev_states[idx] = self.states[idx]
+        self.thrusts[idx] = hover
+        self.steps[idx] = 0
+        self.task.observe(self.states, self.thrusts, self.task_state, self.obs, idx)
+        return self.obs
+
+    def validate_actions(self, actions) -> np.ndarray:
+        a = np.asarray(actions, dtype=np.float64)
+        if a.shape != (self.n, 4):
+            if self.n == 1 and a.shape == (4,):
+                a = a.reshape(1, 4)
+            else:
+                raise ValueError(f"actions must have shape ({self.n}, 4) (thrusts in newtons), got {a.shape}")
+        if not np.isfinite(a).all():
+            bad = np.argwhere(~np.isfinite(a))
+            raise ValueError(f"actions contain NaN or infinite thrusts at (drone, motor) {bad.tolist()}")
+        return a
+
+    def step(self, actions) -> None:
+        """Apply thrusts (N, 4) in newtons (clipped to [0, max]) for one control step.
+
+        Updates ``obs``, ``reward``, ``terms``, ``terminated``, ``truncated``, ``success`` in place.
+        """
+        a = self.validate_actions(actions)
+        np.clip(a, 0.0, self.max_thrust, out=self.thrusts)
+        self.prev_states[:] = self.states
+        integrate_inplace(self.states, self.thrusts, self._packed_params, self.dt, self.substeps, self._method)
+        self.steps += 1
+        self.task.evaluate(
+            self.prev_states, self.states, self.thrusts, self.task_state, self.dt,
+            self.obs, self.reward, self.terms, self.terminated, self.success,
+        )  # fmt: skip
+        np.greater_equal(self.steps, self.max_episode_steps, out=self.truncated)
+        self.truncated &= ~self.terminated
+
+    def episode_metrics(self, i: int) -> dict[str, float]:
+        """Task metrics of drone ``i`` so far (read them before it is reset)."""
+        return self.task.named_metrics(self.task_state[i])
+
+    def config(self) -> dict:
+        return {
+            **self.task.config(),
+            "dt": self.dt,
+            "integrator": self.integrator,
+            "substeps": self.substeps,
+            "max_episode_steps": self.max_episode_steps,
+            "vehicle": self.params.to_dict(),
+        }

@@ -1,0 +1,218 @@
+"""Roll flip (report §4.1): one full roll about body x from 0° to 360°, holding 2 m altitude."""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from agilequad.tasks.base import Task
+from agilequad.tasks.common import norm3, uniform_hover_start, weighted_sum, wrap_angle, zyx_angles
+
+TWO_PI = 2.0 * math.pi
+TARGET_Z = 2.0
+
+TERMS = (
+    "progress",  # sqrt(clip(phi_cum / 360°, 0, 1)), paid every step (report)
+    "progress_gain",  # increase of clip(phi_cum / 360°, 0, 1) this step (potential-based)
+    "altitude",  # 1 if |z - 2| < 0.25
+    "flip",  # 1 once, on the step phi_cum first reaches 360°
+    "position",  # |z - 2|, m
+    "velocity",  # ||v||, m/s
+    "angular_velocity",  # ||(q, r)||, rad/s
+    "efficiency",  # Var(F), N^2
+    "orientation",  # |pitch| + |yaw|, rad
+    "crash",  # 1 on a crash, too-high or too-fast termination
+    "recovery_tilt",  # tilt (rad) while recovering after the roll (recover=True)
+    "recovered",  # 1 on the step the recovery completes (recover=True)
+)
+(T_PROGRESS, T_GAIN, T_ALT, T_FLIP, T_POS, T_VEL, T_ANG, T_EFF, T_ORI, T_CRASH, T_RTILT, T_RECOVERED) = range(
+    len(TERMS)
+)
+
+COLUMNS = (
+    "phi_cum",  # cumulative unwrapped roll, rad
+    "prev_roll",  # roll at the previous step, rad
+    "flipped",  # 1 once phi_cum >= 360°
+    "hold_steps",  # consecutive level steps after the roll
+    "recovered",  # 1 once recovered
+    "altitude_ok",  # 1 while 1 m <= z <= 3 m throughout
+    "max_altitude_error_m",
+    "max_abs_pitch_deg",
+    "max_abs_yaw_deg",
+    "flip_time_s",  # time phi_cum reached 360°, NaN before
+    "time_s",
+    "crashed",
+)
+(C_PHI, C_PREV_ROLL, C_FLIPPED, C_HOLD, C_RECOVERED, C_ALT_OK, C_MAX_ALT, C_MAX_PITCH, C_MAX_YAW, C_FLIP_TIME, C_TIME, C_CRASHED) = (
+    range(len(COLUMNS))
+)
+
+# Recovery after the roll (recover=True): level, slow and near 2 m for one second.
+RECOVER_TILT = math.radians(10.0)
+RECOVER_RATE = 1.0
+RECOVER_ALT_BAND = 0.5
+RECOVER_HOLD_S = 1.0
+
+
+@nb.njit(cache=True)
+def _observe_one(x, f, ts, out):
+    roll, pitch, yaw = zyx_angles(x)
+    for j in range(6):
+        out[j] = x[j]
+    out[6] = roll
+    out[7] = pitch
+    out[8] = yaw
+    out[9] = x[10]
+    out[10] = x[11]
+    out[11] = x[12]
+    for j in range(4):
+        out[12 + j] = f[j]
+    out[16] = ts[C_PHI]
+    out[17] = ts[C_PHI] / TWO_PI
+
+
+@nb.njit(cache=True)
+def _observe(states, thrusts, ts, obs, idx):
+    for i in idx:
+        _observe_one(states[i], thrusts[i], ts[i], obs[i])
+
+
+@nb.njit(cache=True)
+def _evaluate(states, thrusts, ts, weights, dt, recover, obs, reward, terms, terminated, success):
+    hold_needed = int(math.ceil(RECOVER_HOLD_S / dt - 1e-9))
+    for i in range(states.shape[0]):
+        x = states[i]
+        s = ts[i]
+        t = terms[i]
+        roll, pitch, yaw = zyx_angles(x)
+        gain_prev = min(1.0, max(0.0, s[C_PHI] / TWO_PI))
+        s[C_PHI] += wrap_angle(roll - s[C_PREV_ROLL])
+        s[C_PREV_ROLL] = roll
+        s[C_TIME] += dt
+        progress = min(1.0, max(0.0, s[C_PHI] / TWO_PI))
+        z = x[2]
+        alt_err = abs(z - TARGET_Z)
+        speed = norm3(x[3], x[4], x[5])
+        rates = norm3(x[10], x[11], x[12])
+        tilt = math.acos(min(1.0, max(-1.0, 1.0 - 2.0 * (x[7] * x[7] + x[8] * x[8]))))
+
+        just_flipped = s[C_FLIPPED] == 0.0 and s[C_PHI] >= TWO_PI
+        if just_flipped:
+            s[C_FLIPPED] = 1.0
+            s[C_FLIP_TIME] = s[C_TIME]
+        crashed = z < 0.5 or z > 5.0 or speed > 10.0
+        if z < 1.0 or z > 3.0:
+            s[C_ALT_OK] = 0.0
+        s[C_MAX_ALT] = max(s[C_MAX_ALT], alt_err)
+        s[C_MAX_PITCH] = max(s[C_MAX_PITCH], abs(math.degrees(pitch)))
+        s[C_MAX_YAW] = max(s[C_MAX_YAW], abs(math.degrees(yaw)))
+
+        just_recovered = False
+        recovering = recover and s[C_FLIPPED] == 1.0 and s[C_RECOVERED] == 0.0
+        if recovering:
+            if tilt < RECOVER_TILT and rates < RECOVER_RATE and alt_err < RECOVER_ALT_BAND:
+                s[C_HOLD] += 1.0
+            else:
+                s[C_HOLD] = 0.0
+            if s[C_HOLD] >= hold_needed:
+                s[C_RECOVERED] = 1.0
+                just_recovered = True
+        finished = s[C_FLIPPED] == 1.0 and (not recover or s[C_RECOVERED] == 1.0)
+        if crashed:
+            s[C_CRASHED] = 1.0
+        terminated[i] = crashed or finished
+        success[i] = finished and not crashed and s[C_ALT_OK] == 1.0
+
+        mean_f = 0.25 * (thrusts[i, 0] + thrusts[i, 1] + thrusts[i, 2] + thrusts[i, 3])
+        var_f = 0.0
+        for j in range(4):
+            var_f += 0.25 * (thrusts[i, j] - mean_f) ** 2
+        t[T_PROGRESS] = math.sqrt(progress)
+        t[T_GAIN] = progress - gain_prev
+        t[T_ALT] = 1.0 if alt_err < 0.25 else 0.0
+        t[T_FLIP] = 1.0 if just_flipped else 0.0
+        t[T_POS] = alt_err
+        t[T_VEL] = speed
+        t[T_ANG] = math.sqrt(x[11] * x[11] + x[12] * x[12])
+        t[T_EFF] = var_f
+        t[T_ORI] = abs(pitch) + abs(yaw)
+        t[T_CRASH] = 1.0 if crashed else 0.0
+        t[T_RTILT] = tilt if recovering and not just_recovered else 0.0
+        t[T_RECOVERED] = 1.0 if just_recovered else 0.0
+        reward[i] = weighted_sum(t, weights)
+        _observe_one(x, thrusts[i], s, obs[i])
+
+
+class FlipTask(Task):
+    """Roll through 360° about body x; with ``recover=True``, then level out and hold 2 m."""
+
+    name = "flip"
+    obs_dim = 18
+    max_episode_steps = 400
+    term_names = TERMS
+    state_columns = COLUMNS
+    metric_names = (
+        "flipped",
+        "recovered",
+        "max_altitude_error_m",
+        "max_abs_pitch_deg",
+        "max_abs_yaw_deg",
+        "flip_time_s",
+        "time_s",
+        "crashed",
+    )
+    variants = {
+        # Report §4.1, Tables 2-3, exactly.
+        "report": {
+            "progress": 100.0,
+            "altitude": 5.0,
+            "flip": 500.0,
+            "position": -100.0,
+            "velocity": -0.5,
+            "angular_velocity": -2.0,
+            "efficiency": -0.1,
+            "orientation": -10.0,
+        },
+        # Our fix (docs/results.md): progress is paid once, as it is made, so hovering short of
+        # 360° earns nothing; a crash costs what a flip earns; the altitude penalty is scaled so
+        # that the unavoidable dip of a roll does not outweigh the flip; recovery is rewarded.
+        "default": {
+            "progress_gain": 300.0,
+            "flip": 500.0,
+            "position": -10.0,
+            "velocity": -0.5,
+            "angular_velocity": -2.0,
+            "efficiency": -0.1,
+            "orientation": -10.0,
+            "crash": -500.0,
+            "recovery_tilt": -5.0,
+            "recovered": 500.0,
+        },
+    }
+
+    def __init__(self, reward_variant: str = "default", recover: bool = False, params=None) -> None:
+        super().__init__(reward_variant, params)
+        self.recover = bool(recover)
+
+    def sample_initial(self, rng):
+        state = uniform_hover_start(rng, (0.0, 0.0, TARGET_Z))
+        row = np.zeros(len(COLUMNS))
+        roll = math.atan2(
+            2.0 * (state[6] * state[7] + state[8] * state[9]), 1.0 - 2.0 * (state[7] ** 2 + state[8] ** 2)
+        )
+        row[C_PHI] = roll
+        row[C_PREV_ROLL] = roll
+        row[C_ALT_OK] = 1.0
+        row[C_FLIP_TIME] = np.nan
+        return state, row
+
+    def evaluate(self, prev_states, states, thrusts, task_state, dt, obs, reward, terms, terminated, success):
+        _evaluate(states, thrusts, task_state, self.weights, dt, self.recover, obs, reward, terms, terminated, success)
+
+    def observe(self, states, thrusts, task_state, obs, idx):
+        _observe(states, thrusts, task_state, obs, idx)
+
+    def config(self):
+        return {**super().config(), "recover": self.recover}
