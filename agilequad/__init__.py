@@ -8,7 +8,11 @@ __version__ = "0.1.0"
 
 
 def _register() -> None:
-    for name, cls, task in (("Flip", "QuadRotorFlip", "flip"), ("Dive", "QuadRotorDive", "dive"), ("Slalom", "QuadRotorSlalom", "slalom")):
+    for name, cls, task in (
+        ("Flip", "QuadRotorFlip", "flip"),
+        ("Dive", "QuadRotorDive", "dive"),
+        ("Slalom", "QuadRotorSlalom", "slalom"),
+    ):
         env_id = f"agilequad/{name}-v0"
         if env_id in gym.registry:
             continue

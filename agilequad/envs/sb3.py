@@ -13,6 +13,7 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from agilequad.envs.core import OBS_BOUND
 from agilequad.envs.factory import make_batch
 
 
@@ -24,7 +25,7 @@ class QuadRotorSB3VecEnv(VecEnv):
         self.task = self.sim.task
         self.render_mode = None
         self.normalize_actions = normalize_actions
-        obs_space = gym.spaces.Box(-np.inf, np.inf, (self.task.obs_dim,), np.float32)
+        obs_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (self.task.obs_dim,), np.float32)
         if normalize_actions:
             act_space = gym.spaces.Box(-1.0, 1.0, (4,), np.float32)
         else:

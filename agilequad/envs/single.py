@@ -11,6 +11,7 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
+from agilequad.envs.core import OBS_BOUND
 from agilequad.envs.factory import make_batch
 
 
@@ -32,7 +33,7 @@ class QuadRotor(gym.Env):
         self.task = self.sim.task
         self.render_mode = render_mode
         obs_dim = self.task.obs_dim
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
+        self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (obs_dim,), np.float32)
         self.action_space = gym.spaces.Box(0.0, np.float32(self.sim.max_thrust), (4,), np.float32)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.sim.dt)}
         self._renderer = None

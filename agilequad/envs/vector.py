@@ -10,6 +10,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from agilequad.envs.core import OBS_BOUND
 from agilequad.envs.factory import make_batch
 
 
@@ -25,13 +26,13 @@ class QuadRotorVectorEnv(VectorEnv):
         self.sim = make_batch(task, num_envs, **kwargs)
         self.task = self.sim.task
         self.num_envs = self.sim.n
-        self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, (self.task.obs_dim,), np.float32)
+        self.single_observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (self.task.obs_dim,), np.float32)
         self.single_action_space = gym.spaces.Box(0.0, np.float32(self.sim.max_thrust), (4,), np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
-        super().reset(seed=seed)
+        super().reset(seed=seed if isinstance(seed, int) else None)
         if seed is not None:
             seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed)
             if len(seeds) != self.num_envs:

@@ -45,9 +45,20 @@ COLUMNS = (
     "time_s",
     "crashed",
 )
-(C_PHI, C_PREV_ROLL, C_FLIPPED, C_HOLD, C_RECOVERED, C_ALT_OK, C_MAX_ALT, C_MAX_PITCH, C_MAX_YAW, C_FLIP_TIME, C_TIME, C_CRASHED) = (
-    range(len(COLUMNS))
-)
+(
+    C_PHI,
+    C_PREV_ROLL,
+    C_FLIPPED,
+    C_HOLD,
+    C_RECOVERED,
+    C_ALT_OK,
+    C_MAX_ALT,
+    C_MAX_PITCH,
+    C_MAX_YAW,
+    C_FLIP_TIME,
+    C_TIME,
+    C_CRASHED,
+) = range(len(COLUMNS))
 
 # Recovery after the roll (recover=True): level, slow and near 2 m for one second.
 RECOVER_TILT = math.radians(10.0)

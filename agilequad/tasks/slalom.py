@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numba as nb
@@ -71,7 +70,16 @@ TERMS = (
 )
 T_APPROACH, T_DIST, T_PASSED, T_COMPLETED, T_MISSED, T_COLLISION, T_OOB, T_CRASH = range(len(TERMS))
 
-COLUMNS = ("next_gate", "prev_distance", "gates_passed", "gates_missed", "collisions", "time_s", "course_time_s", "crashed")
+COLUMNS = (
+    "next_gate",
+    "prev_distance",
+    "gates_passed",
+    "gates_missed",
+    "collisions",
+    "time_s",
+    "course_time_s",
+    "crashed",
+)
 C_NEXT, C_PREV_D, C_PASSED, C_MISSED, C_COLLISIONS, C_TIME, C_COURSE_TIME, C_CRASHED = range(len(COLUMNS))
 
 # Outcome of crossing a gate plane.

@@ -1,0 +1,173 @@
+"""Task logic driven by scripted states and inputs."""
+
+import math
+
+import numpy as np
+import pytest
+
+from agilequad.envs import make_batch
+from agilequad.tasks import DiveTask, SlalomTask
+from agilequad.tasks.slalom import FRAME_HIT, MISSED, NO_CROSSING, PASSED, gate_plane_crossing
+
+
+def test_scripted_roll_passes_360_degrees_and_pays_the_flip_bonus_once():
+    sim = make_batch("flip", 1, reward_variant="report", recover=True)
+    sim.reset()
+    sim.states[0, 5] = 5.0  # climb so the roll does not end on the ground
+    sim.states[0, 10] = 8.0  # roll rate, rad/s: 360° in about 16 steps
+    hover = np.full((1, 4), sim.params.hover_thrust_n)
+    flip_col = sim.task.term_names.index("flip")
+    paid = []
+    for _ in range(40):
+        sim.step(hover)
+        paid.append(sim.terms[0, flip_col])
+        assert not sim.terminated[0]
+        if sim.task_state[0, 0] >= 2 * math.pi + 0.1:
+            sim.states[0, 3:6] = 0.0  # stop the scripted roll and keep hovering
+            sim.states[0, 10:13] = 0.0
+    assert sim.task_state[0, 0] >= 2 * math.pi
+    assert paid.count(500.0) == 1 and sum(paid) == 500.0
+
+
+def test_flip_without_recover_terminates_with_success_on_360():
+    sim = make_batch("flip", 1)
+    sim.reset()
+    sim.states[0, 5] = 3.0
+    sim.states[0, 10] = 8.0
+    for n in range(1, 40):
+        sim.step(np.full((1, 4), sim.params.hover_thrust_n))
+        if sim.terminated[0]:
+            break
+    assert sim.success[0] and sim.task_state[0, 0] >= 2 * math.pi
+    assert n == math.ceil(2 * math.pi / 8.0 / 0.05) or n == math.ceil(2 * math.pi / 8.0 / 0.05) + 1
+
+
+def test_flip_crash_terminates_below_half_a_metre():
+    sim = make_batch("flip", 1)
+    sim.reset()
+    for _ in range(100):
+        sim.step(np.zeros((1, 4)))
+        if sim.terminated[0]:
+            break
+    assert sim.terminated[0] and not sim.success[0] and sim.states[0, 2] < 0.5
+
+
+def _dive_eval(x, y, z, vz, variant="report"):
+    task = DiveTask(reward_variant=variant)
+    state = np.zeros((1, 13))
+    state[0, :3] = (x, y, z)
+    state[0, 5] = vz
+    state[0, 6] = 1.0
+    ts = np.zeros((1, task.n_state_columns))
+    ts[0, 0] = abs(z - 1.0)
+    out = dict(
+        obs=np.zeros((1, 16)), reward=np.zeros(1), terms=np.zeros((1, len(task.term_names))),
+        terminated=np.zeros(1, bool), success=np.zeros(1, bool),
+    )  # fmt: skip
+    task.evaluate(state, state, np.zeros((1, 4)), ts, 0.05, **out)
+    return task, out
+
+
+@pytest.mark.parametrize(
+    "x,z,vz,ok",
+    [
+        (0.0, 1.0, 0.0, True),
+        (0.0, 1.49, -0.99, True),
+        (0.0, 1.51, 0.0, False),
+        (0.0, 0.51, 0.0, True),
+        (1.49, 1.0, 0.0, True),
+        (1.51, 1.0, 0.0, False),
+        (0.0, 1.0, -1.01, False),
+        (0.0, 1.0, 1.01, False),
+    ],
+)
+def test_dive_success_triggers_exactly_on_the_thresholds(x, z, vz, ok):
+    task, out = _dive_eval(x, 0.0, z, vz)
+    assert bool(out["success"][0]) is ok
+    completion = out["terms"][0, task.term_names.index("completion")]
+    assert completion == (250.0 if ok else 0.0)
+
+
+def test_dive_ground_collision_terminates_with_report_penalty():
+    task, out = _dive_eval(0.0, 0.0, 0.45, -3.0)
+    assert out["terminated"][0] and not out["success"][0]
+    assert out["terms"][0, task.term_names.index("ground_collision")] == -150.0
+
+
+def test_dive_leaving_the_arena_terminates():
+    task, out = _dive_eval(20.5, 0.0, 10.0, 0.0)
+    assert out["terminated"][0] and not out["success"][0]
+
+
+GATE = SlalomTask().gates[0]  # opening centred at (5, 15, 2), 2 x 2 m, 0.1 m frame
+
+
+@pytest.mark.parametrize(
+    "dx,dz,expected",
+    [(0.0, 0.0, PASSED), (0.99, -0.99, PASSED), (1.05, 0.0, FRAME_HIT), (0.0, -1.08, FRAME_HIT), (1.5, 0.0, MISSED)],
+)
+def test_gate_plane_crossing(dx, dz, expected):
+    p0 = np.array([5.0 + dx, 14.8, 2.0 + dz])
+    p1 = np.array([5.0 + dx, 15.3, 2.0 + dz])
+    assert gate_plane_crossing(p0, p1, GATE) == expected
+    assert gate_plane_crossing(p1, p1 + [0, 1, 0], GATE) == NO_CROSSING  # already past the plane
+
+
+def test_gate_crossing_is_interpolated_along_the_step():
+    # Enters the plane inside the opening although both end points are outside it laterally.
+    p0 = np.array([3.0, 14.0, 2.0])
+    p1 = np.array([7.0, 16.0, 2.0])
+    assert gate_plane_crossing(p0, p1, GATE) == PASSED
+    assert gate_plane_crossing(p0 + [2.5, 0, 0], p1 + [2.5, 0, 0], GATE) == MISSED
+
+
+def _slalom_step(p0, p1, variant="report"):
+    sim = make_batch("slalom", 1, reward_variant=variant)
+    sim.reset()
+    task = sim.task
+    prev, cur = np.zeros((1, 13)), np.zeros((1, 13))
+    prev[0, :3], cur[0, :3] = p0, p1
+    prev[0, 6] = cur[0, 6] = 1.0
+    sim.task_state[0, 1] = np.linalg.norm(task.gates[0, :3] - p0)
+    task.evaluate(
+        prev, cur, sim.thrusts, sim.task_state, 0.05, sim.obs, sim.reward, sim.terms, sim.terminated, sim.success
+    )
+    return {n: sim.terms[0, j] for j, n in enumerate(task.term_names)}, sim
+
+
+def test_slalom_pass_frame_and_miss_terms():
+    terms, sim = _slalom_step([5.0, 14.8, 2.0], [5.0, 15.2, 2.0])
+    assert terms["gate_passed"] == 100.0 and not sim.terminated[0] and sim.task_state[0, 0] == 1
+    assert sim.obs[0, 13:16] == pytest.approx(sim.task.gates[1, :3] - [5.0, 15.2, 2.0])
+    terms, sim = _slalom_step([6.05, 14.8, 2.0], [6.05, 15.2, 2.0])
+    assert terms["collision"] == -100.0 and terms["crash"] == -50.0 and sim.terminated[0]
+    terms, sim = _slalom_step([7.0, 14.8, 2.0], [7.0, 15.2, 2.0])
+    assert terms["gate_missed"] == -50.0 and not sim.terminated[0] and sim.task_state[0, 0] == 1
+
+
+@pytest.mark.parametrize("p1", [[0.0, 0.0, 0.1], [10.5, 0.0, 2.0], [0.0, -5.5, 2.0], [0.0, 0.0, 10.5]])
+def test_slalom_ground_and_out_of_bounds_terminate_with_report_penalties(p1):
+    terms, sim = _slalom_step([0.0, 0.0, 2.0], p1)
+    assert sim.terminated[0] and not sim.success[0]
+    hit = terms["collision"] + terms["out_of_bounds"]
+    assert hit == -100.0 and terms["crash"] == -50.0
+
+
+def test_slalom_flying_the_course_line_completes_it():
+    sim = make_batch("slalom", 1)
+    sim.reset()
+    task = sim.task
+    waypoints = np.vstack([[0.0, 0.0, 2.0], task.gates[:, :3] + [0, 0.5, 0]])
+    total = {"gate_passed": 0.0, "course_completed": 0.0}
+    for a, b in zip(waypoints[:-1], waypoints[1:]):
+        for s in np.linspace(0, 1, 30)[1:]:
+            sim.prev_states[:] = sim.states
+            sim.states[0, :3] = a + s * (b - a)
+            task.evaluate(
+                sim.prev_states, sim.states, sim.thrusts, sim.task_state, 0.05, sim.obs, sim.reward, sim.terms,
+                sim.terminated, sim.success,
+            )  # fmt: skip
+            for k in total:
+                total[k] += sim.terms[0, task.term_names.index(k)]
+    assert total == {"gate_passed": 500.0, "course_completed": 200.0}
+    assert sim.terminated[0] and sim.success[0]
