@@ -81,11 +81,11 @@ class QuadBatch:
     def reset(self, idx: np.ndarray | None = None) -> np.ndarray:
         """Re-sample drones ``idx`` (all if None) and return the observation array (N, obs_dim)."""
         idx = self._all if idx is None else np.asarray(idx, dtype=np.int64)
-        hover = self.params.hover_thrust_n
-        for i in idx:
-            self.states[i], self.task_state[i] = self.task.sample_initial(self.rngs[i])
+        if idx.size == 0:
+            return self.obs
+        self.states[idx], self.task_state[idx] = self.task.sample_initial([self.rngs[i] for i in idx])
         self.prev_states[idx] = self.states[idx]
-        self.thrusts[idx] = hover
+        self.thrusts[idx] = self.params.hover_thrust_n
         self.steps[idx] = 0
         self.task.observe(self.states, self.thrusts, self.task_state, self.obs, idx)
         return self.obs

@@ -52,8 +52,11 @@ class Task(ABC):
         return len(self.state_columns)
 
     @abstractmethod
-    def sample_initial(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        """One drone's initial state (13,) and task-state row (K,)."""
+    def sample_initial(self, rngs: list[np.random.Generator]) -> tuple[np.ndarray, np.ndarray]:
+        """Initial states (M, 13) and task-state rows (M, K), one per generator in ``rngs``.
+
+        Drone j draws only from ``rngs[j]``, so a batch samples exactly what single envs do.
+        """
 
     @abstractmethod
     def evaluate(

@@ -7,6 +7,8 @@ import math
 import numba as nb
 import numpy as np
 
+from agilequad.dynamics.rotations import euler_to_quaternion
+
 
 @nb.njit(cache=True, inline="always")
 def zyx_angles(x):
@@ -50,13 +52,15 @@ def wrap_angle(a):
     return a
 
 
-def uniform_hover_start(rng: np.random.Generator, centre) -> np.ndarray:
-    """Hover at ``centre`` with SPEC's small perturbations: ±0.1 m, ±0.1 m/s, ±3°, ±0.1 rad/s."""
-    from agilequad.dynamics.rotations import euler_to_quaternion
+def uniform_hover_start(rngs, centre) -> np.ndarray:
+    """Hover at ``centre`` with SPEC's small perturbations: ±0.1 m, ±0.1 m/s, ±3°, ±0.1 rad/s.
 
-    state = np.empty(13)
-    state[0:3] = np.asarray(centre, float) + rng.uniform(-0.1, 0.1, 3)
-    state[3:6] = rng.uniform(-0.1, 0.1, 3)
-    state[6:10] = euler_to_quaternion(np.deg2rad(rng.uniform(-3.0, 3.0, 3)))
-    state[10:13] = rng.uniform(-0.1, 0.1, 3)
-    return state
+    One state row (M, 13) per generator in ``rngs``; each drone draws only from its own.
+    """
+    u = np.array([rng.uniform(-1.0, 1.0, 12) for rng in rngs]).reshape(len(rngs), 12)
+    states = np.empty((len(rngs), 13))
+    states[:, 0:3] = np.asarray(centre, float) + 0.1 * u[:, 0:3]
+    states[:, 3:6] = 0.1 * u[:, 3:6]
+    states[:, 6:10] = euler_to_quaternion(np.deg2rad(3.0) * u[:, 6:9])
+    states[:, 10:13] = 0.1 * u[:, 9:12]
+    return states

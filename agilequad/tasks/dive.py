@@ -121,16 +121,18 @@ class DiveTask(Task):
         super().__init__(reward_variant, params)
         self.target = TARGET.copy()
 
-    def sample_initial(self, rng):
-        state = np.zeros(13)
-        state[0:2] = rng.uniform(-1.0, 1.0, 2)
-        state[2] = np.clip(rng.normal(20.0, 3.0), 10.0, 30.0)
-        state[6] = 1.0
-        row = np.zeros(len(COLUMNS))
-        row[C_PREV_DZ] = abs(state[2] - self.target[2])
-        row[C_TTT] = np.nan
-        row[C_LAND_SPEED] = np.nan
-        return state, row
+    def sample_initial(self, rngs):
+        states = np.zeros((len(rngs), 13))
+        for j, rng in enumerate(rngs):
+            states[j, 0:2] = rng.uniform(-1.0, 1.0, 2)
+            states[j, 2] = rng.normal(20.0, 3.0)
+        np.clip(states[:, 2], 10.0, 30.0, out=states[:, 2])
+        states[:, 6] = 1.0
+        rows = np.zeros((len(rngs), len(COLUMNS)))
+        rows[:, C_PREV_DZ] = np.abs(states[:, 2] - self.target[2])
+        rows[:, C_TTT] = np.nan
+        rows[:, C_LAND_SPEED] = np.nan
+        return states, rows
 
     def evaluate(self, prev_states, states, thrusts, task_state, dt, obs, reward, terms, terminated, success):
         _evaluate(states, task_state, self.weights, self.target, dt, obs, reward, terms, terminated, success)

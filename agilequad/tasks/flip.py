@@ -7,6 +7,7 @@ import math
 import numba as nb
 import numpy as np
 
+from agilequad.dynamics.rotations import quaternion_to_euler
 from agilequad.tasks.base import Task
 from agilequad.tasks.common import norm3, uniform_hover_start, weighted_sum, wrap_angle, zyx_angles
 
@@ -207,17 +208,15 @@ class FlipTask(Task):
         super().__init__(reward_variant, params)
         self.recover = bool(recover)
 
-    def sample_initial(self, rng):
-        state = uniform_hover_start(rng, (0.0, 0.0, TARGET_Z))
-        row = np.zeros(len(COLUMNS))
-        roll = math.atan2(
-            2.0 * (state[6] * state[7] + state[8] * state[9]), 1.0 - 2.0 * (state[7] ** 2 + state[8] ** 2)
-        )
-        row[C_PHI] = roll
-        row[C_PREV_ROLL] = roll
-        row[C_ALT_OK] = 1.0
-        row[C_FLIP_TIME] = np.nan
-        return state, row
+    def sample_initial(self, rngs):
+        states = uniform_hover_start(rngs, (0.0, 0.0, TARGET_Z))
+        rows = np.zeros((len(rngs), len(COLUMNS)))
+        roll = quaternion_to_euler(states[:, 6:10])[:, 0]
+        rows[:, C_PHI] = roll
+        rows[:, C_PREV_ROLL] = roll
+        rows[:, C_ALT_OK] = 1.0
+        rows[:, C_FLIP_TIME] = np.nan
+        return states, rows
 
     def evaluate(self, prev_states, states, thrusts, task_state, dt, obs, reward, terms, terminated, success):
         _evaluate(states, thrusts, task_state, self.weights, dt, self.recover, obs, reward, terms, terminated, success)

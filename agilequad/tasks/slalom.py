@@ -216,12 +216,12 @@ class SlalomTask(Task):
         b = self.bounds
         self._bounds = np.array([b.max_abs_x, b.min_y, b.max_y, b.max_z, b.ground_z])
 
-    def sample_initial(self, rng):
-        state = uniform_hover_start(rng, (0.0, 0.0, 2.0))
-        row = np.zeros(len(COLUMNS))
-        row[C_PREV_D] = np.linalg.norm(self.gates[0, :3] - state[:3])
-        row[C_COURSE_TIME] = np.nan
-        return state, row
+    def sample_initial(self, rngs):
+        states = uniform_hover_start(rngs, (0.0, 0.0, 2.0))
+        rows = np.zeros((len(rngs), len(COLUMNS)))
+        rows[:, C_PREV_D] = np.linalg.norm(self.gates[0, :3] - states[:, :3], axis=1)
+        rows[:, C_COURSE_TIME] = np.nan
+        return states, rows
 
     def evaluate(self, prev_states, states, thrusts, task_state, dt, obs, reward, terms, terminated, success):
         _evaluate(

@@ -1,0 +1,105 @@
+"""Full env steps per second: dynamics, observation, reward, termination and autoreset.
+
+    python benchmarks/sim_throughput.py [--seconds 2] [--no-write]
+
+Measures the single Gymnasium env (``gym.make``, with Gymnasium's default wrappers) and the
+native batched ``VectorEnv`` at N = 1, 64, 1024 and 4096 for each task, with uniformly random
+thrusts (so drones crash and autoreset often), and writes the table into docs/benchmarks.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import git_rev, machine, write_section  # noqa: E402
+
+import agilequad  # noqa: E402,F401
+from agilequad.envs import ENV_IDS, QuadRotorVectorEnv  # noqa: E402
+
+BATCH_SIZES = (1, 64, 1024, 4096)
+
+
+def timed(step, seconds: float) -> float:
+    """Call ``step()`` (which returns how many env-steps it did) for about ``seconds``; steps/s."""
+    for _ in range(3):
+        step()  # warm-up and JIT
+    n, t0 = 0, time.perf_counter()
+    while (elapsed := time.perf_counter() - t0) < seconds:
+        n += step()
+    return n / elapsed
+
+
+def single_env_rate(env_id: str, seconds: float) -> float:
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    actions = np.random.default_rng(0).uniform(0, env.action_space.high, (4096, 4)).astype(np.float32)
+    k = 0
+
+    def step():
+        nonlocal k
+        for _ in range(256):
+            _, _, term, trunc, _ = env.step(actions[k & 4095])
+            k += 1
+            if term or trunc:
+                env.reset()
+        return 256
+
+    return timed(step, seconds)
+
+
+def batched_rate(task: str, n: int, seconds: float) -> float:
+    venv = QuadRotorVectorEnv(task, n)
+    venv.reset(seed=0)
+    actions = np.random.default_rng(0).uniform(0, venv.sim.max_thrust, (8, n, 4)).astype(np.float32)
+    k = 0
+
+    def step():
+        nonlocal k
+        venv.step(actions[k & 7])
+        k += 1
+        return n
+
+    return timed(step, seconds)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seconds", type=float, default=2.0, help="measuring time per cell")
+    parser.add_argument("--no-write", action="store_true", help="print only; do not update docs/benchmarks.md")
+    args = parser.parse_args()
+
+    header = "| task | single env (gym.make) | " + " | ".join(f"batched N={n}" for n in BATCH_SIZES) + " |"
+    rows = [header, "|" + " --- |" * (2 + len(BATCH_SIZES))]
+    for task, env_id in ENV_IDS.items():
+        single = single_env_rate(env_id, args.seconds)
+        cells = [batched_rate(task, n, args.seconds) for n in BATCH_SIZES]
+        rows.append(f"| {task} | {single:,.0f} | " + " | ".join(f"{c:,.0f}" for c in cells) + " |")
+        print(rows[-1], flush=True)
+    body = "\n".join(
+        [
+            "## Simulator throughput (env-steps/s)",
+            "",
+            "Full env steps: RK4 dynamics (default, one substep), observation, reward terms, termination,",
+            "truncation and masked autoreset, uniformly random thrusts. Targets: single env >= 20,000/s,",
+            "batched >= 1,000,000/s at N = 4096.",
+            "",
+            *rows,
+            "",
+            f"Machine: {machine()}. Commit {git_rev()}.",
+            "Reproduce: `.venv/bin/python benchmarks/sim_throughput.py`",
+        ]
+    )
+    print("\n".join(rows))
+    if not args.no_write:
+        write_section("sim-throughput", body)
+
+
+if __name__ == "__main__":
+    main()
