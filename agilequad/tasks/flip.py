@@ -45,21 +45,10 @@ COLUMNS = (
     "flip_time_s",  # time phi_cum reached 360°, NaN before
     "time_s",
     "crashed",
+    "report_flip_success",  # 1 if the roll reached 360° with 1 m <= z <= 3 m all the way
 )
-(
-    C_PHI,
-    C_PREV_ROLL,
-    C_FLIPPED,
-    C_HOLD,
-    C_RECOVERED,
-    C_ALT_OK,
-    C_MAX_ALT,
-    C_MAX_PITCH,
-    C_MAX_YAW,
-    C_FLIP_TIME,
-    C_TIME,
-    C_CRASHED,
-) = range(len(COLUMNS))
+(C_PHI, C_PREV_ROLL, C_FLIPPED, C_HOLD, C_RECOVERED, C_ALT_OK) = range(6)
+(C_MAX_ALT, C_MAX_PITCH, C_MAX_YAW, C_FLIP_TIME, C_TIME, C_CRASHED, C_FLIP_OK) = range(6, len(COLUMNS))
 
 # Recovery after the roll (recover=True): level, slow and near 2 m for one second.
 RECOVER_TILT = math.radians(10.0)
@@ -117,6 +106,8 @@ def _evaluate(states, thrusts, ts, weights, dt, recover, obs, reward, terms, ter
         crashed = z < 0.5 or z > 5.0 or speed > 10.0
         if z < 1.0 or z > 3.0:
             s[C_ALT_OK] = 0.0
+        if just_flipped and s[C_ALT_OK] == 1.0 and not crashed:
+            s[C_FLIP_OK] = 1.0
         s[C_MAX_ALT] = max(s[C_MAX_ALT], alt_err)
         s[C_MAX_PITCH] = max(s[C_MAX_PITCH], abs(math.degrees(pitch)))
         s[C_MAX_YAW] = max(s[C_MAX_YAW], abs(math.degrees(yaw)))
@@ -174,6 +165,7 @@ class FlipTask(Task):
         "flip_time_s",
         "time_s",
         "crashed",
+        "report_flip_success",
     )
     variants = {
         # Report §4.1, Tables 2-3, exactly.

@@ -1,0 +1,208 @@
+"""The ``agilequad`` command: train, eval, plot, plot-training, video and demo."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+from pathlib import Path
+
+from agilequad.tasks import TASKS
+
+TASK_CHOICES = tuple(TASKS)
+
+
+class CLIError(Exception):
+    """A mistake the user can fix; printed as one line."""
+
+
+def _task(value: str) -> str:
+    if value not in TASKS:
+        raise argparse.ArgumentTypeError(f"unknown task {value!r}; choose one of {', '.join(TASKS)}")
+    return value
+
+
+def _positive_int(value: str) -> int:
+    try:
+        n = int(value.replace("_", ""))
+    except ValueError:
+        try:
+            n = int(float(value))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a positive integer, got {value!r}") from None
+    if n <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {value!r}")
+    return n
+
+
+def _key_value(text: str) -> tuple[str, str]:
+    if "=" not in text:
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    key, value = text.split("=", 1)
+    return key.strip(), value
+
+
+def resolve_model(task: str, model: str | None) -> Path:
+    if model is not None:
+        return Path(model)
+    from agilequad.pilots import pilot_path
+
+    path = pilot_path(task)
+    if not path.exists():
+        raise CLIError(
+            f"no bundled {task} pilot ({path} is missing); pass --model PATH or train one with `agilequad train {task}`"
+        )
+    return path
+
+
+# ---------------------------------------------------------------------------------------- train
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from agilequad.training.config import parse_value
+    from agilequad.training.train import Interrupted, train
+
+    overrides = {k: parse_value(v) for k, v in args.hp}
+    if args.n_envs is not None:
+        overrides["n_envs"] = args.n_envs
+    if args.reward_variant is not None:
+        overrides["reward_variant"] = args.reward_variant
+    if args.task is None and args.resume is None:
+        raise CLIError("name a task (flip, dive or slalom), or pass --resume RUN_DIR_OR_ZIP")
+    try:
+        run_dir = train(
+            task=args.task,
+            profile=args.profile,
+            overrides=overrides,
+            seed=args.seed,
+            out=args.out,
+            resume=args.resume,
+            extra_timesteps=args.timesteps,
+            progress=not args.no_progress,
+            torch_threads=args.threads,
+        )
+    except Interrupted as stop:
+        name = signal.Signals(stop.signum).name
+        print(
+            f"agilequad: {name} at {stop.timesteps} steps; checkpoint saved to {stop.checkpoint}. "
+            f"Continue with: agilequad train --resume {stop.checkpoint.parent.parent}",
+            file=sys.stderr,
+        )
+        return 128 + stop.signum
+    result = json.loads((run_dir / "eval.json").read_text())
+    lo, hi = result["success_ci95"]
+    print(
+        f"run folder: {run_dir}\nmodel: {run_dir / 'model.zip'}\n"
+        f"final evaluation ({result['episodes']} episodes): success {100 * result['success_rate']:.1f} % "
+        f"[95 % CI {100 * lo:.1f}-{100 * hi:.1f} %], mean return {result['mean_return']:.1f}"
+    )
+    return 0
+
+
+# ----------------------------------------------------------------------------------------- eval
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    from agilequad.evaluation import Pilot, evaluate, evaluate_single
+
+    path = resolve_model(args.task, args.model)
+    pilot = Pilot.load(path, expect_task=args.task)
+    env_kwargs = dict(pilot.env_kwargs)
+    if args.reward_variant is not None:
+        env_kwargs["reward_variant"] = args.reward_variant
+    fn = evaluate_single if args.single else evaluate
+    result = fn(args.task, pilot, args.episodes, args.seed, env_kwargs)
+    print(f"model: {path}")
+    print(result.table())
+    if args.json:
+        out = Path(args.json)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps({"model": str(path), **result.to_dict(per_episode=True)}, indent=1))
+        print(f"wrote {out}")
+    return 0
+
+
+# ------------------------------------------------------------------------------------------ main
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from agilequad import __version__
+    from agilequad.evaluation.evaluate import EVAL_SEED
+
+    parser = argparse.ArgumentParser(
+        prog="agilequad",
+        description="Train, evaluate and watch RL quadrotor pilots for flips, dives and slaloms.",
+    )
+    parser.add_argument("--version", action="version", version=f"agilequad {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    p = sub.add_parser(
+        "train",
+        help="train a pilot with PPO",
+        description="Train a PPO pilot. Writes a run folder with config, command, TensorBoard logs, "
+        "checkpoints, model.zip and eval.json. Ctrl-C saves a checkpoint; --resume continues it.",
+    )
+    p.add_argument("task", nargs="?", type=_task, help=f"task to learn: {', '.join(TASK_CHOICES)}")
+    p.add_argument("--profile", default="default", choices=("default", "report"),
+                   help="hyperparameter profile: 'default' (batched, tuned) or 'report' (the report's setup)")
+    p.add_argument("--timesteps", type=_positive_int,
+                   help="env-steps to train (with --resume: how many more to train)")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the run (default 0)")
+    p.add_argument("--n-envs", type=_positive_int, help="number of batched drones (overrides the profile)")
+    p.add_argument("--reward-variant", choices=("default", "report"), help="reward table (overrides the profile)")
+    p.add_argument("--hp", type=_key_value, action="append", default=[], metavar="KEY=VALUE",
+                   help="override a hyperparameter, e.g. --hp learning_rate=1e-4 --hp n_epochs=10 (repeatable)")
+    p.add_argument("--out", type=Path, help="run folder (default runs/TASK-<timestamp>)")
+    p.add_argument("--resume", type=Path, metavar="RUN_DIR_OR_ZIP",
+                   help="continue a run folder's latest checkpoint, or a model zip")
+    p.add_argument("--threads", type=_positive_int, help="torch threads (default: torch's choice)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser(
+        "eval",
+        help="evaluate a pilot",
+        description="Fly N episodes with independent seeds (deterministic policy, batched) and print the "
+        "success rate with a 95 %% Wilson interval, the mean return and the task metrics.",
+    )
+    p.add_argument("task", type=_task, help=f"task: {', '.join(TASK_CHOICES)}")
+    p.add_argument("--model", help="model zip (default: the bundled pilot of TASK)")
+    p.add_argument("--episodes", type=_positive_int, default=100, help="number of episodes (default 100)")
+    p.add_argument("--seed", type=int, default=EVAL_SEED, help=f"first episode seed (default {EVAL_SEED})")
+    p.add_argument("--json", metavar="FILE", help="also write the results (with per-episode rows) to FILE")
+    p.add_argument("--reward-variant", choices=("default", "report"),
+                   help="score returns with this reward table (default: the model's own)")
+    p.add_argument("--single", action="store_true", help="use one Gymnasium env per episode instead of the batch")
+    p.set_defaults(func=cmd_eval)
+
+    _add_visual_commands(sub)
+    return parser
+
+
+def _add_visual_commands(sub) -> None:
+    try:
+        from agilequad.visualisation import cli as visual_cli
+    except ImportError:
+        return
+    visual_cli.add_commands(sub, _task, _positive_int)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    from agilequad.training.checkpoint import ModelFileError
+    from agilequad.training.config import ConfigError
+
+    try:
+        return int(args.func(args) or 0)
+    except (CLIError, ConfigError, ModelFileError, ValueError, FileNotFoundError) as exc:
+        print(f"agilequad: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("agilequad: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

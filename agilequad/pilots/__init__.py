@@ -1,0 +1,15 @@
+"""Trained pilots shipped with the package, one zip and model card per task."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+
+def pilot_path(task: str) -> Path:
+    """Path of the bundled pilot zip of ``task`` (may not exist in a source checkout)."""
+    return Path(str(resources.files("agilequad.pilots").joinpath(f"{task}.zip")))
+
+
+def card_path(task: str) -> Path:
+    return pilot_path(task).with_suffix(".json")

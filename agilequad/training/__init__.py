@@ -1,0 +1,1 @@
+"""PPO training on the batched simulator: profiles, run folders, checkpoints, resume."""

@@ -1,0 +1,107 @@
+"""Training callbacks: progress bar, periodic evaluation, atomic checkpoints, clean interruption."""
+
+from __future__ import annotations
+
+import signal
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from stable_baselines3.common.callbacks import BaseCallback
+from tqdm import tqdm
+
+
+class ProgressBar(BaseCallback):
+    """tqdm bar over env-steps with steps/s and ETA."""
+
+    def __init__(self, total: int, start: int = 0, disable: bool = False) -> None:
+        super().__init__()
+        self.total, self.start, self.disable = total, start, disable
+        self.bar: tqdm | None = None
+
+    def _on_training_start(self) -> None:
+        self.bar = tqdm(
+            total=self.total, initial=self.start, unit="step", unit_scale=True, disable=self.disable,
+            dynamic_ncols=True, mininterval=1.0, smoothing=0.05,
+        )  # fmt: skip
+
+    def _on_step(self) -> bool:
+        assert self.bar is not None
+        self.bar.update(self.training_env.num_envs)
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+class PeriodicEval(BaseCallback):
+    """Every ``every`` env-steps, run ``evaluate_fn()`` and log its success rate and metrics."""
+
+    def __init__(self, every: int, evaluate_fn: Callable, history: list) -> None:
+        super().__init__()
+        self.every, self.evaluate_fn, self.history = every, evaluate_fn, history
+        self._next = None
+
+    def _on_training_start(self) -> None:
+        self._next = (self.num_timesteps // self.every + 1) * self.every
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self._next:
+            self._next += self.every
+            t0 = time.perf_counter()
+            result = self.evaluate_fn()
+            self.logger.record("eval/success_rate", result.success_rate)
+            self.logger.record("eval/mean_return", result.mean_return)
+            self.logger.record("eval/mean_length", result.mean_length)
+            for name, value in result.metrics.items():
+                self.logger.record(f"eval/{name}", value)
+            self.logger.record("time/eval_seconds", time.perf_counter() - t0)
+            self.logger.dump(self.num_timesteps)
+            self.history.append(
+                {"timesteps": self.num_timesteps, "success_rate": result.success_rate, "mean_return": result.mean_return}
+            )
+        return True
+
+
+class Checkpoints(BaseCallback):
+    """Every ``every`` env-steps call ``save_fn(tag)``; the save itself is atomic."""
+
+    def __init__(self, every: int, save_fn: Callable[[str], Path]) -> None:
+        super().__init__()
+        self.every, self.save_fn = every, save_fn
+        self._next = None
+
+    def _on_training_start(self) -> None:
+        self._next = (self.num_timesteps // self.every + 1) * self.every
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self._next:
+            self._next += self.every
+            self.save_fn(f"{self.num_timesteps}")
+        return True
+
+
+class StopOnSignal(BaseCallback):
+    """Turn SIGINT/SIGTERM into a clean stop at the end of the current env step."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.received: int | None = None
+        self._previous = {}
+
+    def _handler(self, signum, frame) -> None:
+        if self.received is not None:  # second signal: stop waiting
+            raise KeyboardInterrupt
+        self.received = signum
+
+    def install(self) -> None:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._previous[sig] = signal.signal(sig, self._handler)
+
+    def uninstall(self) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+
+    def _on_step(self) -> bool:
+        return self.received is None

@@ -1,0 +1,106 @@
+"""Model files: an SB3 zip with the env config and normalisation statistics inside it.
+
+A saved model is self-contained (``agilequad eval`` needs nothing else), and every write is
+atomic: the zip is written to a temporary file in the same folder and then renamed, so a crash
+never leaves a half-written model where ``--resume`` would look.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from stable_baselines3 import PPO
+from stable_baselines3.common.running_mean_std import RunningMeanStd
+from stable_baselines3.common.vec_env import VecNormalize
+
+META_ENTRY = "agilequad.json"
+
+
+class ModelFileError(ValueError):
+    """A model file that is missing, unreadable or not an agilequad model."""
+
+
+def normalisation_state(venv) -> dict[str, Any] | None:
+    """The VecNormalize statistics of ``venv`` (or None when it does not normalise)."""
+    if not isinstance(venv, VecNormalize):
+        return None
+
+    def rms(r: RunningMeanStd) -> dict[str, Any]:
+        return {"mean": np.asarray(r.mean).tolist(), "var": np.asarray(r.var).tolist(), "count": float(r.count)}
+
+    return {
+        "obs_rms": rms(venv.obs_rms),
+        "ret_rms": rms(venv.ret_rms),
+        "clip_obs": venv.clip_obs,
+        "clip_reward": venv.clip_reward,
+        "gamma": venv.gamma,
+        "epsilon": venv.epsilon,
+        "norm_obs": venv.norm_obs,
+        "norm_reward": venv.norm_reward,
+    }
+
+
+def restore_normalisation(venv: VecNormalize, state: dict[str, Any]) -> None:
+    for name in ("obs_rms", "ret_rms"):
+        r = getattr(venv, name)
+        r.mean = np.array(state[name]["mean"], dtype=np.float64)
+        r.var = np.array(state[name]["var"], dtype=np.float64)
+        r.count = state[name]["count"]
+
+
+def save_model(model: PPO, path: str | Path, meta: dict[str, Any]) -> Path:
+    """Atomically write ``model`` with ``meta`` (env config, normalisation, run info) to ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(suffix=".zip", prefix=f".{path.stem}-", dir=path.parent)
+    os.close(fd)
+    try:
+        model.save(tmp)
+        with zipfile.ZipFile(tmp, "a", compression=zipfile.ZIP_DEFLATED) as archive:
+            archive.writestr(META_ENTRY, json.dumps(meta, indent=1, default=_json_default))
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
+
+
+def read_meta(path: str | Path) -> dict[str, Any]:
+    """The agilequad metadata of a model zip; raises :class:`ModelFileError` with a clear reason."""
+    path = Path(path)
+    if not path.exists():
+        raise ModelFileError(f"model file not found: {path}")
+    if path.is_dir():
+        raise ModelFileError(f"{path} is a folder; pass the model .zip inside it (e.g. {path / 'model.zip'})")
+    try:
+        with zipfile.ZipFile(path) as archive:
+            if META_ENTRY not in archive.namelist():
+                raise ModelFileError(f"{path} is not an agilequad model (no {META_ENTRY} inside)")
+            return json.loads(archive.read(META_ENTRY))
+    except (zipfile.BadZipFile, OSError, json.JSONDecodeError) as exc:
+        raise ModelFileError(f"cannot read model {path}: file is corrupt or not a model zip ({exc})") from None
+
+
+def load_model(path: str | Path, env=None, device: str = "cpu") -> tuple[PPO, dict[str, Any]]:
+    meta = read_meta(path)
+    try:
+        model = PPO.load(str(path), env=env, device=device)
+    except Exception as exc:  # SB3 raises many kinds for corrupt payloads
+        raise ModelFileError(f"cannot load model {path}: {type(exc).__name__}: {exc}") from None
+    return model, meta
+
+
+def _json_default(value: Any):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")

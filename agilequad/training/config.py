@@ -1,0 +1,89 @@
+"""Training configuration: profiles from the per-algorithm YAML file, plus overrides."""
+
+from __future__ import annotations
+
+import copy
+import inspect
+from importlib import resources
+from typing import Any
+
+import yaml
+from stable_baselines3 import PPO
+
+from agilequad.envs import ENV_IDS
+
+PROFILES = ("default", "report")
+
+# Our own keys; everything else must be a PPO constructor argument.
+RUN_KEYS = {
+    "n_timesteps": "total env-steps to train",
+    "n_envs": "number of batched drones",
+    "normalize": "normalise observations and rewards (VecNormalize)",
+    "reward_variant": "reward table: 'default' or 'report'",
+    "env_kwargs": "task options, e.g. {recover: true}",
+    "eval_freq": "env-steps between evaluations during training",
+    "eval_episodes": "episodes per evaluation",
+    "checkpoint_freq": "env-steps between checkpoints",
+}
+_EXCLUDED_PPO_ARGS = {"self", "env", "seed", "device", "tensorboard_log", "verbose", "_init_setup_model"}
+PPO_KEYS = set(inspect.signature(PPO.__init__).parameters) - _EXCLUDED_PPO_ARGS
+
+
+class ConfigError(ValueError):
+    """A user-facing configuration mistake."""
+
+
+def env_id_for(task: str) -> str:
+    try:
+        return ENV_IDS[task]
+    except KeyError:
+        raise ConfigError(f"unknown task {task!r}; choose one of {', '.join(ENV_IDS)}") from None
+
+
+def load_profile(task: str, profile: str = "default", algo: str = "ppo") -> dict[str, Any]:
+    """The hyperparameters of ``task`` under ``profile`` from ``hyperparams/<algo>.yml``."""
+    if profile not in PROFILES:
+        raise ConfigError(f"unknown profile {profile!r}; choose one of {', '.join(PROFILES)}")
+    text = resources.files("agilequad.training").joinpath(f"hyperparams/{algo}.yml").read_text()
+    table = yaml.safe_load(text)
+    return copy.deepcopy(table[env_id_for(task)][profile])
+
+
+def parse_value(text: str) -> Any:
+    """A command-line override value, read as YAML (numbers, booleans, lists, dicts)."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"cannot read value {text!r}: {exc}") from None
+
+
+def apply_overrides(config: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
+    out = copy.deepcopy(config)
+    for key, value in overrides.items():
+        if key not in PPO_KEYS and key not in RUN_KEYS:
+            raise ConfigError(
+                f"unknown hyperparameter {key!r}; PPO takes {', '.join(sorted(PPO_KEYS))} and runs take "
+                f"{', '.join(sorted(RUN_KEYS))}"
+            )
+        out[key] = value
+    validate(out)
+    return out
+
+
+def validate(config: dict[str, Any]) -> None:
+    for key in config:
+        if key not in PPO_KEYS and key not in RUN_KEYS:
+            raise ConfigError(f"unknown hyperparameter {key!r}")
+    for key in ("n_timesteps", "n_envs", "eval_freq", "eval_episodes", "checkpoint_freq", "n_steps", "batch_size"):
+        if key in config:
+            value = config[key]
+            if not isinstance(value, int) or isinstance(value, bool) or value <= 0:
+                raise ConfigError(f"{key} must be a positive integer, got {value!r}")
+    if config.get("reward_variant", "default") not in ("default", "report"):
+        raise ConfigError(f"reward_variant must be 'default' or 'report', got {config['reward_variant']!r}")
+    if "learning_rate" in config and not (isinstance(config["learning_rate"], (int, float)) and config["learning_rate"] > 0):
+        raise ConfigError(f"learning_rate must be a positive number, got {config['learning_rate']!r}")
+
+
+def ppo_kwargs(config: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in config.items() if k in PPO_KEYS}

@@ -1,0 +1,118 @@
+# PPO hyperparameters per env id, in the style of rl-baselines3-zoo's hyperparams/ppo.yml.
+# Each env id has two profiles:
+#   report  - the report's setup (§4): one env, lr 3e-4, n_steps 2048, batch 64, gamma 0.99,
+#             GAE lambda 0.95, no entropy bonus, the report's step budget, reward variant "report".
+#   default - tuned for this simulator: many batched drones, large rollouts and batches,
+#             observation/reward normalisation; what `agilequad train TASK` uses.
+# Keys other than PPO's own: n_timesteps, n_envs, normalize, reward_variant, env_kwargs,
+# eval_freq (env-steps), eval_episodes, checkpoint_freq (env-steps).
+
+agilequad/Flip-v0:
+  report:
+    n_timesteps: 10_000_000  # 5 M + 5 M in the report
+    n_envs: 1
+    policy: MlpPolicy
+    learning_rate: 3.0e-4
+    n_steps: 2048
+    batch_size: 64
+    gamma: 0.99
+    gae_lambda: 0.95
+    ent_coef: 0.0
+    normalize: false
+    reward_variant: report
+    env_kwargs: {recover: false}
+    eval_freq: 200_000
+    eval_episodes: 100
+    checkpoint_freq: 500_000
+  default:
+    n_timesteps: 6_000_000
+    n_envs: 256
+    policy: MlpPolicy
+    learning_rate: 3.0e-4
+    n_steps: 64
+    batch_size: 4096
+    n_epochs: 5
+    gamma: 0.99
+    gae_lambda: 0.95
+    ent_coef: 0.0
+    clip_range: 0.2
+    max_grad_norm: 0.5
+    normalize: true
+    reward_variant: default
+    policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
+    env_kwargs: {recover: true}
+    eval_freq: 250_000
+    eval_episodes: 100
+    checkpoint_freq: 500_000
+
+agilequad/Dive-v0:
+  report:
+    n_timesteps: 4_000_000
+    n_envs: 1
+    policy: MlpPolicy
+    learning_rate: 3.0e-4
+    n_steps: 2048
+    batch_size: 64
+    gamma: 0.99
+    gae_lambda: 0.95
+    ent_coef: 0.0
+    normalize: false
+    reward_variant: report
+    eval_freq: 200_000
+    eval_episodes: 100
+    checkpoint_freq: 500_000
+  default:
+    n_timesteps: 6_000_000
+    n_envs: 256
+    policy: MlpPolicy
+    learning_rate: 3.0e-4
+    n_steps: 64
+    batch_size: 4096
+    n_epochs: 5
+    gamma: 0.99
+    gae_lambda: 0.95
+    ent_coef: 0.0
+    clip_range: 0.2
+    max_grad_norm: 0.5
+    normalize: true
+    reward_variant: default
+    policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
+    eval_freq: 250_000
+    eval_episodes: 100
+    checkpoint_freq: 500_000
+
+agilequad/Slalom-v0:
+  report:
+    n_timesteps: 5_000_000
+    n_envs: 1
+    policy: MlpPolicy
+    learning_rate: 3.0e-4
+    n_steps: 2048
+    batch_size: 64
+    gamma: 0.99
+    gae_lambda: 0.95
+    ent_coef: 0.0
+    normalize: false
+    reward_variant: report
+    eval_freq: 200_000
+    eval_episodes: 100
+    checkpoint_freq: 500_000
+  default:
+    n_timesteps: 6_000_000
+    n_envs: 256
+    policy: MlpPolicy
+    learning_rate: 3.0e-4
+    n_steps: 64
+    batch_size: 4096
+    n_epochs: 5
+    gamma: 0.99
+    gae_lambda: 0.95
+    ent_coef: 0.0
+    clip_range: 0.2
+    max_grad_norm: 0.5
+    normalize: true
+    reward_variant: default
+    policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
+    eval_freq: 250_000
+    eval_episodes: 100
+    checkpoint_freq: 500_000

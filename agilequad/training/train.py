@@ -1,0 +1,251 @@
+"""``agilequad train``: PPO on the batched simulator with run folders, checkpoints and resume."""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+import yaml
+from stable_baselines3 import PPO
+from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+import agilequad
+from agilequad.envs.sb3 import QuadRotorSB3VecEnv
+from agilequad.evaluation.evaluate import EVAL_SEED, evaluate
+from agilequad.evaluation.pilot import Pilot
+from agilequad.training.callbacks import Checkpoints, PeriodicEval, ProgressBar, StopOnSignal
+from agilequad.training.checkpoint import (
+    ModelFileError,
+    load_model,
+    normalisation_state,
+    read_meta,
+    restore_normalisation,
+    save_model,
+)
+from agilequad.training.config import ConfigError, apply_overrides, env_id_for, load_profile, ppo_kwargs
+
+TRAIN_EVAL_SEED = EVAL_SEED + 500_000
+"""Seeds of the evaluations during training: disjoint from training and from final evaluation."""
+
+
+class Interrupted(Exception):
+    def __init__(self, checkpoint: Path, timesteps: int, signum: int) -> None:
+        super().__init__(f"interrupted at {timesteps} steps")
+        self.checkpoint, self.timesteps, self.signum = checkpoint, timesteps, signum
+
+
+def resolve_config(task: str, profile: str, overrides: dict[str, Any], seed: int) -> dict[str, Any]:
+    config = apply_overrides(load_profile(task, profile), overrides)
+    return {
+        "task": task,
+        "env_id": env_id_for(task),
+        "profile": profile,
+        "seed": seed,
+        "algo": "ppo",
+        "hyperparams": config,
+    }
+
+
+def make_train_env(task: str, hp: dict[str, Any], seed: int, normalisation: dict | None = None):
+    venv = QuadRotorSB3VecEnv(
+        task, hp["n_envs"], reward_variant=hp.get("reward_variant", "default"), **hp.get("env_kwargs", {})
+    )
+    venv.seed(seed)
+    venv = VecMonitor(venv)
+    if hp.get("normalize", False):
+        venv = VecNormalize(venv, gamma=hp.get("gamma", 0.99))
+        if normalisation is not None:
+            restore_normalisation(venv, normalisation)
+    return venv
+
+
+def model_meta(config: dict[str, Any], model: PPO, venv, run_dir: Path | None) -> dict[str, Any]:
+    hp = config["hyperparams"]
+    base = venv.venv.venv if isinstance(venv, VecNormalize) else venv.venv
+    return {
+        "agilequad_version": agilequad.__version__,
+        "task": config["task"],
+        "env_id": config["env_id"],
+        "obs_dim": base.task.obs_dim,
+        "env_kwargs": {"reward_variant": hp.get("reward_variant", "default"), **hp.get("env_kwargs", {})},
+        "action_units": "normalised [-1, 1] -> [0, 3 F_hover] N",
+        "normalisation": normalisation_state(venv),
+        "num_timesteps": int(model.num_timesteps),
+        "config": config,
+        "run_dir": str(run_dir) if run_dir else None,
+    }
+
+
+def default_run_dir(task: str) -> Path:
+    stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    return Path("runs") / f"{task}-{stamp}"
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+def train(
+    task: str | None = None,
+    profile: str = "default",
+    overrides: dict[str, Any] | None = None,
+    seed: int = 0,
+    out: Path | None = None,
+    resume: Path | None = None,
+    extra_timesteps: int | None = None,
+    progress: bool = True,
+    torch_threads: int | None = None,
+) -> Path:
+    """Train (or resume) a run; returns the run folder. Raises ConfigError/ModelFileError on bad input."""
+    overrides = dict(overrides or {})
+    if torch_threads:
+        torch.set_num_threads(torch_threads)
+    history: list[dict[str, Any]] = []
+    if resume is not None:
+        run_dir, zip_path = _locate_resume(Path(resume), out)
+        meta = read_meta(zip_path)
+        config = meta["config"]
+        if task is not None and task != config["task"]:
+            raise ConfigError(f"{resume} is a {config['task']} run, not {task}")
+        task = config["task"]
+        if overrides:
+            config["hyperparams"] = apply_overrides(config["hyperparams"], overrides)
+        hp = config["hyperparams"]
+        # A fresh seed stream for the resumed episodes, still reproducible from the run.
+        venv = make_train_env(task, hp, config["seed"] + int(meta["num_timesteps"]), meta["normalisation"])
+        model, _ = load_model(zip_path, env=venv)
+        model.tensorboard_log = str(run_dir / "tb")
+        done_steps = int(model.num_timesteps)
+        if extra_timesteps is not None:
+            hp["n_timesteps"] = done_steps + extra_timesteps
+        if done_steps >= hp["n_timesteps"]:
+            raise ConfigError(f"{zip_path} already has {done_steps} steps; pass --timesteps N to train N more")
+        history = _read_history(run_dir)
+        _append_command(run_dir)
+    else:
+        if task is None:
+            raise ConfigError("name a task (flip, dive or slalom) or pass --resume")
+        if extra_timesteps is not None:
+            overrides["n_timesteps"] = extra_timesteps
+        config = resolve_config(task, profile, overrides, seed)
+        hp = config["hyperparams"]
+        run_dir = Path(out) if out else default_run_dir(task)
+        if (run_dir / "model.zip").exists() or (run_dir / "checkpoints").exists():
+            raise ConfigError(f"{run_dir} already holds a run; choose another --out or use --resume {run_dir}")
+        run_dir.mkdir(parents=True, exist_ok=True)
+        (run_dir / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+        _append_command(run_dir)
+        venv = make_train_env(task, hp, seed)
+        model = PPO(
+            env=venv, seed=seed, device="cpu", tensorboard_log=str(run_dir / "tb"), verbose=0, **ppo_kwargs(hp)
+        )
+        done_steps = 0
+
+    (run_dir / "checkpoints").mkdir(exist_ok=True)
+    eval_kwargs = dict(read_meta_kwargs(config))
+
+    def save(tag: str) -> Path:
+        path = run_dir / "checkpoints" / f"step-{tag}.zip"
+        save_model(model, path, model_meta(config, model, venv, run_dir))
+        save_model(model, run_dir / "checkpoints" / "latest.zip", model_meta(config, model, venv, run_dir))
+        return path
+
+    def live_eval():
+        pilot = Pilot(model.policy, {**model_meta(config, model, venv, run_dir)}, normalisation_state(venv))
+        return evaluate(task, pilot, hp.get("eval_episodes", 100), TRAIN_EVAL_SEED, eval_kwargs)
+
+    stopper = StopOnSignal()
+    callbacks = [
+        stopper,
+        PeriodicEval(hp.get("eval_freq", 250_000), live_eval, history),
+        Checkpoints(hp.get("checkpoint_freq", 500_000), save),
+        ProgressBar(hp["n_timesteps"], done_steps, disable=not progress),
+    ]
+    t0 = time.perf_counter()
+    stopper.install()
+    try:
+        model.learn(
+            total_timesteps=hp["n_timesteps"] - done_steps,
+            callback=callbacks,
+            reset_num_timesteps=False,
+            tb_log_name="ppo",
+        )
+    finally:
+        stopper.uninstall()
+    wall = time.perf_counter() - t0
+    _write_history(run_dir, history)
+    _log_time(run_dir, model.num_timesteps - done_steps, wall)
+    if stopper.received is not None:
+        path = save(f"{model.num_timesteps}")
+        raise Interrupted(path, model.num_timesteps, stopper.received)
+
+    save_model(model, run_dir / "model.zip", model_meta(config, model, venv, run_dir))
+    save(f"{model.num_timesteps}")
+    final = Pilot.load(run_dir / "model.zip")
+    result = evaluate(task, final, 100, EVAL_SEED, eval_kwargs)
+    report = result.to_dict()
+    report.update(
+        {"num_timesteps": int(model.num_timesteps), "train_seconds_this_session": wall, "model": "model.zip"}
+    )
+    _write_atomic(run_dir / "eval.json", json.dumps(report, indent=1))
+    venv.close()
+    return run_dir
+
+
+def read_meta_kwargs(config: dict[str, Any]) -> dict[str, Any]:
+    hp = config["hyperparams"]
+    return {"reward_variant": hp.get("reward_variant", "default"), **hp.get("env_kwargs", {})}
+
+
+def _locate_resume(path: Path, out: Path | None) -> tuple[Path, Path]:
+    if path.is_dir():
+        latest = path / "checkpoints" / "latest.zip"
+        final = path / "model.zip"
+        candidates = [p for p in (latest, final) if p.exists()]
+        if not candidates:
+            raise ModelFileError(f"{path} holds no checkpoint to resume (no checkpoints/latest.zip or model.zip)")
+        zip_path = max(candidates, key=lambda p: read_meta(p)["num_timesteps"])
+        return path, zip_path
+    if not path.exists():
+        raise ModelFileError(f"nothing to resume at {path}: no such run folder or model file")
+    meta = read_meta(path)
+    if out is not None:
+        run_dir = Path(out)
+    elif meta.get("run_dir") and Path(meta["run_dir"]).is_dir():
+        run_dir = Path(meta["run_dir"])
+    else:
+        run_dir = default_run_dir(meta["task"])
+    run_dir.mkdir(parents=True, exist_ok=True)
+    if not (run_dir / "config.yaml").exists():
+        (run_dir / "config.yaml").write_text(yaml.safe_dump(meta["config"], sort_keys=False))
+    return run_dir, path
+
+
+def _append_command(run_dir: Path) -> None:
+    line = shlex.join(["agilequad", *sys.argv[1:]]) if Path(sys.argv[0]).name == "agilequad" else shlex.join(sys.argv)
+    with open(run_dir / "command.txt", "a") as f:
+        f.write(f"{dt.datetime.now().isoformat(timespec='seconds')}  agilequad {agilequad.__version__}  {line}\n")
+
+
+def _read_history(run_dir: Path) -> list[dict[str, Any]]:
+    path = run_dir / "eval_history.json"
+    return json.loads(path.read_text()) if path.exists() else []
+
+
+def _write_history(run_dir: Path, history: list[dict[str, Any]]) -> None:
+    _write_atomic(run_dir / "eval_history.json", json.dumps(history, indent=1))
+
+
+def _log_time(run_dir: Path, steps: int, seconds: float) -> None:
+    path = run_dir / "timing.json"
+    sessions = json.loads(path.read_text()) if path.exists() else []
+    sessions.append({"env_steps": int(steps), "wall_seconds": round(seconds, 2), "steps_per_second": steps / max(seconds, 1e-9)})
+    _write_atomic(path, json.dumps(sessions, indent=1))
