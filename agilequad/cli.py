@@ -81,6 +81,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             extra_timesteps=args.timesteps,
             progress=not args.no_progress,
             torch_threads=args.threads,
+            command=["agilequad", *args.argv],
         )
     except Interrupted as stop:
         name = signal.Signals(stop.signum).name
@@ -126,16 +127,23 @@ def cmd_eval(args: argparse.Namespace) -> int:
 # ------------------------------------------------------------------------------------------ main
 
 
+class _Parser(argparse.ArgumentParser):
+    """Usage mistakes in one line, with a pointer to --help, and exit code 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see `{self.prog} --help`)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from agilequad import __version__
     from agilequad.evaluation.evaluate import EVAL_SEED
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="agilequad",
         description="Train, evaluate and watch RL quadrotor pilots for flips, dives and slaloms.",
     )
     parser.add_argument("--version", action="version", version=f"agilequad {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=_Parser)
 
     p = sub.add_parser(
         "train",
@@ -191,6 +199,7 @@ def _add_visual_commands(sub) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
     from agilequad.training.checkpoint import ModelFileError
     from agilequad.training.config import ConfigError
 

@@ -31,17 +31,26 @@ class Task(ABC):
     metric_names: ClassVar[tuple[str, ...]]
     """Task-state columns reported as episode metrics."""
 
-    def __init__(self, reward_variant: str = "default", params: VehicleParams | None = None) -> None:
+    def __init__(
+        self,
+        reward_variant: str = "default",
+        params: VehicleParams | None = None,
+        reward_weights: dict[str, float] | None = None,
+    ) -> None:
+        """``reward_weights`` overrides single weights of the variant, e.g. ``{"crash": -2000}``."""
         if reward_variant not in self.variants:
             raise ValueError(
                 f"unknown reward variant {reward_variant!r} for {self.name}; choose one of {sorted(self.variants)}"
             )
         self.reward_variant = reward_variant
         self.params = params or VehicleParams()
-        weights = self.variants[reward_variant]
+        weights = {**self.variants[reward_variant], **(reward_weights or {})}
         unknown = set(weights) - set(self.term_names)
         if unknown:
-            raise ValueError(f"reward variant {reward_variant!r} names unknown terms {sorted(unknown)}")
+            raise ValueError(
+                f"unknown reward terms {sorted(unknown)} for {self.name}; its terms are {', '.join(self.term_names)}"
+            )
+        self.reward_weights = dict(reward_weights or {})
         self.weights = np.array([weights.get(t, 0.0) for t in self.term_names], dtype=np.float64)
         self.active_terms = tuple(t for t in self.term_names if weights.get(t, 0.0) != 0.0)
         self._active_idx = [self.term_names.index(t) for t in self.active_terms]
@@ -92,4 +101,7 @@ class Task(ABC):
 
     def config(self) -> dict:
         """Task options worth saving with a run."""
-        return {"task": self.name, "reward_variant": self.reward_variant}
+        out = {"task": self.name, "reward_variant": self.reward_variant}
+        if self.reward_weights:
+            out["reward_weights"] = self.reward_weights
+        return out

@@ -117,8 +117,8 @@ class DiveTask(Task):
     }
     variants["default"] = {**variants["report"], "out_of_bounds": -150.0}
 
-    def __init__(self, reward_variant: str = "default", params=None) -> None:
-        super().__init__(reward_variant, params)
+    def __init__(self, reward_variant: str = "default", params=None, reward_weights=None) -> None:
+        super().__init__(reward_variant, params, reward_weights)
         self.target = TARGET.copy()
 
     def sample_initial(self, rngs):

@@ -26,7 +26,7 @@ TERMS = (
     "orientation",  # |pitch| + |yaw|, rad
     "crash",  # 1 on a crash, too-high or too-fast termination
     "recovery_tilt",  # tilt (rad) while recovering after the roll (recover=True)
-    "recovered",  # 1 on the step the recovery completes (recover=True)
+    "recovered",  # 1 on the step the recovery completes, if 1 m <= z <= 3 m throughout (recover=True)
 )
 (T_PROGRESS, T_GAIN, T_ALT, T_FLIP, T_POS, T_VEL, T_ANG, T_EFF, T_ORI, T_CRASH, T_RTILT, T_RECOVERED) = range(
     len(TERMS)
@@ -143,7 +143,7 @@ def _evaluate(states, thrusts, ts, weights, dt, recover, obs, reward, terms, ter
         t[T_ORI] = abs(pitch) + abs(yaw)
         t[T_CRASH] = 1.0 if crashed else 0.0
         t[T_RTILT] = tilt if recovering and not just_recovered else 0.0
-        t[T_RECOVERED] = 1.0 if just_recovered else 0.0
+        t[T_RECOVERED] = 1.0 if just_recovered and s[C_ALT_OK] == 1.0 else 0.0
         reward[i] = weighted_sum(t, weights)
         _observe_one(x, thrusts[i], s, obs[i])
 
@@ -180,7 +180,7 @@ class FlipTask(Task):
             "orientation": -10.0,
         },
         # Our fix (docs/results.md): progress is paid once, as it is made, so hovering short of
-        # 360° earns nothing; a crash costs what a flip earns; the altitude penalty is scaled so
+        # 360° earns nothing; a crash costs more than a flip earns; the altitude penalty is scaled so
         # that the unavoidable dip of a roll does not outweigh the flip; recovery is rewarded.
         "default": {
             "progress_gain": 300.0,
@@ -190,14 +190,14 @@ class FlipTask(Task):
             "angular_velocity": -2.0,
             "efficiency": -0.1,
             "orientation": -10.0,
-            "crash": -500.0,
+            "crash": -1000.0,
             "recovery_tilt": -5.0,
             "recovered": 500.0,
         },
     }
 
-    def __init__(self, reward_variant: str = "default", recover: bool = False, params=None) -> None:
-        super().__init__(reward_variant, params)
+    def __init__(self, reward_variant="default", recover: bool = False, params=None, reward_weights=None) -> None:
+        super().__init__(reward_variant, params, reward_weights)
         self.recover = bool(recover)
 
     def sample_initial(self, rngs):

@@ -208,8 +208,8 @@ class SlalomTask(Task):
     }
     variants["default"] = dict(variants["report"])
 
-    def __init__(self, reward_variant: str = "default", course=None, bounds: Bounds | None = None, params=None):
-        super().__init__(reward_variant, params)
+    def __init__(self, reward_variant="default", course=None, bounds: Bounds | None = None, params=None, reward_weights=None):
+        super().__init__(reward_variant, params, reward_weights)
         self.course = tuple(course) if course is not None else report_course()
         self.gates = pack_course(self.course)
         self.bounds = bounds or Bounds()

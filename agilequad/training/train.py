@@ -103,6 +103,7 @@ def train(
     extra_timesteps: int | None = None,
     progress: bool = True,
     torch_threads: int | None = None,
+    command: list[str] | None = None,
 ) -> Path:
     """Train (or resume) a run; returns the run folder. Raises ConfigError/ModelFileError on bad input."""
     overrides = dict(overrides or {})
@@ -129,7 +130,7 @@ def train(
         if done_steps >= hp["n_timesteps"]:
             raise ConfigError(f"{zip_path} already has {done_steps} steps; pass --timesteps N to train N more")
         history = _read_history(run_dir)
-        _append_command(run_dir)
+        _append_command(run_dir, command)
     else:
         if task is None:
             raise ConfigError("name a task (flip, dive or slalom) or pass --resume")
@@ -142,7 +143,7 @@ def train(
             raise ConfigError(f"{run_dir} already holds a run; choose another --out or use --resume {run_dir}")
         run_dir.mkdir(parents=True, exist_ok=True)
         (run_dir / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
-        _append_command(run_dir)
+        _append_command(run_dir, command)
         venv = make_train_env(task, hp, seed)
         model = PPO(
             env=venv, seed=seed, device="cpu", tensorboard_log=str(run_dir / "tb"), verbose=0, **ppo_kwargs(hp)
@@ -229,8 +230,8 @@ def _locate_resume(path: Path, out: Path | None) -> tuple[Path, Path]:
     return run_dir, path
 
 
-def _append_command(run_dir: Path) -> None:
-    line = shlex.join(["agilequad", *sys.argv[1:]]) if Path(sys.argv[0]).name == "agilequad" else shlex.join(sys.argv)
+def _append_command(run_dir: Path, command: list[str] | None) -> None:
+    line = shlex.join(command if command is not None else sys.argv)
     with open(run_dir / "command.txt", "a") as f:
         f.write(f"{dt.datetime.now().isoformat(timespec='seconds')}  agilequad {agilequad.__version__}  {line}\n")
 

@@ -1,0 +1,170 @@
+"""Training and evaluation through the real CLI, with tiny budgets."""
+
+import json
+import os
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+from agilequad.envs.sb3 import QuadRotorSB3VecEnv
+from agilequad.evaluation import Pilot, evaluate, evaluate_single, wilson_interval
+from agilequad.training.checkpoint import read_meta
+from tests.helpers import ROOT, TINY, cli_command, run_cli
+
+
+@pytest.fixture(scope="module")
+def flip_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "flip"
+    run_cli("train", "flip", "--timesteps", 1500, "--out", out, *TINY, check=True)
+    return out
+
+
+def test_train_writes_a_complete_run_folder(flip_run):
+    for name in ("config.yaml", "command.txt", "model.zip", "eval.json", "timing.json", "eval_history.json"):
+        assert (flip_run / name).is_file(), name
+    assert list((flip_run / "tb").rglob("events.out.tfevents.*"))
+    assert (flip_run / "checkpoints" / "latest.zip").is_file()
+    config = yaml.safe_load((flip_run / "config.yaml").read_text())
+    assert config["task"] == "flip" and config["hyperparams"]["n_envs"] == 8
+    assert "agilequad train flip" in (flip_run / "command.txt").read_text()
+    meta = read_meta(flip_run / "model.zip")
+    assert meta["agilequad_version"] and meta["num_timesteps"] >= 1500
+    assert meta["normalisation"]["obs_rms"]["count"] > 0  # default profile normalises
+    report = json.loads((flip_run / "eval.json").read_text())
+    assert report["episodes"] == 100 and 0 <= report["success_rate"] <= 1
+    assert len(json.loads((flip_run / "eval_history.json").read_text())) >= 1
+
+
+def test_resume_continues_the_timestep_counter(flip_run, tmp_path):
+    before = read_meta(flip_run / "model.zip")["num_timesteps"]
+    run_cli("train", "--resume", flip_run, "--timesteps", 600, *TINY[4:], check=True)
+    after = read_meta(flip_run / "model.zip")["num_timesteps"]
+    assert after >= before + 600
+    assert after - before < 600 + 8 * 32  # at most one extra rollout
+    assert len((flip_run / "command.txt").read_text().splitlines()) == 2
+
+
+def test_eval_prints_the_table_and_writes_json(flip_run, tmp_path):
+    out = tmp_path / "eval.json"
+    proc = run_cli("eval", "flip", "--model", flip_run / "model.zip", "--episodes", 20, "--json", out, check=True)
+    assert "success rate" in proc.stdout and "95 % CI" in proc.stdout and "max |pitch|" in proc.stdout
+    data = json.loads(out.read_text())
+    for key in ("success_rate", "success_ci95", "mean_return", "metrics", "per_episode", "episodes"):
+        assert key in data
+    assert data["episodes"] == 20 and len(data["per_episode"]) == 20
+    assert data["success_ci95"] == list(wilson_interval(data["successes"], 20))
+    assert data["env_kwargs"]["recover"] is True
+
+
+@pytest.mark.parametrize("task", ["dive", "slalom"])
+def test_train_and_eval_other_tasks(task, tmp_path):
+    out = tmp_path / task
+    run_cli("train", task, "--timesteps", 1000, "--out", out, *TINY, check=True)
+    assert (out / "model.zip").is_file() and (out / "eval.json").is_file()
+    proc = run_cli("eval", task, "--model", out / "model.zip", "--episodes", 10, check=True)
+    assert "success rate" in proc.stdout
+
+
+def test_report_profile_uses_the_report_setup(tmp_path):
+    out = tmp_path / "report"
+    run_cli("train", "dive", "--profile", "report", "--timesteps", 300, "--out", out, "--hp", "n_steps=256",
+            "--hp", "eval_freq=100000", "--no-progress", check=True)  # fmt: skip
+    hp = yaml.safe_load((out / "config.yaml").read_text())["hyperparams"]
+    assert hp["n_envs"] == 1 and hp["batch_size"] == 64 and hp["learning_rate"] == 3e-4
+    assert hp["gamma"] == 0.99 and hp["gae_lambda"] == 0.95 and hp["ent_coef"] == 0.0
+    assert hp["reward_variant"] == "report" and hp["normalize"] is False
+
+
+def test_sigint_leaves_a_checkpoint_that_resume_continues(tmp_path):
+    out = tmp_path / "interrupted"
+    proc = subprocess.Popen(
+        cli_command("train", "slalom", "--timesteps", 10_000_000, "--out", out, *TINY),
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )  # fmt: skip
+    deadline = time.time() + 120
+    while not list(out.glob("checkpoints/step-*.zip")) and time.time() < deadline:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert "checkpoint saved" in stderr and "--resume" in stderr
+    assert not list(out.glob("checkpoints/.*"))  # no temporary files left behind
+    latest = out / "checkpoints" / "latest.zip"
+    steps = read_meta(latest)["num_timesteps"]
+    Pilot.load(latest)  # loadable
+    run_cli("train", "--resume", out, "--timesteps", 300, *TINY[4:], check=True)
+    assert read_meta(out / "model.zip")["num_timesteps"] >= steps + 300
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["train", "loop"], "unknown task 'loop'"),
+        (["eval", "hover", "--model", "x.zip"], "unknown task 'hover'"),
+        (["train", "flip", "--timesteps", "0"], "must be a positive integer"),
+        (["train", "flip", "--timesteps", "-5"], "must be a positive integer"),
+        (["train", "flip", "--hp", "learning_rat=1e-3", "--out", "/tmp/agq-never"], "unknown hyperparameter 'learning_rat'"),
+        (["eval", "flip", "--model", "/nonexistent/model.zip"], "model file not found"),
+    ],
+)
+def test_user_errors_exit_non_zero_with_one_line(args, message):
+    proc = run_cli(*args)
+    assert proc.returncode != 0
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], proc.stderr
+
+
+def test_corrupt_model_file(tmp_path):
+    bad = tmp_path / "model.zip"
+    bad.write_bytes(b"PK\x03\x04 this is not a real zip")
+    proc = run_cli("eval", "dive", "--model", bad)
+    assert proc.returncode != 0 and "corrupt" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_model_for_another_task(flip_run):
+    proc = run_cli("eval", "dive", "--model", flip_run / "model.zip")
+    assert proc.returncode != 0
+    assert "trained for task 'flip', not 'dive'" in proc.stderr
+
+
+def _random_pilot(task, tmp_path):
+    from stable_baselines3 import PPO
+
+    from agilequad.training.checkpoint import save_model
+
+    venv = QuadRotorSB3VecEnv(task, 2)
+    model = PPO("MlpPolicy", venv, seed=0, device="cpu", policy_kwargs={"log_std_init": -1.0})
+    path = save_model(model, tmp_path / f"{task}.zip", {"task": task, "obs_dim": venv.task.obs_dim, "env_kwargs": {},
+                                                      "num_timesteps": 0, "config": {}})  # fmt: skip
+    return Pilot.load(path)
+
+
+@pytest.mark.parametrize("task", ["flip", "dive", "slalom"])
+def test_batched_evaluation_equals_single_env_evaluation(task, tmp_path):
+    pilot = _random_pilot(task, tmp_path)
+    batched = evaluate(task, pilot, episodes=12, seed=500).to_dict(per_episode=True)
+    single = evaluate_single(task, pilot, episodes=12, seed=500).to_dict(per_episode=True)
+    # The env side is bit-identical (test_envs); torch's float32 matmul rounds a batch of 12 and
+    # a batch of 1 differently in the last bits, so numbers agree to 1e-4, outcomes exactly.
+    for b, s in zip(batched["per_episode"], single["per_episode"], strict=True):
+        assert (b["seed"], b["success"], b["length"]) == (s["seed"], s["success"], s["length"])
+        for key, value in b.items():
+            if value is None or s[key] is None:  # undefined metric (e.g. no flip time)
+                assert value is s[key], key
+            else:
+                assert value == pytest.approx(s[key], rel=1e-4, abs=1e-6), key
+    assert batched["successes"] == single["successes"]
+    assert batched["success_ci95"] == single["success_ci95"]
+    assert batched["mean_return"] == pytest.approx(single["mean_return"], rel=1e-4)
+
+
+def test_wilson_interval_known_values():
+    lo, hi = wilson_interval(95, 100)
+    assert lo == pytest.approx(0.88829, abs=1e-4) and hi == pytest.approx(0.97847, abs=1e-4)
+    assert wilson_interval(0, 10)[0] == 0.0 and wilson_interval(10, 10)[1] == pytest.approx(1.0)
+    assert np.isclose(sum(wilson_interval(50, 100)), 1.0)
