@@ -124,7 +124,9 @@ def evaluate(
     """Fly ``episodes`` drones at once, drone i reset with seed ``seed + i``, one episode each.
 
     ``pilot`` maps observations (N, obs_dim) to thrusts (N, 4) in newtons. With ``record``,
-    also returns the trajectories: states (T+1, N, 13), thrusts (T, N, 4), time (T+1,).
+    also returns the trajectories: states (T+1, N, 13), thrusts (T, N, 4), task states
+    (T+1, N, K), time (T+1,) and each episode's length; entries past a drone's length are
+    after its episode ended and mean nothing.
     """
     if episodes < 1:
         raise ValueError(f"episodes must be positive, got {episodes}")
@@ -137,7 +139,7 @@ def evaluate(
     lengths = np.zeros(episodes, dtype=np.int64)
     success = np.zeros(episodes, dtype=bool)
     rows: list[dict[str, float] | None] = [None] * episodes
-    states, thrusts = [sim.states.copy()], []
+    states, thrusts, task_states = [sim.states.copy()], [], [sim.task_state.copy()]
     while active.any():
         sim.step(pilot(sim.obs.astype(np.float32)).astype(np.float32))  # float32, as a Gymnasium action
         returns[active] += sim.reward[active]
@@ -150,12 +152,15 @@ def evaluate(
         if record:
             states.append(sim.states.copy())
             thrusts.append(sim.thrusts.copy())
+            task_states.append(sim.task_state.copy())
     result = summarise(task, seed, returns, lengths, success, rows, env_kwargs)
     if not record:
         return result
     traj = {
         "states": np.array(states),
         "thrusts": np.array(thrusts),
+        "task_states": np.array(task_states),
+        "task_columns": sim.task.state_columns,
         "time": np.arange(len(states)) * sim.dt,
         "lengths": lengths,
     }

@@ -115,7 +115,10 @@ class DiveTask(Task):
             "time": -0.1,
         },
     }
-    variants["default"] = {**variants["report"], "out_of_bounds": -150.0}
+    # Our fix (docs/results.md): under the report's table a crash (-150) costs what surviving the
+    # episode without landing costs (time and drift), so PPO settles on falling; a crash or
+    # leaving the arena must cost clearly more.
+    variants["default"] = {**variants["report"], "ground_collision": -1000.0, "out_of_bounds": -1000.0}
 
     def __init__(self, reward_variant: str = "default", params=None, reward_weights=None) -> None:
         super().__init__(reward_variant, params, reward_weights)

@@ -16,21 +16,21 @@ TARGET_Z = 2.0
 
 TERMS = (
     "progress",  # sqrt(clip(phi_cum / 360°, 0, 1)), paid every step (report)
-    "progress_gain",  # increase of clip(phi_cum / 360°, 0, 1) this step (potential-based)
+    "progress_gain",  # increase of clip(phi_cum / 360°, 0, 1) this step, while 1 m <= z <= 3 m has held
     "altitude",  # 1 if |z - 2| < 0.25
     "flip",  # 1 once, on the step phi_cum first reaches 360°
+    "flip_in_band",  # 1 once, on that step, if 1 m <= z <= 3 m has held (the report-style success)
     "position",  # |z - 2|, m
     "velocity",  # ||v||, m/s
     "angular_velocity",  # ||(q, r)||, rad/s
     "efficiency",  # Var(F), N^2
     "orientation",  # |pitch| + |yaw|, rad
-    "crash",  # 1 on a crash, too-high or too-fast termination
+    "crash",  # 1 on a crash, too-high or too-fast termination (or leaving 1-3 m with band_termination)
     "recovery_tilt",  # tilt (rad) while recovering after the roll (recover=True)
     "recovered",  # 1 on the step the recovery completes, if 1 m <= z <= 3 m throughout (recover=True)
 )
-(T_PROGRESS, T_GAIN, T_ALT, T_FLIP, T_POS, T_VEL, T_ANG, T_EFF, T_ORI, T_CRASH, T_RTILT, T_RECOVERED) = range(
-    len(TERMS)
-)
+(T_PROGRESS, T_GAIN, T_ALT, T_FLIP, T_FLIP_OK) = range(5)
+(T_POS, T_VEL, T_ANG, T_EFF, T_ORI, T_CRASH, T_RTILT, T_RECOVERED) = range(5, len(TERMS))
 
 COLUMNS = (
     "phi_cum",  # cumulative unwrapped roll, rad
@@ -81,7 +81,7 @@ def _observe(states, thrusts, ts, obs, idx):
 
 
 @nb.njit(cache=True)
-def _evaluate(states, thrusts, ts, weights, dt, recover, obs, reward, terms, terminated, success):
+def _evaluate(states, thrusts, ts, weights, dt, recover, band_stop, obs, reward, terms, terminated, success):
     hold_needed = int(math.ceil(RECOVER_HOLD_S / dt - 1e-9))
     for i in range(states.shape[0]):
         x = states[i]
@@ -106,6 +106,7 @@ def _evaluate(states, thrusts, ts, weights, dt, recover, obs, reward, terms, ter
         crashed = z < 0.5 or z > 5.0 or speed > 10.0
         if z < 1.0 or z > 3.0:
             s[C_ALT_OK] = 0.0
+            crashed = crashed or band_stop  # success is out of reach: end the episode as a crash
         if just_flipped and s[C_ALT_OK] == 1.0 and not crashed:
             s[C_FLIP_OK] = 1.0
         s[C_MAX_ALT] = max(s[C_MAX_ALT], alt_err)
@@ -133,9 +134,10 @@ def _evaluate(states, thrusts, ts, weights, dt, recover, obs, reward, terms, ter
         for j in range(4):
             var_f += 0.25 * (thrusts[i, j] - mean_f) ** 2
         t[T_PROGRESS] = math.sqrt(progress)
-        t[T_GAIN] = progress - gain_prev
+        t[T_GAIN] = (progress - gain_prev) * s[C_ALT_OK]
         t[T_ALT] = 1.0 if alt_err < 0.25 else 0.0
         t[T_FLIP] = 1.0 if just_flipped else 0.0
+        t[T_FLIP_OK] = 1.0 if just_flipped and s[C_FLIP_OK] == 1.0 else 0.0
         t[T_POS] = alt_err
         t[T_VEL] = speed
         t[T_ANG] = math.sqrt(x[11] * x[11] + x[12] * x[12])
@@ -180,11 +182,13 @@ class FlipTask(Task):
             "orientation": -10.0,
         },
         # Our fix (docs/results.md): progress is paid once, as it is made, so hovering short of
-        # 360° earns nothing; a crash costs more than a flip earns; the altitude penalty is scaled so
-        # that the unavoidable dip of a roll does not outweigh the flip; recovery is rewarded.
+        # 360° earns nothing; progress and the flip bonus count only while 1 m <= z <= 3 m has held
+        # (the success test), so a roll that falls out of the band earns nothing; a crash costs
+        # more than a flip earns; the altitude penalty is scaled so that the dip of a roll does
+        # not outweigh the flip; the recovery is rewarded.
         "default": {
             "progress_gain": 300.0,
-            "flip": 500.0,
+            "flip_in_band": 500.0,
             "position": -10.0,
             "velocity": -0.5,
             "angular_velocity": -2.0,
@@ -196,9 +200,19 @@ class FlipTask(Task):
         },
     }
 
-    def __init__(self, reward_variant="default", recover: bool = False, params=None, reward_weights=None) -> None:
+    def __init__(
+        self,
+        reward_variant="default",
+        recover: bool = False,
+        band_termination: bool | None = None,
+        params=None,
+        reward_weights=None,
+    ) -> None:
+        """``band_termination``: also end the episode (as a crash) when z leaves [1, 3] m, where
+        success is no longer possible; defaults to ``recover``."""
         super().__init__(reward_variant, params, reward_weights)
         self.recover = bool(recover)
+        self.band_termination = self.recover if band_termination is None else bool(band_termination)
 
     def sample_initial(self, rngs):
         states = uniform_hover_start(rngs, (0.0, 0.0, TARGET_Z))
@@ -211,10 +225,13 @@ class FlipTask(Task):
         return states, rows
 
     def evaluate(self, prev_states, states, thrusts, task_state, dt, obs, reward, terms, terminated, success):
-        _evaluate(states, thrusts, task_state, self.weights, dt, self.recover, obs, reward, terms, terminated, success)
+        _evaluate(
+            states, thrusts, task_state, self.weights, dt, self.recover, self.band_termination,
+            obs, reward, terms, terminated, success,
+        )  # fmt: skip
 
     def observe(self, states, thrusts, task_state, obs, idx):
         _observe(states, thrusts, task_state, obs, idx)
 
     def config(self):
-        return {**super().config(), "recover": self.recover}
+        return {**super().config(), "recover": self.recover, "band_termination": self.band_termination}
