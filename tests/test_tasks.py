@@ -11,7 +11,7 @@ from agilequad.tasks.slalom import FRAME_HIT, MISSED, NO_CROSSING, PASSED, gate_
 
 
 def test_scripted_roll_passes_360_degrees_and_pays_the_flip_bonus_once():
-    sim = make_batch("flip", 1, reward_variant="report", recover=True)
+    sim = make_batch("flip", 1, reward_variant="report", recover=True, band_termination=False)
     sim.reset()
     sim.states[0, 5] = 5.0  # climb so the roll does not end on the ground
     sim.states[0, 10] = 8.0  # roll rate, rad/s: 360° in about 16 steps
@@ -40,6 +40,15 @@ def test_flip_without_recover_terminates_with_success_on_360():
             break
     assert sim.success[0] and sim.task_state[0, 0] >= 2 * math.pi
     assert n == math.ceil(2 * math.pi / 8.0 / 0.05) or n == math.ceil(2 * math.pi / 8.0 / 0.05) + 1
+
+
+def test_recovering_flip_ends_when_leaving_the_success_band():
+    sim = make_batch("flip", 1, recover=True)
+    sim.reset()
+    while not sim.terminated[0]:
+        sim.step(np.zeros((1, 4)))
+    assert 0.5 < sim.states[0, 2] < 1.0 and not sim.success[0]
+    assert sim.terms[0, sim.task.term_names.index("crash")] == -1000.0
 
 
 def test_flip_crash_terminates_below_half_a_metre():

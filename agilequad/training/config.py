@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import importlib
 import inspect
 from importlib import resources
 from typing import Any
@@ -86,4 +87,12 @@ def validate(config: dict[str, Any]) -> None:
 
 
 def ppo_kwargs(config: dict[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in config.items() if k in PPO_KEYS}
+    out = {k: v for k, v in config.items() if k in PPO_KEYS}
+    policy = out.get("policy")
+    if isinstance(policy, str) and ":" in policy:  # "module:Class", as in Gymnasium entry points
+        module, name = policy.split(":", 1)
+        try:
+            out["policy"] = getattr(importlib.import_module(module), name)
+        except (ImportError, AttributeError):
+            raise ConfigError(f"cannot import policy {policy!r}") from None
+    return out

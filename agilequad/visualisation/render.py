@@ -20,12 +20,34 @@ class NoDisplayError(RuntimeError):
     pass
 
 
+def import_pybullet():
+    """Import pybullet without the build-time banner it prints to stderr."""
+    import ctypes
+    import sys
+
+    if "pybullet" in sys.modules:
+        return sys.modules["pybullet"]
+    sys.stderr.flush()
+    saved, devnull = os.dup(2), os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 2)
+    try:
+        import pybullet
+
+        ctypes.CDLL(None).fflush(None)  # push any buffered C-level output into /dev/null
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(devnull)
+    return pybullet
+
+
 class SceneRenderer:
     """Draws one drone of ``task`` with a chase camera; ``draw(state, thrusts)`` returns an RGB frame."""
 
     def __init__(self, task: Task, width: int = 480, height: int = 360, gui: bool = False) -> None:
-        import pybullet as pb
         import pybullet_data
+
+        pb = import_pybullet()
 
         self.pb = pb
         self.task = task

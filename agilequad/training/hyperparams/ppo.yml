@@ -27,7 +27,7 @@ agilequad/Flip-v0:
   default:
     n_timesteps: 6_000_000
     n_envs: 256
-    policy: MlpPolicy
+    policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 3.0e-4
     n_steps: 64
     batch_size: 4096
@@ -64,7 +64,7 @@ agilequad/Dive-v0:
   default:
     n_timesteps: 6_000_000
     n_envs: 256
-    policy: MlpPolicy
+    policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 3.0e-4
     n_steps: 64
     batch_size: 4096
@@ -100,7 +100,7 @@ agilequad/Slalom-v0:
   default:
     n_timesteps: 6_000_000
     n_envs: 256
-    policy: MlpPolicy
+    policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 3.0e-4
     n_steps: 64
     batch_size: 4096

@@ -1,0 +1,1 @@
+"""Visualisation: matplotlib figures, the pybullet scene, videos and the demo."""

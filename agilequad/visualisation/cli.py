@@ -1,0 +1,157 @@
+"""CLI commands that make pictures: plot, plot-training, video and demo."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+
+def _fly(task: str, model: str | None, seed: int, max_steps: int | None = None):
+    """Fly one deterministic episode of the pilot; returns (pilot path, result, Episode, dt)."""
+    from agilequad.cli import resolve_model
+    from agilequad.envs import make_batch
+    from agilequad.evaluation import Pilot, evaluate
+    from agilequad.visualisation.plots import Episode
+
+    path = resolve_model(task, model)
+    pilot = Pilot.load(path, expect_task=task)
+    env_kwargs = dict(pilot.env_kwargs)
+    if max_steps is not None:
+        env_kwargs["max_episode_steps"] = max_steps
+    result, traj = evaluate(task, pilot, 1, seed, env_kwargs, record=True)
+    sim = make_batch(task, 1, **env_kwargs)
+    return path, result, Episode(sim.task, traj), sim.dt
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 480x360, got {text!r}") from None
+    if w < 16 or h < 16 or w > 4096 or h > 4096:
+        raise argparse.ArgumentTypeError(f"frame size must be between 16 and 4096 pixels, got {text!r}")
+    return w, h
+
+
+def cmd_plot(args) -> int:
+    from agilequad.visualisation.plots import plot_episode
+
+    path, result, ep, _ = _fly(args.task, args.model, args.seed)
+    files = plot_episode(ep, Path(args.out))
+    print(f"model: {path}; episode seed {args.seed}: success {result.successes == 1}")
+    for f in files:
+        print(f"wrote {f}")
+    return 0
+
+
+def cmd_plot_training(args) -> int:
+    from agilequad.visualisation.plots import plot_training
+
+    run_dir = Path(args.run_dir)
+    if not run_dir.is_dir():
+        raise FileNotFoundError(f"run folder not found: {run_dir}")
+    print(f"wrote {plot_training(run_dir, args.out)}")
+    return 0
+
+
+def cmd_video(args) -> int:
+    from agilequad.visualisation.video import episode_frames, write_video
+
+    path, result, ep, dt = _fly(args.task, args.model, args.seed, args.max_steps)
+    w, h = args.size
+    out = write_video(episode_frames(ep, dt, w, h, not args.no_overlay), Path(args.out), 1.0 / dt)
+    print(f"model: {path}; {len(ep.states)} frames at {1 / dt:.0f} fps; success {result.successes == 1}")
+    print(f"wrote {out}")
+    return 0
+
+
+KEY_METRIC = {
+    "flip": ("flip_time_s", "flip time {:.2f} s"),
+    "dive": ("time_to_target_s", "time to target {:.2f} s"),
+    "slalom": ("gates_passed", "gates passed {:.0f}/5"),
+}
+
+
+def cmd_demo(args) -> int:
+    from agilequad.cli import CLIError
+    from agilequad.pilots import pilot_path
+    from agilequad.visualisation.plots import plot_episode
+    from agilequad.visualisation.video import episode_frames, write_video
+
+    missing = [t for t in args.tasks if not pilot_path(t).exists()]
+    if missing:
+        raise CLIError(f"bundled pilot missing for {', '.join(missing)} ({pilot_path(missing[0])}); reinstall agilequad")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    rows = []
+    for task in args.tasks:
+        path, result, ep, dt = _fly(task, None, args.seed, args.max_steps)
+        folder = out / task
+        files = plot_episode(ep, folder)
+        if not args.no_video:
+            w, h = args.size
+            files.append(write_video(episode_frames(ep, dt, w, h), folder / f"{task}.mp4", 1.0 / dt))
+        key, fmt = KEY_METRIC[task]
+        value = result.metrics.get(key, float("nan"))
+        rows.append(
+            {
+                "task": task,
+                "success": bool(result.successes),
+                "key": fmt.format(value) if value == value else f"{key}: n/a",
+                "steps": int(result.mean_length),
+                "files": [str(f) for f in files],
+            }
+        )
+        print(f"{task}: done ({len(files)} files in {folder})", flush=True)
+    elapsed = time.perf_counter() - t0
+    print()
+    print(f"{'task':<8} {'success':<8} {'steps':>5}  {'metric':<26} files")
+    for r in rows:
+        print(f"{r['task']:<8} {'yes' if r['success'] else 'no':<8} {r['steps']:>5}  {r['key']:<26} {Path(r['files'][0]).parent}/")
+        for f in r["files"]:
+            print(f"{'':<51}{Path(f).name}")
+    print(f"\ndemo finished in {elapsed:.1f} s; files in {out}/")
+    (out / "summary.json").write_text(json.dumps({"seconds": elapsed, "episodes": rows}, indent=1))
+    return 0
+
+
+def add_commands(sub, task_type, positive_int) -> None:
+    from agilequad.evaluation.evaluate import EVAL_SEED
+
+    p = sub.add_parser("plot", help="plot one episode of a pilot",
+                       description="Fly one evaluation episode and save the report's figures as PNGs.")  # fmt: skip
+    p.add_argument("task", type=task_type, help="flip, dive or slalom")
+    p.add_argument("--model", help="model zip (default: the bundled pilot)")
+    p.add_argument("--out", default="plots", help="output folder (default ./plots)")
+    p.add_argument("--seed", type=int, default=EVAL_SEED, help="episode seed")
+    p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("plot-training", help="learning curves of a run",
+                       description="Plot return and success rate over env-steps from a run's TensorBoard logs.")  # fmt: skip
+    p.add_argument("run_dir", help="run folder written by `agilequad train`")
+    p.add_argument("--out", help="PNG path (default RUN_DIR/learning_curves.png)")
+    p.set_defaults(func=cmd_plot_training)
+
+    p = sub.add_parser("video", help="render an episode to MP4 or GIF",
+                       description="Render one episode with pybullet (headless) at real-time frame rate.")  # fmt: skip
+    p.add_argument("task", type=task_type, help="flip, dive or slalom")
+    p.add_argument("--model", help="model zip (default: the bundled pilot)")
+    p.add_argument("--out", required=True, help="output file, .mp4 or .gif")
+    p.add_argument("--seed", type=int, default=EVAL_SEED, help="episode seed")
+    p.add_argument("--size", type=_size, default=(480, 360), help="frame size WIDTHxHEIGHT (default 480x360)")
+    p.add_argument("--max-steps", type=positive_int, help="cut the episode after this many steps")
+    p.add_argument("--no-overlay", action="store_true", help="no time/progress/thrust overlay")
+    p.set_defaults(func=cmd_video)
+
+    p = sub.add_parser("demo", help="fly the bundled pilots: plots, videos and a summary",
+                       description="Fly one episode of each bundled pilot and write plots and a video per task.")  # fmt: skip
+    p.add_argument("--out", default="agilequad-demo", help="output folder (default ./agilequad-demo)")
+    p.add_argument("--tasks", nargs="+", type=task_type, default=["flip", "dive", "slalom"], help="tasks to fly")
+    p.add_argument("--seed", type=int, default=EVAL_SEED, help="episode seed")
+    p.add_argument("--size", type=_size, default=(480, 360), help="video frame size (default 480x360)")
+    p.add_argument("--max-steps", type=positive_int, help="cut episodes short (for quick checks)")
+    p.add_argument("--no-video", action="store_true", help="plots only")
+    p.set_defaults(func=cmd_demo)
