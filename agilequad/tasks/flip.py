@@ -28,10 +28,11 @@ TERMS = (
     "orientation",  # |pitch| + |yaw|, rad
     "crash",  # 1 on a crash, too-high or too-fast termination (or leaving 1-3 m with band_termination)
     "recovery_tilt",  # tilt (rad) while recovering after the roll (recover=True)
+    "recovery_rate",  # ||omega|| (rad/s) while recovering after the roll (recover=True)
     "recovered",  # 1 on the step the recovery completes, if 1 m <= z <= 3 m throughout (recover=True)
 )
 (T_PROGRESS, T_GAIN, T_ALT, T_FLIP, T_FLIP_OK) = range(5)
-(T_POS, T_MARGIN, T_VEL, T_ANG, T_EFF, T_ORI, T_CRASH, T_RTILT, T_RECOVERED) = range(5, len(TERMS))
+(T_POS, T_MARGIN, T_VEL, T_ANG, T_EFF, T_ORI, T_CRASH, T_RTILT, T_RRATE, T_RECOVERED) = range(5, len(TERMS))
 
 COLUMNS = (
     "phi_cum",  # cumulative unwrapped roll, rad
@@ -147,6 +148,7 @@ def _evaluate(states, thrusts, ts, weights, dt, recover, band_stop, obs, reward,
         t[T_ORI] = abs(pitch) + abs(yaw)
         t[T_CRASH] = 1.0 if crashed else 0.0
         t[T_RTILT] = tilt if recovering and not just_recovered else 0.0
+        t[T_RRATE] = rates if recovering and not just_recovered else 0.0
         t[T_RECOVERED] = 1.0 if just_recovered and s[C_ALT_OK] == 1.0 else 0.0
         reward[i] = weighted_sum(t, weights)
         _observe_one(x, thrusts[i], s, obs[i])
@@ -188,7 +190,8 @@ class FlipTask(Task):
         # (the success test), so a roll that falls out of the band earns nothing; a crash costs
         # more than a flip earns; the altitude penalty is scaled so that the dip of a roll does
         # not outweigh the flip, but leaving the inner 1.5-2.5 m band costs steeply, so rolls
-        # that end too low to recover are penalised while they happen; the recovery is rewarded.
+        # that end too low to recover are penalised while they happen; spinning on after 360° is
+        # penalised, so the roll is braked before it ends; the recovery is rewarded.
         "default": {
             "progress_gain": 300.0,
             "flip_in_band": 500.0,
@@ -200,6 +203,7 @@ class FlipTask(Task):
             "orientation": -10.0,
             "crash": -1000.0,
             "recovery_tilt": -5.0,
+            "recovery_rate": -10.0,
             "recovered": 500.0,
         },
     }

@@ -139,8 +139,8 @@ class SceneRenderer:
             eye = pos + np.array([0.0, -4.0, 1.8])
             target = pos + np.array([0.0, 2.0, 0.0])
         elif self.task.name == "dive":
-            eye = pos + np.array([-3.5, -3.5, 1.5])
-            target = pos - np.array([0.0, 0.0, 0.5])
+            eye = pos + np.array([-1.6, -1.6, 0.9])
+            target = pos - np.array([0.0, 0.0, 0.2])
         else:
             eye = pos + np.array([0.0, -1.1, 0.25])  # beside the roll axis: the flip is seen face-on
             target = pos

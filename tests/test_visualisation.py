@@ -1,0 +1,117 @@
+"""Frames, plots, videos and the demo, all headless."""
+
+import imageio.v2 as imageio
+import numpy as np
+import pytest
+
+from agilequad.envs import make_batch
+from agilequad.evaluation import evaluate
+from agilequad.pilots import pilot_path
+from agilequad.visualisation.plots import Episode, plot_episode
+from agilequad.visualisation.render import SceneRenderer
+from agilequad.visualisation.urdf import quadrotor_urdf
+from agilequad.visualisation.video import episode_frames, write_video
+from tests.helpers import run_cli
+
+
+def hover_pilot(obs):
+    return np.full((len(obs), 4), 1.22625)
+
+
+@pytest.mark.parametrize("task", ["flip", "dive", "slalom"])
+def test_rgb_frames_show_the_drone(task):
+    sim = make_batch(task, 1)
+    sim.reset()
+    r = SceneRenderer(sim.task, 160, 120)
+    try:
+        with_drone = r.draw(sim.states[0])
+        assert with_drone.shape == (120, 160, 3) and with_drone.dtype == np.uint8
+        assert with_drone.std() > 5  # not blank
+        r.hide_drone()
+        view, proj = r._camera(sim.states[0, :3], sim.states[0, 3:6])
+        _, _, rgba, _, _ = r.pb.getCameraImage(160, 120, view, proj, renderer=r.pb.ER_TINY_RENDERER,
+                                               physicsClientId=r.client)  # fmt: skip
+        empty = np.asarray(rgba, np.uint8).reshape(120, 160, 4)[:, :, :3]
+        changed = np.abs(with_drone.astype(int) - empty).sum(axis=2) > 30
+        assert changed.sum() >= 10  # pixels where the drone stands
+        rows, cols = np.nonzero(changed)
+        assert 20 <= rows.mean() <= 100 and 30 <= cols.mean() <= 130  # near the middle: the camera follows it
+    finally:
+        r.close()
+
+
+def test_env_render_rgb_array():
+    import gymnasium as gym
+
+    env = gym.make("agilequad/Slalom-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8
+    env.close()
+
+
+def test_human_render_without_display_says_so(monkeypatch):
+    import gymnasium as gym
+
+    from agilequad.visualisation.render import NoDisplayError
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    env = gym.make("agilequad/Flip-v0", render_mode="human").unwrapped
+    env.reset(seed=0)
+    with pytest.raises(NoDisplayError, match="needs a display"):
+        env.render()
+
+
+def test_urdf_is_to_scale_with_coloured_front():
+    text = quadrotor_urdf()
+    assert text.count("<cylinder") == 4 and text.count('xyz="0.0750 0.0750 0.015"') == 1
+    assert "0.85 0.15 0.1 1" in text  # front colour
+
+
+@pytest.fixture(scope="module")
+def episodes():
+    out = {}
+    for task in ("flip", "dive", "slalom"):
+        _, traj = evaluate(task, hover_pilot, 1, record=True, env_kwargs={"max_episode_steps": 30})
+        out[task] = Episode(make_batch(task, 1).task, traj)
+    return out
+
+
+@pytest.mark.parametrize("task,count", [("flip", 3), ("dive", 4), ("slalom", 4)])
+def test_plots_write_png_files(task, count, episodes, tmp_path):
+    files = plot_episode(episodes[task], tmp_path)
+    assert len(files) == count
+    for f in files:
+        assert f.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and f.stat().st_size > 5000
+
+
+@pytest.mark.parametrize("suffix", [".mp4", ".gif"])
+def test_video_decodes_with_one_frame_per_step(suffix, episodes, tmp_path):
+    ep = episodes["dive"]
+    path = write_video(episode_frames(ep, 0.05, 96, 64), tmp_path / f"dive{suffix}", 20)
+    frames = [f for f in imageio.get_reader(path)]  # list() trips over the reader's infinite length hint
+    assert len(frames) == len(ep.states) == 31
+    assert frames[0].shape[:2] == (64, 96)
+
+
+def test_plot_training_from_a_run(tmp_path):
+    from tests.helpers import TINY
+
+    run_cli("train", "dive", "--timesteps", 600, "--out", tmp_path / "run", *TINY, check=True)
+    proc = run_cli("plot-training", tmp_path / "run", check=True)
+    assert (tmp_path / "run" / "learning_curves.png").stat().st_size > 5000, proc.stdout
+
+
+def test_plot_training_on_a_folder_without_logs(tmp_path):
+    proc = run_cli("plot-training", tmp_path)
+    assert proc.returncode == 2 and "no TensorBoard logs" in proc.stderr
+
+
+@pytest.mark.skipif(not all(pilot_path(t).exists() for t in ("flip", "dive", "slalom")), reason="no bundled pilots")
+def test_demo_runs_end_to_end_on_the_bundled_pilots(tmp_path):
+    proc = run_cli("demo", "--out", tmp_path / "demo", "--max-steps", 25, "--size", "96x64", check=True)
+    for task in ("flip", "dive", "slalom"):
+        assert (tmp_path / "demo" / task / f"{task}.mp4").stat().st_size > 0
+        assert (tmp_path / "demo" / task / f"{task}_thrusts.png").exists()
+    assert "demo finished" in proc.stdout and "success" in proc.stdout
