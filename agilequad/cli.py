@@ -82,6 +82,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             progress=not args.no_progress,
             torch_threads=args.threads,
             command=["agilequad", *args.argv],
+            stop_at_success=args.stop_at_success,
         )
     except Interrupted as stop:
         name = signal.Signals(stop.signum).name
@@ -164,6 +165,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, help="run folder (default runs/TASK-<timestamp>)")
     p.add_argument("--resume", type=Path, metavar="RUN_DIR_OR_ZIP",
                    help="continue a run folder's latest checkpoint, or a model zip")
+    p.add_argument("--stop-at-success", type=float, metavar="RATE",
+                   help="stop early once an evaluation during training reaches this success rate (e.g. 0.98)")
     p.add_argument("--threads", type=_positive_int, help="torch threads (default: torch's choice)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train)

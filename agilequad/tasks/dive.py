@@ -117,8 +117,14 @@ class DiveTask(Task):
     }
     # Our fix (docs/results.md): under the report's table a crash (-150) costs what surviving the
     # episode without landing costs (time and drift), so PPO settles on falling; a crash or
-    # leaving the arena must cost clearly more.
-    variants["default"] = {**variants["report"], "ground_collision": -1000.0, "out_of_bounds": -1000.0}
+    # leaving the arena must cost clearly more. With that alone the pilot hovers high up, afraid
+    # of the ground: 1.5 per metre of descent is too little pull, so progress pays 15 per metre.
+    variants["default"] = {
+        **variants["report"],
+        "altitude_progress": 15.0,
+        "ground_collision": -1000.0,
+        "out_of_bounds": -1000.0,
+    }
 
     def __init__(self, reward_variant: str = "default", params=None, reward_weights=None) -> None:
         super().__init__(reward_variant, params, reward_weights)

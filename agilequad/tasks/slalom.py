@@ -206,7 +206,9 @@ class SlalomTask(Task):
             "crash": -50.0,
         },
     }
-    variants["default"] = dict(variants["report"])
+    # Our fix (docs/results.md): as in the dive, the report's crash penalties (-150 in all) cost
+    # less than flying on while the distance penalty accrues, which makes crashing early pay.
+    variants["default"] = {**variants["report"], "crash": -1000.0}
 
     def __init__(self, reward_variant="default", course=None, bounds: Bounds | None = None, params=None, reward_weights=None):
         super().__init__(reward_variant, params, reward_weights)

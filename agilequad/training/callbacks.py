@@ -38,13 +38,17 @@ class ProgressBar(BaseCallback):
 class PeriodicEval(BaseCallback):
     """Every ``every`` env-steps, run ``evaluate_fn()`` and log its success rate and metrics."""
 
-    def __init__(self, every: int, evaluate_fn: Callable, history: list) -> None:
+    def __init__(self, every: int, evaluate_fn: Callable, history: list, stop_at_success: float | None = None) -> None:
         super().__init__()
         self.every, self.evaluate_fn, self.history = every, evaluate_fn, history
+        self.stop_at_success = stop_at_success
+        self.reached = False
         self._next = None
+        self._t0 = time.perf_counter()
 
     def _on_training_start(self) -> None:
         self._next = (self.num_timesteps // self.every + 1) * self.every
+        self._t0 = time.perf_counter()
 
     def _on_step(self) -> bool:
         if self.num_timesteps >= self._next:
@@ -59,8 +63,16 @@ class PeriodicEval(BaseCallback):
             self.logger.record("time/eval_seconds", time.perf_counter() - t0)
             self.logger.dump(self.num_timesteps)
             self.history.append(
-                {"timesteps": self.num_timesteps, "success_rate": result.success_rate, "mean_return": result.mean_return}
+                {
+                    "timesteps": self.num_timesteps,
+                    "wall_seconds": round(time.perf_counter() - self._t0, 2),
+                    "success_rate": result.success_rate,
+                    "mean_return": result.mean_return,
+                }
             )
+            if self.stop_at_success is not None and result.success_rate >= self.stop_at_success:
+                self.reached = True
+                return False
         return True
 
 

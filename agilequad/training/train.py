@@ -104,8 +104,15 @@ def train(
     progress: bool = True,
     torch_threads: int | None = None,
     command: list[str] | None = None,
+    stop_at_success: float | None = None,
 ) -> Path:
-    """Train (or resume) a run; returns the run folder. Raises ConfigError/ModelFileError on bad input."""
+    """Train (or resume) a run; returns the run folder. Raises ConfigError/ModelFileError on bad input.
+
+    ``stop_at_success``: end training early once an evaluation during training (on seeds of its
+    own, disjoint from the final evaluation's) reaches this success rate.
+    """
+    if stop_at_success is not None and not 0 < stop_at_success <= 1:
+        raise ConfigError(f"stop-at-success must be a rate in (0, 1], got {stop_at_success}")
     overrides = dict(overrides or {})
     if torch_threads:
         torch.set_num_threads(torch_threads)
@@ -164,9 +171,10 @@ def train(
         return evaluate(task, pilot, hp.get("eval_episodes", 100), TRAIN_EVAL_SEED, eval_kwargs)
 
     stopper = StopOnSignal()
+    evaluator = PeriodicEval(hp.get("eval_freq", 250_000), live_eval, history, stop_at_success)
     callbacks = [
         stopper,
-        PeriodicEval(hp.get("eval_freq", 250_000), live_eval, history),
+        evaluator,
         Checkpoints(hp.get("checkpoint_freq", 500_000), save),
         ProgressBar(hp["n_timesteps"], done_steps, disable=not progress),
     ]
@@ -194,7 +202,12 @@ def train(
     result = evaluate(task, final, 100, EVAL_SEED, eval_kwargs)
     report = result.to_dict()
     report.update(
-        {"num_timesteps": int(model.num_timesteps), "train_seconds_this_session": wall, "model": "model.zip"}
+        {
+            "num_timesteps": int(model.num_timesteps),
+            "train_seconds_this_session": wall,
+            "stopped_at_success": evaluator.reached,
+            "model": "model.zip",
+        }
     )
     _write_atomic(run_dir / "eval.json", json.dumps(report, indent=1))
     venv.close()
