@@ -153,20 +153,37 @@ def build_parser() -> argparse.ArgumentParser:
         "checkpoints, model.zip and eval.json. Ctrl-C saves a checkpoint; --resume continues it.",
     )
     p.add_argument("task", nargs="?", type=_task, help=f"task to learn: {', '.join(TASK_CHOICES)}")
-    p.add_argument("--profile", default="default", choices=("default", "report"),
-                   help="hyperparameter profile: 'default' (batched, tuned) or 'report' (the report's setup)")
-    p.add_argument("--timesteps", type=_positive_int,
-                   help="env-steps to train (with --resume: how many more to train)")
+    p.add_argument(
+        "--profile",
+        default="default",
+        choices=("default", "report"),
+        help="hyperparameter profile: 'default' (batched, tuned) or 'report' (the report's setup)",
+    )
+    p.add_argument("--timesteps", type=_positive_int, help="env-steps to train (with --resume: how many more to train)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the run (default 0)")
     p.add_argument("--n-envs", type=_positive_int, help="number of batched drones (overrides the profile)")
     p.add_argument("--reward-variant", choices=("default", "report"), help="reward table (overrides the profile)")
-    p.add_argument("--hp", type=_key_value, action="append", default=[], metavar="KEY=VALUE",
-                   help="override a hyperparameter, e.g. --hp learning_rate=1e-4 --hp n_epochs=10 (repeatable)")
+    p.add_argument(
+        "--hp",
+        type=_key_value,
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a hyperparameter, e.g. --hp learning_rate=1e-4 --hp n_epochs=10 (repeatable)",
+    )
     p.add_argument("--out", type=Path, help="run folder (default runs/TASK-<timestamp>)")
-    p.add_argument("--resume", type=Path, metavar="RUN_DIR_OR_ZIP",
-                   help="continue a run folder's latest checkpoint, or a model zip")
-    p.add_argument("--stop-at-success", type=float, metavar="RATE",
-                   help="stop early once an evaluation during training reaches this success rate (e.g. 0.98)")
+    p.add_argument(
+        "--resume",
+        type=Path,
+        metavar="RUN_DIR_OR_ZIP",
+        help="continue a run folder's latest checkpoint, or a model zip",
+    )
+    p.add_argument(
+        "--stop-at-success",
+        type=float,
+        metavar="RATE",
+        help="stop early once an evaluation during training reaches this success rate (e.g. 0.98)",
+    )
     p.add_argument("--threads", type=_positive_int, help="torch threads (default: torch's choice)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train)
@@ -182,8 +199,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=_positive_int, default=100, help="number of episodes (default 100)")
     p.add_argument("--seed", type=int, default=EVAL_SEED, help=f"first episode seed (default {EVAL_SEED})")
     p.add_argument("--json", metavar="FILE", help="also write the results (with per-episode rows) to FILE")
-    p.add_argument("--reward-variant", choices=("default", "report"),
-                   help="score returns with this reward table (default: the model's own)")
+    p.add_argument(
+        "--reward-variant",
+        choices=("default", "report"),
+        help="score returns with this reward table (default: the model's own)",
+    )
     p.add_argument("--single", action="store_true", help="use one Gymnasium env per episode instead of the batch")
     p.set_defaults(func=cmd_eval)
 

@@ -93,7 +93,7 @@ def _reference(x0, thrusts, params=P):
     ref = x0.copy()
     for f in thrusts:
         sol = solve_ivp(
-            lambda t, x: state_derivative(x, f, params), (0, DT), ref, method="DOP853", rtol=1e-10, atol=1e-12
+            lambda t, x, f=f: state_derivative(x, f, params), (0, DT), ref, method="DOP853", rtol=1e-10, atol=1e-12
         )
         ref = sol.y[:, -1]
         ref[6:10] /= np.linalg.norm(ref[6:10])

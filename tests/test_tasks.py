@@ -34,12 +34,12 @@ def test_flip_without_recover_terminates_with_success_on_360():
     sim.reset()
     sim.states[0, 5] = 3.0
     sim.states[0, 10] = 8.0
-    for n in range(1, 40):
+    steps = 0
+    while not sim.terminated[0] and steps < 40:
         sim.step(np.full((1, 4), sim.params.hover_thrust_n))
-        if sim.terminated[0]:
-            break
+        steps += 1
     assert sim.success[0] and sim.task_state[0, 0] >= 2 * math.pi
-    assert n == math.ceil(2 * math.pi / 8.0 / 0.05) or n == math.ceil(2 * math.pi / 8.0 / 0.05) + 1
+    assert steps in (math.ceil(2 * math.pi / 8.0 / 0.05), math.ceil(2 * math.pi / 8.0 / 0.05) + 1)
 
 
 def test_recovering_flip_ends_when_leaving_the_success_band():

@@ -108,7 +108,10 @@ def test_sigint_leaves_a_checkpoint_that_resume_continues(tmp_path):
         (["eval", "hover", "--model", "x.zip"], "unknown task 'hover'"),
         (["train", "flip", "--timesteps", "0"], "must be a positive integer"),
         (["train", "flip", "--timesteps", "-5"], "must be a positive integer"),
-        (["train", "flip", "--hp", "learning_rat=1e-3", "--out", "/tmp/agq-never"], "unknown hyperparameter 'learning_rat'"),
+        (
+            ["train", "flip", "--hp", "learning_rat=1e-3", "--out", "/tmp/agq-never"],
+            "unknown hyperparameter 'learning_rat'",
+        ),
         (["eval", "flip", "--model", "/nonexistent/model.zip"], "model file not found"),
     ],
 )

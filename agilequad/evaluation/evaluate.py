@@ -94,7 +94,13 @@ def summarise(task, seed, returns, lengths, success, rows, env_kwargs) -> EvalRe
         finite = values[np.isfinite(values)]
         metrics[name] = float(finite.mean()) if finite.size else float("nan")
     per_episode = [
-        {"seed": seed + i, "return": float(returns[i]), "length": int(lengths[i]), "success": bool(success[i]), **rows[i]}
+        {
+            "seed": seed + i,
+            "return": float(returns[i]),
+            "length": int(lengths[i]),
+            "success": bool(success[i]),
+            **rows[i],
+        }
         for i in range(n)
     ]
     return EvalResult(

@@ -207,10 +207,13 @@ class SlalomTask(Task):
         },
     }
     # Our fix (docs/results.md): as in the dive, the report's crash penalties (-150 in all) cost
-    # less than flying on while the distance penalty accrues, which makes crashing early pay.
-    variants["default"] = {**variants["report"], "crash": -1000.0}
+    # less than flying on while the distance penalty accrues, which makes crashing early pay; with
+    # crashes made expensive the pilot hovers at the start, so approaching pays 10 per metre.
+    variants["default"] = {**variants["report"], "approach": 10.0, "crash": -1000.0}
 
-    def __init__(self, reward_variant="default", course=None, bounds: Bounds | None = None, params=None, reward_weights=None):
+    def __init__(
+        self, reward_variant="default", course=None, bounds: Bounds | None = None, params=None, reward_weights=None
+    ):
         super().__init__(reward_variant, params, reward_weights)
         self.course = tuple(course) if course is not None else report_course()
         self.gates = pack_course(self.course)

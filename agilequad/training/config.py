@@ -82,7 +82,9 @@ def validate(config: dict[str, Any]) -> None:
                 raise ConfigError(f"{key} must be a positive integer, got {value!r}")
     if config.get("reward_variant", "default") not in ("default", "report"):
         raise ConfigError(f"reward_variant must be 'default' or 'report', got {config['reward_variant']!r}")
-    if "learning_rate" in config and not (isinstance(config["learning_rate"], (int, float)) and config["learning_rate"] > 0):
+    if "learning_rate" in config and not (
+        isinstance(config["learning_rate"], (int, float)) and config["learning_rate"] > 0
+    ):
         raise ConfigError(f"learning_rate must be a positive number, got {config['learning_rate']!r}")
 
 

@@ -9,8 +9,8 @@ around it always changes what the motors do.
 
 from __future__ import annotations
 
-from torch import nn
 from stable_baselines3.common.policies import ActorCriticPolicy
+from torch import nn
 
 
 class BoundedMeanPolicy(ActorCriticPolicy):

@@ -152,9 +152,7 @@ def train(
         (run_dir / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
         _append_command(run_dir, command)
         venv = make_train_env(task, hp, seed)
-        model = PPO(
-            env=venv, seed=seed, device="cpu", tensorboard_log=str(run_dir / "tb"), verbose=0, **ppo_kwargs(hp)
-        )
+        model = PPO(env=venv, seed=seed, device="cpu", tensorboard_log=str(run_dir / "tb"), verbose=0, **ppo_kwargs(hp))
         done_steps = 0
 
     (run_dir / "checkpoints").mkdir(exist_ok=True)
@@ -261,5 +259,7 @@ def _write_history(run_dir: Path, history: list[dict[str, Any]]) -> None:
 def _log_time(run_dir: Path, steps: int, seconds: float) -> None:
     path = run_dir / "timing.json"
     sessions = json.loads(path.read_text()) if path.exists() else []
-    sessions.append({"env_steps": int(steps), "wall_seconds": round(seconds, 2), "steps_per_second": steps / max(seconds, 1e-9)})
+    sessions.append(
+        {"env_steps": int(steps), "wall_seconds": round(seconds, 2), "steps_per_second": steps / max(seconds, 1e-9)}
+    )
     _write_atomic(path, json.dumps(sessions, indent=1))

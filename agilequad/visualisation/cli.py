@@ -82,7 +82,9 @@ def cmd_demo(args) -> int:
 
     missing = [t for t in args.tasks if not pilot_path(t).exists()]
     if missing:
-        raise CLIError(f"bundled pilot missing for {', '.join(missing)} ({pilot_path(missing[0])}); reinstall agilequad")
+        raise CLIError(
+            f"bundled pilot missing for {', '.join(missing)} ({pilot_path(missing[0])}); reinstall agilequad"
+        )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -110,7 +112,9 @@ def cmd_demo(args) -> int:
     print()
     print(f"{'task':<8} {'success':<8} {'steps':>5}  {'metric':<26} files")
     for r in rows:
-        print(f"{r['task']:<8} {'yes' if r['success'] else 'no':<8} {r['steps']:>5}  {r['key']:<26} {Path(r['files'][0]).parent}/")
+        print(
+            f"{r['task']:<8} {'yes' if r['success'] else 'no':<8} {r['steps']:>5}  {r['key']:<26} {Path(r['files'][0]).parent}/"
+        )
         for f in r["files"]:
             print(f"{'':<51}{Path(f).name}")
     print(f"\ndemo finished in {elapsed:.1f} s; files in {out}/")

@@ -1,0 +1,69 @@
+"""Copy a trained run's model into the package as a bundled pilot, with its model card.
+
+    python scripts/ship_pilot.py RUN_DIR [--episodes 100]
+
+The card records what produced the model (the run's command lines, seed, env-steps, wall-clock
+time, package version) and a fresh evaluation on EVAL_SEED.. (seeds the training never saw),
+plus the zip's SHA-256 so the card and the file cannot drift apart.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import platform
+import shutil
+from pathlib import Path
+
+import yaml
+
+from agilequad.evaluation import EVAL_SEED, Pilot, evaluate
+from agilequad.pilots import card_path, pilot_path
+from agilequad.training.checkpoint import read_meta
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("--model", type=Path, help="model zip inside the run (default RUN_DIR/model.zip, else the latest checkpoint)")
+    parser.add_argument("--episodes", type=int, default=100)
+    args = parser.parse_args()
+    run = args.run_dir
+    model = args.model or (run / "model.zip" if (run / "model.zip").exists() else run / "checkpoints" / "latest.zip")
+    meta = read_meta(model)
+    task = meta["task"]
+    pilot = Pilot.load(model)
+    result = evaluate(task, pilot, args.episodes, EVAL_SEED, pilot.env_kwargs)
+    extra = {}
+    if task == "flip":
+        plain = evaluate(task, pilot, args.episodes, EVAL_SEED, {**pilot.env_kwargs, "recover": False})
+        extra["plain_flip_evaluation"] = plain.to_dict()
+    timing = json.loads((run / "timing.json").read_text())
+    dest = pilot_path(task)
+    shutil.copyfile(model, dest)
+    card = {
+        "task": task,
+        "file": dest.name,
+        "sha256": hashlib.sha256(dest.read_bytes()).hexdigest(),
+        "size_bytes": dest.stat().st_size,
+        "agilequad_version": meta["agilequad_version"],
+        "commands": [line.split("  ", 2)[-1] for line in (run / "command.txt").read_text().splitlines()],
+        "seed": meta["config"]["seed"],
+        "profile": meta["config"]["profile"],
+        "env_kwargs": pilot.env_kwargs,
+        "env_steps": meta["num_timesteps"],
+        "wall_clock_seconds": round(sum(t["wall_seconds"] for t in timing), 1),
+        "machine": f"{platform.machine()}, 2 CPU cores (training shared the cores with other runs)",
+        "hyperparameters": yaml.safe_load((run / "config.yaml").read_text())["hyperparams"],
+        "evaluation": result.to_dict(per_episode=True),
+        **extra,
+    }
+    card_path(task).write_text(json.dumps(card, indent=1) + "\n")
+    lo, hi = result.success_ci95
+    print(f"{task}: {dest} ({card['size_bytes'] / 1024:.0f} KiB), success {100 * result.success_rate:.0f} % "
+          f"[{100 * lo:.0f}-{100 * hi:.0f} %] over {args.episodes} episodes")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,49 @@
+"""The bundled pilots: files match their model cards, and they fly as the cards claim."""
+
+import hashlib
+import json
+
+import pytest
+
+from agilequad.evaluation import EVAL_SEED, Pilot, evaluate, wilson_interval
+from agilequad.pilots import card_path, pilot_path
+
+TASKS = ["flip", "dive", "slalom"]
+EPISODES = 20
+
+
+def _card(task):
+    if not pilot_path(task).exists():
+        pytest.fail(f"bundled pilot {pilot_path(task)} is missing")
+    return json.loads(card_path(task).read_text())
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_model_card_matches_the_file(task):
+    card = _card(task)
+    for key in ("task", "sha256", "agilequad_version", "commands", "seed", "env_steps", "wall_clock_seconds",
+                "evaluation", "env_kwargs", "hyperparameters"):  # fmt: skip
+        assert key in card, key
+    data = pilot_path(task).read_bytes()
+    assert hashlib.sha256(data).hexdigest() == card["sha256"]
+    assert card["task"] == task and len(data) < 1_000_000
+    assert all(c.startswith("agilequad train") for c in card["commands"])
+    assert card["evaluation"]["episodes"] >= 100 and card["evaluation"]["seed"] == EVAL_SEED
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_pilot_flies_as_its_card_claims(task):
+    card = _card(task)
+    pilot = Pilot.load(pilot_path(task), expect_task=task)
+    # 20 episodes on the first evaluation seeds (a subset of the card's 100).
+    result = evaluate(task, pilot, EPISODES, EVAL_SEED, card["env_kwargs"])
+    claimed = card["evaluation"]["successes"] / card["evaluation"]["episodes"]
+    # The card's 95 % interval says the true rate is at least its lower end; 20 episodes then
+    # succeed at least at the lower end of their own 95 % interval around it.
+    floor = card["evaluation"]["success_ci95"][0]
+    lo20, _ = wilson_interval(round(floor * EPISODES), EPISODES)
+    assert result.success_rate >= min(claimed, lo20), (result.success_rate, claimed)
+    # And the same 20 seeds reproduce the card's own per-episode outcomes where it has them.
+    if "per_episode" in card["evaluation"]:
+        expected = [e["success"] for e in card["evaluation"]["per_episode"][:EPISODES]]
+        assert [e["success"] for e in result.per_episode] == expected
