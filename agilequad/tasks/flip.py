@@ -21,7 +21,7 @@ TERMS = (
     "flip",  # 1 once, on the step phi_cum first reaches 360°
     "flip_in_band",  # 1 once, on that step, if 1 m <= z <= 3 m has held (the report-style success)
     "position",  # |z - 2|, m
-    "band_margin",  # max(0, |z - 2| - 0.5), m: how far outside the inner 1.5-2.5 m band
+    "low_altitude",  # max(0, 1.5 - z), m: how far below 1.5 m
     "velocity",  # ||v||, m/s
     "angular_velocity",  # ||(q, r)||, rad/s
     "efficiency",  # Var(F), N^2
@@ -32,7 +32,7 @@ TERMS = (
     "recovered",  # 1 on the step the recovery completes, if 1 m <= z <= 3 m throughout (recover=True)
 )
 (T_PROGRESS, T_GAIN, T_ALT, T_FLIP, T_FLIP_OK) = range(5)
-(T_POS, T_MARGIN, T_VEL, T_ANG, T_EFF, T_ORI, T_CRASH, T_RTILT, T_RRATE, T_RECOVERED) = range(5, len(TERMS))
+(T_POS, T_LOW, T_VEL, T_ANG, T_EFF, T_ORI, T_CRASH, T_RTILT, T_RRATE, T_RECOVERED) = range(5, len(TERMS))
 
 COLUMNS = (
     "phi_cum",  # cumulative unwrapped roll, rad
@@ -141,7 +141,7 @@ def _evaluate(states, thrusts, ts, weights, dt, recover, band_stop, obs, reward,
         t[T_FLIP] = 1.0 if just_flipped else 0.0
         t[T_FLIP_OK] = 1.0 if just_flipped and s[C_FLIP_OK] == 1.0 else 0.0
         t[T_POS] = alt_err
-        t[T_MARGIN] = max(0.0, alt_err - 0.5)
+        t[T_LOW] = max(0.0, 1.5 - z)
         t[T_VEL] = speed
         t[T_ANG] = math.sqrt(x[11] * x[11] + x[12] * x[12])
         t[T_EFF] = var_f
@@ -189,14 +189,15 @@ class FlipTask(Task):
         # 360° earns nothing; progress and the flip bonus count only while 1 m <= z <= 3 m has held
         # (the success test), so a roll that falls out of the band earns nothing; a crash costs
         # more than a flip earns; the altitude penalty is scaled so that the dip of a roll does
-        # not outweigh the flip, but leaving the inner 1.5-2.5 m band costs steeply, so rolls
-        # that end too low to recover are penalised while they happen; spinning on after 360° is
+        # not outweigh the flip, but sinking below 1.5 m costs steeply, so rolls that end too low
+        # to recover are penalised while they happen (climbing first is not: a roll that keeps its
+        # height peaks near 3 m); spinning on after 360° is
         # penalised, so the roll is braked before it ends; the recovery is rewarded.
         "default": {
             "progress_gain": 300.0,
             "flip_in_band": 500.0,
             "position": -10.0,
-            "band_margin": -200.0,
+            "low_altitude": -200.0,
             "velocity": -0.5,
             "angular_velocity": -2.0,
             "efficiency": -0.1,

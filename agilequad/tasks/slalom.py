@@ -208,8 +208,10 @@ class SlalomTask(Task):
     }
     # Our fix (docs/results.md): as in the dive, the report's crash penalties (-150 in all) cost
     # less than flying on while the distance penalty accrues, which makes crashing early pay; with
-    # crashes made expensive the pilot hovers at the start, so approaching pays 10 per metre.
-    variants["default"] = {**variants["report"], "approach": 10.0, "crash": -1000.0}
+    # crashes made expensive the pilot hovers at the start, so approaching pays 10 per metre; then
+    # racing straight past all five gates pays (10 x 15 m per gate > 50 per miss), so a miss
+    # costs 500.
+    variants["default"] = {**variants["report"], "approach": 10.0, "gate_missed": -500.0, "crash": -1000.0}
 
     def __init__(
         self, reward_variant="default", course=None, bounds: Bounds | None = None, params=None, reward_weights=None
