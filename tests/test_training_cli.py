@@ -169,5 +169,5 @@ def test_batched_evaluation_equals_single_env_evaluation(task, tmp_path):
 def test_wilson_interval_known_values():
     lo, hi = wilson_interval(95, 100)
     assert lo == pytest.approx(0.88829, abs=1e-4) and hi == pytest.approx(0.97847, abs=1e-4)
-    assert wilson_interval(0, 10)[0] == 0.0 and wilson_interval(10, 10)[1] == pytest.approx(1.0)
+    assert wilson_interval(0, 10)[0] == 0.0 and wilson_interval(10, 10)[1] == 1.0
     assert np.isclose(sum(wilson_interval(50, 100)), 1.0)
