@@ -134,7 +134,7 @@ def _observe(states, gates, ts, obs, idx):
 
 
 @nb.njit(cache=True)
-def _evaluate(prev_states, states, ts, weights, gates, bounds, dt, obs, reward, terms, terminated, success):
+def _evaluate(prev_states, states, ts, weights, gates, bounds, end_on_miss, dt, obs, reward, terms, terminated, success):
     n_gates = gates.shape[0]
     for i in range(states.shape[0]):
         x = states[i]
@@ -178,7 +178,8 @@ def _evaluate(prev_states, states, ts, weights, gates, bounds, dt, obs, reward, 
         if collided or oob:
             t[T_CRASH] = 1.0
             s[C_CRASHED] = 1.0
-        terminated[i] = finished or collided or oob
+        missed = end_on_miss and t[T_MISSED] == 1.0
+        terminated[i] = finished or collided or oob or missed
         success[i] = completed and not (collided or oob)
         reward[i] = weighted_sum(t, weights)
         _observe_one(x, gates, s, obs[i])
@@ -210,13 +211,23 @@ class SlalomTask(Task):
     # less than flying on while the distance penalty accrues, which makes crashing early pay; with
     # crashes made expensive the pilot hovers at the start, so approaching pays 10 per metre; then
     # racing straight past all five gates pays (10 x 15 m per gate > 50 per miss), so a miss
-    # costs 500.
-    variants["default"] = {**variants["report"], "approach": 10.0, "gate_missed": -500.0, "crash": -1000.0}
+    # costs 300 and, in the default training profile, ends the episode (``end_on_miss``): with
+    # misses that do not end it, passing gate 1 was worth less than hovering in front of it,
+    # because the pilot then missed gate 2 at -500.
+    variants["default"] = {**variants["report"], "approach": 10.0, "gate_missed": -300.0, "crash": -1000.0}
 
     def __init__(
-        self, reward_variant="default", course=None, bounds: Bounds | None = None, params=None, reward_weights=None
+        self,
+        reward_variant="default",
+        course=None,
+        bounds: Bounds | None = None,
+        end_on_miss: bool = False,
+        params=None,
+        reward_weights=None,
     ):
+        """``end_on_miss``: a missed gate ends the episode (success is out of reach then)."""
         super().__init__(reward_variant, params, reward_weights)
+        self.end_on_miss = bool(end_on_miss)
         self.course = tuple(course) if course is not None else report_course()
         self.gates = pack_course(self.course)
         self.bounds = bounds or Bounds()
@@ -232,9 +243,12 @@ class SlalomTask(Task):
 
     def evaluate(self, prev_states, states, thrusts, task_state, dt, obs, reward, terms, terminated, success):
         _evaluate(
-            prev_states, states, task_state, self.weights, self.gates, self._bounds, dt, obs, reward, terms,
-            terminated, success,
+            prev_states, states, task_state, self.weights, self.gates, self._bounds, self.end_on_miss, dt, obs,
+            reward, terms, terminated, success,
         )  # fmt: skip
 
     def observe(self, states, thrusts, task_state, obs, idx):
         _observe(states, self.gates, task_state, obs, idx)
+
+    def config(self):
+        return {**super().config(), "end_on_miss": self.end_on_miss}

@@ -113,6 +113,7 @@ agilequad/Slalom-v0:
     normalize: true
     reward_variant: default
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
+    env_kwargs: {end_on_miss: true}
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000
