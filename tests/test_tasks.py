@@ -180,3 +180,15 @@ def test_slalom_flying_the_course_line_completes_it():
                 total[k] += sim.terms[0, task.term_names.index(k)]
     assert total == {"gate_passed": 500.0, "course_completed": 200.0}
     assert sim.terminated[0] and sim.success[0]
+
+
+def test_slalom_end_on_miss_ends_the_episode_at_a_miss():
+    for end_on_miss in (False, True):
+        sim = make_batch("slalom", 1, end_on_miss=end_on_miss)
+        sim.reset()
+        prev, cur = np.zeros((1, 13)), np.zeros((1, 13))
+        prev[0, :3], cur[0, :3] = [8.0, 14.8, 2.0], [8.0, 15.2, 2.0]
+        prev[0, 6] = cur[0, 6] = 1.0
+        sim.task.evaluate(prev, cur, sim.thrusts, sim.task_state, 0.05, sim.obs, sim.reward, sim.terms,
+                          sim.terminated, sim.success)  # fmt: skip
+        assert bool(sim.terminated[0]) is end_on_miss and not sim.success[0]
