@@ -171,3 +171,17 @@ def test_wilson_interval_known_values():
     assert lo == pytest.approx(0.88829, abs=1e-4) and hi == pytest.approx(0.97847, abs=1e-4)
     assert wilson_interval(0, 10)[0] == 0.0 and wilson_interval(10, 10)[1] == 1.0
     assert np.isclose(sum(wilson_interval(50, 100)), 1.0)
+
+
+def test_resume_applies_changed_ppo_settings(flip_run, tmp_path):
+    import shutil
+
+    run = tmp_path / "copy"
+    shutil.copytree(flip_run, run)
+    run_cli("train", "--resume", run, "--timesteps", 300, *TINY[4:], "--hp", "n_epochs=3", "--hp", "learning_rate=1e-4",
+            check=True)  # fmt: skip
+    from agilequad.training.checkpoint import load_model
+
+    model, meta = load_model(run / "model.zip")
+    assert model.n_epochs == 3 and model.lr_schedule(1.0) == pytest.approx(1e-4)
+    assert meta["config"]["hyperparams"]["n_epochs"] == 3

@@ -89,10 +89,11 @@ def read_meta(path: str | Path) -> dict[str, Any]:
         raise ModelFileError(f"cannot read model {path}: file is corrupt or not a model zip ({exc})") from None
 
 
-def load_model(path: str | Path, env=None, device: str = "cpu") -> tuple[PPO, dict[str, Any]]:
+def load_model(path: str | Path, env=None, device: str = "cpu", **changes: Any) -> tuple[PPO, dict[str, Any]]:
+    """Load a model zip; ``changes`` replace saved PPO settings (e.g. ``n_epochs``) before set-up."""
     meta = read_meta(path)
     try:
-        model = PPO.load(str(path), env=env, device=device)
+        model = PPO.load(str(path), env=env, device=device, **changes)
     except Exception as exc:  # SB3 raises many kinds for corrupt payloads
         raise ModelFileError(f"cannot load model {path}: {type(exc).__name__}: {exc}") from None
     return model, meta

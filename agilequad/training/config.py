@@ -53,9 +53,19 @@ def load_profile(task: str, profile: str = "default", algo: str = "ppo") -> dict
 def parse_value(text: str) -> Any:
     """A command-line override value, read as YAML (numbers, booleans, lists, dicts)."""
     try:
-        return yaml.safe_load(text)
+        value = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise ConfigError(f"cannot read value {text!r}: {exc}") from None
+    if isinstance(value, str):  # YAML 1.1 reads "1e-4" and "5e6" as strings
+        for number in (int, float):
+            try:
+                value = number(value.replace("_", ""))
+                break
+            except ValueError:
+                pass
+    if isinstance(value, float) and value.is_integer() and "e" in text.lower() and "." not in text:
+        value = int(value)  # "5e6" steps
+    return value
 
 
 def apply_overrides(config: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
