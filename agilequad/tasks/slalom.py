@@ -67,8 +67,10 @@ TERMS = (
     "collision",  # 1 on ground (z < 0.2 m) or gate-frame contact
     "out_of_bounds",  # 1 on leaving the flight box
     "crash",  # 1 on any terminating collision or out-of-bounds event
+    "overspeed",  # max(0, ||v|| - 6 m/s): speed beyond what the turns between gates allow
 )
-T_APPROACH, T_DIST, T_PASSED, T_COMPLETED, T_MISSED, T_COLLISION, T_OOB, T_CRASH = range(len(TERMS))
+T_APPROACH, T_DIST, T_PASSED, T_COMPLETED, T_MISSED, T_COLLISION, T_OOB, T_CRASH, T_OVERSPEED = range(len(TERMS))
+SPEED_LIMIT_MPS = 6.0
 
 COLUMNS = (
     "next_gate",
@@ -178,6 +180,7 @@ def _evaluate(prev_states, states, ts, weights, gates, bounds, end_on_miss, dt, 
         if collided or oob:
             t[T_CRASH] = 1.0
             s[C_CRASHED] = 1.0
+        t[T_OVERSPEED] = max(0.0, norm3(x[3], x[4], x[5]) - SPEED_LIMIT_MPS)
         missed = end_on_miss and t[T_MISSED] == 1.0
         terminated[i] = finished or collided or oob or missed
         success[i] = completed and not (collided or oob)
@@ -213,8 +216,15 @@ class SlalomTask(Task):
     # racing straight past all five gates pays (10 x 15 m per gate > 50 per miss), so a miss
     # costs 300 and, in the default training profile, ends the episode (``end_on_miss``): with
     # misses that do not end it, passing gate 1 was worth less than hovering in front of it,
-    # because the pilot then missed gate 2 at -500.
-    variants["default"] = {**variants["report"], "approach": 10.0, "gate_missed": -300.0, "crash": -1000.0}
+    # because the pilot then missed gate 2 at -500. Paid 10 per metre, it then raced through gate 1
+    # at 21 m/s and could not turn for gate 2: speed beyond 6 m/s costs 5 per m/s per step.
+    variants["default"] = {
+        **variants["report"],
+        "approach": 10.0,
+        "gate_missed": -300.0,
+        "crash": -1000.0,
+        "overspeed": -5.0,
+    }
 
     def __init__(
         self,
