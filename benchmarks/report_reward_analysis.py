@@ -84,7 +84,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
-    lines = ["| task | scripted behaviour | variant | steps | return | largest terms |", "| --- | --- | --- | --- | --- | --- |"]
+    lines = [
+        "| task | scripted behaviour | variant | steps | return | largest terms |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
     for task, name, setup, thrust, kw in SCENARIOS:
         for variant in ("report", "default"):
             n, total, sums, _ = fly(task, variant, setup, thrust, **kw)

@@ -1,6 +1,6 @@
 """Stills and small GIFs of the bundled pilots for the README (docs/img/).
 
-    python scripts/make_readme_images.py
+python scripts/make_readme_images.py
 """
 
 from __future__ import annotations

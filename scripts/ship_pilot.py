@@ -26,7 +26,9 @@ from agilequad.training.checkpoint import read_meta
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("run_dir", type=Path)
-    parser.add_argument("--model", type=Path, help="model zip inside the run (default RUN_DIR/model.zip, else the latest checkpoint)")
+    parser.add_argument(
+        "--model", type=Path, help="model zip inside the run (default RUN_DIR/model.zip, else the latest checkpoint)"
+    )
     parser.add_argument("--episodes", type=int, default=100)
     args = parser.parse_args()
     run = args.run_dir

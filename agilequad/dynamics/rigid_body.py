@@ -31,14 +31,13 @@ from agilequad.dynamics.params import (
     RR,
     VehicleParams,
 )
+from agilequad.kernels import BatchedKernel
 
 STATE_DIM = 13
 POS, VEL, QUAT, RATES = slice(0, 3), slice(3, 6), slice(6, 10), slice(10, 13)
 
 INTEGRATORS = {"euler": 0, "rk4": 1}
 """Integrator names and the ids the kernels dispatch on."""
-
-_PARALLEL_MIN_BATCH = 512  # below this, thread start-up costs more than it saves
 
 
 @dataclass
@@ -155,8 +154,7 @@ def _integrate(states, thrusts, params, dt, substeps, method):
         _step_one(states[i], thrusts[i], params[i], h, substeps, method, k1, k2, k3, k4, tmp)
 
 
-_integrate_serial = nb.njit(cache=True)(_integrate)
-_integrate_parallel = nb.njit(cache=True, parallel=True)(_integrate)
+_integrate_kernel = BatchedKernel(_integrate)
 
 
 def integrate_inplace(
@@ -171,8 +169,7 @@ def integrate_inplace(
 
     ``params`` is (N, N_PARAMS) from :meth:`VehicleParams.packed`; all arrays float64, C-contiguous.
     """
-    kernel = _integrate_parallel if states.shape[0] >= _PARALLEL_MIN_BATCH else _integrate_serial
-    kernel(states, thrusts, params, dt, substeps, method)
+    _integrate_kernel(states.shape[0], states, thrusts, params, dt, substeps, method)
 
 
 def step(

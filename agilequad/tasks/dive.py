@@ -7,6 +7,7 @@ import math
 import numba as nb
 import numpy as np
 
+from agilequad.kernels import BatchedKernel
 from agilequad.tasks.base import Task
 from agilequad.tasks.common import cos_tilt, norm3, weighted_sum
 
@@ -54,11 +55,10 @@ def _observe(states, target, obs, idx):
         _observe_one(states[i], target[0], target[1], target[2], obs[i])
 
 
-@nb.njit(cache=True)
 def _evaluate(states, ts, weights, target, dt, obs, reward, terms, terminated, success):
     cos_max = math.cos(MAX_TILT)
     tx, ty, tz = target[0], target[1], target[2]
-    for i in range(states.shape[0]):
+    for i in nb.prange(states.shape[0]):
         x = states[i]
         s = ts[i]
         t = terms[i]
@@ -91,6 +91,9 @@ def _evaluate(states, ts, weights, target, dt, obs, reward, terms, terminated, s
         success[i] = reached
         reward[i] = weighted_sum(t, weights)
         _observe_one(x, tx, ty, tz, obs[i])
+
+
+_evaluate = BatchedKernel(_evaluate)
 
 
 class DiveTask(Task):
@@ -144,7 +147,9 @@ class DiveTask(Task):
         return states, rows
 
     def evaluate(self, prev_states, states, thrusts, task_state, dt, obs, reward, terms, terminated, success):
-        _evaluate(states, task_state, self.weights, self.target, dt, obs, reward, terms, terminated, success)
+        _evaluate(
+            states.shape[0], states, task_state, self.weights, self.target, dt, obs, reward, terms, terminated, success
+        )
 
     def observe(self, states, thrusts, task_state, obs, idx):
         _observe(states, self.target, obs, idx)

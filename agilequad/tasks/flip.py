@@ -8,6 +8,7 @@ import numba as nb
 import numpy as np
 
 from agilequad.dynamics.rotations import quaternion_to_euler
+from agilequad.kernels import BatchedKernel
 from agilequad.tasks.base import Task
 from agilequad.tasks.common import norm3, uniform_hover_start, weighted_sum, wrap_angle, zyx_angles
 
@@ -82,10 +83,9 @@ def _observe(states, thrusts, ts, obs, idx):
         _observe_one(states[i], thrusts[i], ts[i], obs[i])
 
 
-@nb.njit(cache=True)
 def _evaluate(states, thrusts, ts, weights, dt, recover, band_stop, obs, reward, terms, terminated, success):
     hold_needed = int(math.ceil(RECOVER_HOLD_S / dt - 1e-9))
-    for i in range(states.shape[0]):
+    for i in nb.prange(states.shape[0]):
         x = states[i]
         s = ts[i]
         t = terms[i]
@@ -152,6 +152,9 @@ def _evaluate(states, thrusts, ts, weights, dt, recover, band_stop, obs, reward,
         t[T_RECOVERED] = 1.0 if just_recovered and s[C_ALT_OK] == 1.0 else 0.0
         reward[i] = weighted_sum(t, weights)
         _observe_one(x, thrusts[i], s, obs[i])
+
+
+_evaluate = BatchedKernel(_evaluate)
 
 
 class FlipTask(Task):
@@ -235,7 +238,7 @@ class FlipTask(Task):
 
     def evaluate(self, prev_states, states, thrusts, task_state, dt, obs, reward, terms, terminated, success):
         _evaluate(
-            states, thrusts, task_state, self.weights, dt, self.recover, self.band_termination,
+            states.shape[0], states, thrusts, task_state, self.weights, dt, self.recover, self.band_termination,
             obs, reward, terms, terminated, success,
         )  # fmt: skip
 

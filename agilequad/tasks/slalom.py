@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+from agilequad.kernels import BatchedKernel
 from agilequad.tasks.base import Task
 from agilequad.tasks.common import norm3, uniform_hover_start, weighted_sum
 
@@ -135,10 +136,11 @@ def _observe(states, gates, ts, obs, idx):
         _observe_one(states[i], gates, ts[i], obs[i])
 
 
-@nb.njit(cache=True)
-def _evaluate(prev_states, states, ts, weights, gates, bounds, end_on_miss, dt, obs, reward, terms, terminated, success):
+def _evaluate(
+    prev_states, states, ts, weights, gates, bounds, end_on_miss, dt, obs, reward, terms, terminated, success
+):
     n_gates = gates.shape[0]
-    for i in range(states.shape[0]):
+    for i in nb.prange(states.shape[0]):
         x = states[i]
         s = ts[i]
         t = terms[i]
@@ -186,6 +188,9 @@ def _evaluate(prev_states, states, ts, weights, gates, bounds, end_on_miss, dt, 
         success[i] = completed and not (collided or oob)
         reward[i] = weighted_sum(t, weights)
         _observe_one(x, gates, s, obs[i])
+
+
+_evaluate = BatchedKernel(_evaluate)
 
 
 class SlalomTask(Task):
@@ -253,7 +258,7 @@ class SlalomTask(Task):
 
     def evaluate(self, prev_states, states, thrusts, task_state, dt, obs, reward, terms, terminated, success):
         _evaluate(
-            prev_states, states, task_state, self.weights, self.gates, self._bounds, self.end_on_miss, dt, obs,
+            states.shape[0], prev_states, states, task_state, self.weights, self.gates, self._bounds, self.end_on_miss, dt, obs,
             reward, terms, terminated, success,
         )  # fmt: skip
 
