@@ -38,9 +38,10 @@ def main() -> None:
     pilot = Pilot.load(model)
     result = evaluate(task, pilot, args.episodes, EVAL_SEED, pilot.env_kwargs)
     extra = {}
-    if task == "flip":
-        plain = evaluate(task, pilot, args.episodes, EVAL_SEED, {**pilot.env_kwargs, "recover": False})
-        extra["plain_flip_evaluation"] = plain.to_dict()
+    if task == "flip":  # the flip is judged both ways: plain (report-style) and with the recovery
+        other = not pilot.env_kwargs.get("recover", False)
+        again = evaluate(task, pilot, args.episodes, EVAL_SEED, {**pilot.env_kwargs, "recover": other})
+        extra[f"evaluation_with_recover_{str(other).lower()}"] = again.to_dict()
     timing = json.loads((run / "timing.json").read_text())
     dest = pilot_path(task)
     shutil.copyfile(model, dest)
