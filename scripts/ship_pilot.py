@@ -30,6 +30,7 @@ def main() -> None:
         "--model", type=Path, help="model zip inside the run (default RUN_DIR/model.zip, else the latest checkpoint)"
     )
     parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--note", help="free text for the card, e.g. how the run was stopped")
     args = parser.parse_args()
     run = args.run_dir
     model = args.model or (run / "model.zip" if (run / "model.zip").exists() else run / "checkpoints" / "latest.zip")
@@ -59,6 +60,7 @@ def main() -> None:
         "wall_clock_seconds": round(sum(t["wall_seconds"] for t in timing), 1),
         "machine": f"{platform.machine()}, 2 CPU cores (training shared the cores with other runs)",
         "hyperparameters": yaml.safe_load((run / "config.yaml").read_text())["hyperparams"],
+        "note": args.note,
         "evaluation": result.to_dict(per_episode=True),
         **extra,
     }
