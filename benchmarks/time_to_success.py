@@ -42,31 +42,36 @@ def run(task: str, seed: int, budget: int, threshold: float) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("task", choices=["flip", "dive", "slalom"])
+    parser.add_argument("--rewrite", action="store_true", help="only re-render docs from docs/time_to_success.json")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--budget", type=int, default=20_000_000, help="give up after this many env-steps")
     parser.add_argument("--threshold", type=float, default=0.95)
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
-    results = []
-    for seed in args.seeds:
-        r = run(args.task, seed, args.budget, args.threshold)
-        results.append(r)
-        print(json.dumps(r), flush=True)
     log = DOCS.parent / "time_to_success.json"
     previous = json.loads(log.read_text()) if log.exists() else {}
-    previous[args.task] = {"results": results, "machine": machine(), "commit": git_rev(), "threshold": args.threshold}
-    if args.no_write:
-        return
-    log.write_text(json.dumps(previous, indent=1))
+    if not args.rewrite:
+        results = []
+        for seed in args.seeds:
+            r = run(args.task, seed, args.budget, args.threshold)
+            results.append(r)
+            print(json.dumps(r), flush=True)
+        entry = previous.setdefault(args.task, {"results": []})
+        done = {r["seed"] for r in results}
+        entry["results"] = [r for r in entry["results"] if r["seed"] not in done] + results
+        entry.update({"machine": machine(), "commit": git_rev(), "threshold": args.threshold})
+        if args.no_write:
+            return
+        log.write_text(json.dumps(previous, indent=1))
     rows = [
-        "| task | seed | reached 95 % | env-steps | wall time | success on fresh seeds |",
-        "| --- | --- | --- | --- | --- | --- |",
+        "| task | seed | reached 95 % | env-steps | wall time | success on fresh seeds | note |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for task, entry in previous.items():
         for r in entry["results"]:
-            reached = "yes" if r["reached"] else "no (budget spent)"
+            reached = "yes" if r["reached"] else "no"
             rows.append(f"| {task} | {r['seed']} | {reached} | {r['timesteps']:,} | {r['wall_seconds'] / 60:.1f} min | "
-                        f"{100 * r['final_success']:.0f} % |")  # fmt: skip
+                        f"{100 * r['final_success']:.0f} % | {r.get('note', '')} |")  # fmt: skip
     body = "\n".join(
         [
             "## Time to skill",
