@@ -52,7 +52,7 @@ def cmd_plot_training(args) -> int:
     run_dir = Path(args.run_dir)
     if not run_dir.is_dir():
         raise FileNotFoundError(f"run folder not found: {run_dir}")
-    print(f"wrote {plot_training(run_dir, args.out)}")
+    print(f"wrote {plot_training(run_dir, args.out, args.title)}")
     return 0
 
 
@@ -137,6 +137,7 @@ def add_commands(sub, task_type, positive_int) -> None:
                        description="Plot return and success rate over env-steps from a run's TensorBoard logs.")  # fmt: skip
     p.add_argument("run_dir", help="run folder written by `agilequad train`")
     p.add_argument("--out", help="PNG path (default RUN_DIR/learning_curves.png)")
+    p.add_argument("--title", help="figure title (default: the run folder's name)")
     p.set_defaults(func=cmd_plot_training)
 
     p = sub.add_parser("video", help="render an episode to MP4 or GIF",
