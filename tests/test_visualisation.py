@@ -21,21 +21,22 @@ def hover_pilot(obs):
 @pytest.mark.parametrize("task", ["flip", "dive", "slalom"])
 def test_rgb_frames_show_the_drone(task):
     sim = make_batch(task, 1)
+    sim.seed([0])
     sim.reset()
-    r = SceneRenderer(sim.task, 160, 120)
+    r = SceneRenderer(sim.task, 320, 240)
     try:
         with_drone = r.draw(sim.states[0])
-        assert with_drone.shape == (120, 160, 3) and with_drone.dtype == np.uint8
+        assert with_drone.shape == (240, 320, 3) and with_drone.dtype == np.uint8
         assert with_drone.std() > 5  # not blank
         r.hide_drone()
         view, proj = r._camera(sim.states[0, :3], sim.states[0, 3:6])
-        _, _, rgba, _, _ = r.pb.getCameraImage(160, 120, view, proj, renderer=r.pb.ER_TINY_RENDERER,
+        _, _, rgba, _, _ = r.pb.getCameraImage(320, 240, view, proj, renderer=r.pb.ER_TINY_RENDERER,
                                                physicsClientId=r.client)  # fmt: skip
-        empty = np.asarray(rgba, np.uint8).reshape(120, 160, 4)[:, :, :3]
+        empty = np.asarray(rgba, np.uint8).reshape(240, 320, 4)[:, :, :3]
         changed = np.abs(with_drone.astype(int) - empty).sum(axis=2) > 30
-        assert changed.sum() >= 10  # pixels where the drone stands
+        assert changed.sum() >= 20  # pixels where the drone stands
         rows, cols = np.nonzero(changed)
-        assert 20 <= rows.mean() <= 100 and 30 <= cols.mean() <= 130  # near the middle: the camera follows it
+        assert 40 <= rows.mean() <= 200 and 60 <= cols.mean() <= 260  # near the middle: the camera follows it
     finally:
         r.close()
 
