@@ -43,6 +43,9 @@ def main() -> None:
         other = not pilot.env_kwargs.get("recover", False)
         again = evaluate(task, pilot, args.episodes, EVAL_SEED, {**pilot.env_kwargs, "recover": other})
         extra[f"evaluation_with_recover_{str(other).lower()}"] = again.to_dict()
+    if task == "slalom" and pilot.env_kwargs.get("end_on_miss"):  # and in the report's env, where misses go on
+        again = evaluate(task, pilot, args.episodes, EVAL_SEED, {**pilot.env_kwargs, "end_on_miss": False})
+        extra["evaluation_with_end_on_miss_false"] = again.to_dict()
     timing = json.loads((run / "timing.json").read_text())
     dest = pilot_path(task)
     shutil.copyfile(model, dest)
