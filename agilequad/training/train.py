@@ -66,14 +66,13 @@ def make_train_env(task: str, hp: dict[str, Any], seed: int, normalisation: dict
 
 
 def model_meta(config: dict[str, Any], model: PPO, venv, run_dir: Path | None) -> dict[str, Any]:
-    hp = config["hyperparams"]
     base = venv.venv.venv if isinstance(venv, VecNormalize) else venv.venv
     return {
         "agilequad_version": agilequad.__version__,
         "task": config["task"],
         "env_id": config["env_id"],
         "obs_dim": base.task.obs_dim,
-        "env_kwargs": {"reward_variant": hp.get("reward_variant", "default"), **hp.get("env_kwargs", {})},
+        "env_kwargs": env_kwargs_of(config),
         "action_units": "normalised [-1, 1] -> [0, 3 F_hover] N",
         "normalisation": normalisation_state(venv),
         "num_timesteps": int(model.num_timesteps),
@@ -160,7 +159,7 @@ def train(
         done_steps = 0
 
     (run_dir / "checkpoints").mkdir(exist_ok=True)
-    eval_kwargs = dict(read_meta_kwargs(config))
+    eval_kwargs = env_kwargs_of(config)
 
     def save(tag: str) -> Path:
         path = run_dir / "checkpoints" / f"step-{tag}.zip"
@@ -216,7 +215,8 @@ def train(
     return run_dir
 
 
-def read_meta_kwargs(config: dict[str, Any]) -> dict[str, Any]:
+def env_kwargs_of(config: dict[str, Any]) -> dict[str, Any]:
+    """The env options a run trains (and is evaluated) with."""
     hp = config["hyperparams"]
     return {"reward_variant": hp.get("reward_variant", "default"), **hp.get("env_kwargs", {})}
 
