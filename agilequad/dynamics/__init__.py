@@ -4,7 +4,6 @@ from agilequad.dynamics.params import FL, FR, MOTOR_NAMES, RL, RR, VehicleParams
 from agilequad.dynamics.rigid_body import (
     INTEGRATORS,
     STATE_DIM,
-    QuadState,
     hover_state,
     integrate_inplace,
     state_derivative,
@@ -29,7 +28,6 @@ __all__ = [
     "RL",
     "RR",
     "STATE_DIM",
-    "QuadState",
     "VehicleParams",
     "_body_rates_to_euler_rates",
     "_euler_rates_to_body_rates",

@@ -12,8 +12,6 @@ serves a single env (N = 1) and a batch of thousands.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numba as nb
 import numpy as np
 
@@ -38,33 +36,6 @@ POS, VEL, QUAT, RATES = slice(0, 3), slice(3, 6), slice(6, 10), slice(10, 13)
 
 INTEGRATORS = {"euler": 0, "rk4": 1}
 """Integrator names and the ids the kernels dispatch on."""
-
-
-@dataclass
-class QuadState:
-    """Views into one packed (N, 13) state array; writing a field writes the array."""
-
-    array: np.ndarray  # (N, 13)
-
-    @property
-    def pos(self) -> np.ndarray:  # (N, 3) m
-        """Position in the world frame."""
-        return self.array[:, POS]
-
-    @property
-    def vel(self) -> np.ndarray:  # (N, 3) m/s
-        """Velocity in the world frame."""
-        return self.array[:, VEL]
-
-    @property
-    def quat(self) -> np.ndarray:  # (N, 4)
-        """Attitude quaternion [w, x, y, z], body to world."""
-        return self.array[:, QUAT]
-
-    @property
-    def body_rates(self) -> np.ndarray:  # (N, 3) rad/s
-        """Body angular velocity [p, q, r]."""
-        return self.array[:, RATES]
 
 
 def hover_state(num_drones: int = 1, position=(0.0, 0.0, 0.0)) -> np.ndarray:

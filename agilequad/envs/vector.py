@@ -48,9 +48,9 @@ class QuadRotorVectorEnv(VectorEnv):
         sim.step(actions)
         terminated = sim.terminated.copy()
         truncated = sim.truncated.copy()
-        names = self.task.active_terms
+        task = self.task
         info: dict[str, Any] = {
-            "reward_terms": {n: sim.terms[:, self.task.term_names.index(n)].copy() for n in names},
+            "reward_terms": {n: sim.terms[:, j].copy() for n, j in zip(task.active_terms, task.active_columns)},
             "is_success": sim.success.copy(),
         }
         done = terminated | truncated

@@ -53,7 +53,8 @@ class Task(ABC):
         self.reward_weights = dict(reward_weights or {})
         self.weights = np.array([weights.get(t, 0.0) for t in self.term_names], dtype=np.float64)
         self.active_terms = tuple(t for t in self.term_names if weights.get(t, 0.0) != 0.0)
-        self._active_idx = [self.term_names.index(t) for t in self.active_terms]
+        self.active_columns = [self.term_names.index(t) for t in self.active_terms]
+        """Columns of ``active_terms`` in the kernels' term arrays."""
         self.metric_idx = [self.state_columns.index(m) for m in self.metric_names]
 
     @property
@@ -94,7 +95,7 @@ class Task(ABC):
 
     def named_terms(self, terms_row: np.ndarray) -> dict[str, float]:
         """The active weighted reward terms of one drone, by name."""
-        return {name: float(terms_row[j]) for name, j in zip(self.active_terms, self._active_idx)}
+        return {name: float(terms_row[j]) for name, j in zip(self.active_terms, self.active_columns)}
 
     def named_metrics(self, task_state_row: np.ndarray) -> dict[str, float]:
         return {name: float(task_state_row[j]) for name, j in zip(self.metric_names, self.metric_idx)}

@@ -10,7 +10,7 @@ import numpy as np
 from agilequad.dynamics.rotations import quaternion_to_euler
 from agilequad.kernels import BatchedKernel
 from agilequad.tasks.base import Task
-from agilequad.tasks.common import norm3, uniform_hover_start, weighted_sum, wrap_angle, zyx_angles
+from agilequad.tasks.common import cos_tilt, norm3, uniform_hover_start, weighted_sum, wrap_angle, zyx_angles
 
 TWO_PI = 2.0 * math.pi
 TARGET_Z = 2.0
@@ -99,7 +99,7 @@ def _evaluate(states, thrusts, ts, weights, dt, recover, band_stop, obs, reward,
         alt_err = abs(z - TARGET_Z)
         speed = norm3(x[3], x[4], x[5])
         rates = norm3(x[10], x[11], x[12])
-        tilt = math.acos(min(1.0, max(-1.0, 1.0 - 2.0 * (x[7] * x[7] + x[8] * x[8]))))
+        tilt = math.acos(min(1.0, max(-1.0, cos_tilt(x))))
 
         just_flipped = s[C_FLIPPED] == 0.0 and s[C_PHI] >= TWO_PI
         if just_flipped:

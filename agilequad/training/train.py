@@ -129,10 +129,9 @@ def train(
         fixed = {"policy", "policy_kwargs"} & set(overrides)
         if fixed:
             raise ConfigError(f"cannot change {', '.join(sorted(fixed))} when resuming: the network is already built")
-        changes = {k: v for k, v in ppo_kwargs(overrides).items()}
         # A fresh seed stream for the resumed episodes, still reproducible from the run.
         venv = make_train_env(task, hp, config["seed"] + int(meta["num_timesteps"]), meta["normalisation"])
-        model, _ = load_model(zip_path, env=venv, **changes)
+        model, _ = load_model(zip_path, env=venv, **ppo_kwargs(overrides))
         model.tensorboard_log = str(run_dir / "tb")
         done_steps = int(model.num_timesteps)
         if extra_timesteps is not None:
