@@ -192,3 +192,40 @@ def test_slalom_end_on_miss_ends_the_episode_at_a_miss():
         sim.task.evaluate(prev, cur, sim.thrusts, sim.task_state, 0.05, sim.obs, sim.reward, sim.terms,
                           sim.terminated, sim.success)  # fmt: skip
         assert bool(sim.terminated[0]) is end_on_miss and not sim.success[0]
+
+
+def test_stopping_altitude_brakes_at_one_g():
+    from agilequad.tasks.flip import STOP_DECEL, stopping_altitude
+
+    assert stopping_altitude(2.0, 1.0) == 2.0  # climbing: stops no lower than now
+    assert stopping_altitude(2.0, 0.0) == 2.0
+    assert stopping_altitude(2.0, -4.0) == pytest.approx(2.0 - 16.0 / (2 * STOP_DECEL))
+
+
+def test_flip_crash_is_split_into_before_and_after_the_roll():
+    weights = {"crash_before_flip": -1.0, "crash_after_flip": -2.0}
+    sim = make_batch("flip", 2, recover=True, reward_weights=weights)
+    sim.reset()
+    sim.task_state[1, 2] = 1.0  # drone 1 has already rolled through 360°
+    sim.task_state[1, 0] = 2 * math.pi
+    sim.states[:, 2] = 0.6  # both below the band: this step ends as a crash
+    sim.step(np.zeros((2, 4)))
+    before, after = (sim.task.term_names.index(n) for n in ("crash_before_flip", "crash_after_flip"))
+    assert sim.terminated.all() and not sim.success.any()
+    assert sim.terms[0, before] == -1.0 and sim.terms[0, after] == 0.0
+    assert sim.terms[1, before] == 0.0 and sim.terms[1, after] == -2.0
+
+
+def test_hold_gain_pays_one_in_total_over_a_full_recovery_hold():
+    sim = make_batch("flip", 1, recover=True, reward_weights={"hold_gain": 1.0})
+    sim.reset()
+    sim.states[0] = 0.0
+    sim.states[0, 2], sim.states[0, 6] = 2.0, 1.0  # exact hover at 2 m
+    sim.task_state[0, 0:3] = (2 * math.pi, 0.0, 1.0)  # the roll is done, recovery starts
+    col = sim.task.term_names.index("hold_gain")
+    paid, steps = 0.0, 0
+    while not sim.terminated[0]:
+        sim.step(np.full((1, 4), sim.params.hover_thrust_n))
+        paid += sim.terms[0, col]
+        steps += 1
+    assert sim.success[0] and steps == 20 and paid == pytest.approx(1.0)

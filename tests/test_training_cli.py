@@ -113,6 +113,8 @@ def test_sigint_leaves_a_checkpoint_that_resume_continues(tmp_path):
             "unknown hyperparameter 'learning_rat'",
         ),
         (["eval", "flip", "--model", "/nonexistent/model.zip"], "model file not found"),
+        (["train", "flip", "--hp", "curriculum=[{until: 0}]"], "'until' must be an integer above 0"),
+        (["train", "flip", "--hp", "curriculum=[{until: 9, recover: true}]"], "curriculum stage 1 must be a mapping"),
     ],
 )
 def test_user_errors_exit_non_zero_with_one_line(args, message):
@@ -185,3 +187,26 @@ def test_resume_applies_changed_ppo_settings(flip_run, tmp_path):
     model, meta = load_model(run / "model.zip")
     assert model.n_epochs == 3 and model.lr_schedule(1.0) == pytest.approx(1e-4)
     assert meta["config"]["hyperparams"]["n_epochs"] == 3
+
+
+def test_curriculum_switches_env_options_at_its_stage_end(tmp_path):
+    stage = "curriculum=[{until: 512, reward_variant: roll, env_kwargs: {recover: false}}]"
+    proc = run_cli("train", "flip", "--timesteps", 1500, "--out", tmp_path / "run", *TINY, "--hp", stage, check=True)
+    switches = [line for line in proc.stderr.splitlines() if line.startswith("curriculum: from step")]
+    assert len(switches) == 1 and "'recover': True" in switches[0] and "'reward_variant': 'default'" in switches[0]
+    step = int(switches[0].split()[3].rstrip(","))
+    assert 512 <= step < 512 + 8 * 32  # the first rollout that reaches the stage end finishes it
+    meta = read_meta(tmp_path / "run" / "model.zip")
+    assert meta["env_kwargs"]["recover"] is True  # evaluated on the task itself
+
+
+def test_stage_at_picks_the_stage_by_env_steps():
+    from agilequad.training.config import load_profile
+    from agilequad.training.train import stage_at
+
+    hp = load_profile("flip")
+    first, main = stage_at(hp, 0), stage_at(hp, hp["n_timesteps"] - 1)
+    assert first["reward_variant"] == "roll" and first["env_kwargs"] == {"recover": False}
+    assert main["reward_variant"] == "default" and main["env_kwargs"]["recover"] is True
+    assert stage_at(hp, first["until"]) == main and stage_at(hp, first["until"] - 1) == first
+    assert stage_at({**hp, "n_timesteps": 1000}, 0) == {**main, "until": 1000}  # shorter than the curriculum

@@ -31,9 +31,15 @@ TERMS = (
     "recovery_tilt",  # tilt (rad) while recovering after the roll (recover=True)
     "recovery_rate",  # ||omega|| (rad/s) while recovering after the roll (recover=True)
     "recovered",  # 1 on the step the recovery completes, if 1 m <= z <= 3 m throughout (recover=True)
+    "safe_progress_gain",  # progress_gain scaled by clip((z_stop - 1 m) / 0.5 m, 0, 1)
+    "low_stop_altitude",  # max(0, 1.5 - z_stop), m: how far below 1.5 m the drone would stop
+    "hold_gain",  # increase of the longest level hold after the roll, as a fraction of 1 s (recover=True)
+    "crash_before_flip",  # crash, before phi_cum reached 360°
+    "crash_after_flip",  # crash, after phi_cum reached 360° (only possible with recover=True)
 )
 (T_PROGRESS, T_GAIN, T_ALT, T_FLIP, T_FLIP_OK) = range(5)
-(T_POS, T_LOW, T_VEL, T_ANG, T_EFF, T_ORI, T_CRASH, T_RTILT, T_RRATE, T_RECOVERED) = range(5, len(TERMS))
+(T_POS, T_LOW, T_VEL, T_ANG, T_EFF, T_ORI, T_CRASH, T_RTILT, T_RRATE, T_RECOVERED) = range(5, 15)
+(T_SAFE_GAIN, T_LOW_STOP, T_HOLD_GAIN, T_CRASH_BEFORE, T_CRASH_AFTER) = range(15, len(TERMS))
 
 COLUMNS = (
     "phi_cum",  # cumulative unwrapped roll, rad
@@ -49,15 +55,32 @@ COLUMNS = (
     "time_s",
     "crashed",
     "report_flip_success",  # 1 if the roll reached 360° with 1 m <= z <= 3 m all the way
+    "max_hold_steps",  # longest level hold after the roll so far
 )
 (C_PHI, C_PREV_ROLL, C_FLIPPED, C_HOLD, C_RECOVERED, C_ALT_OK) = range(6)
-(C_MAX_ALT, C_MAX_PITCH, C_MAX_YAW, C_FLIP_TIME, C_TIME, C_CRASHED, C_FLIP_OK) = range(6, len(COLUMNS))
+(C_MAX_ALT, C_MAX_PITCH, C_MAX_YAW, C_FLIP_TIME, C_TIME, C_CRASHED, C_FLIP_OK) = range(6, 13)
+C_MAX_HOLD = 13
 
 # Recovery after the roll (recover=True): level, slow and near 2 m for one second.
 RECOVER_TILT = math.radians(10.0)
 RECOVER_RATE = 1.0
 RECOVER_ALT_BAND = 0.5
 RECOVER_HOLD_S = 1.0
+
+# Stopping altitude z_stop = z - v_z^2 / (2 a) while sinking: where the drone would come to rest
+# braking at a = 1 g (half of what full thrust gives when upright, leaving time to turn upright).
+STOP_DECEL = 9.81
+SAFE_STOP_Z = 1.0  # progress pays nothing when z_stop is below this ...
+SAFE_STOP_RAMP = 0.5  # ... and in full from SAFE_STOP_Z + SAFE_STOP_RAMP up
+LOW_Z = 1.5  # low_altitude and low_stop_altitude count below this height
+
+
+@nb.njit(cache=True)
+def stopping_altitude(z, vz):
+    """Height at which a drone at z sinking at -vz would stop, braking at STOP_DECEL."""
+    if vz >= 0.0:
+        return z
+    return z - vz * vz / (2.0 * STOP_DECEL)
 
 
 @nb.njit(cache=True)
@@ -117,11 +140,13 @@ def _evaluate(states, thrusts, ts, weights, dt, recover, band_stop, obs, reward,
 
         just_recovered = False
         recovering = recover and s[C_FLIPPED] == 1.0 and s[C_RECOVERED] == 0.0
+        hold_prev = s[C_MAX_HOLD]
         if recovering:
             if tilt < RECOVER_TILT and rates < RECOVER_RATE and alt_err < RECOVER_ALT_BAND:
                 s[C_HOLD] += 1.0
             else:
                 s[C_HOLD] = 0.0
+            s[C_MAX_HOLD] = max(s[C_MAX_HOLD], min(s[C_HOLD], float(hold_needed)))
             if s[C_HOLD] >= hold_needed:
                 s[C_RECOVERED] = 1.0
                 just_recovered = True
@@ -141,12 +166,18 @@ def _evaluate(states, thrusts, ts, weights, dt, recover, band_stop, obs, reward,
         t[T_FLIP] = 1.0 if just_flipped else 0.0
         t[T_FLIP_OK] = 1.0 if just_flipped and s[C_FLIP_OK] == 1.0 else 0.0
         t[T_POS] = alt_err
-        t[T_LOW] = max(0.0, 1.5 - z)
+        t[T_LOW] = max(0.0, LOW_Z - z)
+        z_stop = stopping_altitude(z, x[5])
+        t[T_SAFE_GAIN] = t[T_GAIN] * min(1.0, max(0.0, (z_stop - SAFE_STOP_Z) / SAFE_STOP_RAMP))
+        t[T_LOW_STOP] = max(0.0, LOW_Z - z_stop)
+        t[T_HOLD_GAIN] = (s[C_MAX_HOLD] - hold_prev) / hold_needed * s[C_ALT_OK]
         t[T_VEL] = speed
         t[T_ANG] = math.sqrt(x[11] * x[11] + x[12] * x[12])
         t[T_EFF] = var_f
         t[T_ORI] = abs(pitch) + abs(yaw)
         t[T_CRASH] = 1.0 if crashed else 0.0
+        t[T_CRASH_BEFORE] = t[T_CRASH] * (1.0 - s[C_FLIPPED])
+        t[T_CRASH_AFTER] = t[T_CRASH] * s[C_FLIPPED]
         t[T_RTILT] = tilt if recovering and not just_recovered else 0.0
         t[T_RRATE] = rates if recovering and not just_recovered else 0.0
         t[T_RECOVERED] = 1.0 if just_recovered and s[C_ALT_OK] == 1.0 else 0.0
@@ -188,15 +219,12 @@ class FlipTask(Task):
             "efficiency": -0.1,
             "orientation": -10.0,
         },
-        # Our fix (docs/results.md): progress is paid once, as it is made, so hovering short of
-        # 360° earns nothing; progress and the flip bonus count only while 1 m <= z <= 3 m has held
-        # (the success test), so a roll that falls out of the band earns nothing; a crash costs
-        # more than a flip earns; the altitude penalty is scaled so that the dip of a roll does
-        # not outweigh the flip, but sinking below 1.5 m costs steeply, so rolls that end too low
-        # to recover are penalised while they happen (climbing first is not: a roll that keeps its
-        # height peaks near 3 m); spinning on after 360° is
-        # penalised, so the roll is braked before it ends; the recovery is rewarded.
-        "default": {
+        # The first curriculum stage of the recovering flip, and the reward of the plain flip
+        # (recover=False). Progress is paid once, as it is made, so hovering short of 360° earns
+        # nothing; progress and the flip bonus count only while 1 m <= z <= 3 m has held (the
+        # success test), so a roll that falls out of the band earns nothing; a crash costs more
+        # than a flip earns; sinking below 1.5 m costs steeply.
+        "roll": {
             "progress_gain": 300.0,
             "flip_in_band": 500.0,
             "position": -10.0,
@@ -208,6 +236,27 @@ class FlipTask(Task):
             "crash": -1000.0,
             "recovery_tilt": -5.0,
             "recovery_rate": -10.0,
+            "recovered": 500.0,
+        },
+        # Our fix for the recovering flip (docs/results.md), trained after "roll": a roll from
+        # hover ends about 1 m lower, sinking at 4 m/s, too low to brake inside the band. Progress
+        # now pays only while the stopping altitude z_stop (where the drone would come to rest
+        # braking at 1 g) stays above 1 m, in full above 1.5 m, and the low-altitude cost is
+        # charged on z_stop: a roll pays only if the drone climbed first. Each new step of the
+        # level hold after the roll pays, so a hold that breaks still shows the way.
+        "default": {
+            "safe_progress_gain": 300.0,
+            "flip_in_band": 500.0,
+            "position": -10.0,
+            "low_stop_altitude": -200.0,
+            "velocity": -0.5,
+            "angular_velocity": -2.0,
+            "efficiency": -0.1,
+            "orientation": -10.0,
+            "crash": -1000.0,
+            "recovery_tilt": -5.0,
+            "recovery_rate": -10.0,
+            "hold_gain": 300.0,
             "recovered": 500.0,
         },
     }

@@ -14,14 +14,14 @@ from tqdm import tqdm
 class ProgressBar(BaseCallback):
     """tqdm bar over env-steps with steps/s and ETA."""
 
-    def __init__(self, total: int, start: int = 0, disable: bool = False) -> None:
+    def __init__(self, total: int, disable: bool = False) -> None:
         super().__init__()
-        self.total, self.start, self.disable = total, start, disable
+        self.total, self.disable = total, disable
         self.bar: tqdm | None = None
 
     def _on_training_start(self) -> None:
         self.bar = tqdm(
-            total=self.total, initial=self.start, unit="step", unit_scale=True, disable=self.disable,
+            total=self.total, initial=self.model.num_timesteps, unit="step", unit_scale=True, disable=self.disable,
             dynamic_ncols=True, mininterval=1.0, smoothing=0.05,
         )  # fmt: skip
 
@@ -47,8 +47,7 @@ class PeriodicEval(BaseCallback):
         self._t0 = time.perf_counter()
 
     def _on_training_start(self) -> None:
-        self._next = (self.num_timesteps // self.every + 1) * self.every
-        self._t0 = time.perf_counter()
+        self._next = (self.model.num_timesteps // self.every + 1) * self.every
 
     def _on_step(self) -> bool:
         if self.num_timesteps >= self._next:
@@ -85,7 +84,7 @@ class Checkpoints(BaseCallback):
         self._next = None
 
     def _on_training_start(self) -> None:
-        self._next = (self.num_timesteps // self.every + 1) * self.every
+        self._next = (self.model.num_timesteps // self.every + 1) * self.every
 
     def _on_step(self) -> bool:
         if self.num_timesteps >= self._next:

@@ -20,8 +20,9 @@ RUN_KEYS = {
     "n_timesteps": "total env-steps to train",
     "n_envs": "number of batched drones",
     "normalize": "normalise observations and rewards (VecNormalize)",
-    "reward_variant": "reward table: 'default' or 'report'",
+    "reward_variant": "reward table: 'default', 'report' (or a task's own, e.g. the flip's 'roll')",
     "env_kwargs": "task options, e.g. {recover: true}",
+    "curriculum": "stages trained before the task itself: [{until: STEPS, reward_variant: ..., env_kwargs: {...}}]",
     "eval_freq": "env-steps between evaluations during training",
     "eval_episodes": "episodes per evaluation",
     "checkpoint_freq": "env-steps between checkpoints",
@@ -90,12 +91,51 @@ def validate(config: dict[str, Any]) -> None:
             value = config[key]
             if not isinstance(value, int) or isinstance(value, bool) or value <= 0:
                 raise ConfigError(f"{key} must be a positive integer, got {value!r}")
-    if config.get("reward_variant", "default") not in ("default", "report"):
-        raise ConfigError(f"reward_variant must be 'default' or 'report', got {config['reward_variant']!r}")
+    if not isinstance(config.get("reward_variant", "default"), str):
+        raise ConfigError(f"reward_variant must be a name such as 'default' or 'report', got {config['reward_variant']!r}")
+    if not isinstance(config.get("env_kwargs", {}), dict):
+        raise ConfigError(f"env_kwargs must be a mapping such as {{recover: true}}, got {config['env_kwargs']!r}")
+    validate_curriculum(config.get("curriculum", []))
     if "learning_rate" in config and not (
         isinstance(config["learning_rate"], (int, float)) and config["learning_rate"] > 0
     ):
         raise ConfigError(f"learning_rate must be a positive number, got {config['learning_rate']!r}")
+
+
+STAGE_KEYS = ("until", "reward_variant", "env_kwargs")
+
+
+def validate_curriculum(stages: Any) -> None:
+    """A curriculum is a list of stages with strictly increasing ``until`` (env-steps)."""
+    if not isinstance(stages, list):
+        raise ConfigError(f"curriculum must be a list of stages, got {stages!r}")
+    previous = 0
+    for i, stage in enumerate(stages, 1):
+        if not isinstance(stage, dict) or "until" not in stage or set(stage) - set(STAGE_KEYS):
+            raise ConfigError(f"curriculum stage {i} must be a mapping with 'until' and optional "
+                              f"'reward_variant', 'env_kwargs'; got {stage!r}")  # fmt: skip
+        until = stage["until"]
+        if not isinstance(until, int) or isinstance(until, bool) or until <= previous:
+            raise ConfigError(f"curriculum stage {i}: 'until' must be an integer above {previous}, got {until!r}")
+        if not isinstance(stage.get("env_kwargs", {}), dict):
+            raise ConfigError(f"curriculum stage {i}: env_kwargs must be a mapping, got {stage['env_kwargs']!r}")
+        previous = until
+
+
+def stages(config: dict[str, Any]) -> list[dict[str, Any]]:
+    """The training stages of a run: its curriculum, then the task itself up to ``n_timesteps``.
+
+    Each stage is ``{until, reward_variant, env_kwargs}``; a curriculum stage takes the run's
+    reward variant and env options unless it names its own. A run shorter than its curriculum
+    ends inside it.
+    """
+    main = {
+        "until": config["n_timesteps"],
+        "reward_variant": config.get("reward_variant", "default"),
+        "env_kwargs": config.get("env_kwargs", {}),
+    }
+    out = [{**main, **stage} for stage in config.get("curriculum", []) if stage["until"] < main["until"]]
+    return out + [main]
 
 
 def ppo_kwargs(config: dict[str, Any]) -> dict[str, Any]:

@@ -28,7 +28,7 @@ from agilequad.training.checkpoint import (
     restore_normalisation,
     save_model,
 )
-from agilequad.training.config import ConfigError, apply_overrides, env_id_for, load_profile, ppo_kwargs
+from agilequad.training.config import ConfigError, apply_overrides, env_id_for, load_profile, ppo_kwargs, stages
 
 TRAIN_EVAL_SEED = EVAL_SEED + 500_000
 """Seeds of the evaluations during training: disjoint from training and from final evaluation."""
@@ -52,10 +52,16 @@ def resolve_config(task: str, profile: str, overrides: dict[str, Any], seed: int
     }
 
 
-def make_train_env(task: str, hp: dict[str, Any], seed: int, normalisation: dict | None = None):
-    venv = QuadRotorSB3VecEnv(
-        task, hp["n_envs"], reward_variant=hp.get("reward_variant", "default"), **hp.get("env_kwargs", {})
-    )
+def stage_at(hp: dict[str, Any], steps: int) -> dict[str, Any]:
+    """The training stage a run is in after ``steps`` env-steps (the last one once past them all)."""
+    all_stages = stages(hp)
+    return next((stage for stage in all_stages if steps < stage["until"]), all_stages[-1])
+
+
+def make_train_env(task: str, hp: dict[str, Any], seed: int, normalisation: dict | None = None, stage=None):
+    """The SB3 training env; ``stage`` (from :func:`stage_at`) picks reward variant and env options."""
+    stage = stage or {"reward_variant": hp.get("reward_variant", "default"), "env_kwargs": hp.get("env_kwargs", {})}
+    venv = QuadRotorSB3VecEnv(task, hp["n_envs"], reward_variant=stage["reward_variant"], **stage["env_kwargs"])
     venv.seed(seed)
     venv = VecMonitor(venv)
     if hp.get("normalize", False):
@@ -130,7 +136,8 @@ def train(
         if fixed:
             raise ConfigError(f"cannot change {', '.join(sorted(fixed))} when resuming: the network is already built")
         # A fresh seed stream for the resumed episodes, still reproducible from the run.
-        venv = make_train_env(task, hp, config["seed"] + int(meta["num_timesteps"]), meta["normalisation"])
+        stage = stage_at(hp, int(meta["num_timesteps"]))
+        venv = make_train_env(task, hp, config["seed"] + int(meta["num_timesteps"]), meta["normalisation"], stage)
         model, _ = load_model(zip_path, env=venv, **ppo_kwargs(overrides))
         model.tensorboard_log = str(run_dir / "tb")
         done_steps = int(model.num_timesteps)
@@ -153,7 +160,8 @@ def train(
         run_dir.mkdir(parents=True, exist_ok=True)
         (run_dir / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
         _append_command(run_dir, command)
-        venv = make_train_env(task, hp, seed)
+        stage = stage_at(hp, 0)
+        venv = make_train_env(task, hp, seed, stage=stage)
         model = PPO(env=venv, seed=seed, device="cpu", tensorboard_log=str(run_dir / "tb"), verbose=0, **ppo_kwargs(hp))
         done_steps = 0
 
@@ -176,17 +184,28 @@ def train(
         stopper,
         evaluator,
         Checkpoints(hp.get("checkpoint_freq", 500_000), save),
-        ProgressBar(hp["n_timesteps"], done_steps, disable=not progress),
+        ProgressBar(hp["n_timesteps"], disable=not progress),
     ]
     t0 = time.perf_counter()
     stopper.install()
     try:
-        model.learn(
-            total_timesteps=hp["n_timesteps"] - done_steps,
-            callback=callbacks,
-            reset_num_timesteps=False,
-            tb_log_name="ppo",
-        )
+        while True:
+            model.learn(
+                total_timesteps=stage["until"] - model.num_timesteps,
+                callback=callbacks,
+                reset_num_timesteps=False,
+                tb_log_name="ppo",
+            )
+            if stopper.received is not None or evaluator.reached or model.num_timesteps >= hp["n_timesteps"]:
+                break
+            # Next curriculum stage: same policy and normalisation statistics, new env options.
+            stage = stage_at(hp, model.num_timesteps)
+            normalisation = normalisation_state(venv)
+            venv.close()
+            venv = make_train_env(task, hp, config["seed"] + model.num_timesteps, normalisation, stage)
+            model.set_env(venv)
+            print(f"curriculum: from step {model.num_timesteps}, training with "
+                  f"{env_kwargs_of({'hyperparams': stage})}", file=sys.stderr)  # fmt: skip
     finally:
         stopper.uninstall()
     wall = time.perf_counter() - t0
@@ -218,6 +237,7 @@ def env_kwargs_of(config: dict[str, Any]) -> dict[str, Any]:
     """The env options a run trains (and is evaluated) with."""
     hp = config["hyperparams"]
     return {"reward_variant": hp.get("reward_variant", "default"), **hp.get("env_kwargs", {})}
+
 
 
 def _locate_resume(path: Path, out: Path | None) -> tuple[Path, Path]:

@@ -5,7 +5,8 @@
 #   default - tuned for this simulator: many batched drones, large rollouts and batches,
 #             observation/reward normalisation; what `agilequad train TASK` uses.
 # Keys other than PPO's own: n_timesteps, n_envs, normalize, reward_variant, env_kwargs,
-# eval_freq (env-steps), eval_episodes, checkpoint_freq (env-steps).
+# eval_freq (env-steps), eval_episodes, checkpoint_freq (env-steps), curriculum (stages trained
+# before the task itself, each up to `until` env-steps with its own reward variant / env options).
 
 agilequad/Flip-v0:
   report:
@@ -25,7 +26,7 @@ agilequad/Flip-v0:
     eval_episodes: 100
     checkpoint_freq: 500_000
   default:
-    n_timesteps: 6_000_000
+    n_timesteps: 10_000_000  # both tried seeds were at 100 % by 7.5 M
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 3.0e-4
@@ -41,6 +42,10 @@ agilequad/Flip-v0:
     reward_variant: default
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
     env_kwargs: {recover: true}
+    # Learn the roll first (plain flip, reward "roll"), then the recovering flip: from scratch
+    # the recovering flip's reward alone settles on hovering (docs/results.md).
+    curriculum:
+      - {until: 1_500_000, reward_variant: roll, env_kwargs: {recover: false}}
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000
