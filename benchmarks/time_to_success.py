@@ -1,6 +1,6 @@
 """Time to skill: wall-clock time and env-steps until evaluation success first reaches 95 %.
 
-    python benchmarks/time_to_success.py TASK [--seeds 0 1 2] [--budget 20000000] [--no-write]
+    python benchmarks/time_to_success.py TASK [--seeds 0 1 2] [--budget 20000000] [--threads 1] [--no-write]
 
 Trains from scratch with the default profile (as `agilequad train TASK --stop-at-success 0.95`),
 evaluating every `eval_freq` env-steps on 100 episodes (seeds disjoint from training and from
@@ -46,16 +46,25 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--budget", type=int, default=20_000_000, help="give up after this many env-steps")
     parser.add_argument("--threshold", type=float, default=0.95)
+    parser.add_argument("--threads", type=int, help="torch threads (e.g. 1 when two benchmarks share 2 cores)")
+    parser.add_argument("--note", default="", help="free text for each row, e.g. what else ran on the machine")
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
+    if args.threads:
+        import torch
+
+        torch.set_num_threads(args.threads)
     log = DOCS.parent / "time_to_success.json"
-    previous = json.loads(log.read_text()) if log.exists() else {}
     if not args.rewrite:
         results = []
         for seed in args.seeds:
             r = run(args.task, seed, args.budget, args.threshold)
+            if args.note:
+                r["note"] = args.note
             results.append(r)
             print(json.dumps(r), flush=True)
+    previous = json.loads(log.read_text()) if log.exists() else {}  # read late: other runs may have written
+    if not args.rewrite:
         entry = previous.setdefault(args.task, {"results": []})
         done = {r["seed"] for r in results}
         entry["results"] = [r for r in entry["results"] if r["seed"] not in done] + results

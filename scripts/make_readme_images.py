@@ -17,7 +17,7 @@ from agilequad.visualisation.plots import Episode
 from agilequad.visualisation.video import episode_frames, write_video
 
 OUT = Path(__file__).resolve().parents[1] / "docs" / "img"
-STILL_AT = {"flip": 0.6, "dive": 0.45, "slalom": 0.3}  # fraction of the episode shown in the still
+STILL_AT = {"flip": 0.33, "dive": 0.45, "slalom": 0.3}  # fraction of the episode shown in the still
 
 
 def main() -> None:

@@ -9,6 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import yaml  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 
 from agilequad.dynamics.params import MOTOR_NAMES, VehicleParams  # noqa: E402
@@ -194,6 +195,15 @@ def read_scalars(run_dir: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     return out
 
 
+def _curriculum_ends(run_dir: Path) -> list[int]:
+    """Env-steps at which the run's curriculum stages end (from its config.yaml)."""
+    config_file = run_dir / "config.yaml"
+    if not config_file.exists():
+        return []
+    hp = yaml.safe_load(config_file.read_text()).get("hyperparams", {})
+    return [stage["until"] for stage in hp.get("curriculum", []) if stage["until"] < hp.get("n_timesteps", 0)]
+
+
 def plot_training(run_dir: Path, path: Path | None = None, title: str | None = None) -> Path:
     run_dir = Path(run_dir)
     scalars = read_scalars(run_dir)
@@ -205,12 +215,15 @@ def plot_training(run_dir: Path, path: Path | None = None, title: str | None = N
         x, y = scalars["eval/mean_return"]
         axes[0].plot(x / 1e6, y, "o-", ms=3, label="evaluation (deterministic)")
     axes[0].set(xlabel="env-steps [millions]", ylabel="episode return", title="return")
-    axes[0].legend(fontsize=8)
     if "eval/success_rate" in scalars:
         x, y = scalars["eval/success_rate"]
         axes[1].plot(x / 1e6, 100 * y, "o-", ms=3, color="tab:green")
     axes[1].axhline(95, color="k", ls="--", lw=0.8, label="95 % target")
+    for i, until in enumerate(_curriculum_ends(run_dir)):
+        for ax in axes:
+            ax.axvline(until / 1e6, color="tab:gray", ls=":", lw=1.0, label="curriculum stage ends" if i == 0 else None)
     axes[1].set(xlabel="env-steps [millions]", ylabel="success [%]", title="evaluation success rate", ylim=(-2, 102))
-    axes[1].legend(fontsize=8)
+    for ax in axes:
+        ax.legend(fontsize=8)
     fig.suptitle(title or run_dir.name)
     return _save(fig, Path(path) if path else run_dir / "learning_curves.png")
