@@ -3,9 +3,9 @@
     python benchmarks/report_reward_analysis.py [--no-write]
 
 Each scenario flies one drone with scripted thrusts (no learning) and sums the named reward
-terms from the env, under both reward variants. It shows where the report's table makes a
-behaviour that is not the manoeuvre worth at least as much as the manoeuvre. Writes the
-tables into docs/results.md.
+terms from the env, under the report's variant and ours ("roll" for the plain flip). It shows
+where the report's table makes a behaviour that is not the manoeuvre worth at least as much as
+the manoeuvre. Writes the tables into docs/results.md.
 """
 
 from __future__ import annotations
@@ -89,7 +89,8 @@ def main() -> None:
         "| --- | --- | --- | --- | --- | --- |",
     ]
     for task, name, setup, thrust, kw in SCENARIOS:
-        for variant in ("report", "default"):
+        ours = "roll" if task == "flip" else "default"  # the plain flip's fix; "default" is the recovering flip's
+        for variant in ("report", ours):
             n, total, sums, _ = fly(task, variant, setup, thrust, **kw)
             top = sorted(sums.items(), key=lambda kv: -abs(kv[1]))[:3]
             terms = ", ".join(f"{k} {v:+.0f}" for k, v in top)

@@ -188,6 +188,21 @@ def _evaluate(states, thrusts, ts, weights, dt, recover, band_stop, obs, reward,
 _evaluate = BatchedKernel(_evaluate)
 
 
+# Weights the "roll" and "default" variants share.
+_SHARED_WEIGHTS = {
+    "flip_in_band": 500.0,
+    "position": -10.0,
+    "velocity": -0.5,
+    "angular_velocity": -2.0,
+    "efficiency": -0.1,
+    "orientation": -10.0,
+    "crash": -1000.0,
+    "recovery_tilt": -5.0,
+    "recovery_rate": -10.0,
+    "recovered": 500.0,
+}
+
+
 class FlipTask(Task):
     """Roll through 360° about body x; with ``recover=True``, then level out and hold 2 m."""
 
@@ -224,41 +239,14 @@ class FlipTask(Task):
         # nothing; progress and the flip bonus count only while 1 m <= z <= 3 m has held (the
         # success test), so a roll that falls out of the band earns nothing; a crash costs more
         # than a flip earns; sinking below 1.5 m costs steeply.
-        "roll": {
-            "progress_gain": 300.0,
-            "flip_in_band": 500.0,
-            "position": -10.0,
-            "low_altitude": -200.0,
-            "velocity": -0.5,
-            "angular_velocity": -2.0,
-            "efficiency": -0.1,
-            "orientation": -10.0,
-            "crash": -1000.0,
-            "recovery_tilt": -5.0,
-            "recovery_rate": -10.0,
-            "recovered": 500.0,
-        },
+        "roll": {**_SHARED_WEIGHTS, "progress_gain": 300.0, "low_altitude": -200.0},
         # Our fix for the recovering flip (docs/results.md), trained after "roll": a roll from
-        # hover ends about 1 m lower, sinking at 4 m/s, too low to brake inside the band. Progress
-        # now pays only while the stopping altitude z_stop (where the drone would come to rest
-        # braking at 1 g) stays above 1 m, in full above 1.5 m, and the low-altitude cost is
-        # charged on z_stop: a roll pays only if the drone climbed first. Each new step of the
-        # level hold after the roll pays, so a hold that breaks still shows the way.
-        "default": {
-            "safe_progress_gain": 300.0,
-            "flip_in_band": 500.0,
-            "position": -10.0,
-            "low_stop_altitude": -200.0,
-            "velocity": -0.5,
-            "angular_velocity": -2.0,
-            "efficiency": -0.1,
-            "orientation": -10.0,
-            "crash": -1000.0,
-            "recovery_tilt": -5.0,
-            "recovery_rate": -10.0,
-            "hold_gain": 300.0,
-            "recovered": 500.0,
-        },
+        # hover ends lower and sinking, too low to brake inside the band. Progress now pays only
+        # while the stopping altitude z_stop (where the drone would come to rest braking at 1 g)
+        # stays above 1 m, in full above 1.5 m, and the low-altitude cost is charged on z_stop:
+        # a roll pays only if the drone climbed first. Each new step of the level hold after the
+        # roll pays, so a hold that breaks still shows the way.
+        "default": {**_SHARED_WEIGHTS, "safe_progress_gain": 300.0, "low_stop_altitude": -200.0, "hold_gain": 300.0},
     }
 
     def __init__(
