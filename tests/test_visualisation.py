@@ -116,3 +116,16 @@ def test_demo_runs_end_to_end_on_the_bundled_pilots(tmp_path):
         assert (tmp_path / "demo" / task / f"{task}.mp4").stat().st_size > 0
         assert (tmp_path / "demo" / task / f"{task}_thrusts.png").exists()
     assert "demo finished" in proc.stdout and "success" in proc.stdout
+
+
+def test_plot_training_marks_the_curriculum_stage_ends(tmp_path):
+    import yaml
+
+    from agilequad.training.config import load_profile
+    from agilequad.visualisation.plots import _curriculum_ends
+
+    hp = load_profile("flip")
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump({"hyperparams": hp}))
+    assert _curriculum_ends(tmp_path) == [stage["until"] for stage in hp["curriculum"]] == [1_500_000]
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump({"hyperparams": {**hp, "n_timesteps": 1000}}))
+    assert _curriculum_ends(tmp_path) == []  # a run shorter than its curriculum never left stage 1
