@@ -229,3 +229,23 @@ def test_hold_gain_pays_one_in_total_over_a_full_recovery_hold():
         paid += sim.terms[0, col]
         steps += 1
     assert sim.success[0] and steps == 20 and paid == pytest.approx(1.0)
+
+
+def test_slalom_lookahead_observes_the_gates_after_the_next():
+    import gymnasium as gym
+
+    sim = make_batch("slalom", 1, lookahead=2)
+    sim.reset()
+    gates = sim.task.gates[:, :3]
+    pos = sim.states[0, :3]
+    assert sim.obs.shape == (1, 22)
+    np.testing.assert_allclose(sim.obs[0, 13:].reshape(3, 3), gates[:3] - pos)
+    sim.task_state[0, 0] = 4  # the last gate is next: the two after it do not exist
+    sim.task.observe(sim.states, sim.thrusts, sim.task_state, sim.obs, np.array([0]))
+    np.testing.assert_allclose(sim.obs[0, 13:16], gates[4] - pos)
+    assert (sim.obs[0, 16:] == 0).all()
+    env = gym.make("agilequad/Slalom-v0", lookahead=1)
+    assert env.observation_space.shape == (19,) and env.reset(seed=0)[0].shape == (19,)
+    assert make_batch("slalom", 1).obs.shape == (1, 16)  # SPEC's observation by default
+    with pytest.raises(ValueError, match="lookahead must be a non-negative integer"):
+        make_batch("slalom", 1, lookahead=-1)

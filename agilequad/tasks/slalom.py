@@ -116,29 +116,34 @@ def _distance_to(x, gate):
 
 
 @nb.njit(cache=True)
-def _observe_one(x, gates, s, out):
+def _observe_one(x, gates, s, lookahead, out):
+    """State (13), then the centre of the next gate - position (3), then ``lookahead`` more gates
+    (3 each); zeros stand in for gates beyond the last."""
     for j in range(13):
         out[j] = x[j]
     k = int(s[C_NEXT])
-    if k < gates.shape[0]:
-        out[13] = gates[k, G_CX] - x[0]
-        out[14] = gates[k, G_CY] - x[1]
-        out[15] = gates[k, G_CZ] - x[2]
-    else:
-        out[13] = 0.0
-        out[14] = 0.0
-        out[15] = 0.0
+    for m in range(lookahead + 1):
+        base = 13 + 3 * m
+        if k + m < gates.shape[0]:
+            out[base] = gates[k + m, G_CX] - x[0]
+            out[base + 1] = gates[k + m, G_CY] - x[1]
+            out[base + 2] = gates[k + m, G_CZ] - x[2]
+        else:
+            out[base] = 0.0
+            out[base + 1] = 0.0
+            out[base + 2] = 0.0
 
 
 @nb.njit(cache=True)
-def _observe(states, gates, ts, obs, idx):
+def _observe(states, gates, ts, lookahead, obs, idx):
     for i in idx:
-        _observe_one(states[i], gates, ts[i], obs[i])
+        _observe_one(states[i], gates, ts[i], lookahead, obs[i])
 
 
 def _evaluate(
-    prev_states, states, ts, weights, gates, bounds, end_on_miss, dt, obs, reward, terms, terminated, success
-):
+    prev_states, states, ts, weights, gates, bounds, end_on_miss, lookahead, dt, obs, reward, terms, terminated,
+    success,
+):  # fmt: skip
     n_gates = gates.shape[0]
     for i in nb.prange(states.shape[0]):
         x = states[i]
@@ -187,7 +192,7 @@ def _evaluate(
         terminated[i] = finished or collided or oob or missed
         success[i] = completed and not (collided or oob)
         reward[i] = weighted_sum(t, weights)
-        _observe_one(x, gates, s, obs[i])
+        _observe_one(x, gates, s, lookahead, obs[i])
 
 
 _evaluate = BatchedKernel(_evaluate)
@@ -237,12 +242,20 @@ class SlalomTask(Task):
         course=None,
         bounds: Bounds | None = None,
         end_on_miss: bool = False,
+        lookahead: int = 0,
         params=None,
         reward_weights=None,
     ):
-        """``end_on_miss``: a missed gate ends the episode (success is out of reach then)."""
+        """``end_on_miss``: a missed gate ends the episode (success is out of reach then).
+        ``lookahead``: also observe the centres of this many gates after the next one (relative
+        to the drone, 3 values each), so a pilot can plan its exit from a gate; SPEC's
+        observation is ``lookahead=0`` (16 values)."""
         super().__init__(reward_variant, params, reward_weights)
         self.end_on_miss = bool(end_on_miss)
+        if isinstance(lookahead, bool) or not isinstance(lookahead, int) or lookahead < 0:
+            raise ValueError(f"lookahead must be a non-negative integer (gates), got {lookahead!r}")
+        self.lookahead = lookahead
+        self.obs_dim = 16 + 3 * lookahead
         self.course = tuple(course) if course is not None else report_course()
         self.gates = pack_course(self.course)
         self.bounds = bounds or Bounds()
@@ -258,12 +271,12 @@ class SlalomTask(Task):
 
     def evaluate(self, prev_states, states, thrusts, task_state, dt, obs, reward, terms, terminated, success):
         _evaluate(
-            states.shape[0], prev_states, states, task_state, self.weights, self.gates, self._bounds, self.end_on_miss, dt, obs,
-            reward, terms, terminated, success,
+            states.shape[0], prev_states, states, task_state, self.weights, self.gates, self._bounds, self.end_on_miss,
+            self.lookahead, dt, obs, reward, terms, terminated, success,
         )  # fmt: skip
 
     def observe(self, states, thrusts, task_state, obs, idx):
-        _observe(states, self.gates, task_state, obs, idx)
+        _observe(states, self.gates, task_state, self.lookahead, obs, idx)
 
     def config(self):
-        return {**super().config(), "end_on_miss": self.end_on_miss}
+        return {**super().config(), "end_on_miss": self.end_on_miss, "lookahead": self.lookahead}
