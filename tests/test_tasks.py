@@ -163,7 +163,7 @@ def test_slalom_ground_and_out_of_bounds_terminate_with_report_penalties(p1):
 
 
 def test_slalom_flying_the_course_line_completes_it():
-    sim = make_batch("slalom", 1)
+    sim = make_batch("slalom", 1, reward_variant="report")
     sim.reset()
     task = sim.task
     waypoints = np.vstack([[0.0, 0.0, 2.0], task.gates[:, :3] + [0, 0.5, 0]])

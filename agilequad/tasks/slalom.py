@@ -228,8 +228,12 @@ class SlalomTask(Task):
     # misses that do not end it, passing gate 1 was worth less than hovering in front of it,
     # because the pilot then missed gate 2 at -500. Paid 10 per metre, it then raced through gate 1
     # at 21 m/s and could not turn for gate 2: speed beyond 6 m/s costs 5 per m/s per step.
+    # With a gate worth 100, two of three seeds then stopped for good in front of gate 3 or 4:
+    # hovering there costs almost nothing, while passing leads on to a gate the pilot may still
+    # miss (-300). A gate passed pays 300.
     variants["default"] = {
         **variants["report"],
+        "gate_passed": 300.0,
         "approach": 10.0,
         "gate_missed": -300.0,
         "crash": -1000.0,
