@@ -209,4 +209,19 @@ def test_stage_at_picks_the_stage_by_env_steps():
     assert first["reward_variant"] == "roll" and first["env_kwargs"] == {"recover": False}
     assert main["reward_variant"] == "default" and main["env_kwargs"]["recover"] is True
     assert stage_at(hp, first["until"]) == main and stage_at(hp, first["until"] - 1) == first
-    assert stage_at({**hp, "n_timesteps": 1000}, 0) == {**main, "until": 1000}  # shorter than the curriculum
+    short = {**hp, "n_timesteps": 1000}  # a run shorter than its curriculum ends inside it
+    assert stage_at(short, 0) == {**first, "until": 1000} == stage_at(short, 5000)
+
+
+def test_resume_inside_the_curriculum_finishes_the_stage_then_switches(tmp_path):
+    stage = "curriculum=[{until: 1024, reward_variant: roll, env_kwargs: {recover: false}}]"
+    run = tmp_path / "run"
+    first = run_cli("train", "flip", "--timesteps", 512, "--out", run, *TINY, "--hp", stage, check=True)
+    assert "curriculum: from step" not in first.stderr  # ended inside the first stage
+    before = read_meta(run / "model.zip")["num_timesteps"]
+    assert before < 1024
+    proc = run_cli("train", "--resume", run, "--timesteps", 1024, *TINY[4:], check=True)
+    switches = [line for line in proc.stderr.splitlines() if line.startswith("curriculum: from step")]
+    assert len(switches) == 1
+    after = read_meta(run / "model.zip")["num_timesteps"]
+    assert before + 1024 <= after < before + 1024 + 8 * 32

@@ -127,15 +127,19 @@ def stages(config: dict[str, Any]) -> list[dict[str, Any]]:
 
     Each stage is ``{until, reward_variant, env_kwargs}``; a curriculum stage takes the run's
     reward variant and env options unless it names its own. A run shorter than its curriculum
-    ends inside it.
+    ends inside it (the stage it ends in is cut short; later ones are dropped).
     """
     main = {
         "until": config["n_timesteps"],
         "reward_variant": config.get("reward_variant", "default"),
         "env_kwargs": config.get("env_kwargs", {}),
     }
-    out = [{**main, **stage} for stage in config.get("curriculum", []) if stage["until"] < main["until"]]
-    return out + [main]
+    out = []
+    for stage in [*config.get("curriculum", []), main]:
+        out.append({**main, **stage, "until": min(stage["until"], main["until"])})
+        if out[-1]["until"] == main["until"]:
+            break
+    return out
 
 
 def ppo_kwargs(config: dict[str, Any]) -> dict[str, Any]:

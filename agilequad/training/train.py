@@ -135,16 +135,16 @@ def train(
         fixed = {"policy", "policy_kwargs"} & set(overrides)
         if fixed:
             raise ConfigError(f"cannot change {', '.join(sorted(fixed))} when resuming: the network is already built")
-        # A fresh seed stream for the resumed episodes, still reproducible from the run.
-        stage = stage_at(hp, int(meta["num_timesteps"]))
-        venv = make_train_env(task, hp, config["seed"] + int(meta["num_timesteps"]), meta["normalisation"], stage)
-        model, _ = load_model(zip_path, env=venv, **ppo_kwargs(overrides))
-        model.tensorboard_log = str(run_dir / "tb")
-        done_steps = int(model.num_timesteps)
+        done_steps = int(meta["num_timesteps"])
         if extra_timesteps is not None:
             hp["n_timesteps"] = done_steps + extra_timesteps
         if done_steps >= hp["n_timesteps"]:
             raise ConfigError(f"{zip_path} already has {done_steps} steps; pass --timesteps N to train N more")
+        # A fresh seed stream for the resumed episodes, still reproducible from the run.
+        stage = stage_at(hp, done_steps)
+        venv = make_train_env(task, hp, config["seed"] + done_steps, meta["normalisation"], stage)
+        model, _ = load_model(zip_path, env=venv, **ppo_kwargs(overrides))
+        model.tensorboard_log = str(run_dir / "tb")
         history = _read_history(run_dir)
         _append_command(run_dir, command)
     else:
