@@ -81,6 +81,17 @@ def main() -> None:
             reached = "yes" if r["reached"] else "no"
             rows.append(f"| {task} | {r['seed']} | {reached} | {r['timesteps']:,} | {r['wall_seconds'] / 60:.1f} min | "
                         f"{100 * r['final_success']:.0f} % | {r.get('note', '')} |")  # fmt: skip
+    summary = []
+    for task, entry in previous.items():
+        hits = [r for r in entry["results"] if r["reached"]]
+        if hits:
+            minutes = sorted(r["wall_seconds"] / 60 for r in hits)
+            steps = sorted(r["timesteps"] / 1e6 for r in hits)
+            summary.append(f"- **{task}**: {len(hits)} of {len(entry['results'])} seeds reached 95 %, at "
+                           f"{steps[0]:.1f}-{steps[-1]:.1f} M env-steps, {minutes[0]:.1f}-{minutes[-1]:.1f} min "
+                           f"(median {minutes[len(minutes) // 2]:.1f} min)")  # fmt: skip
+        else:
+            summary.append(f"- **{task}**: 0 of {len(entry['results'])} seeds reached 95 %")
     body = "\n".join(
         [
             "## Time to skill",
@@ -90,6 +101,13 @@ def main() -> None:
             "The last column is the final evaluation of that model on 100 fresh seeds.",
             "",
             *rows,
+            "",
+            *summary,
+            "",
+            "Wall times are of runs that shared the 2 cores with other work (see each note). With one",
+            "training per core (`--threads 1`) each ran at 28-34 k env-steps/s, close to a training alone",
+            "(PPO throughput below); with three processes on the 2 cores (dive seed 1, flip seed 3) they",
+            "ran 3-5 times slower, which is where the two long wall times come from.",
             "",
             f"Machine: {machine()}. Commit {git_rev()}.",
             "Reproduce: `.venv/bin/python benchmarks/time_to_success.py TASK --seeds 0`",

@@ -26,7 +26,7 @@ agilequad/Flip-v0:
     eval_episodes: 100
     checkpoint_freq: 500_000
   default:
-    n_timesteps: 10_000_000  # both tried seeds were at 100 % by 7.5 M
+    n_timesteps: 10_000_000  # 95 % came at 5.5-7.25 M (4 of 4 seeds)
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 3.0e-4
@@ -67,7 +67,7 @@ agilequad/Dive-v0:
     eval_episodes: 100
     checkpoint_freq: 500_000
   default:
-    n_timesteps: 6_000_000
+    n_timesteps: 12_000_000  # 95 % came at 4.5 M (2 seeds) and 11 M (1 seed)
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 3.0e-4
@@ -103,7 +103,7 @@ agilequad/Slalom-v0:
     eval_episodes: 100
     checkpoint_freq: 500_000
   default:
-    n_timesteps: 6_000_000
+    n_timesteps: 20_000_000  # 95 % came at 8.0-8.5 M (2 of 3 seeds)
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 3.0e-4
