@@ -249,3 +249,18 @@ def test_slalom_lookahead_observes_the_gates_after_the_next():
     assert make_batch("slalom", 1).obs.shape == (1, 16)  # SPEC's observation by default
     with pytest.raises(ValueError, match="lookahead must be a non-negative integer"):
         make_batch("slalom", 1, lookahead=-1)
+
+
+def test_dive_horizontal_progress_sums_to_the_horizontal_approach():
+    sim = make_batch("dive", 1, reward_weights={"horizontal_progress": 1.0})
+    sim.seed([0])
+    sim.reset()
+    col = sim.task.term_names.index("horizontal_progress")
+    start = np.hypot(*sim.states[0, :2])
+    paid = 0.0
+    for x in np.linspace(sim.states[0, 0], 3.0, 10):
+        sim.states[0, 0] = x
+        sim.task.evaluate(sim.states, sim.states, sim.thrusts, sim.task_state, 0.05, sim.obs, sim.reward, sim.terms,
+                          sim.terminated, sim.success)  # fmt: skip
+        paid += sim.terms[0, col]
+    assert paid == pytest.approx(start - np.hypot(3.0, sim.states[0, 1]))

@@ -25,8 +25,9 @@ TERMS = (
     "ground_collision",  # 1 if z < 0.5 m
     "time",  # 1 every step
     "out_of_bounds",  # 1 on leaving the 20 m radius
+    "horizontal_progress",  # h_prev - h, m: horizontal approach to the target this step
 )
-(T_PROG, T_DONE, T_DRIFT, T_ANG, T_TILT, T_INV, T_GROUND, T_TIME, T_OOB) = range(len(TERMS))
+(T_PROG, T_DONE, T_DRIFT, T_ANG, T_TILT, T_INV, T_GROUND, T_TIME, T_OOB, T_HPROG) = range(len(TERMS))
 
 COLUMNS = (
     "prev_dz",
@@ -36,8 +37,9 @@ COLUMNS = (
     "landing_speed_mps",  # ||v|| at success, NaN before
     "reached",
     "crashed",
+    "prev_horizontal",  # horizontal distance to the target at the previous step, m
 )
-C_PREV_DZ, C_TIME, C_TTT, C_MAX_TILT, C_LAND_SPEED, C_REACHED, C_CRASHED = range(len(COLUMNS))
+C_PREV_DZ, C_TIME, C_TTT, C_MAX_TILT, C_LAND_SPEED, C_REACHED, C_CRASHED, C_PREV_H = range(len(COLUMNS))
 
 
 @nb.njit(cache=True)
@@ -86,7 +88,9 @@ def _evaluate(states, ts, weights, target, dt, obs, reward, terms, terminated, s
         t[T_GROUND] = 1.0 if ground else 0.0
         t[T_TIME] = 1.0
         t[T_OOB] = 1.0 if oob else 0.0
+        t[T_HPROG] = s[C_PREV_H] - horizontal
         s[C_PREV_DZ] = dz
+        s[C_PREV_H] = horizontal
         terminated[i] = reached or ground or oob
         success[i] = reached
         reward[i] = weighted_sum(t, weights)
@@ -142,6 +146,7 @@ class DiveTask(Task):
         states[:, 6] = 1.0
         rows = np.zeros((len(rngs), len(COLUMNS)))
         rows[:, C_PREV_DZ] = np.abs(states[:, 2] - self.target[2])
+        rows[:, C_PREV_H] = np.linalg.norm(states[:, :2] - self.target[:2], axis=1)
         rows[:, C_TTT] = np.nan
         rows[:, C_LAND_SPEED] = np.nan
         return states, rows
