@@ -77,7 +77,7 @@ def main() -> None:
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for task, entry in previous.items():
-        for r in entry["results"]:
+        for r in sorted(entry["results"], key=lambda r: r["seed"]):
             reached = "yes" if r["reached"] else "no"
             rows.append(f"| {task} | {r['seed']} | {reached} | {r['timesteps']:,} | {r['wall_seconds'] / 60:.1f} min | "
                         f"{100 * r['final_success']:.0f} % | {r.get('note', '')} |")  # fmt: skip
@@ -106,8 +106,7 @@ def main() -> None:
             "",
             "Wall times are of runs that shared the 2 cores with other work (see each note). With one",
             "training per core (`--threads 1`) each ran at 28-34 k env-steps/s, close to a training alone",
-            "(PPO throughput below). The two long wall times ran slower: flip seed 3 with three processes",
-            "on the 2 cores (6 k env-steps/s), dive seed 1 in an earlier session at 10 k env-steps/s.",
+            "(PPO throughput below).",
             "",
             f"Machine: {machine()}. Commit {git_rev()}.",
             "Reproduce: `.venv/bin/python benchmarks/time_to_success.py TASK --seeds 0`",

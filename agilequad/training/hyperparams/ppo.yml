@@ -67,7 +67,7 @@ agilequad/Dive-v0:
     eval_episodes: 100
     checkpoint_freq: 500_000
   default:
-    n_timesteps: 12_000_000  # 95 % came at 4.5 M (2 seeds) and 11 M (1 seed)
+    n_timesteps: 12_000_000  # 95 % came at 3.0-4.5 M (3 of 4 seeds)
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 3.0e-4
