@@ -76,7 +76,7 @@ agilequad/Dive-v0:
     n_epochs: 5
     gamma: 0.99
     gae_lambda: 0.95
-    ent_coef: 0.0
+    ent_coef: 0.0  # 0.01 changed which seed fails, not how many (results.md)
     clip_range: 0.2
     max_grad_norm: 0.5
     normalize: true
@@ -112,7 +112,7 @@ agilequad/Slalom-v0:
     n_epochs: 5
     gamma: 0.99
     gae_lambda: 0.95
-    ent_coef: 0.0
+    ent_coef: 0.0  # 0.01 changed which seed fails, not how many (results.md)
     clip_range: 0.2
     max_grad_norm: 0.5
     normalize: true
