@@ -58,7 +58,9 @@ def stage_at(hp: dict[str, Any], steps: int) -> dict[str, Any]:
     return next((stage for stage in all_stages if steps < stage["until"]), all_stages[-1])
 
 
-def make_train_env(task: str, hp: dict[str, Any], seed: int, normalisation: dict | None = None, stage=None):
+def make_train_env(
+    task: str, hp: dict[str, Any], seed: int, normalisation: dict | None = None, stage: dict[str, Any] | None = None
+):
     """The SB3 training env; ``stage`` (from :func:`stage_at`) picks reward variant and env options."""
     stage = stage or {"reward_variant": hp.get("reward_variant", "default"), "env_kwargs": hp.get("env_kwargs", {})}
     venv = QuadRotorSB3VecEnv(task, hp["n_envs"], reward_variant=stage["reward_variant"], **stage["env_kwargs"])
@@ -237,7 +239,6 @@ def env_kwargs_of(config: dict[str, Any]) -> dict[str, Any]:
     """The env options a run trains (and is evaluated) with."""
     hp = config["hyperparams"]
     return {"reward_variant": hp.get("reward_variant", "default"), **hp.get("env_kwargs", {})}
-
 
 
 def _locate_resume(path: Path, out: Path | None) -> tuple[Path, Path]:
