@@ -92,7 +92,9 @@ def validate(config: dict[str, Any]) -> None:
             if not isinstance(value, int) or isinstance(value, bool) or value <= 0:
                 raise ConfigError(f"{key} must be a positive integer, got {value!r}")
     if not isinstance(config.get("reward_variant", "default"), str):
-        raise ConfigError(f"reward_variant must be a name such as 'default' or 'report', got {config['reward_variant']!r}")
+        raise ConfigError(
+            f"reward_variant must be a name such as 'default' or 'report', got {config['reward_variant']!r}"
+        )
     if not isinstance(config.get("env_kwargs", {}), dict):
         raise ConfigError(f"env_kwargs must be a mapping such as {{recover: true}}, got {config['env_kwargs']!r}")
     validate_curriculum(config.get("curriculum", []))

@@ -59,10 +59,9 @@ def stage_at(hp: dict[str, Any], steps: int) -> dict[str, Any]:
 
 
 def make_train_env(
-    task: str, hp: dict[str, Any], seed: int, normalisation: dict | None = None, stage: dict[str, Any] | None = None
+    task: str, hp: dict[str, Any], stage: dict[str, Any], seed: int, normalisation: dict | None = None
 ):
     """The SB3 training env; ``stage`` (from :func:`stage_at`) picks reward variant and env options."""
-    stage = stage or {"reward_variant": hp.get("reward_variant", "default"), "env_kwargs": hp.get("env_kwargs", {})}
     venv = QuadRotorSB3VecEnv(task, hp["n_envs"], reward_variant=stage["reward_variant"], **stage["env_kwargs"])
     venv.seed(seed)
     venv = VecMonitor(venv)
@@ -144,7 +143,7 @@ def train(
             raise ConfigError(f"{zip_path} already has {done_steps} steps; pass --timesteps N to train N more")
         # A fresh seed stream for the resumed episodes, still reproducible from the run.
         stage = stage_at(hp, done_steps)
-        venv = make_train_env(task, hp, config["seed"] + done_steps, meta["normalisation"], stage)
+        venv = make_train_env(task, hp, stage, config["seed"] + done_steps, meta["normalisation"])
         model, _ = load_model(zip_path, env=venv, **ppo_kwargs(overrides))
         model.tensorboard_log = str(run_dir / "tb")
         history = _read_history(run_dir)
@@ -163,7 +162,7 @@ def train(
         (run_dir / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
         _append_command(run_dir, command)
         stage = stage_at(hp, 0)
-        venv = make_train_env(task, hp, seed, stage=stage)
+        venv = make_train_env(task, hp, stage, seed)
         model = PPO(env=venv, seed=seed, device="cpu", tensorboard_log=str(run_dir / "tb"), verbose=0, **ppo_kwargs(hp))
         done_steps = 0
 
@@ -204,7 +203,7 @@ def train(
             stage = stage_at(hp, model.num_timesteps)
             normalisation = normalisation_state(venv)
             venv.close()
-            venv = make_train_env(task, hp, config["seed"] + model.num_timesteps, normalisation, stage)
+            venv = make_train_env(task, hp, stage, config["seed"] + model.num_timesteps, normalisation)
             model.set_env(venv)
             print(f"curriculum: from step {model.num_timesteps}, training with "
                   f"{env_kwargs_of({'hyperparams': stage})}", file=sys.stderr)  # fmt: skip

@@ -197,11 +197,13 @@ def read_scalars(run_dir: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
 
 def _curriculum_ends(run_dir: Path) -> list[int]:
     """Env-steps at which the run's curriculum stages end (from its config.yaml)."""
+    from agilequad.training.config import stages  # training pulls in SB3; only this plot needs it
+
     config_file = run_dir / "config.yaml"
     if not config_file.exists():
         return []
     hp = yaml.safe_load(config_file.read_text()).get("hyperparams", {})
-    return [stage["until"] for stage in hp.get("curriculum", []) if stage["until"] < hp.get("n_timesteps", 0)]
+    return [stage["until"] for stage in stages(hp)[:-1]] if "n_timesteps" in hp else []
 
 
 def plot_training(run_dir: Path, path: Path | None = None, title: str | None = None) -> Path:
