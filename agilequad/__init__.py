@@ -1,26 +1,35 @@
-"""agilequad: a batched 3D quadrotor simulator and RL pilots for flips, dives and slaloms."""
+"""agilequad: a batched 3D quadrotor simulator and RL pilots for flips, dives, slaloms and hover.
+
+``import agilequad`` registers a Gymnasium id ``agilequad/<Task>-v0`` for every task
+(``agilequad.TASKS``). Heavier parts (SB3, torch) load only when used.
+"""
 
 from __future__ import annotations
 
-import gymnasium as gym
+from agilequad.dynamics import VehicleParams
+from agilequad.envs import QuadBatch, QuadRotor, QuadRotorVectorEnv, make_batch, register_envs
+from agilequad.tasks import TASKS, Gate, env_id
+from agilequad.version import __version__
 
-__version__ = "0.1.0"
+register_envs()
+
+__all__ = [
+    "TASKS",
+    "Gate",
+    "QuadBatch",
+    "QuadRotor",
+    "QuadRotorSB3VecEnv",
+    "QuadRotorVectorEnv",
+    "VehicleParams",
+    "__version__",
+    "env_id",
+    "make_batch",
+]
 
 
-def _register() -> None:
-    for name, cls, task in (
-        ("Flip", "QuadRotorFlip", "flip"),
-        ("Dive", "QuadRotorDive", "dive"),
-        ("Slalom", "QuadRotorSlalom", "slalom"),
-    ):
-        env_id = f"agilequad/{name}-v0"
-        if env_id in gym.registry:
-            continue
-        gym.register(
-            id=env_id,
-            entry_point=f"agilequad.envs.single:{cls}",
-            vector_entry_point=f"agilequad.envs.vector:make_{task}_vector",
-        )
+def __getattr__(name: str):
+    if name == "QuadRotorSB3VecEnv":
+        from agilequad.envs.sb3 import QuadRotorSB3VecEnv
 
-
-_register()
+        return QuadRotorSB3VecEnv
+    raise AttributeError(f"module 'agilequad' has no attribute {name!r}")

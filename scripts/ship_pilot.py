@@ -20,7 +20,7 @@ import yaml
 
 from agilequad.evaluation import EVAL_SEED, Pilot, evaluate
 from agilequad.pilots import card_path, pilot_path
-from agilequad.training.checkpoint import read_meta
+from agilequad.models import read_meta
 
 
 def main() -> None:

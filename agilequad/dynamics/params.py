@@ -7,6 +7,8 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
+from agilequad.errors import OptionError
+
 # Action order of the report (§4): [F_FR, F_RL, F_FL, F_RR]. Index by name, never by number.
 FR, RL, FL, RR = 0, 1, 2, 3
 MOTOR_NAMES = ("FR", "RL", "FL", "RR")
@@ -41,7 +43,12 @@ class VehicleParams:
         for f in fields(self):
             value = getattr(self, f.name)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-                raise ValueError(f"VehicleParams.{f.name} must be a positive finite number, got {value!r}")
+                raise OptionError(f"VehicleParams.{f.name} must be a positive finite number, got {value!r}")
+        if self.max_thrust_factor <= 1.0:
+            raise OptionError(
+                f"VehicleParams.max_thrust_factor must exceed 1 (the motors must lift the vehicle), "
+                f"got {self.max_thrust_factor!r}"
+            )
 
     @property
     def hover_thrust_n(self) -> float:
@@ -83,3 +90,20 @@ class VehicleParams:
 
     def to_dict(self) -> dict[str, float]:
         return asdict(self)
+
+    @classmethod
+    def coerce(cls, value: VehicleParams | dict | None) -> VehicleParams:
+        """``value`` as VehicleParams: None gives the defaults, a dict its fields by name."""
+        if value is None:
+            return cls()
+        if isinstance(value, cls):
+            return value
+        if isinstance(value, dict):
+            unknown = set(value) - {f.name for f in fields(cls)}
+            if unknown:
+                raise OptionError(
+                    f"unknown vehicle parameter(s) {', '.join(sorted(unknown))}; "
+                    f"VehicleParams takes {', '.join(f.name for f in fields(cls))}"
+                )
+            return cls(**value)
+        raise OptionError(f"params must be a VehicleParams or a dict of its fields, got {value!r}")

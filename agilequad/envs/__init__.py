@@ -1,23 +1,36 @@
-"""Env views over the one batched simulation: single Gymnasium env, Gymnasium VectorEnv, SB3 VecEnv."""
+"""Env views over the one batched simulation: single Gymnasium env, Gymnasium VectorEnv, SB3 VecEnv.
 
+The SB3 VecEnv (:mod:`agilequad.envs.sb3`) imports stable_baselines3 and is loaded on first use.
+"""
+
+from agilequad.envs.actions import newtons_to_normalised, normalised_to_newtons
 from agilequad.envs.core import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEPS, DT_S, QuadBatch
 from agilequad.envs.factory import make_batch
+from agilequad.envs.registration import register_envs
 from agilequad.envs.single import QuadRotor, QuadRotorDive, QuadRotorFlip, QuadRotorSlalom
 from agilequad.envs.vector import QuadRotorVectorEnv
-
-ENV_IDS = {"flip": "agilequad/Flip-v0", "dive": "agilequad/Dive-v0", "slalom": "agilequad/Slalom-v0"}
-"""Task name -> registered Gymnasium id."""
 
 __all__ = [
     "DEFAULT_INTEGRATOR",
     "DEFAULT_SUBSTEPS",
     "DT_S",
-    "ENV_IDS",
     "QuadBatch",
     "QuadRotor",
     "QuadRotorDive",
     "QuadRotorFlip",
+    "QuadRotorSB3VecEnv",
     "QuadRotorSlalom",
     "QuadRotorVectorEnv",
     "make_batch",
+    "newtons_to_normalised",
+    "normalised_to_newtons",
+    "register_envs",
 ]
+
+
+def __getattr__(name: str):
+    if name == "QuadRotorSB3VecEnv":  # pulls in stable_baselines3 (and torch): only when asked for
+        from agilequad.envs.sb3 import QuadRotorSB3VecEnv
+
+        return QuadRotorSB3VecEnv
+    raise AttributeError(f"module 'agilequad.envs' has no attribute {name!r}")

@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from gymnasium.utils import seeding
 
 from agilequad.dynamics.params import VehicleParams
 from agilequad.dynamics.rigid_body import INTEGRATORS, STATE_DIM, integrate_inplace
-from agilequad.tasks.base import Task
+from agilequad.errors import OptionError
+from agilequad.tasks.base import StepInputs, StepOutputs, Task
 
 DT_S = 0.05
-"""Control step of all three tasks (report)."""
+"""Control step of every task (report)."""
 DEFAULT_INTEGRATOR = "rk4"
 DEFAULT_SUBSTEPS = 1
 """RK4 with one substep (20 Hz) keeps aggressive 2 s manoeuvres within 1 cm of a DOP853 reference."""
@@ -22,46 +25,47 @@ OBS_BOUND = 1e6
 class QuadBatch:
     """N drones flying ``task``. All arrays have the drone index as their leading axis.
 
-    ``step`` does dynamics, task evaluation and truncation; ``reset(mask)`` re-samples only
-    the drones in the mask. Each drone has its own random generator, so a batch of N behaves
-    exactly like N single envs seeded alike.
+    ``step`` does dynamics, task evaluation and truncation; ``reset(idx)`` re-samples only the
+    drones in ``idx``. Each drone has its own random generator, so a batch of N behaves exactly
+    like N single envs seeded alike.
+
+    ``params`` is one :class:`VehicleParams` for every drone or a sequence of N, one per drone.
+    The first one is the *nominal* vehicle (``self.params``), the one policy actions are scaled to.
     """
 
     def __init__(
         self,
         task: Task,
         num_drones: int = 1,
-        params: VehicleParams | None = None,
+        params: VehicleParams | Sequence[VehicleParams] | None = None,
         dt: float = DT_S,
         integrator: str = DEFAULT_INTEGRATOR,
         substeps: int = DEFAULT_SUBSTEPS,
         max_episode_steps: int | None = None,
     ) -> None:
-        if int(num_drones) != num_drones or num_drones < 1:
-            raise ValueError(f"num_drones must be a positive integer, got {num_drones!r}")
+        if isinstance(num_drones, bool) or int(num_drones) != num_drones or num_drones < 1:
+            raise OptionError(f"num_drones must be a positive integer, got {num_drones!r}")
         if integrator not in INTEGRATORS:
-            raise ValueError(f"unknown integrator {integrator!r}; choose one of {sorted(INTEGRATORS)}")
-        if int(substeps) != substeps or substeps < 1:
-            raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+            raise OptionError(f"unknown integrator {integrator!r}; choose one of {', '.join(INTEGRATORS)}")
+        if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
+            raise OptionError(f"substeps must be a positive integer, got {substeps!r}")
         if not dt > 0:
-            raise ValueError(f"dt must be positive, got {dt!r}")
+            raise OptionError(f"dt must be positive, got {dt!r}")
         self.task = task
         self.n = n = int(num_drones)
-        self.params = params or task.params
         self.dt = float(dt)
         self.integrator = integrator
         self.substeps = int(substeps)
         self.max_episode_steps = int(max_episode_steps or task.max_episode_steps)
         if self.max_episode_steps < 1:
-            raise ValueError(f"max_episode_steps must be positive, got {max_episode_steps!r}")
-        self.max_thrust = self.params.max_thrust_n
+            raise OptionError(f"max_episode_steps must be positive, got {max_episode_steps!r}")
         self._method = INTEGRATORS[integrator]
-        self._packed_params = np.ascontiguousarray(np.tile(self.params.packed(), (n, 1)))
 
         self.states = np.zeros((n, STATE_DIM))  # (N, 13) rigid-body state, see dynamics
         self.prev_states = np.zeros((n, STATE_DIM))  # (N, 13) state before the last step
-        self.thrusts = np.full((n, 4), self.params.hover_thrust_n)  # (N, 4) N, last applied
+        self.thrusts = np.zeros((n, 4))  # (N, 4) N, last applied
         self.task_state = np.zeros((n, task.n_state_columns))  # (N, K) task bookkeeping
+        self.episode = task.empty_episode(n)  # name -> (N, ...) episode data drawn at reset
         self.steps = np.zeros(n, dtype=np.int64)  # (N,) steps since reset
         self.obs = np.zeros((n, task.obs_dim))  # (N, obs_dim)
         self.reward = np.zeros(n)  # (N,)
@@ -71,9 +75,51 @@ class QuadBatch:
         self.success = np.zeros(n, dtype=bool)
         self.rngs = [seeding.np_random()[0] for _ in range(n)]
         self._all = np.arange(n)
+        self.set_vehicles(params)
+        self.thrusts[:] = self.hover_thrusts[:, None]
+        self._inputs = StepInputs(self.prev_states, self.states, self.thrusts, self.task_state, self.episode, self.dt)
+        self._outputs = StepOutputs(self.obs, self.reward, self.terms, self.terminated, self.success)
+
+    # ------------------------------------------------------------------------------ vehicles
+
+    def set_vehicles(self, params: VehicleParams | Sequence[VehicleParams] | None, idx=None) -> None:
+        """Fly ``params`` (one for all, or one per drone in ``idx``) from now on.
+
+        Without ``idx`` this sets every drone and the nominal vehicle (the first one).
+        """
+        if params is None or isinstance(params, (VehicleParams, dict)):
+            vehicles = [VehicleParams.coerce(params)]
+        else:
+            vehicles = [VehicleParams.coerce(p) for p in params]
+        if idx is None:
+            if len(vehicles) not in (1, self.n):
+                raise OptionError(f"need one VehicleParams or {self.n} (one per drone), got {len(vehicles)}")
+            self.params = vehicles[0]
+            self.vehicles = vehicles * self.n if len(vehicles) == 1 else vehicles
+            self._packed_params = np.ascontiguousarray([v.packed() for v in self.vehicles])
+            self.max_thrusts = np.array([v.max_thrust_n for v in self.vehicles])  # (N,) N
+            self.hover_thrusts = np.array([v.hover_thrust_n for v in self.vehicles])  # (N,) N
+            return
+        idx = np.atleast_1d(np.asarray(idx, dtype=np.int64))
+        if len(vehicles) == 1:
+            vehicles = vehicles * len(idx)
+        if len(vehicles) != len(idx):
+            raise OptionError(f"need one VehicleParams or {len(idx)} (one per index), got {len(vehicles)}")
+        for i, v in zip(idx, vehicles):
+            self.vehicles[i] = v
+            self._packed_params[i] = v.packed()
+            self.max_thrusts[i] = v.max_thrust_n
+            self.hover_thrusts[i] = v.hover_thrust_n
+
+    @property
+    def max_thrust(self) -> float:
+        """Upper thrust limit of the nominal vehicle, N (the scale of normalised actions)."""
+        return self.params.max_thrust_n
+
+    # --------------------------------------------------------------------------- simulation
 
     def seed(self, seeds) -> None:
-        """Re-seed each drone's generator; ``seeds`` is one int per drone."""
+        """Re-seed each drone's generator; ``seeds`` is one int (or None) per drone."""
         for i, s in enumerate(seeds):
             if s is not None:
                 self.rngs[i] = seeding.np_random(int(s))[0]
@@ -83,11 +129,15 @@ class QuadBatch:
         idx = self._all if idx is None else np.asarray(idx, dtype=np.int64)
         if idx.size == 0:
             return self.obs
-        self.states[idx], self.task_state[idx] = self.task.sample_initial([self.rngs[i] for i in idx])
+        start = self.task.sample([self.rngs[i] for i in idx])
+        self.states[idx] = start.states
+        self.task_state[idx] = start.task_state
+        for name, values in start.episode.items():
+            self.episode[name][idx] = values
         self.prev_states[idx] = self.states[idx]
-        self.thrusts[idx] = self.params.hover_thrust_n
+        self.thrusts[idx] = self.hover_thrusts[idx, None]
         self.steps[idx] = 0
-        self.task.observe(self.states, self.thrusts, self.task_state, self.obs, idx)
+        self.task.observe(self.states, self.thrusts, self.task_state, self.episode, self.obs, idx)
         return self.obs
 
     def validate_actions(self, actions) -> np.ndarray:
@@ -103,25 +153,26 @@ class QuadBatch:
         return a
 
     def step(self, actions) -> None:
-        """Apply thrusts (N, 4) in newtons (clipped to [0, max]) for one control step.
+        """Apply thrusts (N, 4) in newtons (clipped to each drone's [0, max]) for one control step.
 
         Updates ``obs``, ``reward``, ``terms``, ``terminated``, ``truncated``, ``success`` in place.
         """
         a = self.validate_actions(actions)
-        np.clip(a, 0.0, self.max_thrust, out=self.thrusts)
+        np.clip(a, 0.0, self.max_thrusts[:, None], out=self.thrusts)
         self.prev_states[:] = self.states
         integrate_inplace(self.states, self.thrusts, self._packed_params, self.dt, self.substeps, self._method)
         self.steps += 1
-        self.task.evaluate(
-            self.prev_states, self.states, self.thrusts, self.task_state, self.dt,
-            self.obs, self.reward, self.terms, self.terminated, self.success,
-        )  # fmt: skip
+        self.task.evaluate(self._inputs, self._outputs)
         np.greater_equal(self.steps, self.max_episode_steps, out=self.truncated)
         self.truncated &= ~self.terminated
 
     def episode_metrics(self, i: int) -> dict[str, float]:
         """Task metrics of drone ``i`` so far (read them before it is reset)."""
         return self.task.named_metrics(self.task_state[i])
+
+    def episode_data(self, i: int) -> dict[str, np.ndarray]:
+        """Episode data of drone ``i`` (its course, target, ...)."""
+        return {name: values[i].copy() for name, values in self.episode.items()}
 
     def config(self) -> dict:
         return {

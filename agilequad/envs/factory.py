@@ -1,36 +1,32 @@
-"""Build a task and its batched simulation from keyword arguments shared by every env view."""
+"""Build a task and its batched simulation from the keyword arguments every env view shares."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 from agilequad.dynamics.params import VehicleParams
 from agilequad.envs.core import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEPS, DT_S, QuadBatch
-from agilequad.tasks import TASKS
-
-
-def task_class(task: str):
-    try:
-        return TASKS[task]
-    except KeyError:
-        raise ValueError(f"unknown task {task!r}; choose one of {', '.join(TASKS)}") from None
+from agilequad.tasks.registry import task_class
 
 
 def make_batch(
     task: str,
     num_drones: int = 1,
     reward_variant: str = "default",
-    params: VehicleParams | dict | None = None,
+    reward_weights: dict[str, float] | None = None,
+    params: VehicleParams | dict | Sequence[VehicleParams] | None = None,
     dt: float = DT_S,
     integrator: str = DEFAULT_INTEGRATOR,
     substeps: int = DEFAULT_SUBSTEPS,
     max_episode_steps: int | None = None,
-    **task_kwargs,
+    **task_options: Any,
 ) -> QuadBatch:
-    """A :class:`QuadBatch` of ``num_drones`` flying ``task`` (``flip``, ``dive`` or ``slalom``).
+    """A :class:`QuadBatch` of ``num_drones`` flying ``task`` (a name from the task registry).
 
-    ``task_kwargs`` go to the task (e.g. ``recover=True`` for the flip, ``course=[...]`` for the slalom).
+    ``task_options`` are the task's declared options (e.g. ``recover=True`` for the flip,
+    ``course=[...]`` for the slalom; docs/conventions.md lists them); ``params`` is one
+    :class:`VehicleParams` (or a dict of its fields) for all drones, or one per drone.
     """
-    if isinstance(params, dict):
-        params = VehicleParams(**params)
-    params = params or VehicleParams()
-    t = task_class(task)(reward_variant=reward_variant, params=params, **task_kwargs)
+    t = task_class(task)(reward_variant=reward_variant, reward_weights=reward_weights, **task_options)
     return QuadBatch(t, num_drones, params, dt, integrator, substeps, max_episode_steps)

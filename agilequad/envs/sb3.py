@@ -1,8 +1,9 @@
 """Stable-Baselines3 ``VecEnv`` over the shared batched simulation.
 
-Actions are rescaled from [-1, 1] to [0, 3 F_hover] newtons (SB3 expects a symmetric,
-normalised Box). Ended episodes carry ``terminal_observation`` and ``TimeLimit.truncated`` so
-PPO bootstraps on time-outs and not on crashes.
+Actions are normalised to [-1, 1] (SB3 expects a symmetric Box) and mapped to newtons by
+:func:`agilequad.envs.actions.normalised_to_newtons`. Ended episodes carry
+``terminal_observation`` and ``TimeLimit.truncated`` so PPO bootstraps on time-outs and not on
+crashes, and ``episode_reward_terms``: the episode's sum of every active reward term.
 """
 
 from __future__ import annotations
@@ -13,12 +14,19 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from agilequad.envs.actions import normalised_to_newtons
 from agilequad.envs.core import OBS_BOUND
 from agilequad.envs.factory import make_batch
 
 
 class QuadRotorSB3VecEnv(VecEnv):
-    """``num_envs`` drones flying ``task`` as one SB3 VecEnv."""
+    """``num_envs`` drones flying ``task`` as one SB3 VecEnv (keyword arguments as for
+    :class:`~agilequad.envs.QuadRotor`). With ``normalize_actions=False`` actions are newtons.
+
+    The drones share one simulation, so ``get_attr``, ``set_attr`` and ``env_method`` act on
+    the whole batch: they accept ``indices`` that cover every drone and raise otherwise, except
+    ``env_method("reset", indices=...)``, which resets just those drones.
+    """
 
     def __init__(self, task: str, num_envs: int = 1, normalize_actions: bool = True, **kwargs: Any) -> None:
         self.sim = make_batch(task, num_envs, **kwargs)
@@ -32,21 +40,20 @@ class QuadRotorSB3VecEnv(VecEnv):
             act_space = gym.spaces.Box(0.0, np.float32(self.sim.max_thrust), (4,), np.float32)
         super().__init__(self.sim.n, obs_space, act_space)
         self._actions = None
-        self._started = False
+        self._term_sums = np.zeros((self.sim.n, len(self.task.active_columns)))
 
     def to_thrusts(self, actions: np.ndarray) -> np.ndarray:
         """Newtons (N, 4) from this env's action units."""
-        a = np.asarray(actions, dtype=np.float64)
         if self.normalize_actions:
-            return (a + 1.0) * (0.5 * self.sim.max_thrust)
-        return a
+            return normalised_to_newtons(actions, self.sim.max_thrust)
+        return np.asarray(actions, dtype=np.float64)
 
     def reset(self):
         self.sim.seed(self._seeds)
         self._reset_seeds()
         self._reset_options()
         self.sim.reset()
-        self._started = True
+        self._term_sums[:] = 0.0
         return self.sim.obs.astype(np.float32)
 
     def step_async(self, actions: np.ndarray) -> None:
@@ -55,6 +62,7 @@ class QuadRotorSB3VecEnv(VecEnv):
     def step_wait(self):
         sim = self.sim
         sim.step(self.to_thrusts(self._actions))
+        self._term_sums += sim.terms[:, self.task.active_columns]
         done = sim.terminated | sim.truncated
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         if done.any():
@@ -65,7 +73,9 @@ class QuadRotorSB3VecEnv(VecEnv):
                     "TimeLimit.truncated": bool(sim.truncated[i]),
                     "is_success": bool(sim.success[i]),
                     "episode_metrics": sim.episode_metrics(i),
+                    "episode_reward_terms": dict(zip(self.task.active_terms, self._term_sums[i].tolist())),
                 }
+            self._term_sums[idx] = 0.0
             sim.reset(idx)
         return sim.obs.astype(np.float32), sim.reward.astype(np.float32), done, infos
 
@@ -76,10 +86,18 @@ class QuadRotorSB3VecEnv(VecEnv):
         return [getattr(self, attr_name)] * len(self._indices(indices))
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        self._require_all(indices, f"set_attr({attr_name!r})")
         setattr(self, attr_name, value)
 
     def env_method(self, method_name: str, *args, indices=None, **kwargs) -> list[Any]:
-        return [getattr(self, method_name)(*args, **kwargs) for _ in self._indices(indices)]
+        idx = self._indices(indices)
+        if method_name == "reset":
+            self.sim.reset(np.asarray(idx, dtype=np.int64))
+            self._term_sums[idx] = 0.0
+            return [self.sim.obs[i].astype(np.float32) for i in idx]
+        self._require_all(indices, f"env_method({method_name!r})")
+        result = getattr(self, method_name)(*args, **kwargs)
+        return [result] * len(idx)
 
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
         return [False] * len(self._indices(indices))
@@ -87,6 +105,13 @@ class QuadRotorSB3VecEnv(VecEnv):
     def _indices(self, indices) -> list[int]:
         if indices is None:
             return list(range(self.num_envs))
-        if isinstance(indices, int):
-            return [indices]
-        return list(indices)
+        if isinstance(indices, (int, np.integer)):
+            return [int(indices)]
+        return [int(i) for i in indices]
+
+    def _require_all(self, indices, what: str) -> None:
+        if sorted(set(self._indices(indices))) != list(range(self.num_envs)):
+            raise NotImplementedError(
+                f"{what} with indices {indices!r}: the {self.num_envs} drones share one simulation, "
+                "so this applies to all of them (pass indices=None)"
+            )

@@ -1,4 +1,4 @@
-"""Gymnasium single-drone envs: the report's ``QuadRotor`` base and its three task classes.
+"""Gymnasium single-drone envs: the report's ``QuadRotor`` and its task classes.
 
 A single env is the batched simulation with N = 1, so it shares every line of dynamics and
 task logic with the vector envs.
@@ -11,29 +11,56 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
-from agilequad.envs.core import OBS_BOUND
+from agilequad.dynamics.params import VehicleParams
+from agilequad.envs.core import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEPS, DT_S, OBS_BOUND
 from agilequad.envs.factory import make_batch
+from agilequad.errors import OptionError
 
 
 class QuadRotor(gym.Env):
-    """Quadrotor env; actions are the four thrusts ``[F_FR, F_RL, F_FL, F_RR]`` in newtons.
+    """One quadrotor flying ``task``; actions are the thrusts ``[F_FR, F_RL, F_FL, F_RR]`` in newtons.
 
-    Keyword arguments: ``reward_variant`` (``"default"`` or ``"report"``), ``params``
-    (:class:`~agilequad.dynamics.VehicleParams`), ``integrator`` (``"rk4"``/``"euler"``),
-    ``substeps``, ``max_episode_steps``, ``render_mode`` and task options.
+    Args:
+        task: a registered task name (``flip``, ``dive``, ``slalom``, ``hover``).
+        render_mode: ``"rgb_array"`` (headless pybullet frames), ``"human"`` (pybullet GUI) or None.
+        reward_variant: the task's reward table (``"default"``; ``"report"`` for the report's tasks).
+        reward_weights: single weights overriding the variant, e.g. ``{"crash": -2000}``.
+        params: :class:`~agilequad.dynamics.VehicleParams` (or a dict of its fields).
+        dt: control step, s.
+        integrator: ``"rk4"`` or ``"euler"``.
+        substeps: physics steps per control step.
+        max_episode_steps: time limit in control steps (truncation); default: the task's.
+        **options: the task's declared options (docs/conventions.md lists them per task).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
-    task_name: ClassVar[str]
+    task_name: ClassVar[str | None] = None
 
-    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        task: str | None = None,
+        render_mode: str | None = None,
+        *,
+        reward_variant: str = "default",
+        reward_weights: dict[str, float] | None = None,
+        params: VehicleParams | dict | None = None,
+        dt: float = DT_S,
+        integrator: str = DEFAULT_INTEGRATOR,
+        substeps: int = DEFAULT_SUBSTEPS,
+        max_episode_steps: int | None = None,
+        **options: Any,
+    ) -> None:
+        task = task or self.task_name
+        if task is None:
+            raise OptionError("QuadRotor needs a task name, e.g. QuadRotor('hover') or gym.make('agilequad/Hover-v0')")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
-        self.sim = make_batch(self.task_name, 1, **kwargs)
+            raise OptionError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.sim = make_batch(
+            task, 1, reward_variant, reward_weights, params, dt, integrator, substeps, max_episode_steps, **options
+        )
         self.task = self.sim.task
         self.render_mode = render_mode
-        obs_dim = self.task.obs_dim
-        self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (obs_dim,), np.float32)
+        self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (self.task.obs_dim,), np.float32)
         self.action_space = gym.spaces.Box(0.0, np.float32(self.sim.max_thrust), (4,), np.float32)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.sim.dt)}
         self._renderer = None
@@ -43,12 +70,15 @@ class QuadRotor(gym.Env):
         self.sim.rngs[0] = self.np_random
         self.sim.reset()
         if self._renderer is not None:
-            self._renderer.reset_trail()
+            self._renderer.start_episode(self.sim.episode_data(0))
         return self.sim.obs[0].astype(np.float32), {}
 
     def step(self, action):
         sim = self.sim
-        sim.step(action)
+        a = np.asarray(action)
+        if a.shape != (4,):
+            raise ValueError(f"action must have shape (4,) (thrusts in newtons), got {a.shape}")
+        sim.step(a.reshape(1, 4))
         terminated = bool(sim.terminated[0])
         truncated = bool(sim.truncated[0])
         info = {"reward_terms": self.task.named_terms(sim.terms[0]), "is_success": bool(sim.success[0])}
@@ -61,10 +91,11 @@ class QuadRotor(gym.Env):
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None
         if self._renderer is None:
-            from agilequad.visualisation.render import SceneRenderer
+            from agilequad.rendering import SceneRenderer  # pybullet loads only when rendering
 
-            self._renderer = SceneRenderer(self.task, gui=self.render_mode == "human")
-        frame = self._renderer.draw(self.sim.states[0], self.sim.thrusts[0])
+            self._renderer = SceneRenderer(self.task, self.sim.params, gui=self.render_mode == "human")
+            self._renderer.start_episode(self.sim.episode_data(0))
+        frame = self._renderer.draw(self.sim.states[0])
         return frame if self.render_mode == "rgb_array" else None
 
     def close(self):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from functools import partial
 from typing import Any
 
 import gymnasium as gym
@@ -15,9 +14,16 @@ from agilequad.envs.factory import make_batch
 
 
 class QuadRotorVectorEnv(VectorEnv):
-    """N drones as one Gymnasium vector env. Autoreset is same-step: a drone that ends an
-    episode is reset at once; its last observation is in ``info["final_obs"]`` (mask
-    ``info["_final_obs"]``) and its task metrics in ``info["episode_metrics"]``.
+    """N drones as one Gymnasium vector env; actions (N, 4) are thrusts in newtons.
+
+    Autoreset is *same-step* (Gymnasium's ``AutoresetMode.SAME_STEP``): a drone that ends an
+    episode is reset within the same ``step``, whose observation is already the new episode's
+    first. Its last observation is in ``info["final_obs"]`` (an object array, ``None`` for drones
+    still flying; mask ``info["_final_obs"]``) and its last info in ``info["final_info"]``
+    (``is_success`` and ``episode_metrics`` per drone, NaN where a drone did not finish).
+    Gymnasium's Sync/AsyncVectorEnv default to *next-step* autoreset instead: there the step after
+    the end returns the reset observation. Keyword arguments are those of
+    :class:`~agilequad.envs.QuadRotor`.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
@@ -57,22 +63,20 @@ class QuadRotorVectorEnv(VectorEnv):
         reward = sim.reward.astype(np.float32)
         if done.any():
             idx = np.flatnonzero(done)
-            final_obs = np.zeros_like(sim.obs, dtype=np.float32)
-            final_obs[idx] = sim.obs[idx]
-            info["final_obs"] = final_obs
-            info["_final_obs"] = done
-            info["episode_metrics"] = {
-                m: np.where(done, sim.task_state[:, j], np.nan)
-                for m, j in zip(self.task.metric_names, self.task.metric_idx)
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            for i in idx:
+                final_obs[i] = sim.obs[i].astype(np.float32)
+            metrics = {
+                m: np.where(done, sim.task_state[:, j], np.nan) for m, j in zip(task.metric_names, task.metric_idx)
             }
+            info["final_obs"], info["_final_obs"] = final_obs, done.copy()
+            info["final_info"] = {
+                "is_success": sim.success & done,
+                "_is_success": done.copy(),
+                "episode_metrics": metrics,
+                "_episode_metrics": done.copy(),
+            }
+            info["_final_info"] = done.copy()
+            info["episode_metrics"] = metrics
             sim.reset(idx)
         return sim.obs.astype(np.float32), reward, terminated, truncated, info
-
-
-def _vector_entry(task: str, num_envs: int = 1, **kwargs: Any) -> QuadRotorVectorEnv:
-    return QuadRotorVectorEnv(task, num_envs, **kwargs)
-
-
-make_flip_vector = partial(_vector_entry, "flip")
-make_dive_vector = partial(_vector_entry, "dive")
-make_slalom_vector = partial(_vector_entry, "slalom")

@@ -15,28 +15,6 @@ from agilequad.evaluation.stats import wilson_interval
 EVAL_SEED = 1_000_000
 """First evaluation seed; training seeds stay far below it, so the two never overlap."""
 
-# Metrics each task reports in its summary (SPEC's success table), with display names.
-SUMMARY_METRICS = {
-    "flip": {
-        "report_flip_success": "report-style flip success",
-        "max_altitude_error_m": "max altitude error [m]",
-        "max_abs_pitch_deg": "max |pitch| [deg]",
-        "max_abs_yaw_deg": "max |yaw| [deg]",
-        "flip_time_s": "flip time [s]",
-    },
-    "dive": {
-        "time_to_target_s": "time to target [s]",
-        "max_tilt_deg": "max tilt [deg]",
-        "landing_speed_mps": "landing speed [m/s]",
-    },
-    "slalom": {
-        "gates_passed": "gates passed (of 5)",
-        "course_time_s": "course time [s]",
-        "collisions": "collisions",
-    },
-}
-
-
 @dataclass
 class EvalResult:
     task: str
@@ -52,9 +30,12 @@ class EvalResult:
     """Mean of each task metric over the episodes where it is defined (e.g. course time: finishers)."""
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     per_episode: list[dict[str, float]] = field(default_factory=list)
+    labels: dict[str, str] = field(default_factory=dict)
+    """Metric -> label with unit, from the task's presentation (the table's rows)."""
 
     def to_dict(self, per_episode: bool = False) -> dict[str, Any]:
         out = asdict(self)
+        out.pop("labels")
         if not per_episode:
             out.pop("per_episode")
         return _clean(out)
@@ -68,7 +49,9 @@ class EvalResult:
             ("mean return", f"{self.mean_return:.1f} ± {self.std_return:.1f}"),
             ("mean episode length", f"{self.mean_length:.1f} steps"),
         ]
-        for key, label in SUMMARY_METRICS.get(self.task, {}).items():
+        if "crashed" in self.metrics:
+            rows.append(("crash rate", f"{100 * self.metrics['crashed']:.1f} %"))
+        for key, label in self.labels.items():
             value = self.metrics.get(key, float("nan"))
             rows.append((label, "n/a" if math.isnan(value) else f"{value:.3f}"))
         width = max(len(k) for k, _ in rows)
@@ -85,7 +68,7 @@ def _clean(value):
     return value
 
 
-def summarise(task, seed, returns, lengths, success, rows, env_kwargs) -> EvalResult:
+def summarise(task, seed, returns, lengths, success, rows, env_kwargs, labels) -> EvalResult:
     n = len(returns)
     k = int(np.sum(success))
     metrics = {}
@@ -116,6 +99,7 @@ def summarise(task, seed, returns, lengths, success, rows, env_kwargs) -> EvalRe
         metrics=metrics,
         env_kwargs=env_kwargs,
         per_episode=per_episode,
+        labels=dict(labels),
     )
 
 
@@ -131,8 +115,8 @@ def evaluate(
 
     ``pilot`` maps observations (N, obs_dim) to thrusts (N, 4) in newtons. With ``record``,
     also returns the trajectories: states (T+1, N, 13), thrusts (T, N, 4), task states
-    (T+1, N, K), time (T+1,) and each episode's length; entries past a drone's length are
-    after its episode ended and mean nothing.
+    (T+1, N, K), time (T+1,), each episode's length, its episode data (course, target, ...) and
+    vehicle; entries past a drone's length are after its episode ended and mean nothing.
     """
     if episodes < 1:
         raise ValueError(f"episodes must be positive, got {episodes}")
@@ -159,7 +143,7 @@ def evaluate(
             states.append(sim.states.copy())
             thrusts.append(sim.thrusts.copy())
             task_states.append(sim.task_state.copy())
-    result = summarise(task, seed, returns, lengths, success, rows, env_kwargs)
+    result = summarise(task, seed, returns, lengths, success, rows, env_kwargs, sim.task.presentation.summary)
     if not record:
         return result
     traj = {
@@ -169,6 +153,8 @@ def evaluate(
         "task_columns": sim.task.state_columns,
         "time": np.arange(len(states)) * sim.dt,
         "lengths": lengths,
+        "episode_data": {name: values.copy() for name, values in sim.episode.items()},
+        "vehicles": list(sim.vehicles),
     }
     return result, traj
 
@@ -183,10 +169,10 @@ def evaluate_single(
     """The same evaluation, one Gymnasium env at a time (slow; for checking the batched one)."""
     import gymnasium as gym
 
-    from agilequad.envs import ENV_IDS
+    from agilequad.tasks.registry import env_id
 
     env_kwargs = dict(env_kwargs or {})
-    env = gym.make(ENV_IDS[task], **env_kwargs)
+    env = gym.make(env_id(task), **env_kwargs)
     returns, lengths, success, rows = [], [], [], []
     for i in range(episodes):
         obs, _ = env.reset(seed=seed + i)
@@ -201,4 +187,5 @@ def evaluate_single(
         lengths.append(n)
         success.append(info["is_success"])
         rows.append(info["episode_metrics"])
-    return summarise(task, seed, np.array(returns), np.array(lengths), np.array(success), rows, env_kwargs)
+    labels = env.unwrapped.task.presentation.summary
+    return summarise(task, seed, np.array(returns), np.array(lengths), np.array(success), rows, env_kwargs, labels)

@@ -1,4 +1,4 @@
-"""A trained pilot: a saved PPO policy that maps observations to thrusts in newtons."""
+"""A trained pilot: a saved PPO policy that maps raw observations to thrusts in newtons."""
 
 from __future__ import annotations
 
@@ -8,11 +8,27 @@ from typing import Any
 import numpy as np
 
 from agilequad.dynamics.params import VehicleParams
-from agilequad.training.checkpoint import ModelFileError, load_model
+from agilequad.envs.actions import ACTION_MAPPING, normalised_to_newtons
+from agilequad.models.files import ModelFileError, load_model
+
+
+def action_scale_n(meta: dict[str, Any]) -> float:
+    """The ``max_thrust_n`` a model's normalised actions are scaled to."""
+    mapping = meta.get("action_mapping")
+    if mapping is not None:
+        if mapping.get("kind") != ACTION_MAPPING:
+            raise ModelFileError(f"unknown action mapping {mapping!r} in model file")
+        return float(mapping["max_thrust_n"])
+    # Models written before the mapping was recorded: the nominal vehicle of their env options.
+    return VehicleParams.coerce(meta.get("env_kwargs", {}).get("params")).max_thrust_n
 
 
 class Pilot:
-    """Deterministic policy of a saved model, with its observation normalisation."""
+    """Deterministic policy of a saved model, with its observation normalisation and action mapping.
+
+    ``pilot(obs)`` takes raw observations (N, obs_dim) as the env gives them and returns thrusts
+    (N, 4) in newtons; ``pilot.env_kwargs`` are the env options it was trained with.
+    """
 
     def __init__(self, policy, meta: dict[str, Any], obs_norm: dict[str, Any] | None = None) -> None:
         self.policy = policy
@@ -20,7 +36,7 @@ class Pilot:
         self.task = meta["task"]
         self.env_kwargs = dict(meta.get("env_kwargs", {}))
         self.obs_dim = int(meta["obs_dim"])
-        self.max_thrust = VehicleParams(**self.env_kwargs.get("params", {})).max_thrust_n
+        self.max_thrust = action_scale_n(meta)
         self._norm = None
         if obs_norm is not None and obs_norm.get("norm_obs", True):
             mean = np.asarray(obs_norm["obs_rms"]["mean"], np.float64)
@@ -48,8 +64,11 @@ class Pilot:
         mean, std, clip = self._norm
         return np.clip((obs - mean) / std, -clip, clip).astype(np.float32)
 
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        """Thrusts (N, 4) in newtons for observations (N, obs_dim)."""
+    def actions(self, obs: np.ndarray) -> np.ndarray:
+        """The policy's normalised actions (N, 4) in [-1, 1]."""
         actions, _ = self.policy.predict(self.normalise(np.asarray(obs, np.float32)), deterministic=True)
-        actions = np.clip(actions, -1.0, 1.0)
-        return (actions.astype(np.float64) + 1.0) * (0.5 * self.max_thrust)
+        return np.clip(actions, -1.0, 1.0)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """Thrusts (N, 4) in newtons for raw observations (N, obs_dim)."""
+        return normalised_to_newtons(self.actions(obs), self.max_thrust)

@@ -1,11 +1,37 @@
-"""Task definitions: what each manoeuvre observes, rewards and counts as success."""
+"""Task definitions: what each manoeuvre observes, rewards and counts as success.
 
-from agilequad.tasks.base import Task
-from agilequad.tasks.dive import DiveTask
-from agilequad.tasks.flip import FlipTask
-from agilequad.tasks.slalom import Bounds, Gate, SlalomTask, report_course
+Each task is one module that registers itself; importing this package registers them all.
+"""
 
-TASKS: dict[str, type[Task]] = {"flip": FlipTask, "dive": DiveTask, "slalom": SlalomTask}
-"""Task name -> class."""
+from agilequad.tasks import dive, flip, hover, slalom  # noqa: F401  (each registers its task)
+from agilequad.tasks.base import Reset, StepInputs, StepOutputs, Task
+from agilequad.tasks.dive import DiveOptions, DiveTask
+from agilequad.tasks.flip import FlipOptions, FlipTask
+from agilequad.tasks.hover import HoverOptions, HoverTask
+from agilequad.tasks.options import TaskOptions, options_table
+from agilequad.tasks.registry import TASKS, env_id, register_task, task_class
+from agilequad.tasks.slalom import Bounds, Gate, SlalomOptions, SlalomTask, report_course
 
-__all__ = ["TASKS", "Bounds", "DiveTask", "FlipTask", "Gate", "SlalomTask", "Task", "report_course"]
+__all__ = [
+    "TASKS",
+    "Bounds",
+    "DiveOptions",
+    "DiveTask",
+    "FlipOptions",
+    "FlipTask",
+    "Gate",
+    "HoverOptions",
+    "HoverTask",
+    "Reset",
+    "SlalomOptions",
+    "SlalomTask",
+    "StepInputs",
+    "StepOutputs",
+    "Task",
+    "TaskOptions",
+    "env_id",
+    "options_table",
+    "register_task",
+    "report_course",
+    "task_class",
+]

@@ -1,53 +1,125 @@
-"""What a task is: initial-state sampling, observation, reward terms, termination, success.
+"""What a task is, in one file per task: options, episode data, observation, reward features,
+termination, success and presentation.
 
 Everything else (dynamics, actions, time limits, autoreset, batching) lives in the envs.
 Each reward term is a *feature* computed by the task's kernel; a reward variant is a set of
 weights over those features, so the report's tables and our fixes are data, side by side.
+
+Per-drone data flows through three named places, all with the drone index first:
+- ``task_state`` (N, K): bookkeeping the kernel updates every step (columns ``state_columns``);
+- ``episode`` (name -> (N, ...)): data drawn at reset and fixed for the episode (a course, a
+  target, a setpoint), declared by ``episode_fields``;
+- ``config`` (C,): the task's options packed into one float array the kernels read, so no
+  threshold is frozen into the compiled code.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import ClassVar
+from dataclasses import asdict, dataclass, fields
+from typing import Any, ClassVar
 
 import numpy as np
 
-from agilequad.dynamics.params import VehicleParams
+from agilequad.errors import OptionError
+from agilequad.tasks.options import TaskOptions, build_options
+from agilequad.tasks.presentation import Presentation, Shape
+
+
+@dataclass
+class Reset:
+    """What :meth:`Task.sample` draws for M drones."""
+
+    states: np.ndarray
+    """(M, 13) initial rigid-body states."""
+    task_state: np.ndarray
+    """(M, K) initial task bookkeeping."""
+    episode: dict[str, np.ndarray]
+    """Episode data, name -> (M, *shape) as declared by ``episode_fields``."""
+
+
+@dataclass
+class StepInputs:
+    """One control step of a batch, as the task sees it (all arrays drone-first)."""
+
+    prev_states: np.ndarray
+    """(N, 13) before the step."""
+    states: np.ndarray
+    """(N, 13) after the step."""
+    thrusts: np.ndarray
+    """(N, 4) N, applied during the step."""
+    task_state: np.ndarray
+    """(N, K), updated in place by the task."""
+    episode: dict[str, np.ndarray]
+    dt: float
+    """Control step, s."""
+
+
+@dataclass
+class StepOutputs:
+    """What the task writes after a step (in place)."""
+
+    obs: np.ndarray
+    """(N, obs_dim) observations."""
+    reward: np.ndarray
+    """(N,) sum of the weighted terms."""
+    terms: np.ndarray
+    """(N, T) weighted reward terms, columns ``term_names``."""
+    terminated: np.ndarray
+    """(N,) bool: the episode ended (success or failure), not a time-out."""
+    success: np.ndarray
+    """(N,) bool: the task's success test holds."""
 
 
 class Task(ABC):
     """A manoeuvre flown by a batch of drones. Subclasses fill the class variables."""
 
     name: ClassVar[str]
-    """Short name used by the CLI (``flip``, ``dive``, ``slalom``)."""
-    obs_dim: ClassVar[int]
+    """Short name used by the CLI (``flip``, ``dive``, ...)."""
+    env_name: ClassVar[str]
+    """Gymnasium name: the env id is ``agilequad/<env_name>-v0``."""
+    summary: ClassVar[str]
+    """One line saying what the task is."""
+    Options: ClassVar[type[TaskOptions]]
     max_episode_steps: ClassVar[int]
     term_names: ClassVar[tuple[str, ...]]
     """Reward features, in kernel column order."""
     variants: ClassVar[dict[str, dict[str, float]]]
-    """Reward variant name -> weight per term (absent terms weigh 0)."""
+    """Reward variant name -> weight per term (absent terms weigh 0). Every task has ``default``."""
     state_columns: ClassVar[tuple[str, ...]]
     """Per-drone task bookkeeping (columns of the task-state array)."""
     metric_names: ClassVar[tuple[str, ...]]
     """Task-state columns reported as episode metrics."""
+    presentation: Presentation
+    """How the task is shown (a property of each task: it may depend on the options)."""
 
     def __init__(
         self,
         reward_variant: str = "default",
-        params: VehicleParams | None = None,
         reward_weights: dict[str, float] | None = None,
+        options: TaskOptions | None = None,
+        **option_values: Any,
     ) -> None:
-        """``reward_weights`` overrides single weights of the variant, e.g. ``{"crash": -2000}``."""
+        """Options come as ``options`` or as keywords (``recover=True``), not both.
+
+        ``reward_weights`` overrides single weights of the variant, e.g. ``{"crash": -2000}``.
+        """
+        if options is not None and option_values:
+            raise OptionError(f"pass {self.name} options either as options= or as keywords, not both")
+        if options is None:
+            options = build_options(self.Options, self.name, self.coerce_options(option_values))
+        elif not isinstance(options, self.Options):
+            raise OptionError(f"options must be {self.Options.__name__}, got {type(options).__name__}")
+        self.options = options
         if reward_variant not in self.variants:
-            raise ValueError(
-                f"unknown reward variant {reward_variant!r} for {self.name}; choose one of {sorted(self.variants)}"
+            raise OptionError(
+                f"unknown reward variant {reward_variant!r} for {self.name}; choose one of {', '.join(self.variants)}"
             )
         self.reward_variant = reward_variant
-        self.params = params or VehicleParams()
         weights = {**self.variants[reward_variant], **(reward_weights or {})}
         unknown = set(weights) - set(self.term_names)
         if unknown:
-            raise ValueError(
+            raise OptionError(
                 f"unknown reward terms {sorted(unknown)} for {self.name}; its terms are {', '.join(self.term_names)}"
             )
         self.reward_weights = dict(reward_weights or {})
@@ -56,42 +128,64 @@ class Task(ABC):
         self.active_columns = [self.term_names.index(t) for t in self.active_terms]
         """Columns of ``active_terms`` in the kernels' term arrays."""
         self.metric_idx = [self.state_columns.index(m) for m in self.metric_names]
+        self.config_array = np.ascontiguousarray(self.packed_config(), dtype=np.float64)
+
+    # ------------------------------------------------------------------ what a task declares
+
+    @classmethod
+    def coerce_options(cls, values: dict[str, Any]) -> dict[str, Any]:
+        """Turn option values from config files (lists, dicts) into the dataclass's types."""
+        return values
 
     @property
-    def n_state_columns(self) -> int:
-        return len(self.state_columns)
+    def obs_dim(self) -> int:
+        """Length of one drone's observation."""
+        raise NotImplementedError
+
+    @property
+    def episode_fields(self) -> dict[str, tuple[int, ...]]:
+        """Episode data drawn at reset: name -> per-drone shape."""
+        return {}
 
     @abstractmethod
-    def sample_initial(self, rngs: list[np.random.Generator]) -> tuple[np.ndarray, np.ndarray]:
-        """Initial states (M, 13) and task-state rows (M, K), one per generator in ``rngs``.
+    def packed_config(self) -> np.ndarray:
+        """The options as the float array (C,) the kernels read."""
+
+    @abstractmethod
+    def sample(self, rngs: list[np.random.Generator]) -> Reset:
+        """Initial states, task state and episode data, one drone per generator in ``rngs``.
 
         Drone j draws only from ``rngs[j]``, so a batch samples exactly what single envs do.
         """
 
     @abstractmethod
-    def evaluate(
-        self,
-        prev_states: np.ndarray,
-        states: np.ndarray,
-        thrusts: np.ndarray,
-        task_state: np.ndarray,
-        dt: float,
-        obs: np.ndarray,
-        reward: np.ndarray,
-        terms: np.ndarray,
-        terminated: np.ndarray,
-        success: np.ndarray,
-    ) -> None:
-        """After a step from ``prev_states`` to ``states`` (N, 13), fill the outputs in place.
-
-        ``terms`` (N, T) gets the *weighted* reward terms; ``reward`` (N,) their sum.
-        """
+    def evaluate(self, step: StepInputs, out: StepOutputs) -> None:
+        """Update ``step.task_state`` and fill ``out`` after a step."""
 
     @abstractmethod
     def observe(
-        self, states: np.ndarray, thrusts: np.ndarray, task_state: np.ndarray, obs: np.ndarray, idx: np.ndarray
+        self,
+        states: np.ndarray,
+        thrusts: np.ndarray,
+        task_state: np.ndarray,
+        episode: dict[str, np.ndarray],
+        obs: np.ndarray,
+        idx: np.ndarray,
     ) -> None:
         """Write the observations of drones ``idx`` into ``obs`` (N, obs_dim)."""
+
+    def scenery(self, data: dict[str, np.ndarray]) -> list[Shape]:
+        """What to draw around one drone, from its episode data (gates, a target zone, ...)."""
+        return []
+
+    # ------------------------------------------------------------------------------- shared
+
+    @property
+    def n_state_columns(self) -> int:
+        return len(self.state_columns)
+
+    def empty_episode(self, n: int) -> dict[str, np.ndarray]:
+        return {name: np.zeros((n, *shape)) for name, shape in self.episode_fields.items()}
 
     def named_terms(self, terms_row: np.ndarray) -> dict[str, float]:
         """The active weighted reward terms of one drone, by name."""
@@ -100,9 +194,25 @@ class Task(ABC):
     def named_metrics(self, task_state_row: np.ndarray) -> dict[str, float]:
         return {name: float(task_state_row[j]) for name, j in zip(self.metric_names, self.metric_idx)}
 
+    def options_config(self) -> dict[str, Any]:
+        """The options as plain data (JSON/YAML), accepted back as keywords."""
+        return {f.name: _plain(getattr(self.options, f.name)) for f in fields(self.options)}
+
     def config(self) -> dict:
         """Task options worth saving with a run."""
-        out = {"task": self.name, "reward_variant": self.reward_variant}
+        out: dict[str, Any] = {"task": self.name, "reward_variant": self.reward_variant}
         if self.reward_weights:
             out["reward_weights"] = self.reward_weights
-        return out
+        return {**out, **self.options_config()}
+
+
+def _plain(value: Any) -> Any:
+    if hasattr(value, "__dataclass_fields__"):
+        return _plain(asdict(value))
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value

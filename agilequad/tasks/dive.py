@@ -3,17 +3,17 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
 
 from agilequad.kernels import BatchedKernel
-from agilequad.tasks.base import Task
+from agilequad.tasks.base import Reset, Task
 from agilequad.tasks.common import cos_tilt, norm3, weighted_sum
-
-TARGET = np.array([0.0, 0.0, 1.0])
-MAX_TILT = math.radians(60.0)
-ARENA_RADIUS_M = 20.0
+from agilequad.tasks.options import TaskOptions, option, positive, vector3
+from agilequad.tasks.presentation import Camera, Line, PathPlot, Presentation, Reference, TimePlot, ZoneShape
+from agilequad.tasks.registry import register_task
 
 TERMS = (
     "altitude_progress",  # d_z,prev - d_z, m
@@ -41,6 +41,28 @@ COLUMNS = (
 )
 C_PREV_DZ, C_TIME, C_TTT, C_MAX_TILT, C_LAND_SPEED, C_REACHED, C_CRASHED, C_PREV_H = range(len(COLUMNS))
 
+# Packed config: the options as the kernels read them.
+K_MAX_TILT, K_ARENA, K_ZONE_HALF_HEIGHT, K_ZONE_RADIUS, K_MAX_VZ, K_GROUND_Z = range(6)
+N_CONFIG = 6
+
+
+@dataclass(frozen=True)
+class DiveOptions(TaskOptions):
+    """Options of the dive (``agilequad/Dive-v0``)."""
+
+    target: tuple[float, float, float] = option((0.0, 0.0, 1.0), "centre of the landing zone (world frame)", "m", vector3)
+    zone_half_height_m: float = option(0.5, "success: abs(z - target z) below this ...", "m", positive)
+    zone_radius_m: float = option(1.5, "... and horizontal distance to the target below this ...", "m", positive)
+    max_vertical_speed_mps: float = option(1.0, "... and abs(v_z) below this", "m/s", positive)
+    start_altitude_mean_m: float = option(20.0, "start altitude z0 ~ N(mean, std^2) ...", "m", positive)
+    start_altitude_std_m: float = option(3.0, "...", "m", positive)
+    start_altitude_min_m: float = option(10.0, "... clipped to [min, max]", "m", positive)
+    start_altitude_max_m: float = option(30.0, "", "m", positive)
+    start_spread_m: float = option(1.0, "start x, y ~ U(-spread, spread)", "m", positive)
+    max_tilt_deg: float = option(60.0, "`excessive_tilt` counts beyond this tilt", "deg", positive)
+    arena_radius_m: float = option(20.0, "leaving this horizontal radius around the target ends the episode", "m", positive)
+    ground_altitude_m: float = option(0.5, "below this the drone has hit the ground", "m", positive)
+
 
 @nb.njit(cache=True)
 def _observe_one(x, tx, ty, tz, out):
@@ -52,15 +74,16 @@ def _observe_one(x, tx, ty, tz, out):
 
 
 @nb.njit(cache=True)
-def _observe(states, target, obs, idx):
+def _observe(states, targets, obs, idx):
     for i in idx:
-        _observe_one(states[i], target[0], target[1], target[2], obs[i])
+        _observe_one(states[i], targets[i, 0], targets[i, 1], targets[i, 2], obs[i])
 
 
-def _evaluate(states, ts, weights, target, dt, obs, reward, terms, terminated, success):
-    cos_max = math.cos(MAX_TILT)
-    tx, ty, tz = target[0], target[1], target[2]
+def _evaluate(states, ts, weights, cfg, targets, dt, obs, reward, terms, terminated, success):
+    max_tilt = cfg[K_MAX_TILT]
+    cos_max = math.cos(max_tilt)
     for i in nb.prange(states.shape[0]):
+        tx, ty, tz = targets[i, 0], targets[i, 1], targets[i, 2]
         x = states[i]
         s = ts[i]
         t = terms[i]
@@ -70,9 +93,9 @@ def _evaluate(states, ts, weights, target, dt, obs, reward, terms, terminated, s
         c = cos_tilt(x)
         tilt = math.acos(min(1.0, max(-1.0, c)))
         s[C_MAX_TILT] = max(s[C_MAX_TILT], math.degrees(tilt))
-        reached = dz < 0.5 and horizontal < 1.5 and abs(x[5]) < 1.0
-        ground = x[2] < 0.5
-        oob = horizontal > ARENA_RADIUS_M
+        reached = dz < cfg[K_ZONE_HALF_HEIGHT] and horizontal < cfg[K_ZONE_RADIUS] and abs(x[5]) < cfg[K_MAX_VZ]
+        ground = x[2] < cfg[K_GROUND_Z]
+        oob = horizontal > cfg[K_ARENA]
         if reached:
             s[C_REACHED] = 1.0
             s[C_TTT] = s[C_TIME]
@@ -83,7 +106,7 @@ def _evaluate(states, ts, weights, target, dt, obs, reward, terms, terminated, s
         t[T_DONE] = 1.0 if reached else 0.0
         t[T_DRIFT] = horizontal
         t[T_ANG] = norm3(x[10], x[11], x[12])
-        t[T_TILT] = (cos_max - c) if tilt > MAX_TILT else 0.0
+        t[T_TILT] = (cos_max - c) if tilt > max_tilt else 0.0
         t[T_INV] = 1.0 if c < 0.0 else 0.0
         t[T_GROUND] = 1.0 if ground else 0.0
         t[T_TIME] = 1.0
@@ -100,10 +123,14 @@ def _evaluate(states, ts, weights, target, dt, obs, reward, terms, terminated, s
 _evaluate = BatchedKernel(_evaluate)
 
 
+@register_task
 class DiveTask(Task):
     """Descend from z0 ~ N(20, 3²) m to a hover-slow arrival in the zone around (0, 0, 1) m."""
 
     name = "dive"
+    env_name = "Dive"
+    summary = "descend from about 20 m and arrive slowly in the zone around (0, 0, 1) m (report §4.2)"
+    Options = DiveOptions
     obs_dim = 16
     max_episode_steps = 600
     term_names = TERMS
@@ -133,28 +160,81 @@ class DiveTask(Task):
         "out_of_bounds": -1000.0,
     }
 
-    def __init__(self, reward_variant: str = "default", params=None, reward_weights=None) -> None:
-        super().__init__(reward_variant, params, reward_weights)
-        self.target = TARGET.copy()
+    def packed_config(self):
+        o = self.options
+        cfg = np.zeros(N_CONFIG)
+        cfg[K_MAX_TILT] = math.radians(o.max_tilt_deg)
+        cfg[K_ARENA] = o.arena_radius_m
+        cfg[K_ZONE_HALF_HEIGHT] = o.zone_half_height_m
+        cfg[K_ZONE_RADIUS] = o.zone_radius_m
+        cfg[K_MAX_VZ] = o.max_vertical_speed_mps
+        cfg[K_GROUND_Z] = o.ground_altitude_m
+        return cfg
 
-    def sample_initial(self, rngs):
+    @classmethod
+    def coerce_options(cls, values):
+        return {**values, "target": tuple(values["target"])} if "target" in values else values
+
+    @property
+    def episode_fields(self):
+        return {"target": (3,)}
+
+    @property
+    def target(self) -> np.ndarray:
+        return np.array(self.options.target, dtype=np.float64)
+
+    def sample(self, rngs):
+        o = self.options
         states = np.zeros((len(rngs), 13))
         for j, rng in enumerate(rngs):
-            states[j, 0:2] = rng.uniform(-1.0, 1.0, 2)
-            states[j, 2] = rng.normal(20.0, 3.0)
-        np.clip(states[:, 2], 10.0, 30.0, out=states[:, 2])
+            states[j, 0:2] = rng.uniform(-o.start_spread_m, o.start_spread_m, 2)
+            states[j, 2] = rng.normal(o.start_altitude_mean_m, o.start_altitude_std_m)
+        np.clip(states[:, 2], o.start_altitude_min_m, o.start_altitude_max_m, out=states[:, 2])
         states[:, 6] = 1.0
+        target = np.tile(self.target, (len(rngs), 1))
         rows = np.zeros((len(rngs), len(COLUMNS)))
-        rows[:, C_PREV_DZ] = np.abs(states[:, 2] - self.target[2])
-        rows[:, C_PREV_H] = np.linalg.norm(states[:, :2] - self.target[:2], axis=1)
+        rows[:, C_PREV_DZ] = np.abs(states[:, 2] - target[:, 2])
+        rows[:, C_PREV_H] = np.linalg.norm(states[:, :2] - target[:, :2], axis=1)
         rows[:, C_TTT] = np.nan
         rows[:, C_LAND_SPEED] = np.nan
-        return states, rows
+        return Reset(states, rows, {"target": target})
 
-    def evaluate(self, prev_states, states, thrusts, task_state, dt, obs, reward, terms, terminated, success):
+    def evaluate(self, step, out):
         _evaluate(
-            states.shape[0], states, task_state, self.weights, self.target, dt, obs, reward, terms, terminated, success
-        )
+            step.states.shape[0], step.states, step.task_state, self.weights, self.config_array,
+            step.episode["target"], step.dt, out.obs, out.reward, out.terms, out.terminated, out.success,
+        )  # fmt: skip
 
-    def observe(self, states, thrusts, task_state, obs, idx):
-        _observe(states, self.target, obs, idx)
+    def observe(self, states, thrusts, task_state, episode, obs, idx):
+        _observe(states, episode["target"], obs, idx)
+
+    def scenery(self, data):
+        o = self.options
+        return [ZoneShape(tuple(data["target"]), o.zone_radius_m, o.zone_half_height_m, "success zone")]
+
+    @property
+    def presentation(self) -> Presentation:
+        o = self.options
+        tz = o.target[2]
+        return Presentation(
+            plots=(
+                TimePlot("dive_altitude", "dive: altitude", "altitude z [m]",
+                         (Line("altitude z", lambda ep: ep.states[:, 2]),),
+                         (Reference(f"target {tz:g} m", value=tz),
+                          Reference(f"success zone ±{o.zone_half_height_m:g} m", low=tz - o.zone_half_height_m,
+                                    high=tz + o.zone_half_height_m))),
+                PathPlot("dive_trajectory", "dive: trajectory and target zone"),
+                TimePlot("dive_speed_tilt", "dive: speed and tilt", "speed [m/s]",
+                         (Line("speed", lambda ep: ep.speed),), (), "tilt [deg]",
+                         (Line("tilt", lambda ep: ep.tilt_deg),),
+                         (Reference(f"{o.max_tilt_deg:g}° tilt limit", value=o.max_tilt_deg),)),
+            ),  # fmt: skip
+            camera=Camera(eye_offset=(-1.6, -1.6, 0.9), target_offset=(0.0, 0.0, -0.2)),
+            summary={
+                "time_to_target_s": "time to target [s]",
+                "max_tilt_deg": "max tilt [deg]",
+                "landing_speed_mps": "landing speed [m/s]",
+            },
+            key_metric=("time_to_target_s", "time to target {:.2f} s"),
+            overlay=lambda ep, k: f"altitude {ep.states[k, 2]:5.1f} m  speed {ep.speed[k]:4.1f} m/s",
+        )

@@ -3,17 +3,21 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
 
 from agilequad.dynamics.rotations import quaternion_to_euler
+from agilequad.errors import OptionError
 from agilequad.kernels import BatchedKernel
-from agilequad.tasks.base import Task
+from agilequad.tasks.base import Reset, Task
 from agilequad.tasks.common import cos_tilt, norm3, uniform_hover_start, weighted_sum, wrap_angle, zyx_angles
+from agilequad.tasks.options import TaskOptions, boolean, finite, option, optional_boolean, positive
+from agilequad.tasks.presentation import Camera, Line, MarkerShape, Presentation, Reference, TimePlot
+from agilequad.tasks.registry import register_task
 
 TWO_PI = 2.0 * math.pi
-TARGET_Z = 2.0
 
 TERMS = (
     "progress",  # sqrt(clip(phi_cum / 360°, 0, 1)), paid every step (report)
@@ -61,26 +65,52 @@ COLUMNS = (
 (C_MAX_ALT, C_MAX_PITCH, C_MAX_YAW, C_FLIP_TIME, C_TIME, C_CRASHED, C_FLIP_OK) = range(6, 13)
 C_MAX_HOLD = 13
 
-# Recovery after the roll (recover=True): level, slow and near 2 m for one second.
-RECOVER_TILT = math.radians(10.0)
-RECOVER_RATE = 1.0
-RECOVER_ALT_BAND = 0.5
-RECOVER_HOLD_S = 1.0
+# Packed config: the options as the kernels read them.
+(K_TARGET_Z, K_MIN_Z, K_MAX_Z, K_MAX_SPEED, K_BAND_LO, K_BAND_HI, K_BONUS_BAND) = range(7)
+(K_RECOVER, K_BAND_STOP, K_RECOVER_TILT, K_RECOVER_RATE, K_RECOVER_ALT_BAND, K_RECOVER_HOLD_S) = range(7, 13)
+(K_STOP_DECEL, K_SAFE_STOP_Z, K_SAFE_STOP_RAMP, K_LOW_Z) = range(13, 17)
+N_CONFIG = 17
 
-# Stopping altitude z_stop = z - v_z^2 / (2 a) while sinking: where the drone would come to rest
-# braking at a = 1 g (half of what full thrust gives when upright, leaving time to turn upright).
-STOP_DECEL = 9.81
-SAFE_STOP_Z = 1.0  # progress pays nothing when z_stop is below this ...
-SAFE_STOP_RAMP = 0.5  # ... and in full from SAFE_STOP_Z + SAFE_STOP_RAMP up
-LOW_Z = 1.5  # low_altitude and low_stop_altitude count below this height
+
+@dataclass(frozen=True)
+class FlipOptions(TaskOptions):
+    """Options of the flip (``agilequad/Flip-v0``)."""
+
+    recover: bool = option(False, "after the roll, also level out and hold near the target altitude for `recover_hold_s`", check=boolean)
+    band_termination: bool | None = option(
+        None, "end the episode (as a crash) when z leaves the success band; None: same as `recover`", check=optional_boolean
+    )
+    target_altitude_m: float = option(2.0, "altitude to hold", "m", positive)
+    band_low_m: float = option(1.0, "success band, lower edge: z must stay above it throughout", "m", positive)
+    band_high_m: float = option(3.0, "success band, upper edge", "m", positive)
+    crash_altitude_m: float = option(0.5, "below this the drone has crashed", "m", positive)
+    ceiling_m: float = option(5.0, "above this the episode ends (too high)", "m", positive)
+    max_speed_mps: float = option(10.0, "above this speed the episode ends", "m/s", positive)
+    altitude_bonus_band_m: float = option(0.25, "`altitude` feature: 1 while abs(z - target) is below this", "m", positive)
+    recover_tilt_deg: float = option(10.0, "recovered: tilt below this ...", "deg", positive)
+    recover_rate_radps: float = option(1.0, "... and body-rate norm below this ...", "rad/s", positive)
+    recover_altitude_band_m: float = option(0.5, "... and abs(z - target) below this ...", "m", positive)
+    recover_hold_s: float = option(1.0, "... held for this long", "s", positive)
+    stop_decel_mps2: float = option(9.81, "braking used for the stopping altitude z_stop = z - v_z^2 / (2 a) while sinking", "m/s^2", positive)
+    safe_stop_altitude_m: float = option(1.0, "`safe_progress_gain` pays nothing with z_stop below this ...", "m", finite)
+    safe_stop_ramp_m: float = option(0.5, "... and in full from this much higher", "m", positive)
+    low_altitude_m: float = option(1.5, "`low_altitude` and `low_stop_altitude` count below this height", "m", finite)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not self.crash_altitude_m < self.band_low_m < self.target_altitude_m < self.band_high_m < self.ceiling_m:
+            raise OptionError(
+                "flip options need crash_altitude_m < band_low_m < target_altitude_m < band_high_m < ceiling_m, got "
+                f"{self.crash_altitude_m} < {self.band_low_m} < {self.target_altitude_m} < {self.band_high_m} < {self.ceiling_m}"
+            )
 
 
 @nb.njit(cache=True)
-def stopping_altitude(z, vz):
-    """Height at which a drone at z sinking at -vz would stop, braking at STOP_DECEL."""
+def stopping_altitude(z, vz, decel):
+    """Height at which a drone at z sinking at -vz would stop, braking at ``decel`` m/s^2."""
     if vz >= 0.0:
         return z
-    return z - vz * vz / (2.0 * STOP_DECEL)
+    return z - vz * vz / (2.0 * decel)
 
 
 @nb.njit(cache=True)
@@ -106,8 +136,11 @@ def _observe(states, thrusts, ts, obs, idx):
         _observe_one(states[i], thrusts[i], ts[i], obs[i])
 
 
-def _evaluate(states, thrusts, ts, weights, dt, recover, band_stop, obs, reward, terms, terminated, success):
-    hold_needed = int(math.ceil(RECOVER_HOLD_S / dt - 1e-9))
+def _evaluate(states, thrusts, ts, weights, cfg, dt, obs, reward, terms, terminated, success):
+    hold_needed = int(math.ceil(cfg[K_RECOVER_HOLD_S] / dt - 1e-9))
+    recover = cfg[K_RECOVER] != 0.0
+    band_stop = cfg[K_BAND_STOP] != 0.0
+    target_z = cfg[K_TARGET_Z]
     for i in nb.prange(states.shape[0]):
         x = states[i]
         s = ts[i]
@@ -119,7 +152,7 @@ def _evaluate(states, thrusts, ts, weights, dt, recover, band_stop, obs, reward,
         s[C_TIME] += dt
         progress = min(1.0, max(0.0, s[C_PHI] / TWO_PI))
         z = x[2]
-        alt_err = abs(z - TARGET_Z)
+        alt_err = abs(z - target_z)
         speed = norm3(x[3], x[4], x[5])
         rates = norm3(x[10], x[11], x[12])
         tilt = math.acos(min(1.0, max(-1.0, cos_tilt(x))))
@@ -128,8 +161,8 @@ def _evaluate(states, thrusts, ts, weights, dt, recover, band_stop, obs, reward,
         if just_flipped:
             s[C_FLIPPED] = 1.0
             s[C_FLIP_TIME] = s[C_TIME]
-        crashed = z < 0.5 or z > 5.0 or speed > 10.0
-        if z < 1.0 or z > 3.0:
+        crashed = z < cfg[K_MIN_Z] or z > cfg[K_MAX_Z] or speed > cfg[K_MAX_SPEED]
+        if z < cfg[K_BAND_LO] or z > cfg[K_BAND_HI]:
             s[C_ALT_OK] = 0.0
             crashed = crashed or band_stop  # success is out of reach: end the episode as a crash
         if just_flipped and s[C_ALT_OK] == 1.0 and not crashed:
@@ -142,7 +175,7 @@ def _evaluate(states, thrusts, ts, weights, dt, recover, band_stop, obs, reward,
         recovering = recover and s[C_FLIPPED] == 1.0 and s[C_RECOVERED] == 0.0
         hold_prev = s[C_MAX_HOLD]
         if recovering:
-            if tilt < RECOVER_TILT and rates < RECOVER_RATE and alt_err < RECOVER_ALT_BAND:
+            if tilt < cfg[K_RECOVER_TILT] and rates < cfg[K_RECOVER_RATE] and alt_err < cfg[K_RECOVER_ALT_BAND]:
                 s[C_HOLD] += 1.0
             else:
                 s[C_HOLD] = 0.0
@@ -162,14 +195,14 @@ def _evaluate(states, thrusts, ts, weights, dt, recover, band_stop, obs, reward,
             var_f += 0.25 * (thrusts[i, j] - mean_f) ** 2
         t[T_PROGRESS] = math.sqrt(progress)
         t[T_GAIN] = (progress - gain_prev) * s[C_ALT_OK]
-        t[T_ALT] = 1.0 if alt_err < 0.25 else 0.0
+        t[T_ALT] = 1.0 if alt_err < cfg[K_BONUS_BAND] else 0.0
         t[T_FLIP] = 1.0 if just_flipped else 0.0
         t[T_FLIP_OK] = 1.0 if just_flipped and s[C_FLIP_OK] == 1.0 else 0.0
         t[T_POS] = alt_err
-        t[T_LOW] = max(0.0, LOW_Z - z)
-        z_stop = stopping_altitude(z, x[5])
-        t[T_SAFE_GAIN] = t[T_GAIN] * min(1.0, max(0.0, (z_stop - SAFE_STOP_Z) / SAFE_STOP_RAMP))
-        t[T_LOW_STOP] = max(0.0, LOW_Z - z_stop)
+        t[T_LOW] = max(0.0, cfg[K_LOW_Z] - z)
+        z_stop = stopping_altitude(z, x[5], cfg[K_STOP_DECEL])
+        t[T_SAFE_GAIN] = t[T_GAIN] * min(1.0, max(0.0, (z_stop - cfg[K_SAFE_STOP_Z]) / cfg[K_SAFE_STOP_RAMP]))
+        t[T_LOW_STOP] = max(0.0, cfg[K_LOW_Z] - z_stop)
         t[T_HOLD_GAIN] = (s[C_MAX_HOLD] - hold_prev) / hold_needed * s[C_ALT_OK]
         t[T_VEL] = speed
         t[T_ANG] = math.sqrt(x[11] * x[11] + x[12] * x[12])
@@ -203,10 +236,14 @@ _SHARED_WEIGHTS = {
 }
 
 
+@register_task
 class FlipTask(Task):
     """Roll through 360° about body x; with ``recover=True``, then level out and hold 2 m."""
 
     name = "flip"
+    env_name = "Flip"
+    summary = "one full roll about body x from hover, holding 2 m (report §4.1); recover=True also levels out"
+    Options = FlipOptions
     obs_dim = 18
     max_episode_steps = 400
     term_names = TERMS
@@ -249,38 +286,95 @@ class FlipTask(Task):
         "default": {**_SHARED_WEIGHTS, "safe_progress_gain": 300.0, "low_stop_altitude": -200.0, "hold_gain": 300.0},
     }
 
-    def __init__(
-        self,
-        reward_variant="default",
-        recover: bool = False,
-        band_termination: bool | None = None,
-        params=None,
-        reward_weights=None,
-    ) -> None:
-        """``band_termination``: also end the episode (as a crash) when z leaves [1, 3] m, where
-        success is no longer possible; defaults to ``recover``."""
-        super().__init__(reward_variant, params, reward_weights)
-        self.recover = bool(recover)
-        self.band_termination = self.recover if band_termination is None else bool(band_termination)
+    def packed_config(self):
+        o = self.options
+        cfg = np.zeros(N_CONFIG)
+        cfg[K_TARGET_Z] = o.target_altitude_m
+        cfg[K_MIN_Z] = o.crash_altitude_m
+        cfg[K_MAX_Z] = o.ceiling_m
+        cfg[K_MAX_SPEED] = o.max_speed_mps
+        cfg[K_BAND_LO] = o.band_low_m
+        cfg[K_BAND_HI] = o.band_high_m
+        cfg[K_BONUS_BAND] = o.altitude_bonus_band_m
+        cfg[K_RECOVER] = float(o.recover)
+        cfg[K_BAND_STOP] = float(self.band_termination)
+        cfg[K_RECOVER_TILT] = math.radians(o.recover_tilt_deg)
+        cfg[K_RECOVER_RATE] = o.recover_rate_radps
+        cfg[K_RECOVER_ALT_BAND] = o.recover_altitude_band_m
+        cfg[K_RECOVER_HOLD_S] = o.recover_hold_s
+        cfg[K_STOP_DECEL] = o.stop_decel_mps2
+        cfg[K_SAFE_STOP_Z] = o.safe_stop_altitude_m
+        cfg[K_SAFE_STOP_RAMP] = o.safe_stop_ramp_m
+        cfg[K_LOW_Z] = o.low_altitude_m
+        return cfg
 
-    def sample_initial(self, rngs):
-        states = uniform_hover_start(rngs, (0.0, 0.0, TARGET_Z))
+    @property
+    def recover(self) -> bool:
+        return self.options.recover
+
+    @property
+    def band_termination(self) -> bool:
+        """End the episode when z leaves the success band (defaults to ``recover``)."""
+        bt = self.options.band_termination
+        return self.options.recover if bt is None else bt
+
+    def sample(self, rngs):
+        states = uniform_hover_start(rngs, (0.0, 0.0, self.options.target_altitude_m))
         rows = np.zeros((len(rngs), len(COLUMNS)))
         roll = quaternion_to_euler(states[:, 6:10])[:, 0]
         rows[:, C_PHI] = roll
         rows[:, C_PREV_ROLL] = roll
         rows[:, C_ALT_OK] = 1.0
         rows[:, C_FLIP_TIME] = np.nan
-        return states, rows
+        return Reset(states, rows, {})
 
-    def evaluate(self, prev_states, states, thrusts, task_state, dt, obs, reward, terms, terminated, success):
+    def evaluate(self, step, out):
         _evaluate(
-            states.shape[0], states, thrusts, task_state, self.weights, dt, self.recover, self.band_termination,
-            obs, reward, terms, terminated, success,
+            step.states.shape[0], step.states, step.thrusts, step.task_state, self.weights, self.config_array, step.dt,
+            out.obs, out.reward, out.terms, out.terminated, out.success,
         )  # fmt: skip
 
-    def observe(self, states, thrusts, task_state, obs, idx):
+    def observe(self, states, thrusts, task_state, episode, obs, idx):
         _observe(states, thrusts, task_state, obs, idx)
 
-    def config(self):
-        return {**super().config(), "recover": self.recover, "band_termination": self.band_termination}
+    def scenery(self, data):
+        return [MarkerShape((0.0, 1.0, self.options.target_altitude_m), "target altitude", 0.02)]
+
+    @property
+    def presentation(self) -> Presentation:
+        o = self.options
+        altitude_refs = [
+            Reference(f"target {o.target_altitude_m:g} m", value=o.target_altitude_m),
+            Reference(f"success band {o.band_low_m:g}-{o.band_high_m:g} m (must hold throughout)",
+                      low=o.band_low_m, high=o.band_high_m),  # fmt: skip
+        ]
+        if o.recover:
+            band = o.recover_altitude_band_m
+            altitude_refs.append(Reference(f"recovery: within ±{band:g} m of target",
+                                           low=o.target_altitude_m - band, high=o.target_altitude_m + band))  # fmt: skip
+        return Presentation(
+            plots=(
+                TimePlot("flip_attitude", "flip: attitude (Z-Y-X angles, roll unwrapped)", "angle [deg]",
+                         (Line("roll (cumulative)", lambda ep: np.degrees(ep.column("phi_cum"))),
+                          Line("pitch", lambda ep: np.degrees(quaternion_to_euler(ep.states[:, 6:10])[:, 1])),
+                          Line("yaw", lambda ep: np.degrees(quaternion_to_euler(ep.states[:, 6:10])[:, 2]))),
+                         (Reference("360° target", value=360.0),)),
+                TimePlot("flip_altitude", "flip: altitude", "altitude z [m]",
+                         (Line("altitude z", lambda ep: ep.states[:, 2]),), tuple(altitude_refs)),
+            ),  # fmt: skip
+            camera=Camera(eye_offset=(0.0, -1.1, 0.25)),  # beside the roll axis: the flip is seen face-on
+            summary={
+                "report_flip_success": "report-style flip success",
+                "max_altitude_error_m": "max altitude error [m]",
+                "max_abs_pitch_deg": "max |pitch| [deg]",
+                "max_abs_yaw_deg": "max |yaw| [deg]",
+                "flip_time_s": "flip time [s]",
+            },
+            key_metric=("flip_time_s", "flip time {:.2f} s"),
+            overlay=_overlay,
+        )
+
+
+def _overlay(ep, k: int) -> str:
+    text = f"roll {math.degrees(ep.column('phi_cum')[k]):6.0f} / 360 deg"
+    return text + ("  recovered" if ep.column("recovered")[k] == 1.0 else "")

@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, fields
 
 import numba as nb
 import numpy as np
 
+from agilequad.errors import OptionError
 from agilequad.kernels import BatchedKernel
-from agilequad.tasks.base import Task
+from agilequad.tasks.base import Reset, Task
 from agilequad.tasks.common import norm3, uniform_hover_start, weighted_sum
+from agilequad.tasks.options import TaskOptions, boolean, count, option, positive
+from agilequad.tasks.presentation import Camera, GateShape, Line, PathPlot, Presentation, Reference, TimePlot
+from agilequad.tasks.registry import register_task
 
 
 @dataclass(frozen=True)
@@ -24,6 +29,28 @@ class Gate:
     height_m: float = 2.0
     frame_m: float = 0.1
     """Thickness of the frame around the opening."""
+
+    @classmethod
+    def facing(cls, centre, yaw_deg: float = 0.0, width_m: float = 2.0, height_m: float = 2.0, frame_m: float = 0.1):
+        """A gate whose normal is world +y rotated by ``yaw_deg`` about world z (counter-clockwise)."""
+        yaw = math.radians(yaw_deg)
+        return cls(tuple(float(c) for c in centre), (-math.sin(yaw), math.cos(yaw)), width_m, height_m, frame_m)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Gate:
+        """A gate from plain data: ``centre`` and optional ``normal`` or ``yaw_deg``, sizes."""
+        known = {f.name for f in fields(cls)} | {"yaw_deg"}
+        unknown = set(d) - known
+        if unknown or "centre" not in d:
+            raise OptionError(f"a gate needs 'centre' and may have {', '.join(sorted(known - {'centre'}))}; got {d!r}")
+        d = dict(d)
+        if "yaw_deg" in d:
+            if "normal" in d:
+                raise OptionError(f"give a gate 'normal' or 'yaw_deg', not both; got {d!r}")
+            return cls.facing(d.pop("centre"), d.pop("yaw_deg"), **d)
+        if "normal" in d:
+            d["normal"] = tuple(d["normal"])
+        return cls(**{**d, "centre": tuple(d["centre"])})
 
 
 def report_course() -> tuple[Gate, ...]:
@@ -42,6 +69,21 @@ class Bounds:
     ground_z: float = 0.2
 
 
+@dataclass(frozen=True)
+class SlalomOptions(TaskOptions):
+    """Options of the slalom (``agilequad/Slalom-v0``)."""
+
+    course: tuple[Gate, ...] | None = option(None, "gates flown in order (list of Gate or dicts); None: the report's five gates")
+    bounds: Bounds = option(Bounds(), "flight box (max_abs_x, min_y, max_y, max_z, ground_z); leaving it ends the episode", "m")
+    end_on_miss: bool = option(False, "a missed gate ends the episode (success is out of reach then)", check=boolean)
+    lookahead: int = option(0, "also observe the centres of this many gates after the next one (3 values each)", "gates", count)
+    speed_limit_mps: float = option(6.0, "`overspeed` feature counts speed beyond this", "m/s", positive)
+
+
+# Packed config: the options as the kernels read them.
+K_MAX_ABS_X, K_MIN_Y, K_MAX_Y, K_MAX_Z, K_GROUND_Z, K_END_ON_MISS, K_LOOKAHEAD, K_SPEED_LIMIT = range(8)
+N_CONFIG = 8
+
 # Packed gate row: centre xyz, unit normal (x, y), half width, half height, frame.
 G_CX, G_CY, G_CZ, G_NX, G_NY, G_HW, G_HH, G_FRAME = range(8)
 
@@ -51,11 +93,11 @@ def pack_course(gates) -> np.ndarray:
     for g in gates:
         n = np.asarray(g.normal, float)
         if np.linalg.norm(n) == 0 or g.width_m <= 0 or g.height_m <= 0 or g.frame_m < 0:
-            raise ValueError(f"invalid gate {g}: need a non-zero normal and positive opening size")
+            raise OptionError(f"invalid gate {g}: need a non-zero normal and positive opening size")
         n = n / np.linalg.norm(n)
         rows.append([*g.centre, n[0], n[1], g.width_m / 2, g.height_m / 2, g.frame_m])
     if not rows:
-        raise ValueError("a slalom course needs at least one gate")
+        raise OptionError("a slalom course needs at least one gate")
     return np.array(rows, dtype=np.float64)
 
 
@@ -71,7 +113,6 @@ TERMS = (
     "overspeed",  # max(0, ||v|| - 6 m/s): speed beyond what the turns between gates allow
 )
 T_APPROACH, T_DIST, T_PASSED, T_COMPLETED, T_MISSED, T_COLLISION, T_OOB, T_CRASH, T_OVERSPEED = range(len(TERMS))
-SPEED_LIMIT_MPS = 6.0
 
 COLUMNS = (
     "next_gate",
@@ -116,7 +157,7 @@ def _distance_to(x, gate):
 
 
 @nb.njit(cache=True)
-def _observe_one(x, gates, s, lookahead, out):
+def _observe_one(x, gates, n_gates, s, lookahead, out):
     """State (13), then the centre of the next gate - position (3), then ``lookahead`` more gates
     (3 each); zeros stand in for gates beyond the last."""
     for j in range(13):
@@ -124,7 +165,7 @@ def _observe_one(x, gates, s, lookahead, out):
     k = int(s[C_NEXT])
     for m in range(lookahead + 1):
         base = 13 + 3 * m
-        if k + m < gates.shape[0]:
+        if k + m < n_gates:
             out[base] = gates[k + m, G_CX] - x[0]
             out[base + 1] = gates[k + m, G_CY] - x[1]
             out[base + 2] = gates[k + m, G_CZ] - x[2]
@@ -135,17 +176,17 @@ def _observe_one(x, gates, s, lookahead, out):
 
 
 @nb.njit(cache=True)
-def _observe(states, gates, ts, lookahead, obs, idx):
+def _observe(states, gates, n_gates, ts, lookahead, obs, idx):
     for i in idx:
-        _observe_one(states[i], gates, ts[i], lookahead, obs[i])
+        _observe_one(states[i], gates[i], int(n_gates[i]), ts[i], lookahead, obs[i])
 
 
-def _evaluate(
-    prev_states, states, ts, weights, gates, bounds, end_on_miss, lookahead, dt, obs, reward, terms, terminated,
-    success,
-):  # fmt: skip
-    n_gates = gates.shape[0]
+def _evaluate(prev_states, states, ts, weights, cfg, all_gates, all_n_gates, dt, obs, reward, terms, terminated, success):
+    end_on_miss = cfg[K_END_ON_MISS] != 0.0
+    lookahead = int(cfg[K_LOOKAHEAD])
     for i in nb.prange(states.shape[0]):
+        gates = all_gates[i]
+        n_gates = int(all_n_gates[i])
         x = states[i]
         s = ts[i]
         t = terms[i]
@@ -176,9 +217,9 @@ def _evaluate(
         d = _distance_to(x, gates[k]) if not finished else 0.0
         s[C_PREV_D] = d
         t[T_DIST] = d
-        if x[2] < bounds[4]:
+        if x[2] < cfg[K_GROUND_Z]:
             collided = True
-        oob = abs(x[0]) > bounds[0] or x[1] < bounds[1] or x[1] > bounds[2] or x[2] > bounds[3]
+        oob = abs(x[0]) > cfg[K_MAX_ABS_X] or x[1] < cfg[K_MIN_Y] or x[1] > cfg[K_MAX_Y] or x[2] > cfg[K_MAX_Z]
         if collided:
             s[C_COLLISIONS] += 1.0
             t[T_COLLISION] = 1.0
@@ -187,22 +228,25 @@ def _evaluate(
         if collided or oob:
             t[T_CRASH] = 1.0
             s[C_CRASHED] = 1.0
-        t[T_OVERSPEED] = max(0.0, norm3(x[3], x[4], x[5]) - SPEED_LIMIT_MPS)
+        t[T_OVERSPEED] = max(0.0, norm3(x[3], x[4], x[5]) - cfg[K_SPEED_LIMIT])
         missed = end_on_miss and t[T_MISSED] == 1.0
         terminated[i] = finished or collided or oob or missed
         success[i] = completed and not (collided or oob)
         reward[i] = weighted_sum(t, weights)
-        _observe_one(x, gates, s, lookahead, obs[i])
+        _observe_one(x, gates, n_gates, s, lookahead, obs[i])
 
 
 _evaluate = BatchedKernel(_evaluate)
 
 
+@register_task
 class SlalomTask(Task):
     """Fly a course of gates in order; the default course is the report's five gates."""
 
     name = "slalom"
-    obs_dim = 16
+    env_name = "Slalom"
+    summary = "through five gates alternating left and right along world +y (report §4.3)"
+    Options = SlalomOptions
     max_episode_steps = 400
     term_names = TERMS
     state_columns = COLUMNS
@@ -240,47 +284,108 @@ class SlalomTask(Task):
         "overspeed": -5.0,
     }
 
-    def __init__(
-        self,
-        reward_variant="default",
-        course=None,
-        bounds: Bounds | None = None,
-        end_on_miss: bool = False,
-        lookahead: int = 0,
-        params=None,
-        reward_weights=None,
-    ):
-        """``end_on_miss``: a missed gate ends the episode (success is out of reach then).
-        ``lookahead``: also observe the centres of this many gates after the next one (relative
-        to the drone, 3 values each), so a pilot can plan its exit from a gate; SPEC's
-        observation is ``lookahead=0`` (16 values)."""
-        super().__init__(reward_variant, params, reward_weights)
-        self.end_on_miss = bool(end_on_miss)
-        if isinstance(lookahead, bool) or not isinstance(lookahead, int) or lookahead < 0:
-            raise ValueError(f"lookahead must be a non-negative integer (gates), got {lookahead!r}")
-        self.lookahead = lookahead
-        self.obs_dim = 16 + 3 * lookahead
-        self.course = tuple(course) if course is not None else report_course()
+    def __init__(self, reward_variant="default", reward_weights=None, options=None, **option_values):
+        super().__init__(reward_variant, reward_weights, options, **option_values)
+        self.course = self.options.course or report_course()
         self.gates = pack_course(self.course)
-        self.bounds = bounds or Bounds()
-        b = self.bounds
-        self._bounds = np.array([b.max_abs_x, b.min_y, b.max_y, b.max_z, b.ground_z])
+        """(G, 8) packed gate rows of the course."""
 
-    def sample_initial(self, rngs):
+    @classmethod
+    def coerce_options(cls, values):
+        values = dict(values)
+        course = values.get("course")
+        if course is not None:
+            if isinstance(course, (str, bytes)) or not hasattr(course, "__iter__"):
+                raise OptionError(f"course must be a list of gates, got {course!r}")
+            values["course"] = tuple(g if isinstance(g, Gate) else Gate.from_dict(g) for g in course)
+        if isinstance(values.get("bounds"), dict):
+            try:
+                values["bounds"] = Bounds(**values["bounds"])
+            except TypeError:
+                raise OptionError(f"bounds takes {', '.join(f.name for f in fields(Bounds))}; got {values['bounds']!r}") from None
+        return values
+
+    @property
+    def obs_dim(self) -> int:
+        return 16 + 3 * self.options.lookahead
+
+    @property
+    def end_on_miss(self) -> bool:
+        return self.options.end_on_miss
+
+    @property
+    def lookahead(self) -> int:
+        return self.options.lookahead
+
+    @property
+    def episode_fields(self):
+        return {"gates": self.gates.shape, "n_gates": ()}
+
+    def packed_config(self):
+        o, b = self.options, self.options.bounds
+        cfg = np.zeros(N_CONFIG)
+        cfg[K_MAX_ABS_X], cfg[K_MIN_Y], cfg[K_MAX_Y], cfg[K_MAX_Z], cfg[K_GROUND_Z] = (
+            b.max_abs_x, b.min_y, b.max_y, b.max_z, b.ground_z)  # fmt: skip
+        cfg[K_END_ON_MISS] = float(o.end_on_miss)
+        cfg[K_LOOKAHEAD] = o.lookahead
+        cfg[K_SPEED_LIMIT] = o.speed_limit_mps
+        return cfg
+
+    def sample(self, rngs):
         states = uniform_hover_start(rngs, (0.0, 0.0, 2.0))
-        rows = np.zeros((len(rngs), len(COLUMNS)))
-        rows[:, C_PREV_D] = np.linalg.norm(self.gates[0, :3] - states[:, :3], axis=1)
+        m = len(rngs)
+        gates = np.broadcast_to(self.gates, (m, *self.gates.shape)).copy()
+        rows = np.zeros((m, len(COLUMNS)))
+        rows[:, C_PREV_D] = np.linalg.norm(gates[:, 0, :3] - states[:, :3], axis=1)
         rows[:, C_COURSE_TIME] = np.nan
-        return states, rows
+        return Reset(states, rows, {"gates": gates, "n_gates": np.full(m, float(len(self.gates)))})
 
-    def evaluate(self, prev_states, states, thrusts, task_state, dt, obs, reward, terms, terminated, success):
+    def evaluate(self, step, out):
         _evaluate(
-            states.shape[0], prev_states, states, task_state, self.weights, self.gates, self._bounds, self.end_on_miss,
-            self.lookahead, dt, obs, reward, terms, terminated, success,
+            step.states.shape[0], step.prev_states, step.states, step.task_state, self.weights, self.config_array,
+            step.episode["gates"], step.episode["n_gates"], step.dt,
+            out.obs, out.reward, out.terms, out.terminated, out.success,
         )  # fmt: skip
 
-    def observe(self, states, thrusts, task_state, obs, idx):
-        _observe(states, self.gates, task_state, self.lookahead, obs, idx)
+    def observe(self, states, thrusts, task_state, episode, obs, idx):
+        _observe(states, episode["gates"], episode["n_gates"], task_state, self.options.lookahead, obs, idx)
 
-    def config(self):
-        return {**super().config(), "end_on_miss": self.end_on_miss, "lookahead": self.lookahead}
+    def options_config(self):
+        out = super().options_config()
+        out["course"] = None if self.options.course is None else [_gate_dict(g) for g in self.options.course]
+        return out
+
+    def scenery(self, data):
+        n = int(data["n_gates"])
+        return [
+            GateShape((g[G_CX], g[G_CY], g[G_CZ]), (g[G_NX], g[G_NY]), g[G_HW], g[G_HH], g[G_FRAME], f"{k + 1}")
+            for k, g in enumerate(data["gates"][:n])
+        ]
+
+    @property
+    def presentation(self) -> Presentation:
+        n = len(self.gates)
+        return Presentation(
+            plots=(
+                PathPlot("slalom_topdown", "slalom: top-down path", view="top"),
+                PathPlot("slalom_trajectory", "slalom: 3D trajectory and gates"),
+                TimePlot("slalom_gates", "slalom: gates over time", "gates",
+                         (Line("gates passed", lambda ep: ep.column("gates_passed"), step=True),
+                          Line("gates missed", lambda ep: ep.column("gates_missed"), step=True)),
+                         lambda ep: (Reference(f"all {int(ep.data['n_gates'])} gates", value=float(ep.data["n_gates"])),)),
+            ),  # fmt: skip
+            camera=Camera(eye_offset=(0.0, -4.0, 1.8), target_offset=(0.0, 2.0, 0.0)),
+            summary={
+                "gates_passed": f"gates passed (of {n})",
+                "course_time_s": "course time [s]",
+                "collisions": "collisions",
+            },
+            key_metric=("gates_passed", "gates passed {:.0f}/" + str(n)),
+            overlay=lambda ep, k: (f"gates {int(ep.column('gates_passed')[k])}/{int(ep.data['n_gates'])}  "
+                                   f"speed {ep.speed[k]:4.1f} m/s"),  # fmt: skip
+        )
+
+
+def _gate_dict(g: Gate) -> dict:
+    return {"centre": list(g.centre), "normal": list(g.normal), "width_m": g.width_m, "height_m": g.height_m,
+            "frame_m": g.frame_m}  # fmt: skip

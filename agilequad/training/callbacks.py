@@ -35,6 +35,34 @@ class ProgressBar(BaseCallback):
             self.bar.close()
 
 
+class RewardTermLogger(BaseCallback):
+    """Log the mean episode sum of each reward term as ``rollout/reward_terms/NAME``.
+
+    The SB3 env puts ``episode_reward_terms`` into the info of every finished episode; a reward
+    exploit then shows as one curve running away from the rest.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._sums: dict[str, float] = {}
+        self._episodes = 0
+
+    def _on_step(self) -> bool:
+        for info in self.locals.get("infos", ()):
+            terms = info.get("episode_reward_terms")
+            if terms:
+                self._episodes += 1
+                for name, value in terms.items():
+                    self._sums[name] = self._sums.get(name, 0.0) + value
+        return True
+
+    def _on_rollout_end(self) -> None:
+        if self._episodes:
+            for name, total in self._sums.items():
+                self.logger.record(f"rollout/reward_terms/{name}", total / self._episodes)
+        self._sums, self._episodes = {}, 0
+
+
 class PeriodicEval(BaseCallback):
     """Every ``every`` env-steps, run ``evaluate_fn()`` and log its success rate and metrics."""
 

@@ -9,9 +9,9 @@ from importlib import resources
 from typing import Any
 
 import yaml
-from stable_baselines3 import PPO
 
-from agilequad.envs import ENV_IDS
+from agilequad.errors import ConfigError, OptionError
+from agilequad.tasks.registry import env_id
 
 PROFILES = ("default", "report")
 
@@ -28,18 +28,22 @@ RUN_KEYS = {
     "checkpoint_freq": "env-steps between checkpoints",
 }
 _EXCLUDED_PPO_ARGS = {"self", "env", "seed", "device", "tensorboard_log", "verbose", "_init_setup_model"}
-PPO_KEYS = set(inspect.signature(PPO.__init__).parameters) - _EXCLUDED_PPO_ARGS
+
+__all__ = ["PROFILES", "RUN_KEYS", "ConfigError", "apply_overrides", "load_profile", "ppo_keys", "stages"]
 
 
-class ConfigError(ValueError):
-    """A user-facing configuration mistake."""
+def ppo_keys() -> set[str]:
+    """PPO's constructor arguments a profile may set (SB3 is imported here, not at module load)."""
+    from stable_baselines3 import PPO
+
+    return set(inspect.signature(PPO.__init__).parameters) - _EXCLUDED_PPO_ARGS
 
 
 def env_id_for(task: str) -> str:
     try:
-        return ENV_IDS[task]
-    except KeyError:
-        raise ConfigError(f"unknown task {task!r}; choose one of {', '.join(ENV_IDS)}") from None
+        return env_id(task)
+    except OptionError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 def load_profile(task: str, profile: str = "default", algo: str = "ppo") -> dict[str, Any]:
@@ -48,7 +52,11 @@ def load_profile(task: str, profile: str = "default", algo: str = "ppo") -> dict
         raise ConfigError(f"unknown profile {profile!r}; choose one of {', '.join(PROFILES)}")
     text = resources.files("agilequad.training").joinpath(f"hyperparams/{algo}.yml").read_text()
     table = yaml.safe_load(text)
-    return copy.deepcopy(table[env_id_for(task)][profile])
+    entry = table.get(env_id_for(task), {})
+    if profile not in entry:
+        have = ", ".join(entry) or "none"
+        raise ConfigError(f"{task} has no {profile!r} profile in hyperparams/{algo}.yml (it has: {have})")
+    return copy.deepcopy(entry[profile])
 
 
 def parse_value(text: str) -> Any:
@@ -71,10 +79,11 @@ def parse_value(text: str) -> Any:
 
 def apply_overrides(config: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
     out = copy.deepcopy(config)
+    ppo = ppo_keys()
     for key, value in overrides.items():
-        if key not in PPO_KEYS and key not in RUN_KEYS:
+        if key not in ppo and key not in RUN_KEYS:
             raise ConfigError(
-                f"unknown hyperparameter {key!r}; PPO takes {', '.join(sorted(PPO_KEYS))} and runs take "
+                f"unknown hyperparameter {key!r}; PPO takes {', '.join(sorted(ppo))} and runs take "
                 f"{', '.join(sorted(RUN_KEYS))}"
             )
         out[key] = value
@@ -83,8 +92,9 @@ def apply_overrides(config: dict[str, Any], overrides: dict[str, Any]) -> dict[s
 
 
 def validate(config: dict[str, Any]) -> None:
+    ppo = ppo_keys()
     for key in config:
-        if key not in PPO_KEYS and key not in RUN_KEYS:
+        if key not in ppo and key not in RUN_KEYS:
             raise ConfigError(f"unknown hyperparameter {key!r}")
     for key in ("n_timesteps", "n_envs", "eval_freq", "eval_episodes", "checkpoint_freq", "n_steps", "batch_size"):
         if key in config:
@@ -145,7 +155,8 @@ def stages(config: dict[str, Any]) -> list[dict[str, Any]]:
 
 
 def ppo_kwargs(config: dict[str, Any]) -> dict[str, Any]:
-    out = {k: v for k, v in config.items() if k in PPO_KEYS}
+    ppo = ppo_keys()
+    out = {k: v for k, v in config.items() if k in ppo}
     policy = out.get("policy")
     if isinstance(policy, str) and ":" in policy:  # "module:Class", as in Gymnasium entry points
         module, name = policy.split(":", 1)

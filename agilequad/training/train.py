@@ -15,12 +15,11 @@ import yaml
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-import agilequad
+from agilequad.envs.actions import ACTION_MAPPING
 from agilequad.envs.sb3 import QuadRotorSB3VecEnv
 from agilequad.evaluation.evaluate import EVAL_SEED, evaluate
 from agilequad.evaluation.pilot import Pilot
-from agilequad.training.callbacks import Checkpoints, PeriodicEval, ProgressBar, StopOnSignal
-from agilequad.training.checkpoint import (
+from agilequad.models.files import (
     ModelFileError,
     load_model,
     normalisation_state,
@@ -28,7 +27,10 @@ from agilequad.training.checkpoint import (
     restore_normalisation,
     save_model,
 )
+from agilequad.tasks.registry import task_class
+from agilequad.training.callbacks import Checkpoints, PeriodicEval, ProgressBar, RewardTermLogger, StopOnSignal
 from agilequad.training.config import ConfigError, apply_overrides, env_id_for, load_profile, ppo_kwargs, stages
+from agilequad.version import __version__
 
 TRAIN_EVAL_SEED = EVAL_SEED + 500_000
 """Seeds of the evaluations during training: disjoint from training and from final evaluation."""
@@ -42,6 +44,7 @@ class Interrupted(Exception):
 
 def resolve_config(task: str, profile: str, overrides: dict[str, Any], seed: int) -> dict[str, Any]:
     config = apply_overrides(load_profile(task, profile), overrides)
+    check_task_settings(task, config)
     return {
         "task": task,
         "env_id": env_id_for(task),
@@ -50,6 +53,23 @@ def resolve_config(task: str, profile: str, overrides: dict[str, Any], seed: int
         "algo": "ppo",
         "hyperparams": config,
     }
+
+
+def check_task_settings(task: str, hp: dict[str, Any]) -> None:
+    """Build the task of every training stage once, so a bad reward variant or env option fails
+    before a run folder is written."""
+    cls = task_class(task)
+    for stage in stages(hp):
+        try:
+            cls(reward_variant=stage["reward_variant"], **_task_options(stage["env_kwargs"]))
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+
+
+def _task_options(env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The task's own options among env kwargs (the rest go to the simulation)."""
+    sim_keys = {"params", "dt", "integrator", "substeps", "max_episode_steps", "reward_variant", "reward_weights"}
+    return {k: v for k, v in env_kwargs.items() if k not in sim_keys}
 
 
 def stage_at(hp: dict[str, Any], steps: int) -> dict[str, Any]:
@@ -75,12 +95,12 @@ def make_train_env(
 def model_meta(config: dict[str, Any], model: PPO, venv, run_dir: Path | None) -> dict[str, Any]:
     base = venv.venv.venv if isinstance(venv, VecNormalize) else venv.venv
     return {
-        "agilequad_version": agilequad.__version__,
+        "agilequad_version": __version__,
         "task": config["task"],
         "env_id": config["env_id"],
         "obs_dim": base.task.obs_dim,
         "env_kwargs": env_kwargs_of(config),
-        "action_units": "normalised [-1, 1] -> [0, 3 F_hover] N",
+        "action_mapping": {"kind": ACTION_MAPPING, "max_thrust_n": base.sim.max_thrust},
         "normalisation": normalisation_state(venv),
         "num_timesteps": int(model.num_timesteps),
         "config": config,
@@ -120,8 +140,16 @@ def train(
     if stop_at_success is not None and not 0 < stop_at_success <= 1:
         raise ConfigError(f"stop-at-success must be a rate in (0, 1], got {stop_at_success}")
     overrides = dict(overrides or {})
-    if torch_threads:
-        torch.set_num_threads(torch_threads)
+    threads_before = torch.get_num_threads()
+    try:
+        if torch_threads:
+            torch.set_num_threads(torch_threads)
+        return _train(task, profile, overrides, seed, out, resume, extra_timesteps, progress, command, stop_at_success)
+    finally:
+        torch.set_num_threads(threads_before)
+
+
+def _train(task, profile, overrides, seed, out, resume, extra_timesteps, progress, command, stop_at_success) -> Path:
     history: list[dict[str, Any]] = []
     if resume is not None:
         run_dir, zip_path = _locate_resume(Path(resume), out)
@@ -132,6 +160,7 @@ def train(
         task = config["task"]
         if overrides:
             config["hyperparams"] = apply_overrides(config["hyperparams"], overrides)
+            check_task_settings(task, config["hyperparams"])
         hp = config["hyperparams"]
         fixed = {"policy", "policy_kwargs"} & set(overrides)
         if fixed:
@@ -183,6 +212,7 @@ def train(
     evaluator = PeriodicEval(hp.get("eval_freq", 250_000), live_eval, history, stop_at_success)
     callbacks = [
         stopper,
+        RewardTermLogger(),
         evaluator,
         Checkpoints(hp.get("checkpoint_freq", 500_000), save),
         ProgressBar(hp["n_timesteps"], disable=not progress),
@@ -267,7 +297,7 @@ def _locate_resume(path: Path, out: Path | None) -> tuple[Path, Path]:
 def _append_command(run_dir: Path, command: list[str] | None) -> None:
     line = shlex.join(command if command is not None else sys.argv)
     with open(run_dir / "command.txt", "a") as f:
-        f.write(f"{dt.datetime.now().isoformat(timespec='seconds')}  agilequad {agilequad.__version__}  {line}\n")
+        f.write(f"{dt.datetime.now().isoformat(timespec='seconds')}  agilequad {__version__}  {line}\n")
 
 
 def _read_history(run_dir: Path) -> list[dict[str, Any]]:

@@ -1,1 +1,1 @@
-"""Visualisation: matplotlib figures, the pybullet scene, videos and the demo."""
+"""Visualisation: matplotlib figures and videos of flown episodes (the scene is in agilequad.rendering)."""

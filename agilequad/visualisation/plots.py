@@ -1,47 +1,35 @@
-"""Matplotlib figures of one flown episode and of a run's learning curves."""
+"""Matplotlib figures of one flown episode and of a run's learning curves.
+
+The figures of an episode are the ones its task declares (``task.presentation.plots``) plus the
+motor thrusts; nothing here knows a task by name. Figures are ``matplotlib.figure.Figure``
+objects saved straight to files, so importing this module leaves pyplot's backend alone.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import yaml
+from matplotlib.figure import Figure
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: F401  (registers the 3d projection)
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import yaml  # noqa: E402
-from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
+from agilequad.dynamics.params import MOTOR_NAMES
+from agilequad.tasks.presentation import Episode, GateShape, MarkerShape, PathPlot, TimePlot, ZoneShape
 
-from agilequad.dynamics.params import MOTOR_NAMES, VehicleParams  # noqa: E402
-from agilequad.dynamics.rotations import quaternion_to_euler  # noqa: E402
-
-
-class Episode:
-    """One drone's recorded episode: time (T+1,), states (T+1, 13), thrusts (T, 4), task state."""
-
-    def __init__(self, task, traj: dict, index: int = 0) -> None:
-        n = int(traj["lengths"][index])
-        self.task = task
-        self.time = traj["time"][: n + 1]
-        self.states = traj["states"][: n + 1, index]
-        self.thrusts = traj["thrusts"][:n, index]
-        self.task_state = traj["task_states"][: n + 1, index]
-        self.columns = list(traj["task_columns"])
-
-    def column(self, name: str) -> np.ndarray:
-        return self.task_state[:, self.columns.index(name)]
+__all__ = ["Episode", "plot_episode", "plot_training", "read_scalars"]
 
 
-def _save(fig, path: Path) -> Path:
+def _save(fig: Figure, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
-def plot_thrusts(ep: Episode, path: Path, params: VehicleParams | None = None) -> Path:
-    p = params or VehicleParams()
-    fig, ax = plt.subplots(figsize=(8, 3.6))
+def plot_thrusts(ep: Episode, path: Path) -> Path:
+    p = ep.params
+    fig = Figure(figsize=(8, 3.6))
+    ax = fig.subplots()
     t = ep.time[1:]
     for k, name in enumerate(MOTOR_NAMES):
         ax.step(t, ep.thrusts[:, k], where="pre", label=f"F_{name}", lw=1.3)
@@ -53,125 +41,139 @@ def plot_thrusts(ep: Episode, path: Path, params: VehicleParams | None = None) -
     return _save(fig, path)
 
 
-def plot_flip(ep: Episode, folder: Path) -> list[Path]:
-    euler = np.degrees(quaternion_to_euler(ep.states[:, 6:10]))
-    roll_cum = np.degrees(ep.column("phi_cum"))
-    fig, ax = plt.subplots(figsize=(8, 3.6))
-    ax.plot(ep.time, roll_cum, label="roll (cumulative)")
-    ax.plot(ep.time, euler[:, 1], label="pitch")
-    ax.plot(ep.time, euler[:, 2], label="yaw")
-    ax.axhline(360.0, color="k", ls="--", lw=1, label="360° target")
-    ax.set(xlabel="time [s]", ylabel="angle [deg]", title="flip: attitude (Z-Y-X angles)")
-    ax.legend(fontsize=8)
-    angles = _save(fig, folder / "flip_attitude.png")
-
-    fig, ax = plt.subplots(figsize=(8, 3.6))
-    ax.plot(ep.time, ep.states[:, 2], label="altitude z")
-    ax.axhline(2.0, color="k", ls="--", lw=1, label="2 m target")
-    ax.axhspan(1.75, 2.25, color="green", alpha=0.15, label="±0.25 m band")
-    ax.axhspan(1.0, 3.0, color="grey", alpha=0.07, label="success band 1-3 m")
-    ax.set(xlabel="time [s]", ylabel="altitude [m]", title="flip: altitude")
-    ax.legend(fontsize=8)
-    return [angles, _save(fig, folder / "flip_altitude.png")]
+def _references(ax, refs, colour="k") -> None:
+    for i, ref in enumerate(refs):
+        if ref.value is not None:
+            ax.axhline(ref.value, color=colour, ls="--", lw=1, label=ref.label)
+        else:
+            ax.axhspan(ref.low, ref.high, color=("green", "grey", "tab:blue")[i % 3], alpha=0.12, label=ref.label)
 
 
-def _cylinder(ax, centre, radius, half_height, colour):
-    theta = np.linspace(0, 2 * np.pi, 40)
-    for z in (centre[2] - half_height, centre[2] + half_height):
-        ax.plot(centre[0] + radius * np.cos(theta), centre[1] + radius * np.sin(theta), z, color=colour, lw=1)
+def _draw_lines(ax, ep: Episode, lines, colours) -> None:
+    for line, colour in zip(lines, colours):
+        values = line.values(ep)
+        if line.step:
+            ax.step(ep.time, values, where="post", label=line.label, color=colour)
+        else:
+            ax.plot(ep.time, values, label=line.label, color=colour)
 
 
-def plot_dive(ep: Episode, folder: Path) -> list[Path]:
-    s, t = ep.states, ep.time
-    target = ep.task.target
-    fig, ax = plt.subplots(figsize=(8, 3.6))
-    ax.plot(t, s[:, 2], label="altitude z")
-    ax.axhline(target[2], color="k", ls="--", lw=1, label="target 1 m")
-    ax.axhspan(target[2] - 0.5, target[2] + 0.5, color="green", alpha=0.15, label="success zone ±0.5 m")
-    ax.set(xlabel="time [s]", ylabel="altitude [m]", title="dive: altitude")
-    ax.legend(fontsize=8)
-    alt = _save(fig, folder / "dive_altitude.png")
-
-    fig = plt.figure(figsize=(6, 6))
-    ax = fig.add_subplot(projection="3d")
-    ax.plot(s[:, 0], s[:, 1], s[:, 2], label="path")
-    ax.scatter(*s[0, :3], color="tab:blue", label="start")
-    ax.scatter(*s[-1, :3], color="tab:red", label="end")
-    _cylinder(ax, target, 1.5, 0.5, "green")
-    ax.set(xlabel="x [m]", ylabel="y [m]", zlabel="z [m]", title="dive: trajectory and target zone")
-    ax.legend(fontsize=8)
-    traj = _save(fig, folder / "dive_trajectory.png")
-
-    speed = np.linalg.norm(s[:, 3:6], axis=1)
-    tilt = np.degrees(np.arccos(np.clip(1 - 2 * (s[:, 7] ** 2 + s[:, 8] ** 2), -1, 1)))
-    fig, ax = plt.subplots(figsize=(8, 3.6))
-    ax.plot(t, speed, label="speed [m/s]", color="tab:blue")
-    ax.set(xlabel="time [s]", ylabel="speed [m/s]", title="dive: speed and tilt")
-    ax2 = ax.twinx()
-    ax2.plot(t, tilt, label="tilt [deg]", color="tab:orange")
-    ax2.axhline(60, color="tab:orange", ls="--", lw=0.8, label="60° tilt limit")
-    ax2.set_ylabel("tilt [deg]")
-    lines = ax.get_legend_handles_labels()[0] + ax2.get_legend_handles_labels()[0]
-    labels = ax.get_legend_handles_labels()[1] + ax2.get_legend_handles_labels()[1]
-    ax.legend(lines, labels, fontsize=8)
-    return [alt, traj, _save(fig, folder / "dive_speed_tilt.png")]
+def time_plot(ep: Episode, spec: TimePlot, path: Path) -> Path:
+    fig = Figure(figsize=(8, 3.6))
+    ax = fig.subplots()
+    palette = [f"C{i}" for i in range(10)]
+    _draw_lines(ax, ep, spec.lines, palette)
+    refs = spec.references(ep) if callable(spec.references) else spec.references
+    _references(ax, refs)
+    ax.set(xlabel="time [s]", ylabel=spec.ylabel, title=spec.title)
+    handles, labels = ax.get_legend_handles_labels()
+    if spec.right:
+        ax2 = ax.twinx()
+        colours = palette[len(spec.lines) :]
+        _draw_lines(ax2, ep, spec.right, colours)
+        _references(ax2, spec.right_references, colour=colours[0])
+        ax2.set_ylabel(spec.right_ylabel)
+        more = ax2.get_legend_handles_labels()
+        handles, labels = handles + more[0], labels + more[1]
+    ax.legend(handles, labels, fontsize=8)
+    return _save(fig, path)
 
 
-def _gate_corners(g):
-    cx, cy, cz, nx, ny, hw, hh, fr = g
-    lat = np.array([-ny, nx, 0.0])
-    c = np.array([cx, cy, cz])
-    up = np.array([0.0, 0.0, 1.0])
-    return c, lat, up, hw, hh, fr
+def _gate_outline(g: GateShape):
+    lat = np.array([-g.normal[1], g.normal[0], 0.0])
+    c, up = np.array(g.centre), np.array([0.0, 0.0, 1.0])
+    return [c + a * lat * g.half_width + b * up * g.half_height for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
 
 
-def plot_slalom(ep: Episode, folder: Path) -> list[Path]:
-    s, t = ep.states, ep.time
-    gates = ep.task.gates
-    fig, ax = plt.subplots(figsize=(5, 8))
-    ax.plot(s[:, 0], s[:, 1], label="path", color="tab:blue")
-    for k, g in enumerate(gates):
-        c, lat, _, hw, _, fr = _gate_corners(g)
-        inner = [c - lat * hw, c + lat * hw]
-        ax.plot([inner[0][0], inner[1][0]], [inner[0][1], inner[1][1]], color="green", lw=2,
-                label="gate opening" if k == 0 else None)  # fmt: skip
-        for sgn in (1, -1):
-            a, b = c + sgn * lat * hw, c + sgn * lat * (hw + fr)
-            ax.plot([a[0], b[0]], [a[1], b[1]], color="k", lw=4, label="frame" if k == 0 and sgn == 1 else None)
-        ax.annotate(f"{k + 1}", (c[0] + 1.4, c[1]), fontsize=9)
-    ax.set(xlabel="x [m]", ylabel="y (forward) [m]", title="slalom: top-down path", aspect="equal")
-    ax.legend(fontsize=8, loc="lower right")
-    top = _save(fig, folder / "slalom_topdown.png")
-
-    fig = plt.figure(figsize=(7, 7))
+def _path_3d(ep: Episode, spec: PathPlot, shapes, path: Path) -> Path:
+    s = ep.states
+    fig = Figure(figsize=(7, 7))
     ax = fig.add_subplot(projection="3d")
     ax.plot(s[:, 0], s[:, 1], s[:, 2], color="tab:blue", label="path")
-    for g in gates:
-        c, lat, up, hw, hh, _ = _gate_corners(g)
-        corners = [c + a * lat * hw + b * up * hh for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
-        ax.add_collection3d(Poly3DCollection([corners], facecolor=(0, 0.7, 0, 0.15), edgecolor="k"))
-    ax.set(xlabel="x [m]", ylabel="y [m]", zlabel="z [m]", title="slalom: 3D trajectory and gates")
-    ax.set_zlim(0, 5)
-    ax.legend(fontsize=8)
-    three = _save(fig, folder / "slalom_trajectory.png")
+    ax.scatter(*s[0, :3], color="tab:blue", label="start")
+    ax.scatter(*s[-1, :3], color="tab:red", label="end")
+    points = [s[:, :3]]
+    labelled: set[str] = set()
 
-    fig, ax = plt.subplots(figsize=(8, 3.2))
-    ax.step(t, ep.column("gates_passed"), where="post", label="gates passed")
-    ax.step(t, ep.column("gates_missed"), where="post", label="gates missed")
-    ax.axhline(len(gates), color="k", ls="--", lw=1, label=f"all {len(gates)} gates")
-    ax.set(xlabel="time [s]", ylabel="gates", title="slalom: gates over time", ylim=(-0.2, len(gates) + 0.5))
-    ax.legend(fontsize=8)
-    return [top, three, _save(fig, folder / "slalom_gates.png")]
+    def once(label: str) -> str | None:
+        if label in labelled:
+            return None
+        labelled.add(label)
+        return label
+
+    theta = np.linspace(0, 2 * np.pi, 60)
+    for shape in shapes:
+        if isinstance(shape, GateShape):
+            corners = _gate_outline(shape)
+            loop = np.array([*corners, corners[0]])
+            ax.plot(loop[:, 0], loop[:, 1], loop[:, 2], color="green", lw=1.5, label=once("gate openings"))
+            points.append(loop)
+        elif isinstance(shape, ZoneShape):
+            cx, cy, cz = shape.centre
+            for z, style in ((cz - shape.half_height, "-"), (cz + shape.half_height, "--")):
+                ring = np.c_[cx + shape.radius * np.cos(theta), cy + shape.radius * np.sin(theta), np.full(60, z)]
+                ax.plot(ring[:, 0], ring[:, 1], ring[:, 2], color="green", ls=style, lw=1.2,
+                        label=once(f"{shape.label}: bottom and top rings"))  # fmt: skip
+                points.append(ring)
+        elif isinstance(shape, MarkerShape):
+            ax.scatter(*shape.position, color="tab:purple", marker="x", s=50, label=once(shape.label))
+            points.append(np.array([shape.position]))
+    cloud = np.vstack(points)
+    lo, hi = cloud.min(axis=0), cloud.max(axis=0)
+    centre, half = (lo + hi) / 2, max(float((hi - lo).max()) / 2, 0.5) * 1.05
+    ax.set(xlim=(centre[0] - half, centre[0] + half), ylim=(centre[1] - half, centre[1] + half),
+           zlim=(max(0.0, centre[2] - half), max(0.0, centre[2] - half) + 2 * half))  # fmt: skip
+    ax.set_box_aspect((1, 1, 1))  # equal axes: the same metre in every direction
+    ax.set(xlabel="x [m]", ylabel="y [m]", zlabel="z [m]", title=spec.title)
+    ax.legend(fontsize=8, loc="upper left")
+    return _save(fig, path)
 
 
-TASK_PLOTS = {"flip": plot_flip, "dive": plot_dive, "slalom": plot_slalom}
+def _path_top(ep: Episode, spec: PathPlot, shapes, path: Path) -> Path:
+    s = ep.states
+    span = np.ptp(np.vstack([s[:, :2], *[np.array([sh.centre[:2]]) for sh in shapes if hasattr(sh, "centre")]]), axis=0)
+    width = 4.0 + 8.0 * min(1.5, max(0.4, span[0] / max(span[1], 1e-9)))
+    fig = Figure(figsize=(min(width, 12), 8))
+    ax = fig.subplots()
+    ax.plot(s[:, 0], s[:, 1], label="path", color="tab:blue")
+    first_gate = True
+    for shape in shapes:
+        if isinstance(shape, GateShape):
+            c = np.array(shape.centre)
+            lat = np.array([-shape.normal[1], shape.normal[0], 0.0])
+            a, b = c - lat * shape.half_width, c + lat * shape.half_width
+            ax.plot([a[0], b[0]], [a[1], b[1]], color="green", lw=2.5, label="gate opening" if first_gate else None)
+            for sgn in (1, -1):
+                p, q = c + sgn * lat * shape.half_width, c + sgn * lat * (shape.half_width + shape.frame)
+                ax.plot([p[0], q[0]], [p[1], q[1]], color="k", lw=4, label="frame" if first_gate and sgn == 1 else None)
+            ax.annotate(shape.label, (c[0], c[1]), xytext=(8, -4), textcoords="offset points", fontsize=10)
+            first_gate = False
+        elif isinstance(shape, ZoneShape):
+            t = np.linspace(0, 2 * np.pi, 60)
+            ax.plot(shape.centre[0] + shape.radius * np.cos(t), shape.centre[1] + shape.radius * np.sin(t),
+                    color="green", label=shape.label)  # fmt: skip
+        elif isinstance(shape, MarkerShape):
+            ax.scatter(shape.position[0], shape.position[1], color="tab:purple", marker="x", label=shape.label)
+    ax.set(xlabel="x [m]", ylabel="y [m]", title=spec.title, aspect="equal")
+    ax.legend(fontsize=8, loc="best")
+    return _save(fig, path)
 
 
 def plot_episode(ep: Episode, folder: Path) -> list[Path]:
+    """The task's declared figures of ``ep`` and its motor thrusts, as PNGs in ``folder``."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    paths = TASK_PLOTS[ep.task.name](ep, folder)
-    paths.append(plot_thrusts(ep, folder / f"{ep.task.name}_thrusts.png", ep.task.params))
+    shapes = ep.task.scenery(ep.data)
+    paths = []
+    for spec in ep.task.presentation.plots:
+        path = folder / f"{spec.name}.png"
+        if isinstance(spec, TimePlot):
+            paths.append(time_plot(ep, spec, path))
+        elif spec.view == "top":
+            paths.append(_path_top(ep, spec, shapes, path))
+        else:
+            paths.append(_path_3d(ep, spec, shapes, path))
+    paths.append(plot_thrusts(ep, folder / f"{ep.task.name}_thrusts.png"))
     return paths
 
 
@@ -197,7 +199,7 @@ def read_scalars(run_dir: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
 
 def _curriculum_ends(run_dir: Path) -> list[int]:
     """Env-steps at which the run's curriculum stages end (from its config.yaml)."""
-    from agilequad.training.config import stages  # training pulls in SB3; only this plot needs it
+    from agilequad.training.config import stages
 
     config_file = run_dir / "config.yaml"
     if not config_file.exists():
@@ -209,7 +211,8 @@ def _curriculum_ends(run_dir: Path) -> list[int]:
 def plot_training(run_dir: Path, path: Path | None = None, title: str | None = None) -> Path:
     run_dir = Path(run_dir)
     scalars = read_scalars(run_dir)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    fig = Figure(figsize=(11, 3.8))
+    axes = fig.subplots(1, 2)
     if "rollout/ep_rew_mean" in scalars:
         x, y = scalars["rollout/ep_rew_mean"]
         axes[0].plot(x / 1e6, y, label="training episodes (mean of last 100)")

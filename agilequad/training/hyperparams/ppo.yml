@@ -122,3 +122,24 @@ agilequad/Slalom-v0:
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000
+
+agilequad/Hover-v0:
+  default:
+    n_timesteps: 3_000_000
+    n_envs: 256
+    policy: agilequad.training.policy:BoundedMeanPolicy
+    learning_rate: 3.0e-4
+    n_steps: 64
+    batch_size: 4096
+    n_epochs: 5
+    gamma: 0.99
+    gae_lambda: 0.95
+    ent_coef: 0.0
+    clip_range: 0.2
+    max_grad_norm: 0.5
+    normalize: true
+    reward_variant: default
+    policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
+    eval_freq: 250_000
+    eval_episodes: 100
+    checkpoint_freq: 500_000

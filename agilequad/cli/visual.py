@@ -7,13 +7,14 @@ import json
 import time
 from pathlib import Path
 
+from agilequad.cli.common import CLIError, positive_int, resolve_model, task_type
+
 
 def _fly(task: str, model: str | None, seed: int, max_steps: int | None = None):
     """Fly one deterministic episode of the pilot; returns (pilot path, result, Episode, dt)."""
-    from agilequad.cli import resolve_model
     from agilequad.envs import make_batch
     from agilequad.evaluation import Pilot, evaluate
-    from agilequad.visualisation.plots import Episode
+    from agilequad.tasks.presentation import Episode
 
     path = resolve_model(task, model)
     pilot = Pilot.load(path, expect_task=task)
@@ -23,6 +24,12 @@ def _fly(task: str, model: str | None, seed: int, max_steps: int | None = None):
     result, traj = evaluate(task, pilot, 1, seed, env_kwargs, record=True)
     sim = make_batch(task, 1, **env_kwargs)
     return path, result, Episode(sim.task, traj), sim.dt
+
+
+def _quiet_pybullet() -> None:
+    from agilequad.rendering import import_pybullet
+
+    import_pybullet(quiet=True)  # the CLI owns its process: hide pybullet's build banner
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -51,14 +58,22 @@ def cmd_plot_training(args) -> int:
 
     run_dir = Path(args.run_dir)
     if not run_dir.is_dir():
-        raise FileNotFoundError(f"run folder not found: {run_dir}")
-    print(f"wrote {plot_training(run_dir, args.out, args.title)}")
+        raise CLIError(f"run folder not found: {run_dir}")
+    try:
+        print(f"wrote {plot_training(run_dir, args.out, args.title)}")
+    except FileNotFoundError as exc:
+        raise CLIError(str(exc)) from None
     return 0
 
 
 def cmd_video(args) -> int:
-    from agilequad.visualisation.video import episode_frames, write_video
+    from agilequad.visualisation.video import check_video_path, episode_frames, write_video
 
+    try:
+        check_video_path(Path(args.out))
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    _quiet_pybullet()
     path, result, ep, dt = _fly(args.task, args.model, args.seed, args.max_steps)
     w, h = args.size
     out = write_video(episode_frames(ep, dt, w, h, not args.no_overlay), Path(args.out), 1.0 / dt)
@@ -67,15 +82,7 @@ def cmd_video(args) -> int:
     return 0
 
 
-KEY_METRIC = {
-    "flip": ("flip_time_s", "flip time {:.2f} s"),
-    "dive": ("time_to_target_s", "time to target {:.2f} s"),
-    "slalom": ("gates_passed", "gates passed {:.0f}/5"),
-}
-
-
 def cmd_demo(args) -> int:
-    from agilequad.cli import CLIError
     from agilequad.pilots import pilot_path
     from agilequad.visualisation.plots import plot_episode
     from agilequad.visualisation.video import episode_frames, write_video
@@ -87,6 +94,8 @@ def cmd_demo(args) -> int:
         )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if not args.no_video:
+        _quiet_pybullet()
     t0 = time.perf_counter()
     rows = []
     for task in args.tasks:
@@ -96,7 +105,7 @@ def cmd_demo(args) -> int:
         if not args.no_video:
             w, h = args.size
             files.append(write_video(episode_frames(ep, dt, w, h), folder / f"{task}.mp4", 1.0 / dt))
-        key, fmt = KEY_METRIC[task]
+        key, fmt = ep.task.presentation.key_metric
         value = result.metrics.get(key, float("nan"))
         rows.append(
             {
@@ -122,12 +131,14 @@ def cmd_demo(args) -> int:
     return 0
 
 
-def add_commands(sub, task_type, positive_int) -> None:
+def add_commands(sub) -> None:
     from agilequad.evaluation.evaluate import EVAL_SEED
+    from agilequad.tasks.registry import TASKS
 
+    names = ", ".join(TASKS)
     p = sub.add_parser("plot", help="plot one episode of a pilot",
                        description="Fly one evaluation episode and save the report's figures as PNGs.")  # fmt: skip
-    p.add_argument("task", type=task_type, help="flip, dive or slalom")
+    p.add_argument("task", type=task_type, help=names)
     p.add_argument("--model", help="model zip (default: the bundled pilot)")
     p.add_argument("--out", default="plots", help="output folder (default ./plots)")
     p.add_argument("--seed", type=int, default=EVAL_SEED, help="episode seed")
@@ -142,7 +153,7 @@ def add_commands(sub, task_type, positive_int) -> None:
 
     p = sub.add_parser("video", help="render an episode to MP4 or GIF",
                        description="Render one episode with pybullet (headless) at real-time frame rate.")  # fmt: skip
-    p.add_argument("task", type=task_type, help="flip, dive or slalom")
+    p.add_argument("task", type=task_type, help=names)
     p.add_argument("--model", help="model zip (default: the bundled pilot)")
     p.add_argument("--out", required=True, help="output file, .mp4 or .gif")
     p.add_argument("--seed", type=int, default=EVAL_SEED, help="episode seed")
@@ -154,7 +165,7 @@ def add_commands(sub, task_type, positive_int) -> None:
     p = sub.add_parser("demo", help="fly the bundled pilots: plots, videos and a summary",
                        description="Fly one episode of each bundled pilot and write plots and a video per task.")  # fmt: skip
     p.add_argument("--out", default="agilequad-demo", help="output folder (default ./agilequad-demo)")
-    p.add_argument("--tasks", nargs="+", type=task_type, default=["flip", "dive", "slalom"], help="tasks to fly")
+    p.add_argument("--tasks", nargs="+", type=task_type, default=list(TASKS), help=f"tasks to fly (default: {names})")
     p.add_argument("--seed", type=int, default=EVAL_SEED, help="episode seed")
     p.add_argument("--size", type=_size, default=(480, 360), help="video frame size (default 480x360)")
     p.add_argument("--max-steps", type=positive_int, help="cut episodes short (for quick checks)")

@@ -46,8 +46,10 @@ def quadrotor_urdf(params: VehicleParams | None = None) -> str:
     )
 
 
-def write_quadrotor_urdf(params: VehicleParams | None = None, folder: Path | None = None) -> Path:
-    folder = Path(folder or tempfile.mkdtemp(prefix="agilequad-"))
-    path = folder / "quadrotor.urdf"
-    path.write_text(quadrotor_urdf(params))
-    return path
+def load_quadrotor(pb, client: int, params: VehicleParams | None = None) -> int:
+    """Load the quadrotor into pybullet ``client``; the URDF lives in a temporary folder that is
+    removed once pybullet has read it."""
+    with tempfile.TemporaryDirectory(prefix="agilequad-") as folder:
+        path = Path(folder) / "quadrotor.urdf"
+        path.write_text(quadrotor_urdf(params))
+        return pb.loadURDF(str(path), [0, 0, 1], physicsClientId=client)

@@ -1,4 +1,8 @@
-"""The ``agilequad`` command: train, eval, plot, plot-training, video and demo."""
+"""The ``agilequad`` command: train, eval, plot, plot-training, video and demo.
+
+Only errors the user caused (:class:`agilequad.errors.UserError`) become one line and exit 2;
+anything else is a bug and keeps its traceback.
+"""
 
 from __future__ import annotations
 
@@ -8,53 +12,8 @@ import signal
 import sys
 from pathlib import Path
 
-from agilequad.tasks import TASKS
-
-TASK_CHOICES = tuple(TASKS)
-
-
-class CLIError(Exception):
-    """A mistake the user can fix; printed as one line."""
-
-
-def _task(value: str) -> str:
-    if value not in TASKS:
-        raise argparse.ArgumentTypeError(f"unknown task {value!r}; choose one of {', '.join(TASKS)}")
-    return value
-
-
-def _positive_int(value: str) -> int:
-    try:
-        n = int(value.replace("_", ""))
-    except ValueError:
-        try:
-            n = int(float(value))
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a positive integer, got {value!r}") from None
-    if n <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {value!r}")
-    return n
-
-
-def _key_value(text: str) -> tuple[str, str]:
-    if "=" not in text:
-        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
-    key, value = text.split("=", 1)
-    return key.strip(), value
-
-
-def resolve_model(task: str, model: str | None) -> Path:
-    if model is not None:
-        return Path(model)
-    from agilequad.pilots import pilot_path
-
-    path = pilot_path(task)
-    if not path.exists():
-        raise CLIError(
-            f"no bundled {task} pilot ({path} is missing); pass --model PATH or train one with `agilequad train {task}`"
-        )
-    return path
-
+from agilequad.cli.common import CLIError, key_value, positive_int, resolve_model, task_names, task_type
+from agilequad.errors import UserError
 
 # ---------------------------------------------------------------------------------------- train
 
@@ -69,7 +28,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     if args.reward_variant is not None:
         overrides["reward_variant"] = args.reward_variant
     if args.task is None and args.resume is None:
-        raise CLIError("name a task (flip, dive or slalom), or pass --resume RUN_DIR_OR_ZIP")
+        raise CLIError(f"name a task ({task_names()}), or pass --resume RUN_DIR_OR_ZIP")
     try:
         run_dir = train(
             task=args.task,
@@ -136,12 +95,12 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from agilequad import __version__
     from agilequad.evaluation.evaluate import EVAL_SEED
+    from agilequad.version import __version__
 
     parser = _Parser(
         prog="agilequad",
-        description="Train, evaluate and watch RL quadrotor pilots for flips, dives and slaloms.",
+        description=f"Train, evaluate and watch RL quadrotor pilots. Tasks: {task_names()}.",
     )
     parser.add_argument("--version", action="version", version=f"agilequad {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=_Parser)
@@ -152,20 +111,22 @@ def build_parser() -> argparse.ArgumentParser:
         description="Train a PPO pilot. Writes a run folder with config, command, TensorBoard logs, "
         "checkpoints, model.zip and eval.json. Ctrl-C saves a checkpoint; --resume continues it.",
     )
-    p.add_argument("task", nargs="?", type=_task, help=f"task to learn: {', '.join(TASK_CHOICES)}")
+    p.add_argument("task", nargs="?", type=task_type, help=f"task to learn: {task_names()}")
     p.add_argument(
         "--profile",
         default="default",
         choices=("default", "report"),
         help="hyperparameter profile: 'default' (batched, tuned) or 'report' (the report's setup)",
     )
-    p.add_argument("--timesteps", type=_positive_int, help="env-steps to train (with --resume: how many more to train)")
+    p.add_argument("--timesteps", type=positive_int, help="env-steps to train (with --resume: how many more to train)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the run (default 0)")
-    p.add_argument("--n-envs", type=_positive_int, help="number of batched drones (overrides the profile)")
-    p.add_argument("--reward-variant", choices=("default", "report"), help="reward table (overrides the profile)")
+    p.add_argument("--n-envs", type=positive_int, help="number of batched drones (overrides the profile)")
+    p.add_argument(
+        "--reward-variant", help="reward table, one of the task's variants, e.g. default, report (overrides the profile)"
+    )
     p.add_argument(
         "--hp",
-        type=_key_value,
+        type=key_value,
         action="append",
         default=[],
         metavar="KEY=VALUE",
@@ -184,7 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="RATE",
         help="stop early once an evaluation during training reaches this success rate (e.g. 0.98)",
     )
-    p.add_argument("--threads", type=_positive_int, help="torch threads (default: torch's choice)")
+    p.add_argument("--threads", type=positive_int, help="torch threads (default: torch's choice)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train)
 
@@ -192,18 +153,14 @@ def build_parser() -> argparse.ArgumentParser:
         "eval",
         help="evaluate a pilot",
         description="Fly N episodes with independent seeds (deterministic policy, batched) and print the "
-        "success rate with a 95 %% Wilson interval, the mean return and the task metrics.",
+        "success rate with a 95 % Wilson interval, the mean return and the task metrics.",
     )
-    p.add_argument("task", type=_task, help=f"task: {', '.join(TASK_CHOICES)}")
+    p.add_argument("task", type=task_type, help=f"task: {task_names()}")
     p.add_argument("--model", help="model zip (default: the bundled pilot of TASK)")
-    p.add_argument("--episodes", type=_positive_int, default=100, help="number of episodes (default 100)")
+    p.add_argument("--episodes", type=positive_int, default=100, help="number of episodes (default 100)")
     p.add_argument("--seed", type=int, default=EVAL_SEED, help=f"first episode seed (default {EVAL_SEED})")
     p.add_argument("--json", metavar="FILE", help="also write the results (with per-episode rows) to FILE")
-    p.add_argument(
-        "--reward-variant",
-        choices=("default", "report"),
-        help="score returns with this reward table (default: the model's own)",
-    )
+    p.add_argument("--reward-variant", help="score returns with this reward table (default: the model's own)")
     p.add_argument("--single", action="store_true", help="use one Gymnasium env per episode instead of the batch")
     p.set_defaults(func=cmd_eval)
 
@@ -212,23 +169,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _add_visual_commands(sub) -> None:
-    try:
-        from agilequad.visualisation import cli as visual_cli
-    except ImportError:
-        return
-    visual_cli.add_commands(sub, _task, _positive_int)
+    from agilequad.cli import visual
+
+    visual.add_commands(sub)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)
-    from agilequad.training.checkpoint import ModelFileError
-    from agilequad.training.config import ConfigError
-
     try:
         return int(args.func(args) or 0)
-    except (CLIError, ConfigError, ModelFileError, ValueError, FileNotFoundError) as exc:
+    except UserError as exc:
         print(f"agilequad: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -15,23 +15,22 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from stable_baselines3 import PPO
-from stable_baselines3.common.running_mean_std import RunningMeanStd
-from stable_baselines3.common.vec_env import VecNormalize
+
+from agilequad.errors import ModelFileError
 
 META_ENTRY = "agilequad.json"
 
-
-class ModelFileError(ValueError):
-    """A model file that is missing, unreadable or not an agilequad model."""
+__all__ = ["META_ENTRY", "ModelFileError", "load_model", "normalisation_state", "read_meta", "save_model"]
 
 
 def normalisation_state(venv) -> dict[str, Any] | None:
     """The VecNormalize statistics of ``venv`` (or None when it does not normalise)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
     if not isinstance(venv, VecNormalize):
         return None
 
-    def rms(r: RunningMeanStd) -> dict[str, Any]:
+    def rms(r) -> dict[str, Any]:
         return {"mean": np.asarray(r.mean).tolist(), "var": np.asarray(r.var).tolist(), "count": float(r.count)}
 
     return {
@@ -46,7 +45,7 @@ def normalisation_state(venv) -> dict[str, Any] | None:
     }
 
 
-def restore_normalisation(venv: VecNormalize, state: dict[str, Any]) -> None:
+def restore_normalisation(venv, state: dict[str, Any]) -> None:
     for name in ("obs_rms", "ret_rms"):
         r = getattr(venv, name)
         r.mean = np.array(state[name]["mean"], dtype=np.float64)
@@ -54,7 +53,7 @@ def restore_normalisation(venv: VecNormalize, state: dict[str, Any]) -> None:
         r.count = state[name]["count"]
 
 
-def save_model(model: PPO, path: str | Path, meta: dict[str, Any]) -> Path:
+def save_model(model, path: str | Path, meta: dict[str, Any]) -> Path:
     """Atomically write ``model`` with ``meta`` (env config, normalisation, run info) to ``path``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -89,8 +88,11 @@ def read_meta(path: str | Path) -> dict[str, Any]:
         raise ModelFileError(f"cannot read model {path}: file is corrupt or not a model zip ({exc})") from None
 
 
-def load_model(path: str | Path, env=None, device: str = "cpu", **changes: Any) -> tuple[PPO, dict[str, Any]]:
-    """Load a model zip; ``changes`` replace saved PPO settings (e.g. ``n_epochs``) before set-up."""
+def load_model(path: str | Path, env=None, device: str = "cpu", **changes: Any):
+    """Load a model zip as (PPO model, metadata); ``changes`` replace saved PPO settings (e.g.
+    ``n_epochs``) before set-up."""
+    from stable_baselines3 import PPO
+
     meta = read_meta(path)
     try:
         model = PPO.load(str(path), env=env, device=device, **changes)

@@ -1,0 +1,232 @@
+"""Hover: recover to a random setpoint and hold it (drone RL's usual first task).
+
+Start within 1 m of a setpoint 1.5-3 m high, moving up to 1 m/s per axis, rolled and pitched up
+to ±30°, any yaw, body rates up to ±1 rad/s. Success: no crash and, for the last 2 s of the
+5 s episode, within 0.1 m and 0.2 m/s of the setpoint with tilt below 5°.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from agilequad.dynamics.rotations import euler_to_quaternion
+from agilequad.kernels import BatchedKernel
+from agilequad.tasks.base import Reset, Task
+from agilequad.tasks.common import cos_tilt, norm3, weighted_sum
+from agilequad.tasks.options import TaskOptions, option, positive
+from agilequad.tasks.presentation import Camera, Line, MarkerShape, PathPlot, Presentation, Reference, TimePlot
+from agilequad.tasks.registry import register_task
+
+TERMS = (
+    "alive",  # 1 every step the drone has not crashed
+    "position_error",  # ||setpoint - position||, m
+    "velocity",  # ||v||, m/s
+    "angular_velocity",  # ||omega||, rad/s
+    "tilt",  # 1 - cos(tilt)
+    "in_tolerance",  # 1 while within the position, speed and tilt tolerances
+    "crash",  # 1 on hitting the ground or straying beyond max_distance_m
+)
+T_ALIVE, T_POS, T_VEL, T_ANG, T_TILT, T_IN_TOL, T_CRASH = range(len(TERMS))
+
+COLUMNS = (
+    "time_s",
+    "hold_steps",  # consecutive steps within tolerance
+    "hold_s",  # the same, in seconds
+    "distance_m",  # current distance to the setpoint
+    "speed_mps",  # current speed
+    "tilt_deg",  # current tilt
+    "first_in_tolerance_s",  # time the drone was first within tolerance, NaN before
+    "crashed",
+)
+C_TIME, C_HOLD, C_HOLD_S, C_DIST, C_SPEED, C_TILT, C_FIRST, C_CRASHED = range(len(COLUMNS))
+
+K_TOL_POS, K_TOL_SPEED, K_TOL_TILT, K_HOLD_S, K_GROUND_Z, K_MAX_DIST = range(6)
+N_CONFIG = 6
+
+
+@dataclass(frozen=True)
+class HoverOptions(TaskOptions):
+    """Options of the hover (``agilequad/Hover-v0``)."""
+
+    setpoint_spread_m: float = option(2.0, "setpoint x, y ~ U(-spread, spread)", "m", positive)
+    setpoint_min_altitude_m: float = option(1.5, "setpoint z ~ U(min, max) ...", "m", positive)
+    setpoint_max_altitude_m: float = option(3.0, "...", "m", positive)
+    start_distance_m: float = option(1.0, "start position uniform in the ball of this radius around the setpoint", "m", positive)
+    start_speed_mps: float = option(1.0, "start velocity ~ U(-v, v) per axis", "m/s", positive)
+    start_tilt_deg: float = option(30.0, "start roll and pitch ~ U(-a, a); yaw uniform in (-180°, 180°]", "deg", positive)
+    start_rate_radps: float = option(1.0, "start body rates ~ U(-w, w) per axis", "rad/s", positive)
+    tolerance_m: float = option(0.1, "success: distance to the setpoint below this ...", "m", positive)
+    tolerance_speed_mps: float = option(0.2, "... and speed below this ...", "m/s", positive)
+    tolerance_tilt_deg: float = option(5.0, "... and tilt below this ...", "deg", positive)
+    hold_s: float = option(2.0, "... for this long at the end of the episode", "s", positive)
+    ground_altitude_m: float = option(0.1, "below this the drone has hit the ground (episode ends)", "m", positive)
+    max_distance_m: float = option(5.0, "beyond this distance from the setpoint the episode ends as a crash", "m", positive)
+
+
+@nb.njit(cache=True)
+def _observe_one(x, sp, out):
+    for j in range(13):
+        out[j] = x[j]
+    out[13] = sp[0] - x[0]
+    out[14] = sp[1] - x[1]
+    out[15] = sp[2] - x[2]
+
+
+@nb.njit(cache=True)
+def _observe(states, setpoints, obs, idx):
+    for i in idx:
+        _observe_one(states[i], setpoints[i], obs[i])
+
+
+def _evaluate(states, ts, weights, cfg, setpoints, dt, obs, reward, terms, terminated, success):
+    hold_needed = int(math.ceil(cfg[K_HOLD_S] / dt - 1e-9))
+    cos_tol = math.cos(cfg[K_TOL_TILT])
+    for i in nb.prange(states.shape[0]):
+        x = states[i]
+        s = ts[i]
+        t = terms[i]
+        sp = setpoints[i]
+        s[C_TIME] += dt
+        dist = norm3(sp[0] - x[0], sp[1] - x[1], sp[2] - x[2])
+        speed = norm3(x[3], x[4], x[5])
+        c = cos_tilt(x)
+        inside = dist < cfg[K_TOL_POS] and speed < cfg[K_TOL_SPEED] and c > cos_tol
+        if inside:
+            s[C_HOLD] += 1.0
+            if s[C_FIRST] != s[C_FIRST]:  # NaN: first time inside
+                s[C_FIRST] = s[C_TIME]
+        else:
+            s[C_HOLD] = 0.0
+        s[C_HOLD_S] = s[C_HOLD] * dt
+        s[C_DIST] = dist
+        s[C_SPEED] = speed
+        s[C_TILT] = math.degrees(math.acos(min(1.0, max(-1.0, c))))
+        crashed = x[2] < cfg[K_GROUND_Z] or dist > cfg[K_MAX_DIST]
+        if crashed:
+            s[C_CRASHED] = 1.0
+        t[T_ALIVE] = 0.0 if crashed else 1.0
+        t[T_POS] = dist
+        t[T_VEL] = speed
+        t[T_ANG] = norm3(x[10], x[11], x[12])
+        t[T_TILT] = 1.0 - c
+        t[T_IN_TOL] = 1.0 if inside else 0.0
+        t[T_CRASH] = 1.0 if crashed else 0.0
+        terminated[i] = crashed
+        success[i] = (not crashed) and s[C_HOLD] >= hold_needed
+        reward[i] = weighted_sum(t, weights)
+        _observe_one(x, sp, obs[i])
+
+
+_evaluate = BatchedKernel(_evaluate)
+
+
+@register_task
+class HoverTask(Task):
+    """Recover from a perturbed start to a random setpoint and hold it."""
+
+    name = "hover"
+    env_name = "Hover"
+    summary = "recover to a random setpoint 1.5-3 m high and hold it within 0.1 m for the last 2 s of 5 s"
+    Options = HoverOptions
+    obs_dim = 16
+    max_episode_steps = 100  # 5 s at 20 Hz
+    term_names = TERMS
+    state_columns = COLUMNS
+    metric_names = ("distance_m", "speed_mps", "tilt_deg", "hold_s", "first_in_tolerance_s", "time_s", "crashed")
+    variants = {
+        # Staying alive pays more than any error costs inside max_distance_m, so crashing never pays;
+        # being inside the tolerance pays on top, which is what the success test asks for.
+        "default": {
+            "alive": 2.0,
+            "position_error": -1.0,
+            "velocity": -0.2,
+            "angular_velocity": -0.05,
+            "tilt": -1.0,
+            "in_tolerance": 1.0,
+            "crash": -200.0,
+        },
+    }
+
+    @property
+    def episode_fields(self):
+        return {"setpoint": (3,)}
+
+    def packed_config(self):
+        o = self.options
+        cfg = np.zeros(N_CONFIG)
+        cfg[K_TOL_POS] = o.tolerance_m
+        cfg[K_TOL_SPEED] = o.tolerance_speed_mps
+        cfg[K_TOL_TILT] = math.radians(o.tolerance_tilt_deg)
+        cfg[K_HOLD_S] = o.hold_s
+        cfg[K_GROUND_Z] = o.ground_altitude_m
+        cfg[K_MAX_DIST] = o.max_distance_m
+        return cfg
+
+    def sample(self, rngs):
+        o = self.options
+        m = len(rngs)
+        setpoints = np.empty((m, 3))
+        states = np.zeros((m, 13))
+        for j, rng in enumerate(rngs):
+            setpoints[j, :2] = rng.uniform(-o.setpoint_spread_m, o.setpoint_spread_m, 2)
+            setpoints[j, 2] = rng.uniform(o.setpoint_min_altitude_m, o.setpoint_max_altitude_m)
+            direction = rng.normal(size=3)
+            direction /= max(np.linalg.norm(direction), 1e-12)
+            radius = o.start_distance_m * rng.uniform() ** (1.0 / 3.0)  # uniform in the ball
+            states[j, 0:3] = setpoints[j] + radius * direction
+            states[j, 3:6] = rng.uniform(-o.start_speed_mps, o.start_speed_mps, 3)
+            tilt = math.radians(o.start_tilt_deg)
+            angles = [rng.uniform(-tilt, tilt), rng.uniform(-tilt, tilt), rng.uniform(-math.pi, math.pi)]
+            states[j, 6:10] = euler_to_quaternion(np.array([angles]))[0]
+            states[j, 10:13] = rng.uniform(-o.start_rate_radps, o.start_rate_radps, 3)
+        rows = np.zeros((m, len(COLUMNS)))
+        rows[:, C_DIST] = np.linalg.norm(setpoints - states[:, :3], axis=1)
+        rows[:, C_FIRST] = np.nan
+        return Reset(states, rows, {"setpoint": setpoints})
+
+    def evaluate(self, step, out):
+        _evaluate(
+            step.states.shape[0], step.states, step.task_state, self.weights, self.config_array,
+            step.episode["setpoint"], step.dt, out.obs, out.reward, out.terms, out.terminated, out.success,
+        )  # fmt: skip
+
+    def observe(self, states, thrusts, task_state, episode, obs, idx):
+        _observe(states, episode["setpoint"], obs, idx)
+
+    def scenery(self, data):
+        return [MarkerShape(tuple(data["setpoint"]), "setpoint", 0.05)]
+
+    @property
+    def presentation(self) -> Presentation:
+        o = self.options
+
+        def distance(ep):
+            return np.linalg.norm(ep.data["setpoint"] - ep.states[:, :3], axis=1)
+
+        return Presentation(
+            plots=(
+                TimePlot("hover_error", "hover: distance to the setpoint", "distance [m]",
+                         (Line("distance to setpoint", distance),),
+                         (Reference(f"tolerance {o.tolerance_m:g} m", value=o.tolerance_m),)),
+                TimePlot("hover_speed_tilt", "hover: speed and tilt", "speed [m/s]",
+                         (Line("speed", lambda ep: ep.speed),),
+                         (Reference(f"speed tolerance {o.tolerance_speed_mps:g} m/s", value=o.tolerance_speed_mps),),
+                         "tilt [deg]", (Line("tilt", lambda ep: ep.tilt_deg),),
+                         (Reference(f"tilt tolerance {o.tolerance_tilt_deg:g}°", value=o.tolerance_tilt_deg),)),
+                PathPlot("hover_trajectory", "hover: path to the setpoint"),
+            ),  # fmt: skip
+            camera=Camera(eye_offset=(0.0, -1.4, 0.5)),
+            summary={
+                "distance_m": "final distance to setpoint [m]",
+                "speed_mps": "final speed [m/s]",
+                "hold_s": "held within tolerance at the end [s]",
+                "first_in_tolerance_s": "first within tolerance [s]",
+            },
+            key_metric=("hold_s", "held {:.2f} s at the end"),
+            overlay=lambda ep, k: (f"error {ep.column('distance_m')[k]:5.2f} m  speed {ep.speed[k]:4.2f} m/s  "
+                                   f"held {ep.column('hold_s')[k]:3.1f} s"),  # fmt: skip
+        )
