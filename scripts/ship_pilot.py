@@ -19,8 +19,8 @@ from pathlib import Path
 import yaml
 
 from agilequad.evaluation import EVAL_SEED, Pilot, evaluate
-from agilequad.pilots import card_path, pilot_path
 from agilequad.models import read_meta
+from agilequad.pilots import card_path, pilot_path
 
 
 def main() -> None:

@@ -2,9 +2,10 @@ import numpy as np
 import pytest
 
 import agilequad  # noqa: F401  (registers the envs)
+from agilequad.tasks import TASKS, env_id  # noqa: E402
 
-ENV_IDS = ["agilequad/Flip-v0", "agilequad/Dive-v0", "agilequad/Slalom-v0"]
-TASK_NAMES = ["flip", "dive", "slalom"]
+TASK_NAMES = list(TASKS)
+ENV_IDS = [env_id(t) for t in TASK_NAMES]
 
 
 @pytest.fixture

@@ -11,6 +11,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from agilequad.envs import QuadRotorVectorEnv, make_batch
 from agilequad.envs.sb3 import QuadRotorSB3VecEnv
+from agilequad.tasks import TASKS
 from tests.conftest import ENV_IDS, TASK_NAMES
 
 
@@ -111,8 +112,7 @@ def test_masked_reset_leaves_other_drones_untouched():
     assert np.all(sim.steps[mask] == 0) and not np.array_equal(sim.states[mask], before[0][mask])
 
 
-@pytest.mark.parametrize("task", TASK_NAMES)
-@pytest.mark.parametrize("variant", ["report", "default"])
+@pytest.mark.parametrize("task,variant", [(t, v) for t in TASK_NAMES for v in TASKS[t].variants])
 def test_named_reward_terms_sum_to_reward(task, variant, rng):
     env = gym.make(ENV_IDS[TASK_NAMES.index(task)], reward_variant=variant)
     env.reset(seed=1)
@@ -172,7 +172,7 @@ def test_nan_or_inf_action_raises(bad):
 def test_wrong_action_shape_raises():
     env = gym.make("agilequad/Dive-v0").unwrapped
     env.reset(seed=0)
-    with pytest.raises(ValueError, match=r"shape \(1, 4\)"):
+    with pytest.raises(ValueError, match=r"shape \(4,\)"):
         env.step(np.ones(3, np.float32))
 
 

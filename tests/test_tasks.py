@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from agilequad.envs import make_batch
-from agilequad.tasks import DiveTask, SlalomTask
+from agilequad.tasks import SlalomTask
 from agilequad.tasks.slalom import FRAME_HIT, MISSED, NO_CROSSING, PASSED, gate_plane_crossing
 
 
@@ -62,19 +62,17 @@ def test_flip_crash_terminates_below_half_a_metre():
 
 
 def _dive_eval(x, y, z, vz, variant="report"):
-    task = DiveTask(reward_variant=variant)
+    sim = make_batch("dive", 1, reward_variant=variant)
+    sim.reset()
     state = np.zeros((1, 13))
     state[0, :3] = (x, y, z)
     state[0, 5] = vz
     state[0, 6] = 1.0
-    ts = np.zeros((1, task.n_state_columns))
-    ts[0, 0] = abs(z - 1.0)
-    out = dict(
-        obs=np.zeros((1, 16)), reward=np.zeros(1), terms=np.zeros((1, len(task.term_names))),
-        terminated=np.zeros(1, bool), success=np.zeros(1, bool),
-    )  # fmt: skip
-    task.evaluate(state, state, np.zeros((1, 4)), ts, 0.05, **out)
-    return task, out
+    sim.states[:] = sim.prev_states[:] = state
+    sim.task_state[0, 0] = abs(z - 1.0)
+    sim.evaluate_step()
+    out = dict(obs=sim.obs, reward=sim.reward, terms=sim.terms, terminated=sim.terminated, success=sim.success)
+    return sim.task, out
 
 
 @pytest.mark.parametrize(
@@ -138,9 +136,8 @@ def _slalom_step(p0, p1, variant="report"):
     prev[0, :3], cur[0, :3] = p0, p1
     prev[0, 6] = cur[0, 6] = 1.0
     sim.task_state[0, 1] = np.linalg.norm(task.gates[0, :3] - p0)
-    task.evaluate(
-        prev, cur, sim.thrusts, sim.task_state, 0.05, sim.obs, sim.reward, sim.terms, sim.terminated, sim.success
-    )
+    sim.prev_states[:], sim.states[:] = prev, cur
+    sim.evaluate_step()
     return {n: sim.terms[0, j] for j, n in enumerate(task.term_names)}, sim
 
 
@@ -172,10 +169,7 @@ def test_slalom_flying_the_course_line_completes_it():
         for s in np.linspace(0, 1, 30)[1:]:
             sim.prev_states[:] = sim.states
             sim.states[0, :3] = a + s * (b - a)
-            task.evaluate(
-                sim.prev_states, sim.states, sim.thrusts, sim.task_state, 0.05, sim.obs, sim.reward, sim.terms,
-                sim.terminated, sim.success,
-            )  # fmt: skip
+            sim.evaluate_step()
             for k in total:
                 total[k] += sim.terms[0, task.term_names.index(k)]
     assert total == {"gate_passed": 500.0, "course_completed": 200.0}
@@ -189,17 +183,17 @@ def test_slalom_end_on_miss_ends_the_episode_at_a_miss():
         prev, cur = np.zeros((1, 13)), np.zeros((1, 13))
         prev[0, :3], cur[0, :3] = [8.0, 14.8, 2.0], [8.0, 15.2, 2.0]
         prev[0, 6] = cur[0, 6] = 1.0
-        sim.task.evaluate(prev, cur, sim.thrusts, sim.task_state, 0.05, sim.obs, sim.reward, sim.terms,
-                          sim.terminated, sim.success)  # fmt: skip
+        sim.prev_states[:], sim.states[:] = prev, cur
+        sim.evaluate_step()
         assert bool(sim.terminated[0]) is end_on_miss and not sim.success[0]
 
 
 def test_stopping_altitude_brakes_at_one_g():
-    from agilequad.tasks.flip import STOP_DECEL, stopping_altitude
+    from agilequad.tasks.flip import stopping_altitude
 
-    assert stopping_altitude(2.0, 1.0) == 2.0  # climbing: stops no lower than now
-    assert stopping_altitude(2.0, 0.0) == 2.0
-    assert stopping_altitude(2.0, -4.0) == pytest.approx(2.0 - 16.0 / (2 * STOP_DECEL))
+    assert stopping_altitude(2.0, 1.0, 9.81) == 2.0  # climbing: stops no lower than now
+    assert stopping_altitude(2.0, 0.0, 9.81) == 2.0
+    assert stopping_altitude(2.0, -4.0, 9.81) == pytest.approx(2.0 - 16.0 / (2 * 9.81))
 
 
 def test_flip_crash_is_split_into_before_and_after_the_roll():
@@ -241,13 +235,13 @@ def test_slalom_lookahead_observes_the_gates_after_the_next():
     assert sim.obs.shape == (1, 22)
     np.testing.assert_allclose(sim.obs[0, 13:].reshape(3, 3), gates[:3] - pos)
     sim.task_state[0, 0] = 4  # the last gate is next: the two after it do not exist
-    sim.task.observe(sim.states, sim.thrusts, sim.task_state, sim.obs, np.array([0]))
+    sim.task.observe(sim.states, sim.thrusts, sim.task_state, sim.episode, sim.obs, np.array([0]))
     np.testing.assert_allclose(sim.obs[0, 13:16], gates[4] - pos)
     assert (sim.obs[0, 16:] == 0).all()
     env = gym.make("agilequad/Slalom-v0", lookahead=1)
     assert env.observation_space.shape == (19,) and env.reset(seed=0)[0].shape == (19,)
     assert make_batch("slalom", 1).obs.shape == (1, 16)  # SPEC's observation by default
-    with pytest.raises(ValueError, match="lookahead must be a non-negative integer"):
+    with pytest.raises(ValueError, match="option lookahead must be a whole number"):
         make_batch("slalom", 1, lookahead=-1)
 
 
@@ -260,7 +254,7 @@ def test_dive_horizontal_progress_sums_to_the_horizontal_approach():
     paid = 0.0
     for x in np.linspace(sim.states[0, 0], 3.0, 10):
         sim.states[0, 0] = x
-        sim.task.evaluate(sim.states, sim.states, sim.thrusts, sim.task_state, 0.05, sim.obs, sim.reward, sim.terms,
-                          sim.terminated, sim.success)  # fmt: skip
+        sim.prev_states[:] = sim.states
+        sim.evaluate_step()
         paid += sim.terms[0, col]
     assert paid == pytest.approx(start - np.hypot(3.0, sim.states[0, 1]))

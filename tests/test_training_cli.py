@@ -12,7 +12,7 @@ import yaml
 
 from agilequad.envs.sb3 import QuadRotorSB3VecEnv
 from agilequad.evaluation import Pilot, evaluate, evaluate_single, wilson_interval
-from agilequad.training.checkpoint import read_meta
+from agilequad.models import read_meta
 from tests.helpers import ROOT, TINY, cli_command, run_cli
 
 
@@ -105,7 +105,15 @@ def test_sigint_leaves_a_checkpoint_that_resume_continues(tmp_path):
     "args,message",
     [
         (["train", "loop"], "unknown task 'loop'"),
-        (["eval", "hover", "--model", "x.zip"], "unknown task 'hover'"),
+        (["eval", "hoover", "--model", "x.zip"], "unknown task 'hoover'"),
+        (
+            ["train", "dive", "--reward-variant", "roll", "--out", "/tmp/agq-never"],
+            "unknown reward variant 'roll' for dive",
+        ),
+        (
+            ["train", "flip", "--hp", "env_kwargs={recovr: true}", "--out", "/tmp/agq-never"],
+            "unknown flip option(s) recovr",
+        ),
         (["train", "flip", "--timesteps", "0"], "must be a positive integer"),
         (["train", "flip", "--timesteps", "-5"], "must be a positive integer"),
         (
@@ -140,7 +148,7 @@ def test_model_for_another_task(flip_run):
 def _random_pilot(task, tmp_path):
     from stable_baselines3 import PPO
 
-    from agilequad.training.checkpoint import save_model
+    from agilequad.models import save_model
 
     venv = QuadRotorSB3VecEnv(task, 2)
     model = PPO("MlpPolicy", venv, seed=0, device="cpu", policy_kwargs={"log_std_init": -1.0})
@@ -182,7 +190,7 @@ def test_resume_applies_changed_ppo_settings(flip_run, tmp_path):
     shutil.copytree(flip_run, run)
     run_cli("train", "--resume", run, "--timesteps", 300, *TINY[4:], "--hp", "n_epochs=3", "--hp", "learning_rate=1e-4",
             check=True)  # fmt: skip
-    from agilequad.training.checkpoint import load_model
+    from agilequad.models import load_model
 
     model, meta = load_model(run / "model.zip")
     assert model.n_epochs == 3 and model.lr_schedule(1.0) == pytest.approx(1e-4)

@@ -7,9 +7,10 @@ import pytest
 from agilequad.envs import make_batch
 from agilequad.evaluation import evaluate
 from agilequad.pilots import pilot_path
-from agilequad.visualisation.plots import Episode, plot_episode
-from agilequad.visualisation.render import SceneRenderer
-from agilequad.visualisation.urdf import quadrotor_urdf
+from agilequad.rendering import SceneRenderer, quadrotor_urdf
+from agilequad.tasks import TASKS
+from agilequad.tasks.presentation import Episode
+from agilequad.visualisation.plots import plot_episode
 from agilequad.visualisation.video import episode_frames, write_video
 from tests.helpers import run_cli
 
@@ -18,18 +19,19 @@ def hover_pilot(obs):
     return np.full((len(obs), 4), 1.22625)
 
 
-@pytest.mark.parametrize("task", ["flip", "dive", "slalom"])
+@pytest.mark.parametrize("task", list(TASKS))
 def test_rgb_frames_show_the_drone(task):
     sim = make_batch(task, 1)
     sim.seed([0])
     sim.reset()
-    r = SceneRenderer(sim.task, 320, 240)
+    r = SceneRenderer(sim.task, sim.params, 320, 240)
     try:
+        r.start_episode(sim.episode_data(0))
         with_drone = r.draw(sim.states[0])
         assert with_drone.shape == (240, 320, 3) and with_drone.dtype == np.uint8
         assert with_drone.std() > 5  # not blank
         r.hide_drone()
-        view, proj = r._camera(sim.states[0, :3], sim.states[0, 3:6])
+        view, proj = r._view(sim.states[0, :3])
         _, _, rgba, _, _ = r.pb.getCameraImage(320, 240, view, proj, renderer=r.pb.ER_TINY_RENDERER,
                                                physicsClientId=r.client)  # fmt: skip
         empty = np.asarray(rgba, np.uint8).reshape(240, 320, 4)[:, :, :3]
@@ -54,7 +56,7 @@ def test_env_render_rgb_array():
 def test_human_render_without_display_says_so(monkeypatch):
     import gymnasium as gym
 
-    from agilequad.visualisation.render import NoDisplayError
+    from agilequad.rendering import NoDisplayError
 
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
@@ -73,13 +75,13 @@ def test_urdf_is_to_scale_with_coloured_front():
 @pytest.fixture(scope="module")
 def episodes():
     out = {}
-    for task in ("flip", "dive", "slalom"):
+    for task in TASKS:
         _, traj = evaluate(task, hover_pilot, 1, record=True, env_kwargs={"max_episode_steps": 30})
         out[task] = Episode(make_batch(task, 1).task, traj)
     return out
 
 
-@pytest.mark.parametrize("task,count", [("flip", 3), ("dive", 4), ("slalom", 4)])
+@pytest.mark.parametrize("task,count", [("flip", 3), ("dive", 4), ("slalom", 4), ("hover", 4)])
 def test_plots_write_png_files(task, count, episodes, tmp_path):
     files = plot_episode(episodes[task], tmp_path)
     assert len(files) == count
@@ -109,10 +111,10 @@ def test_plot_training_on_a_folder_without_logs(tmp_path):
     assert proc.returncode == 2 and "no TensorBoard logs" in proc.stderr
 
 
-@pytest.mark.skipif(not all(pilot_path(t).exists() for t in ("flip", "dive", "slalom")), reason="no bundled pilots")
+@pytest.mark.skipif(not all(pilot_path(t).exists() for t in TASKS), reason="a bundled pilot is missing")
 def test_demo_runs_end_to_end_on_the_bundled_pilots(tmp_path):
     proc = run_cli("demo", "--out", tmp_path / "demo", "--max-steps", 25, "--size", "96x64", check=True)
-    for task in ("flip", "dive", "slalom"):
+    for task in TASKS:
         assert (tmp_path / "demo" / task / f"{task}.mp4").stat().st_size > 0
         assert (tmp_path / "demo" / task / f"{task}_thrusts.png").exists()
     assert "demo finished" in proc.stdout and "success" in proc.stdout

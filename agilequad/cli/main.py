@@ -122,7 +122,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="random seed of the run (default 0)")
     p.add_argument("--n-envs", type=positive_int, help="number of batched drones (overrides the profile)")
     p.add_argument(
-        "--reward-variant", help="reward table, one of the task's variants, e.g. default, report (overrides the profile)"
+        "--reward-variant",
+        help="reward table, one of the task's variants, e.g. default, report (overrides the profile)",
     )
     p.add_argument(
         "--hp",

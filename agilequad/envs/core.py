@@ -166,6 +166,11 @@ class QuadBatch:
         np.greater_equal(self.steps, self.max_episode_steps, out=self.truncated)
         self.truncated &= ~self.terminated
 
+    def evaluate_step(self) -> None:
+        """Run the task's step evaluation on ``prev_states`` -> ``states`` as they stand, without
+        integrating (for scripted states in tests and analyses)."""
+        self.task.evaluate(self._inputs, self._outputs)
+
     def episode_metrics(self, i: int) -> dict[str, float]:
         """Task metrics of drone ``i`` so far (read them before it is reset)."""
         return self.task.named_metrics(self.task_state[i])

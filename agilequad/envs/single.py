@@ -54,7 +54,9 @@ class QuadRotor(gym.Env):
         if task is None:
             raise OptionError("QuadRotor needs a task name, e.g. QuadRotor('hover') or gym.make('agilequad/Hover-v0')")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise OptionError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+            raise OptionError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}"
+            )
         self.sim = make_batch(
             task, 1, reward_variant, reward_weights, params, dt, integrator, substeps, max_episode_steps, **options
         )

@@ -15,6 +15,7 @@ from agilequad.evaluation.stats import wilson_interval
 EVAL_SEED = 1_000_000
 """First evaluation seed; training seeds stay far below it, so the two never overlap."""
 
+
 @dataclass
 class EvalResult:
     task: str

@@ -50,7 +50,9 @@ N_CONFIG = 6
 class DiveOptions(TaskOptions):
     """Options of the dive (``agilequad/Dive-v0``)."""
 
-    target: tuple[float, float, float] = option((0.0, 0.0, 1.0), "centre of the landing zone (world frame)", "m", vector3)
+    target: tuple[float, float, float] = option(
+        (0.0, 0.0, 1.0), "centre of the landing zone (world frame)", "m", vector3
+    )
     zone_half_height_m: float = option(0.5, "success: abs(z - target z) below this ...", "m", positive)
     zone_radius_m: float = option(1.5, "... and horizontal distance to the target below this ...", "m", positive)
     max_vertical_speed_mps: float = option(1.0, "... and abs(v_z) below this", "m/s", positive)
@@ -60,7 +62,9 @@ class DiveOptions(TaskOptions):
     start_altitude_max_m: float = option(30.0, "", "m", positive)
     start_spread_m: float = option(1.0, "start x, y ~ U(-spread, spread)", "m", positive)
     max_tilt_deg: float = option(60.0, "`excessive_tilt` counts beyond this tilt", "deg", positive)
-    arena_radius_m: float = option(20.0, "leaving this horizontal radius around the target ends the episode", "m", positive)
+    arena_radius_m: float = option(
+        20.0, "leaving this horizontal radius around the target ends the episode", "m", positive
+    )
     ground_altitude_m: float = option(0.5, "below this the drone has hit the ground", "m", positive)
 
 
@@ -218,16 +222,31 @@ class DiveTask(Task):
         tz = o.target[2]
         return Presentation(
             plots=(
-                TimePlot("dive_altitude", "dive: altitude", "altitude z [m]",
-                         (Line("altitude z", lambda ep: ep.states[:, 2]),),
-                         (Reference(f"target {tz:g} m", value=tz),
-                          Reference(f"success zone ±{o.zone_half_height_m:g} m", low=tz - o.zone_half_height_m,
-                                    high=tz + o.zone_half_height_m))),
+                TimePlot(
+                    "dive_altitude",
+                    "dive: altitude",
+                    "altitude z [m]",
+                    (Line("altitude z", lambda ep: ep.states[:, 2]),),
+                    (
+                        Reference(f"target {tz:g} m", value=tz),
+                        Reference(
+                            f"success zone ±{o.zone_half_height_m:g} m",
+                            low=tz - o.zone_half_height_m,
+                            high=tz + o.zone_half_height_m,
+                        ),
+                    ),
+                ),
                 PathPlot("dive_trajectory", "dive: trajectory and target zone"),
-                TimePlot("dive_speed_tilt", "dive: speed and tilt", "speed [m/s]",
-                         (Line("speed", lambda ep: ep.speed),), (), "tilt [deg]",
-                         (Line("tilt", lambda ep: ep.tilt_deg),),
-                         (Reference(f"{o.max_tilt_deg:g}° tilt limit", value=o.max_tilt_deg),)),
+                TimePlot(
+                    "dive_speed_tilt",
+                    "dive: speed and tilt",
+                    "speed [m/s]",
+                    (Line("speed", lambda ep: ep.speed),),
+                    (),
+                    "tilt [deg]",
+                    (Line("tilt", lambda ep: ep.tilt_deg),),
+                    (Reference(f"{o.max_tilt_deg:g}° tilt limit", value=o.max_tilt_deg),),
+                ),
             ),  # fmt: skip
             camera=Camera(eye_offset=(-1.6, -1.6, 0.9), target_offset=(0.0, 0.0, -0.2)),
             summary={

@@ -76,9 +76,13 @@ N_CONFIG = 17
 class FlipOptions(TaskOptions):
     """Options of the flip (``agilequad/Flip-v0``)."""
 
-    recover: bool = option(False, "after the roll, also level out and hold near the target altitude for `recover_hold_s`", check=boolean)
+    recover: bool = option(
+        False, "after the roll, also level out and hold near the target altitude for `recover_hold_s`", check=boolean
+    )
     band_termination: bool | None = option(
-        None, "end the episode (as a crash) when z leaves the success band; None: same as `recover`", check=optional_boolean
+        None,
+        "end the episode (as a crash) when z leaves the success band; None: same as `recover`",
+        check=optional_boolean,
     )
     target_altitude_m: float = option(2.0, "altitude to hold", "m", positive)
     band_low_m: float = option(1.0, "success band, lower edge: z must stay above it throughout", "m", positive)
@@ -86,13 +90,19 @@ class FlipOptions(TaskOptions):
     crash_altitude_m: float = option(0.5, "below this the drone has crashed", "m", positive)
     ceiling_m: float = option(5.0, "above this the episode ends (too high)", "m", positive)
     max_speed_mps: float = option(10.0, "above this speed the episode ends", "m/s", positive)
-    altitude_bonus_band_m: float = option(0.25, "`altitude` feature: 1 while abs(z - target) is below this", "m", positive)
+    altitude_bonus_band_m: float = option(
+        0.25, "`altitude` feature: 1 while abs(z - target) is below this", "m", positive
+    )
     recover_tilt_deg: float = option(10.0, "recovered: tilt below this ...", "deg", positive)
     recover_rate_radps: float = option(1.0, "... and body-rate norm below this ...", "rad/s", positive)
     recover_altitude_band_m: float = option(0.5, "... and abs(z - target) below this ...", "m", positive)
     recover_hold_s: float = option(1.0, "... held for this long", "s", positive)
-    stop_decel_mps2: float = option(9.81, "braking used for the stopping altitude z_stop = z - v_z^2 / (2 a) while sinking", "m/s^2", positive)
-    safe_stop_altitude_m: float = option(1.0, "`safe_progress_gain` pays nothing with z_stop below this ...", "m", finite)
+    stop_decel_mps2: float = option(
+        9.81, "braking used for the stopping altitude z_stop = z - v_z^2 / (2 a) while sinking", "m/s^2", positive
+    )
+    safe_stop_altitude_m: float = option(
+        1.0, "`safe_progress_gain` pays nothing with z_stop below this ...", "m", finite
+    )
     safe_stop_ramp_m: float = option(0.5, "... and in full from this much higher", "m", positive)
     low_altitude_m: float = option(1.5, "`low_altitude` and `low_stop_altitude` count below this height", "m", finite)
 
@@ -345,8 +355,11 @@ class FlipTask(Task):
         o = self.options
         altitude_refs = [
             Reference(f"target {o.target_altitude_m:g} m", value=o.target_altitude_m),
-            Reference(f"success band {o.band_low_m:g}-{o.band_high_m:g} m (must hold throughout)",
-                      low=o.band_low_m, high=o.band_high_m),  # fmt: skip
+            Reference(
+                f"success band {o.band_low_m:g}-{o.band_high_m:g} m (must hold throughout)",
+                low=o.band_low_m,
+                high=o.band_high_m,
+            ),  # fmt: skip
         ]
         if o.recover:
             band = o.recover_altitude_band_m
@@ -354,13 +367,24 @@ class FlipTask(Task):
                                            low=o.target_altitude_m - band, high=o.target_altitude_m + band))  # fmt: skip
         return Presentation(
             plots=(
-                TimePlot("flip_attitude", "flip: attitude (Z-Y-X angles, roll unwrapped)", "angle [deg]",
-                         (Line("roll (cumulative)", lambda ep: np.degrees(ep.column("phi_cum"))),
-                          Line("pitch", lambda ep: np.degrees(quaternion_to_euler(ep.states[:, 6:10])[:, 1])),
-                          Line("yaw", lambda ep: np.degrees(quaternion_to_euler(ep.states[:, 6:10])[:, 2]))),
-                         (Reference("360° target", value=360.0),)),
-                TimePlot("flip_altitude", "flip: altitude", "altitude z [m]",
-                         (Line("altitude z", lambda ep: ep.states[:, 2]),), tuple(altitude_refs)),
+                TimePlot(
+                    "flip_attitude",
+                    "flip: attitude (Z-Y-X angles, roll unwrapped)",
+                    "angle [deg]",
+                    (
+                        Line("roll (cumulative)", lambda ep: np.degrees(ep.column("phi_cum"))),
+                        Line("pitch", lambda ep: np.degrees(quaternion_to_euler(ep.states[:, 6:10])[:, 1])),
+                        Line("yaw", lambda ep: np.degrees(quaternion_to_euler(ep.states[:, 6:10])[:, 2])),
+                    ),
+                    (Reference("360° target", value=360.0),),
+                ),
+                TimePlot(
+                    "flip_altitude",
+                    "flip: altitude",
+                    "altitude z [m]",
+                    (Line("altitude z", lambda ep: ep.states[:, 2]),),
+                    tuple(altitude_refs),
+                ),
             ),  # fmt: skip
             camera=Camera(eye_offset=(0.0, -1.1, 0.25)),  # beside the roll axis: the flip is seen face-on
             summary={

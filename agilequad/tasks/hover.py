@@ -55,16 +55,22 @@ class HoverOptions(TaskOptions):
     setpoint_spread_m: float = option(2.0, "setpoint x, y ~ U(-spread, spread)", "m", positive)
     setpoint_min_altitude_m: float = option(1.5, "setpoint z ~ U(min, max) ...", "m", positive)
     setpoint_max_altitude_m: float = option(3.0, "...", "m", positive)
-    start_distance_m: float = option(1.0, "start position uniform in the ball of this radius around the setpoint", "m", positive)
+    start_distance_m: float = option(
+        1.0, "start position uniform in the ball of this radius around the setpoint", "m", positive
+    )
     start_speed_mps: float = option(1.0, "start velocity ~ U(-v, v) per axis", "m/s", positive)
-    start_tilt_deg: float = option(30.0, "start roll and pitch ~ U(-a, a); yaw uniform in (-180°, 180°]", "deg", positive)
+    start_tilt_deg: float = option(
+        30.0, "start roll and pitch ~ U(-a, a); yaw uniform in (-180°, 180°]", "deg", positive
+    )
     start_rate_radps: float = option(1.0, "start body rates ~ U(-w, w) per axis", "rad/s", positive)
     tolerance_m: float = option(0.1, "success: distance to the setpoint below this ...", "m", positive)
     tolerance_speed_mps: float = option(0.2, "... and speed below this ...", "m/s", positive)
     tolerance_tilt_deg: float = option(5.0, "... and tilt below this ...", "deg", positive)
     hold_s: float = option(2.0, "... for this long at the end of the episode", "s", positive)
     ground_altitude_m: float = option(0.1, "below this the drone has hit the ground (episode ends)", "m", positive)
-    max_distance_m: float = option(5.0, "beyond this distance from the setpoint the episode ends as a crash", "m", positive)
+    max_distance_m: float = option(
+        5.0, "beyond this distance from the setpoint the episode ends as a crash", "m", positive
+    )
 
 
 @nb.njit(cache=True)
@@ -209,14 +215,23 @@ class HoverTask(Task):
 
         return Presentation(
             plots=(
-                TimePlot("hover_error", "hover: distance to the setpoint", "distance [m]",
-                         (Line("distance to setpoint", distance),),
-                         (Reference(f"tolerance {o.tolerance_m:g} m", value=o.tolerance_m),)),
-                TimePlot("hover_speed_tilt", "hover: speed and tilt", "speed [m/s]",
-                         (Line("speed", lambda ep: ep.speed),),
-                         (Reference(f"speed tolerance {o.tolerance_speed_mps:g} m/s", value=o.tolerance_speed_mps),),
-                         "tilt [deg]", (Line("tilt", lambda ep: ep.tilt_deg),),
-                         (Reference(f"tilt tolerance {o.tolerance_tilt_deg:g}°", value=o.tolerance_tilt_deg),)),
+                TimePlot(
+                    "hover_error",
+                    "hover: distance to the setpoint",
+                    "distance [m]",
+                    (Line("distance to setpoint", distance),),
+                    (Reference(f"tolerance {o.tolerance_m:g} m", value=o.tolerance_m),),
+                ),
+                TimePlot(
+                    "hover_speed_tilt",
+                    "hover: speed and tilt",
+                    "speed [m/s]",
+                    (Line("speed", lambda ep: ep.speed),),
+                    (Reference(f"speed tolerance {o.tolerance_speed_mps:g} m/s", value=o.tolerance_speed_mps),),
+                    "tilt [deg]",
+                    (Line("tilt", lambda ep: ep.tilt_deg),),
+                    (Reference(f"tilt tolerance {o.tolerance_tilt_deg:g}°", value=o.tolerance_tilt_deg),),
+                ),
                 PathPlot("hover_trajectory", "hover: path to the setpoint"),
             ),  # fmt: skip
             camera=Camera(eye_offset=(0.0, -1.4, 0.5)),
@@ -227,6 +242,8 @@ class HoverTask(Task):
                 "first_in_tolerance_s": "first within tolerance [s]",
             },
             key_metric=("hold_s", "held {:.2f} s at the end"),
-            overlay=lambda ep, k: (f"error {ep.column('distance_m')[k]:5.2f} m  speed {ep.speed[k]:4.2f} m/s  "
-                                   f"held {ep.column('hold_s')[k]:3.1f} s"),  # fmt: skip
+            overlay=lambda ep, k: (
+                f"error {ep.column('distance_m')[k]:5.2f} m  speed {ep.speed[k]:4.2f} m/s  "
+                f"held {ep.column('hold_s')[k]:3.1f} s"
+            ),  # fmt: skip
         )

@@ -73,10 +73,16 @@ class Bounds:
 class SlalomOptions(TaskOptions):
     """Options of the slalom (``agilequad/Slalom-v0``)."""
 
-    course: tuple[Gate, ...] | None = option(None, "gates flown in order (list of Gate or dicts); None: the report's five gates")
-    bounds: Bounds = option(Bounds(), "flight box (max_abs_x, min_y, max_y, max_z, ground_z); leaving it ends the episode", "m")
+    course: tuple[Gate, ...] | None = option(
+        None, "gates flown in order (list of Gate or dicts); None: the report's five gates"
+    )
+    bounds: Bounds = option(
+        Bounds(), "flight box (max_abs_x, min_y, max_y, max_z, ground_z); leaving it ends the episode", "m"
+    )
     end_on_miss: bool = option(False, "a missed gate ends the episode (success is out of reach then)", check=boolean)
-    lookahead: int = option(0, "also observe the centres of this many gates after the next one (3 values each)", "gates", count)
+    lookahead: int = option(
+        0, "also observe the centres of this many gates after the next one (3 values each)", "gates", count
+    )
     speed_limit_mps: float = option(6.0, "`overspeed` feature counts speed beyond this", "m/s", positive)
 
 
@@ -181,7 +187,9 @@ def _observe(states, gates, n_gates, ts, lookahead, obs, idx):
         _observe_one(states[i], gates[i], int(n_gates[i]), ts[i], lookahead, obs[i])
 
 
-def _evaluate(prev_states, states, ts, weights, cfg, all_gates, all_n_gates, dt, obs, reward, terms, terminated, success):
+def _evaluate(
+    prev_states, states, ts, weights, cfg, all_gates, all_n_gates, dt, obs, reward, terms, terminated, success
+):
     end_on_miss = cfg[K_END_ON_MISS] != 0.0
     lookahead = int(cfg[K_LOOKAHEAD])
     for i in nb.prange(states.shape[0]):
@@ -302,7 +310,9 @@ class SlalomTask(Task):
             try:
                 values["bounds"] = Bounds(**values["bounds"])
             except TypeError:
-                raise OptionError(f"bounds takes {', '.join(f.name for f in fields(Bounds))}; got {values['bounds']!r}") from None
+                raise OptionError(
+                    f"bounds takes {', '.join(f.name for f in fields(Bounds))}; got {values['bounds']!r}"
+                ) from None
         return values
 
     @property
@@ -369,10 +379,16 @@ class SlalomTask(Task):
             plots=(
                 PathPlot("slalom_topdown", "slalom: top-down path", view="top"),
                 PathPlot("slalom_trajectory", "slalom: 3D trajectory and gates"),
-                TimePlot("slalom_gates", "slalom: gates over time", "gates",
-                         (Line("gates passed", lambda ep: ep.column("gates_passed"), step=True),
-                          Line("gates missed", lambda ep: ep.column("gates_missed"), step=True)),
-                         lambda ep: (Reference(f"all {int(ep.data['n_gates'])} gates", value=float(ep.data["n_gates"])),)),
+                TimePlot(
+                    "slalom_gates",
+                    "slalom: gates over time",
+                    "gates",
+                    (
+                        Line("gates passed", lambda ep: ep.column("gates_passed"), step=True),
+                        Line("gates missed", lambda ep: ep.column("gates_missed"), step=True),
+                    ),
+                    lambda ep: (Reference(f"all {int(ep.data['n_gates'])} gates", value=float(ep.data["n_gates"])),),
+                ),
             ),  # fmt: skip
             camera=Camera(eye_offset=(0.0, -4.0, 1.8), target_offset=(0.0, 2.0, 0.0)),
             summary={
@@ -381,8 +397,9 @@ class SlalomTask(Task):
                 "collisions": "collisions",
             },
             key_metric=("gates_passed", "gates passed {:.0f}/" + str(n)),
-            overlay=lambda ep, k: (f"gates {int(ep.column('gates_passed')[k])}/{int(ep.data['n_gates'])}  "
-                                   f"speed {ep.speed[k]:4.1f} m/s"),  # fmt: skip
+            overlay=lambda ep, k: (
+                f"gates {int(ep.column('gates_passed')[k])}/{int(ep.data['n_gates'])}  speed {ep.speed[k]:4.1f} m/s"
+            ),  # fmt: skip
         )
 
 

@@ -78,9 +78,7 @@ def stage_at(hp: dict[str, Any], steps: int) -> dict[str, Any]:
     return next((stage for stage in all_stages if steps < stage["until"]), all_stages[-1])
 
 
-def make_train_env(
-    task: str, hp: dict[str, Any], stage: dict[str, Any], seed: int, normalisation: dict | None = None
-):
+def make_train_env(task: str, hp: dict[str, Any], stage: dict[str, Any], seed: int, normalisation: dict | None = None):
     """The SB3 training env; ``stage`` (from :func:`stage_at`) picks reward variant and env options."""
     venv = QuadRotorSB3VecEnv(task, hp["n_envs"], reward_variant=stage["reward_variant"], **stage["env_kwargs"])
     venv.seed(seed)
