@@ -127,6 +127,22 @@ def test_euler_converges_at_first_order():
     assert np.all(np.abs(orders - 1.0) < 0.15), orders
 
 
+def test_rk4_converges_at_fourth_order():
+    # A wrong stage still lands within the 1 cm bar above (0.7-1.4 mm); only the order catches it.
+    rng = np.random.default_rng(3)
+    thrusts = rng.uniform(0.3, 1.7, (40, 4)) * P.hover_thrust_n
+    x0 = hover_state(1, (0, 0, 2))[0]
+    ref = _reference(x0, thrusts)
+    errors = []
+    for substeps in (1, 2, 4, 8):
+        x = x0[None].copy()
+        for f in thrusts:
+            x = step(x, f, P, DT, substeps, "rk4")
+        errors.append(np.linalg.norm(x[0, :3] - ref[:3]))
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(np.abs(orders - 4.0) < 0.2), orders
+
+
 def test_quaternion_stays_unit():
     rng = np.random.default_rng(4)
     x = hover_state(8, (0, 0, 2))

@@ -53,8 +53,8 @@ class HoverOptions(TaskOptions):
     """Options of the hover (``agilequad/Hover-v0``)."""
 
     setpoint_spread_m: float = option(2.0, "setpoint x, y ~ U(-spread, spread)", "m", positive)
-    setpoint_min_altitude_m: float = option(1.5, "setpoint z ~ U(min, max) ...", "m", positive)
-    setpoint_max_altitude_m: float = option(3.0, "...", "m", positive)
+    setpoint_min_altitude_m: float = option(1.5, "setpoint z ~ U(min, max): min", "m", positive)
+    setpoint_max_altitude_m: float = option(3.0, "setpoint z ~ U(min, max): max", "m", positive)
     start_distance_m: float = option(
         1.0, "start position uniform in the ball of this radius around the setpoint", "m", positive
     )
