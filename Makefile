@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test demo bench lint clean
+.PHONY: install test demo bench bench-docs lint clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -22,7 +22,11 @@ test: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/agilequad demo
 
+# Prints the simulator throughput; `make bench-docs` also writes it into docs/benchmarks.md.
 bench: $(STAMP)
+	$(BIN)/python benchmarks/sim_throughput.py --no-write
+
+bench-docs: $(STAMP)
 	$(BIN)/python benchmarks/sim_throughput.py
 
 lint: $(STAMP)

@@ -4,7 +4,7 @@
 
 Flies a grid of scripted manoeuvres, all at once in one batch: optional climb at full thrust,
 roll acceleration (left motors at full thrust), roll braking (right motors at full thrust), then
-a PD attitude and altitude controller. Counts those that pass SPEC's test for the recovering
+a PD attitude and altitude controller. Counts those that pass the conventions' success test for the recovering
 flip: 360° of roll, 1 m <= z <= 3 m throughout, then level (tilt < 10°, |w| < 1 rad/s) for 1 s
 within 0.5 m of 2 m. Any success shows the target is reachable, so a pilot that fails it is a
 learning problem, not physics.

@@ -19,7 +19,7 @@ import numpy as np
 
 from agilequad.evaluation import Pilot, evaluate
 from agilequad.pilots import pilot_path
-from agilequad.tasks.flip import COLUMNS, stopping_altitude
+from agilequad.tasks.flip import COLUMNS, FlipOptions, stopping_altitude
 
 EPISODES = 100
 
@@ -37,7 +37,8 @@ def roll_exit(model: Path) -> dict[str, float]:
             continue
         k = hits[0]
         vz = states[k, i, 5]
-        rows.append((z[k], vz, stopping_altitude(z[k], vz), z[:k].max(), z.min()))
+        decel = FlipOptions().stop_decel_mps2
+        rows.append((z[k], vz, stopping_altitude(z[k], vz, decel), z[:k].max(), z.min()))
     out = {"model": str(model), "success": result.success_rate, "rolled": len(rows) / EPISODES}
     if rows:
         z_exit, vz_exit, z_stop, z_peak, z_min = np.mean(rows, axis=0)

@@ -21,7 +21,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import git_rev, machine, write_section  # noqa: E402
 
 import agilequad  # noqa: E402,F401
-from agilequad.envs import ENV_IDS, QuadRotorVectorEnv  # noqa: E402
+from agilequad.envs import QuadRotorVectorEnv  # noqa: E402
+from agilequad.tasks import TASKS, env_id  # noqa: E402
 
 BATCH_SIZES = (1, 64, 1024, 4096)
 
@@ -77,8 +78,8 @@ def main() -> None:
 
     header = "| task | single env (gym.make) | " + " | ".join(f"batched N={n}" for n in BATCH_SIZES) + " |"
     rows = [header, "|" + " --- |" * (2 + len(BATCH_SIZES))]
-    for task, env_id in ENV_IDS.items():
-        single = single_env_rate(env_id, args.seconds)
+    for task in TASKS:
+        single = single_env_rate(env_id(task), args.seconds)
         cells = [batched_rate(task, n, args.seconds) for n in BATCH_SIZES]
         rows.append(f"| {task} | {single:,.0f} | " + " | ".join(f"{c:,.0f}" for c in cells) + " |")
         print(rows[-1], flush=True)

@@ -19,6 +19,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import DOCS, git_rev, machine, write_section  # noqa: E402
 
+from agilequad.tasks import TASKS  # noqa: E402
 from agilequad.training.train import train  # noqa: E402
 
 
@@ -41,7 +42,7 @@ def run(task: str, seed: int, budget: int, threshold: float) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("task", choices=["flip", "dive", "slalom"])
+    parser.add_argument("task", choices=list(TASKS))
     parser.add_argument("--rewrite", action="store_true", help="only re-render docs from docs/time_to_success.json")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--budget", type=int, default=20_000_000, help="give up after this many env-steps")

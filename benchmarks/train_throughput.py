@@ -19,6 +19,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import git_rev, machine, write_section  # noqa: E402
 
+from agilequad.tasks import TASKS  # noqa: E402
 from agilequad.training.train import train  # noqa: E402
 
 
@@ -35,7 +36,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=200_000, help="budget of the default profile")
     parser.add_argument("--report-steps", type=int, default=50_000, help="budget of the report profile")
-    parser.add_argument("--tasks", nargs="+", default=["flip", "dive", "slalom"])
+    parser.add_argument("--tasks", nargs="+", default=list(TASKS))
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
     rows = ["| task | profile | env-steps | wall time [s] | env-steps/s |", "| --- | --- | --- | --- | --- |"]

@@ -13,7 +13,7 @@ from PIL import Image
 from agilequad.envs import make_batch
 from agilequad.evaluation import EVAL_SEED, Pilot, evaluate
 from agilequad.pilots import pilot_path
-from agilequad.visualisation.plots import Episode
+from agilequad.tasks.presentation import Episode
 from agilequad.visualisation.video import episode_frames, write_video
 
 OUT = Path(__file__).resolve().parents[1] / "docs" / "img"

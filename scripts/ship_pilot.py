@@ -18,6 +18,7 @@ from pathlib import Path
 
 import yaml
 
+from agilequad.envs import make_batch
 from agilequad.evaluation import EVAL_SEED, Pilot, evaluate
 from agilequad.models import read_meta
 from agilequad.pilots import card_path, pilot_path
@@ -39,13 +40,10 @@ def main() -> None:
     pilot = Pilot.load(model)
     result = evaluate(task, pilot, args.episodes, EVAL_SEED, pilot.env_kwargs)
     extra = {}
-    if task == "flip":  # the flip is judged both ways: plain (report-style) and with the recovery
-        other = not pilot.env_kwargs.get("recover", False)
-        again = evaluate(task, pilot, args.episodes, EVAL_SEED, {**pilot.env_kwargs, "recover": other})
-        extra[f"evaluation_with_recover_{str(other).lower()}"] = again.to_dict()
-    if task == "slalom" and pilot.env_kwargs.get("end_on_miss"):  # and in the report's env, where misses go on
-        again = evaluate(task, pilot, args.episodes, EVAL_SEED, {**pilot.env_kwargs, "end_on_miss": False})
-        extra["evaluation_with_end_on_miss_false"] = again.to_dict()
+    task_obj = make_batch(task, 1, **pilot.env_kwargs).task
+    for name, changes in task_obj.presentation.also_evaluate.items():  # e.g. the flip judged both ways
+        again = evaluate(task, pilot, args.episodes, EVAL_SEED, {**pilot.env_kwargs, **changes})
+        extra[name] = again.to_dict()
     timing = json.loads((run / "timing.json").read_text())
     dest = pilot_path(task)
     shutil.copyfile(model, dest)

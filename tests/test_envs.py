@@ -17,7 +17,7 @@ from tests.conftest import ENV_IDS, TASK_NAMES
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_gymnasium_check_env(env_id):
-    # Actions are in newtons by design (SPEC); the only remark allowed is the recommendation to
+    # Actions are in newtons by design (docs/conventions.md); the only remark allowed is the recommendation to
     # normalise them, which RescaleAction does (see the SB3 check below).
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

@@ -52,18 +52,15 @@ def test_bad_options_fail_in_one_line_naming_the_option(task, options, message):
 
 
 def test_options_are_packed_into_the_kernel_config_not_frozen():
-    # A changed threshold changes the outcome: the kernel reads it at run time.
-    for band, expect_crash in ((0.25, False), (2.5, True)):
-        sim = make_batch("flip", 1, recover=True, recover_altitude_band_m=band)
+    # The same state, two band edges: the kernel reads the threshold at run time.
+    outcomes = []
+    for band_low in (1.0, 0.8):
+        sim = make_batch("flip", 1, recover=True, band_low_m=band_low)
         sim.reset()
-        sim.states[0, 2] = 0.9  # below the default band's 1 m edge
+        sim.states[0, 2] = 0.9
         sim.evaluate_step()
-        assert bool(sim.terminated[0])  # leaves the success band either way
-    sim = make_batch("flip", 1, band_low_m=0.8, crash_altitude_m=0.5)
-    sim.reset()
-    sim.states[0, 2] = 0.9
-    sim.evaluate_step()
-    assert not sim.terminated[0] and sim.task_state[0, sim.task.state_columns.index("altitude_ok")] == 1.0
+        outcomes.append((bool(sim.terminated[0]), sim.task_state[0, sim.task.state_columns.index("altitude_ok")]))
+    assert outcomes == [(True, 0.0), (False, 1.0)]
 
 
 def test_a_vehicle_too_weak_to_hover_is_refused():
@@ -185,8 +182,15 @@ def test_hover_features_at_unit_weight():
     sim.evaluate_step()
     t = dict(zip(sim.task.term_names, sim.terms[0]))
     assert t == pytest.approx(
-        {"alive": 1.0, "position_error": 0.5, "velocity": 2.0, "angular_velocity": 0.0, "tilt": 0.0,
-         "in_tolerance": 0.0, "crash": 0.0}  # fmt: skip
+        {
+            "alive": 1.0,
+            "position_error": 0.5,
+            "velocity": 2.0,
+            "angular_velocity": 0.0,
+            "tilt": 0.0,
+            "in_tolerance": 0.0,
+            "crash": 0.0,
+        }  # fmt: skip
     )
 
 
@@ -228,7 +232,10 @@ def test_vector_env_final_obs_is_none_for_drones_still_flying():
         assert "final_obs" not in info
     drop = hover.copy()
     drop[1] = 0.0
-    venv.sim.states[1, 2], venv.sim.states[1, 3:6] = 0.51, 0.0  # drone 1 crashes on the next step; the others time out on the one after
+    venv.sim.states[1, 2], venv.sim.states[1, 3:6] = (
+        0.51,
+        0.0,
+    )  # drone 1 crashes on the next step; the others time out on the one after
     _, _, term, trunc, info = venv.step(drop)
     assert term.tolist() == [False, True, False] and trunc.tolist() == [True, False, True]
     assert all(o is not None and o.shape == (18,) for o in info["final_obs"])
@@ -334,3 +341,18 @@ def test_rendering_leaves_no_temporary_folder_behind(tmp_path, monkeypatch):
     assert env.render().shape[2] == 3
     env.close()
     assert list(tmp_path.iterdir()) == []
+
+
+# ---------------------------------------------------------------------------------- the docs
+
+
+def test_conventions_page_lists_every_option_and_feature_exactly():
+    sys.path.insert(0, str(ROOT / "scripts"))
+    from option_tables import PAGE, updated
+
+    text = PAGE.read_text()
+    assert updated(text) == text, "docs/conventions.md is out of date: run python scripts/option_tables.py"
+    for name, cls in TASKS.items():
+        section = text.split(f"`agilequad/{cls.env_name}-v0`")[1]
+        for term in cls.term_names:
+            assert f"`{term}`" in section, f"{name}: reward feature {term} not documented"

@@ -240,7 +240,7 @@ def test_slalom_lookahead_observes_the_gates_after_the_next():
     assert (sim.obs[0, 16:] == 0).all()
     env = gym.make("agilequad/Slalom-v0", lookahead=1)
     assert env.observation_space.shape == (19,) and env.reset(seed=0)[0].shape == (19,)
-    assert make_batch("slalom", 1).obs.shape == (1, 16)  # SPEC's observation by default
+    assert make_batch("slalom", 1).obs.shape == (1, 16)  # the report's 16-value observation by default
     with pytest.raises(ValueError, match="option lookahead must be a whole number"):
         make_batch("slalom", 1, lookahead=-1)
 

@@ -1,4 +1,4 @@
-"""Batched rigid-body quadrotor dynamics (report §2, with SPEC's sign fixes).
+"""Batched rigid-body quadrotor dynamics (report §2, with the sign fixes in docs/conventions.md).
 
 State layout, one row per drone, shape (N, 13):
     [0:3]   position in world frame, m

@@ -53,7 +53,7 @@ def wrap_angle(a):
 
 
 def uniform_hover_start(rngs, centre) -> np.ndarray:
-    """Hover at ``centre`` with SPEC's small perturbations: ±0.1 m, ±0.1 m/s, ±3°, ±0.1 rad/s.
+    """Hover at ``centre`` with the conventions' small start perturbations: ±0.1 m, ±0.1 m/s, ±3°, ±0.1 rad/s.
 
     One state row (M, 13) per generator in ``rngs``; each drone draws only from its own.
     """

@@ -396,6 +396,7 @@ class FlipTask(Task):
             },
             key_metric=("flip_time_s", "flip time {:.2f} s"),
             overlay=_overlay,
+            also_evaluate={f"evaluation_with_recover_{str(not o.recover).lower()}": {"recover": not o.recover}},
         )
 
 

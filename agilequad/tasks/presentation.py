@@ -150,4 +150,6 @@ class Presentation:
     """(metric, format) for one-line summaries, e.g. ``("flip_time_s", "flip time {:.2f} s")``."""
     overlay: Callable[[Episode, int], str]
     """Progress text of frame k."""
-    extras: dict[str, Any] = field(default_factory=dict)
+    also_evaluate: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """Further evaluations a model card reports: name -> option changes (e.g. the flip judged
+    without its recovery)."""

@@ -397,6 +397,8 @@ class SlalomTask(Task):
                 "collisions": "collisions",
             },
             key_metric=("gates_passed", "gates passed {:.0f}/" + str(n)),
+            # the report's env, where misses go on
+            also_evaluate={"evaluation_with_end_on_miss_false": {"end_on_miss": False}} if self.end_on_miss else {},
             overlay=lambda ep, k: (
                 f"gates {int(ep.column('gates_passed')[k])}/{int(ep.data['n_gates'])}  speed {ep.speed[k]:4.1f} m/s"
             ),  # fmt: skip

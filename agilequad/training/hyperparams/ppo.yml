@@ -1,8 +1,8 @@
-# PPO hyperparameters per env id, in the style of rl-baselines3-zoo's hyperparams/ppo.yml.
-# Each env id has two profiles:
+# PPO hyperparameters per env id, keyed like rl-baselines3-zoo's hyperparams/ppo.yml (but nested
+# by profile, so not loadable by zoo as it stands). The report's tasks have two profiles:
 #   report  - the report's setup (§4): one env, lr 3e-4, n_steps 2048, batch 64, gamma 0.99,
 #             GAE lambda 0.95, no entropy bonus, the report's step budget, reward variant "report".
-#   default - tuned for this simulator: many batched drones, large rollouts and batches,
+#   default - (every task) tuned for this simulator: many batched drones, large rollouts and batches,
 #             observation/reward normalisation; what `agilequad train TASK` uses.
 # Keys other than PPO's own: n_timesteps, n_envs, normalize, reward_variant, env_kwargs,
 # eval_freq (env-steps), eval_episodes, checkpoint_freq (env-steps), curriculum (stages trained
@@ -125,7 +125,7 @@ agilequad/Slalom-v0:
 
 agilequad/Hover-v0:
   default:
-    n_timesteps: 3_000_000
+    n_timesteps: 6_000_000  # seed 0: 95 % first at 4.0 M steps (87 % at 3 M)
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 3.0e-4

@@ -1,0 +1,41 @@
+"""Rewrite the option tables in docs/conventions.md from the tasks' declared options.
+
+    python scripts/option_tables.py [--check]
+
+With ``--check``, exit 1 if the page is out of date (the test suite runs the same check).
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from pathlib import Path
+
+from agilequad.tasks import TASKS, options_table
+
+PAGE = Path(__file__).resolve().parents[1] / "docs" / "conventions.md"
+
+
+def updated(text: str) -> str:
+    for name, cls in TASKS.items():
+        pattern = re.compile(rf"(<!-- options:{name}:start -->\n).*?(<!-- options:{name}:end -->)", re.S)
+        if not pattern.search(text):
+            raise SystemExit(f"{PAGE}: no options section for task {name!r}")
+        text = pattern.sub(lambda m, cls=cls: m.group(1) + options_table(cls.Options) + "\n" + m.group(2), text)
+    return text
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--check", action="store_true", help="only check; exit 1 if out of date")
+    args = parser.parse_args()
+    text = PAGE.read_text()
+    new = updated(text)
+    if args.check:
+        sys.exit(0 if new == text else 1)
+    PAGE.write_text(new)
+
+
+if __name__ == "__main__":
+    main()
