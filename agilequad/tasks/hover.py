@@ -175,20 +175,22 @@ class HoverTask(Task):
     def sample(self, rngs):
         o = self.options
         m = len(rngs)
+        # Two draws per drone from its own generator (a batch samples what single envs do); the
+        # rest is array arithmetic over the batch.
+        u = np.array([rng.random(13) for rng in rngs]).reshape(m, 13)  # U[0, 1)
+        direction = np.array([rng.normal(size=3) for rng in rngs]).reshape(m, 3)
+        direction /= np.maximum(np.linalg.norm(direction, axis=1, keepdims=True), 1e-12)
         setpoints = np.empty((m, 3))
+        setpoints[:, :2] = o.setpoint_spread_m * (2.0 * u[:, 0:2] - 1.0)
+        setpoints[:, 2] = o.setpoint_min_altitude_m + (o.setpoint_max_altitude_m - o.setpoint_min_altitude_m) * u[:, 2]
         states = np.zeros((m, 13))
-        for j, rng in enumerate(rngs):
-            setpoints[j, :2] = rng.uniform(-o.setpoint_spread_m, o.setpoint_spread_m, 2)
-            setpoints[j, 2] = rng.uniform(o.setpoint_min_altitude_m, o.setpoint_max_altitude_m)
-            direction = rng.normal(size=3)
-            direction /= max(np.linalg.norm(direction), 1e-12)
-            radius = o.start_distance_m * rng.uniform() ** (1.0 / 3.0)  # uniform in the ball
-            states[j, 0:3] = setpoints[j] + radius * direction
-            states[j, 3:6] = rng.uniform(-o.start_speed_mps, o.start_speed_mps, 3)
-            tilt = math.radians(o.start_tilt_deg)
-            angles = [rng.uniform(-tilt, tilt), rng.uniform(-tilt, tilt), rng.uniform(-math.pi, math.pi)]
-            states[j, 6:10] = euler_to_quaternion(np.array([angles]))[0]
-            states[j, 10:13] = rng.uniform(-o.start_rate_radps, o.start_rate_radps, 3)
+        radius = o.start_distance_m * np.cbrt(u[:, 3:4])  # uniform in the ball
+        states[:, 0:3] = setpoints + radius * direction
+        states[:, 3:6] = o.start_speed_mps * (2.0 * u[:, 4:7] - 1.0)
+        tilt = math.radians(o.start_tilt_deg)
+        angles = np.c_[tilt * (2.0 * u[:, 7:9] - 1.0), math.pi * (2.0 * u[:, 9] - 1.0)]
+        states[:, 6:10] = euler_to_quaternion(angles)
+        states[:, 10:13] = o.start_rate_radps * (2.0 * u[:, 10:13] - 1.0)
         rows = np.zeros((m, len(COLUMNS)))
         rows[:, C_DIST] = np.linalg.norm(setpoints - states[:, :3], axis=1)
         rows[:, C_FIRST] = np.nan
