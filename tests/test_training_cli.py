@@ -233,3 +233,70 @@ def test_resume_inside_the_curriculum_finishes_the_stage_then_switches(tmp_path)
     assert len(switches) == 1
     after = read_meta(run / "model.zip")["num_timesteps"]
     assert before + 1024 <= after < before + 1024 + 8 * 32
+
+
+def test_tensorboard_shows_each_reward_terms_episode_sum(flip_run):
+    from agilequad.visualisation.plots import read_scalars
+
+    tags = {t for t in read_scalars(flip_run) if t.startswith("rollout/reward_terms/")}
+    # The run's curriculum starts with the plain flip's reward ("roll"): its active terms appear.
+    assert {"rollout/reward_terms/progress_gain", "rollout/reward_terms/crash", "rollout/reward_terms/position"} <= tags
+
+
+def test_model_records_its_action_mapping(flip_run):
+    meta = read_meta(flip_run / "model.zip")
+    assert meta["action_mapping"] == {"kind": "normalised", "max_thrust_n": pytest.approx(3 * 0.5 * 9.81 / 4)}
+
+
+def test_train_restores_torch_threads(tmp_path):
+    import torch
+
+    from agilequad.training.train import train
+
+    before = torch.get_num_threads()
+    overrides = {"n_envs": 8, "n_steps": 32, "batch_size": 128, "n_epochs": 1, "eval_freq": 10_000,
+                 "checkpoint_freq": 10_000}  # fmt: skip
+    train("hover", overrides=overrides, out=tmp_path / "run", extra_timesteps=256, progress=False,
+          torch_threads=1 if before != 1 else 2, command=["agilequad", "train", "hover"])  # fmt: skip
+    assert torch.get_num_threads() == before
+
+
+def test_reward_variants_are_the_tasks_own():
+    from agilequad.training.train import ConfigError, resolve_config
+
+    assert resolve_config("flip", "default", {"reward_variant": "roll"}, 0)["hyperparams"]["reward_variant"] == "roll"
+    with pytest.raises(ConfigError, match="unknown reward variant 'roll' for slalom"):
+        resolve_config("slalom", "default", {"reward_variant": "roll"}, 0)
+    with pytest.raises(ConfigError, match="hover has no 'report' profile"):
+        resolve_config("hover", "report", {}, 0)
+
+
+def test_only_user_errors_become_one_line(monkeypatch, capsys):
+    import agilequad.cli.app as cli_main
+    from agilequad.cli.app import CLIError
+
+    def user_mistake(args):
+        raise CLIError("you did this")
+
+    def bug(args):
+        raise ValueError("a bug in agilequad")
+
+    parser = cli_main.build_parser()
+    for func, expected in ((user_mistake, 2), (bug, None)):
+        monkeypatch.setattr(cli_main, "build_parser", lambda func=func: _with_func(parser, func))
+        if expected is None:
+            with pytest.raises(ValueError, match="a bug"):
+                cli_main.main(["eval", "dive"])
+        else:
+            assert cli_main.main(["eval", "dive"]) == expected
+            assert capsys.readouterr().err.strip() == "agilequad: error: you did this"
+
+
+def _with_func(parser, func):
+    class Wrapped:
+        def parse_args(self, argv):
+            args = parser.parse_args(argv)
+            args.func = func
+            return args
+
+    return Wrapped()

@@ -2,6 +2,6 @@
 
 import sys
 
-from agilequad.cli.main import main
+from agilequad.cli.app import main
 
 sys.exit(main())
