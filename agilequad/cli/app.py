@@ -42,6 +42,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             torch_threads=args.threads,
             command=["agilequad", *args.argv],
             stop_at_success=args.stop_at_success,
+            keep_checkpoints=args.keep_checkpoints,
         )
     except Interrupted as stop:
         name = signal.Signals(stop.signum).name
@@ -145,6 +146,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         metavar="RATE",
         help="stop early once an evaluation during training reaches this success rate (e.g. 0.98)",
+    )
+    p.add_argument(
+        "--keep-checkpoints",
+        type=positive_int,
+        default=5,
+        metavar="K",
+        help="keep the K newest step checkpoints (default 5; latest.zip and model.zip always stay)",
     )
     p.add_argument("--threads", type=positive_int, help="torch threads (default: torch's choice)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -37,6 +37,12 @@ POS, VEL, QUAT, RATES = slice(0, 3), slice(3, 6), slice(6, 10), slice(10, 13)
 INTEGRATORS = {"euler": 0, "rk4": 1}
 """Integrator names and the ids the kernels dispatch on."""
 
+# Per-drone outcome of an integration step (the ``status`` array).
+FLYING, OVER_RATE, NON_FINITE = 0, 1, 2
+"""``OVER_RATE``: the body-rate norm passed the gyro limit; ``NON_FINITE``: the state blew up
+(integration of that drone stops; the rest of the batch carries on)."""
+DIVERGENCE_REASONS = {OVER_RATE: "body rate above the gyro limit", NON_FINITE: "non-finite state"}
+
 
 def hover_state(num_drones: int = 1, position=(0.0, 0.0, 0.0)) -> np.ndarray:
     """(N, 13) states at rest, level, at ``position``."""
@@ -84,15 +90,23 @@ def derivative(x, f, p, dx):
 
 
 @nb.njit(cache=True)
-def _normalise_quaternion(x):
+def _normalise_quaternion(x) -> bool:
+    """Renormalise in place; False (and nothing divided) when the state is no longer finite."""
     n = np.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
+    total = 0.0
+    for j in range(13):
+        total += x[j]
+    if not (n > 0.0 and np.isfinite(n) and np.isfinite(total)):
+        return False
     for j in range(6, 10):
         x[j] /= n
+    return True
 
 
 @nb.njit(cache=True)
-def _step_one(x, f, p, h, substeps, method, k1, k2, k3, k4, tmp):
-    """Advance one drone by ``substeps`` steps of ``h`` seconds, in place."""
+def _step_one(x, f, p, h, substeps, method, max_rate, k1, k2, k3, k4, tmp):
+    """Advance one drone by ``substeps`` steps of ``h`` seconds, in place; returns its status."""
+    status = FLYING
     for _ in range(substeps):
         if method == 0:  # explicit Euler, the report's single step
             derivative(x, f, p, k1)
@@ -111,10 +125,14 @@ def _step_one(x, f, p, h, substeps, method, k1, k2, k3, k4, tmp):
             derivative(tmp, f, p, k4)
             for j in range(13):
                 x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-        _normalise_quaternion(x)
+        if not _normalise_quaternion(x):
+            return NON_FINITE
+        if x[10] * x[10] + x[11] * x[11] + x[12] * x[12] > max_rate * max_rate:
+            status = OVER_RATE
+    return status
 
 
-def _integrate(states, thrusts, params, dt, substeps, method):
+def _integrate(states, thrusts, params, dt, substeps, method, max_rate, status):
     h = dt / substeps
     for i in nb.prange(states.shape[0]):
         k1 = np.empty(13)
@@ -122,7 +140,7 @@ def _integrate(states, thrusts, params, dt, substeps, method):
         k3 = np.empty(13)
         k4 = np.empty(13)
         tmp = np.empty(13)
-        _step_one(states[i], thrusts[i], params[i], h, substeps, method, k1, k2, k3, k4, tmp)
+        status[i] = _step_one(states[i], thrusts[i], params[i], h, substeps, method, max_rate, k1, k2, k3, k4, tmp)
 
 
 _integrate_kernel = BatchedKernel(_integrate)
@@ -135,12 +153,20 @@ def integrate_inplace(
     dt: float,
     substeps: int = 1,
     method: int = INTEGRATORS["rk4"],
-) -> None:
+    max_rate: float = np.inf,
+    status: np.ndarray | None = None,
+) -> np.ndarray:
     """Advance (N, 13) ``states`` by one control step ``dt`` s, thrusts (N, 4) N held constant.
 
     ``params`` is (N, N_PARAMS) from :meth:`VehicleParams.packed`; all arrays float64, C-contiguous.
+    Returns ``status`` (N,) int8, per drone :data:`FLYING`, :data:`OVER_RATE` (‖ω‖ > ``max_rate``
+    rad/s at some substep) or :data:`NON_FINITE` (the state blew up; that drone stops there).
+    Nothing raises on numerical blow-up.
     """
-    _integrate_kernel(states.shape[0], states, thrusts, params, dt, substeps, method)
+    if status is None:
+        status = np.zeros(states.shape[0], dtype=np.int8)
+    _integrate_kernel(states.shape[0], states, thrusts, params, dt, substeps, method, max_rate, status)
+    return status
 
 
 def step(

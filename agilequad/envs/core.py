@@ -8,7 +8,7 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from agilequad.dynamics.params import VehicleParams
-from agilequad.dynamics.rigid_body import INTEGRATORS, STATE_DIM, integrate_inplace
+from agilequad.dynamics.rigid_body import DIVERGENCE_REASONS, INTEGRATORS, STATE_DIM, integrate_inplace
 from agilequad.errors import OptionError
 from agilequad.tasks.base import StepInputs, StepOutputs, Task
 
@@ -20,6 +20,8 @@ DEFAULT_SUBSTEPS = 1
 
 OBS_BOUND = 1e6
 """Finite observation-space bound: far beyond anything a drone reaches before termination."""
+MAX_BODY_RATE_RADPS = 35.0
+"""Gyro-like limit (about 2000 °/s, what a MEMS gyro measures): beyond it an episode ends as a failure."""
 
 
 class QuadBatch:
@@ -42,6 +44,7 @@ class QuadBatch:
         integrator: str = DEFAULT_INTEGRATOR,
         substeps: int = DEFAULT_SUBSTEPS,
         max_episode_steps: int | None = None,
+        max_body_rate_radps: float = MAX_BODY_RATE_RADPS,
     ) -> None:
         if isinstance(num_drones, bool) or int(num_drones) != num_drones or num_drones < 1:
             raise OptionError(f"num_drones must be a positive integer, got {num_drones!r}")
@@ -51,6 +54,9 @@ class QuadBatch:
             raise OptionError(f"substeps must be a positive integer, got {substeps!r}")
         if not dt > 0:
             raise OptionError(f"dt must be positive, got {dt!r}")
+        if not max_body_rate_radps > 0:
+            raise OptionError(f"max_body_rate_radps must be positive, got {max_body_rate_radps!r}")
+        self.max_body_rate = float(max_body_rate_radps)
         self.task = task
         self.n = n = int(num_drones)
         self.dt = float(dt)
@@ -73,6 +79,8 @@ class QuadBatch:
         self.terminated = np.zeros(n, dtype=bool)
         self.truncated = np.zeros(n, dtype=bool)
         self.success = np.zeros(n, dtype=bool)
+        self.status = np.zeros(n, dtype=np.int8)  # (N,) integration status of the last step
+        self.divergence = np.zeros(n, dtype=np.int8)  # (N,) why the episode diverged (0: it did not)
         self.rngs = [seeding.np_random()[0] for _ in range(n)]
         self._all = np.arange(n)
         self.set_vehicles(params)
@@ -137,6 +145,7 @@ class QuadBatch:
         self.prev_states[idx] = self.states[idx]
         self.thrusts[idx] = self.hover_thrusts[idx, None]
         self.steps[idx] = 0
+        self.divergence[idx] = 0
         self.task.observe(self.states, self.thrusts, self.task_state, self.episode, self.obs, idx)
         return self.obs
 
@@ -160,11 +169,38 @@ class QuadBatch:
         a = self.validate_actions(actions)
         np.clip(a, 0.0, self.max_thrusts[:, None], out=self.thrusts)
         self.prev_states[:] = self.states
-        integrate_inplace(self.states, self.thrusts, self._packed_params, self.dt, self.substeps, self._method)
+        integrate_inplace(
+            self.states, self.thrusts, self._packed_params, self.dt, self.substeps, self._method, self.max_body_rate,
+            self.status,
+        )  # fmt: skip
         self.steps += 1
         self.task.evaluate(self._inputs, self._outputs)
+        if self.status.any():
+            self._end_diverged(np.flatnonzero(self.status))
         np.greater_equal(self.steps, self.max_episode_steps, out=self.truncated)
         self.truncated &= ~self.terminated
+
+    def _end_diverged(self, idx: np.ndarray) -> None:
+        """Drones ``idx`` spun past the gyro limit or blew up: their episode ends as the task's
+        failure (its ``failure_term``), with finite terms and observations; the rest fly on."""
+        task = self.task
+        terms = self.terms[idx]
+        terms[~np.isfinite(terms)] = 0.0
+        col = task.term_names.index(task.failure_term)
+        terms[:, col] = task.weights[col]
+        self.terms[idx] = terms
+        self.reward[idx] = terms.sum(axis=1)
+        self.terminated[idx] = True
+        self.success[idx] = False
+        self.divergence[idx] = self.status[idx]
+        if "crashed" in task.state_columns:
+            self.task_state[idx, task.state_columns.index("crashed")] = 1.0
+        obs = np.nan_to_num(self.obs[idx], nan=0.0, posinf=OBS_BOUND, neginf=-OBS_BOUND)
+        self.obs[idx] = np.clip(obs, -OBS_BOUND, OBS_BOUND)
+
+    def divergence_reason(self, i: int) -> str | None:
+        """Why drone ``i``'s episode diverged, or None."""
+        return DIVERGENCE_REASONS.get(int(self.divergence[i]))
 
     def evaluate_step(self) -> None:
         """Run the task's step evaluation on ``prev_states`` -> ``states`` as they stand, without
@@ -186,5 +222,6 @@ class QuadBatch:
             "integrator": self.integrator,
             "substeps": self.substeps,
             "max_episode_steps": self.max_episode_steps,
+            "max_body_rate_radps": self.max_body_rate,
             "vehicle": self.params.to_dict(),
         }

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from agilequad.dynamics.params import VehicleParams
-from agilequad.envs.core import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEPS, DT_S, QuadBatch
+from agilequad.envs.core import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEPS, DT_S, MAX_BODY_RATE_RADPS, QuadBatch
 from agilequad.tasks.registry import task_class
 
 
@@ -20,6 +20,7 @@ def make_batch(
     integrator: str = DEFAULT_INTEGRATOR,
     substeps: int = DEFAULT_SUBSTEPS,
     max_episode_steps: int | None = None,
+    max_body_rate_radps: float = MAX_BODY_RATE_RADPS,
     **task_options: Any,
 ) -> QuadBatch:
     """A :class:`QuadBatch` of ``num_drones`` flying ``task`` (a name from the task registry).
@@ -29,4 +30,4 @@ def make_batch(
     :class:`VehicleParams` (or a dict of its fields) for all drones, or one per drone.
     """
     t = task_class(task)(reward_variant=reward_variant, reward_weights=reward_weights, **task_options)
-    return QuadBatch(t, num_drones, params, dt, integrator, substeps, max_episode_steps)
+    return QuadBatch(t, num_drones, params, dt, integrator, substeps, max_episode_steps, max_body_rate_radps)

@@ -75,6 +75,8 @@ class QuadRotorSB3VecEnv(VecEnv):
                     "episode_metrics": sim.episode_metrics(i),
                     "episode_reward_terms": dict(zip(self.task.active_terms, self._term_sums[i].tolist())),
                 }
+                if sim.divergence[i]:
+                    infos[i]["diverged"] = sim.divergence_reason(i)
             self._term_sums[idx] = 0.0
             sim.reset(idx)
         return sim.obs.astype(np.float32), sim.reward.astype(np.float32), done, infos

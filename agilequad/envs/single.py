@@ -12,7 +12,7 @@ import gymnasium as gym
 import numpy as np
 
 from agilequad.dynamics.params import VehicleParams
-from agilequad.envs.core import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEPS, DT_S, OBS_BOUND
+from agilequad.envs.core import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEPS, DT_S, MAX_BODY_RATE_RADPS, OBS_BOUND
 from agilequad.envs.factory import make_batch
 from agilequad.errors import OptionError
 
@@ -30,6 +30,7 @@ class QuadRotor(gym.Env):
         integrator: ``"rk4"`` or ``"euler"``.
         substeps: physics steps per control step.
         max_episode_steps: time limit in control steps (truncation); default: the task's.
+        max_body_rate_radps: gyro limit; a faster spin ends the episode as the task's failure.
         **options: the task's declared options (docs/conventions.md lists them per task).
     """
 
@@ -48,6 +49,7 @@ class QuadRotor(gym.Env):
         integrator: str = DEFAULT_INTEGRATOR,
         substeps: int = DEFAULT_SUBSTEPS,
         max_episode_steps: int | None = None,
+        max_body_rate_radps: float = MAX_BODY_RATE_RADPS,
         **options: Any,
     ) -> None:
         task = task or self.task_name
@@ -58,24 +60,33 @@ class QuadRotor(gym.Env):
                 f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}"
             )
         self.sim = make_batch(
-            task, 1, reward_variant, reward_weights, params, dt, integrator, substeps, max_episode_steps, **options
-        )
+            task, 1, reward_variant, reward_weights, params, dt, integrator, substeps, max_episode_steps,
+            max_body_rate_radps, **options,
+        )  # fmt: skip
         self.task = self.sim.task
         self.render_mode = render_mode
         self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (self.task.obs_dim,), np.float32)
         self.action_space = gym.spaces.Box(0.0, np.float32(self.sim.max_thrust), (4,), np.float32)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.sim.dt)}
         self._renderer = None
+        self._ended: tuple | None = None  # the last step's result once an episode has ended
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self.sim.rngs[0] = self.np_random
         self.sim.reset()
+        self._ended = None
         if self._renderer is not None:
             self._renderer.start_episode(self.sim.episode_data(0))
         return self.sim.obs[0].astype(np.float32), {}
 
     def step(self, action):
+        if self._ended is not None:
+            # Gymnasium's convention (as CartPole): stepping an ended episode is the caller's bug;
+            # warn and return the final observation again, with no reward, instead of flying on.
+            gym.logger.warn("step() called after the episode ended (terminated or truncated); call reset() first")
+            obs, _, terminated, truncated, info = self._ended
+            return obs.copy(), 0.0, terminated, truncated, dict(info)
         sim = self.sim
         a = np.asarray(action)
         if a.shape != (4,):
@@ -86,7 +97,12 @@ class QuadRotor(gym.Env):
         info = {"reward_terms": self.task.named_terms(sim.terms[0]), "is_success": bool(sim.success[0])}
         if terminated or truncated:
             info["episode_metrics"] = sim.episode_metrics(0)
-        return sim.obs[0].astype(np.float32), float(sim.reward[0]), terminated, truncated, info
+            if sim.divergence[0]:
+                info["diverged"] = sim.divergence_reason(0)
+        result = (sim.obs[0].astype(np.float32), float(sim.reward[0]), terminated, truncated, info)
+        if terminated or truncated:
+            self._ended = result
+        return result
 
     def render(self):
         if self.render_mode is None:

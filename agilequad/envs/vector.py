@@ -73,6 +73,8 @@ class QuadRotorVectorEnv(VectorEnv):
             info["final_info"] = {
                 "is_success": sim.success & done,
                 "_is_success": done.copy(),
+                "diverged": sim.divergence > 0,
+                "_diverged": done.copy(),
                 "episode_metrics": metrics,
                 "_episode_metrics": done.copy(),
             }

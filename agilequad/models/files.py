@@ -53,21 +53,35 @@ def restore_normalisation(venv, state: dict[str, Any]) -> None:
         r.count = state[name]["count"]
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def save_model(model, path: str | Path, meta: dict[str, Any]) -> Path:
-    """Atomically write ``model`` with ``meta`` (env config, normalisation, run info) to ``path``."""
+    """Atomically write ``model`` with ``meta`` (env config, normalisation, run info) to ``path``.
+
+    The file gets the permissions the user's umask gives new files (not the temporary file's
+    0600). A failed write raises ``OSError`` naming ``path`` and leaves any older file there intact.
+    """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".zip", prefix=f".{path.stem}-", dir=path.parent)
-    os.close(fd)
+    tmp = None
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(suffix=".zip", prefix=f".{path.stem}-", dir=path.parent)
+        os.close(fd)
         model.save(tmp)
         with zipfile.ZipFile(tmp, "a", compression=zipfile.ZIP_DEFLATED) as archive:
             archive.writestr(META_ENTRY, json.dumps(meta, indent=1, default=_json_default))
         with open(tmp, "rb") as f:
             os.fsync(f.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
+    except OSError as exc:
+        raise OSError(exc.errno, exc.strerror, str(path)) from exc
     finally:
-        if os.path.exists(tmp):
+        if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
     return path
 

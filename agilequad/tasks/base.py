@@ -90,6 +90,8 @@ class Task(ABC):
     """Per-drone task bookkeeping (columns of the task-state array)."""
     metric_names: ClassVar[tuple[str, ...]]
     """Task-state columns reported as episode metrics."""
+    failure_term: ClassVar[str]
+    """The reward feature charged when an episode ends by divergence (gyro limit, blow-up)."""
     presentation: Presentation
     """How the task is shown (a property of each task: it may depend on the options)."""
 

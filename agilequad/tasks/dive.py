@@ -138,6 +138,7 @@ class DiveTask(Task):
     obs_dim = 16
     max_episode_steps = 600
     term_names = TERMS
+    failure_term = "ground_collision"
     state_columns = COLUMNS
     metric_names = ("reached", "time_to_target_s", "max_tilt_deg", "landing_speed_mps", "time_s", "crashed")
     variants = {

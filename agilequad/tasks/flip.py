@@ -257,6 +257,7 @@ class FlipTask(Task):
     obs_dim = 18
     max_episode_steps = 400
     term_names = TERMS
+    failure_term = "crash"
     state_columns = COLUMNS
     metric_names = (
         "flipped",

@@ -141,6 +141,7 @@ class HoverTask(Task):
     obs_dim = 16
     max_episode_steps = 100  # 5 s at 20 Hz
     term_names = TERMS
+    failure_term = "crash"
     state_columns = COLUMNS
     metric_names = ("distance_m", "speed_mps", "tilt_deg", "hold_s", "first_in_tolerance_s", "time_s", "crashed")
     variants = {

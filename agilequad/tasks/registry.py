@@ -16,6 +16,8 @@ def register_task(cls: type[Task]) -> type[Task]:
         raise ValueError(f"task name {cls.name!r} is taken by {TASKS[cls.name].__qualname__}")
     if "default" not in cls.variants:
         raise ValueError(f"task {cls.name!r} needs a 'default' reward variant")
+    if cls.failure_term not in cls.term_names:
+        raise ValueError(f"task {cls.name!r}: failure_term {cls.failure_term!r} is not one of its terms")
     TASKS[cls.name] = cls
     return cls
 

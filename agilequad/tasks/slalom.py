@@ -257,6 +257,7 @@ class SlalomTask(Task):
     Options = SlalomOptions
     max_episode_steps = 400
     term_names = TERMS
+    failure_term = "crash"
     state_columns = COLUMNS
     metric_names = ("gates_passed", "gates_missed", "collisions", "course_time_s", "time_s", "crashed")
     variants = {

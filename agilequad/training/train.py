@@ -30,6 +30,14 @@ from agilequad.models.files import (
 from agilequad.tasks.registry import task_class
 from agilequad.training.callbacks import Checkpoints, PeriodicEval, ProgressBar, RewardTermLogger, StopOnSignal
 from agilequad.training.config import ConfigError, apply_overrides, env_id_for, load_profile, ppo_kwargs, stages
+from agilequad.training.run_folder import (
+    DEFAULT_KEEP_CHECKPOINTS,
+    RunLock,
+    newest_checkpoint,
+    prune_checkpoints,
+    remove_partial_writes,
+    write_failure,
+)
 from agilequad.version import __version__
 
 TRAIN_EVAL_SEED = EVAL_SEED + 500_000
@@ -129,30 +137,93 @@ def train(
     torch_threads: int | None = None,
     command: list[str] | None = None,
     stop_at_success: float | None = None,
+    keep_checkpoints: int = DEFAULT_KEEP_CHECKPOINTS,
 ) -> Path:
-    """Train (or resume) a run; returns the run folder. Raises ConfigError/ModelFileError on bad input.
+    """Train (or resume) a run; returns the run folder. Raises ConfigError/ModelFileError on bad
+    input, RunLockedError when another training holds the folder, RunWriteError when a file of
+    the run cannot be written.
 
     ``stop_at_success``: end training early once an evaluation during training (on seeds of its
-    own, disjoint from the final evaluation's) reaches this success rate.
+    own, disjoint from the final evaluation's) reaches this success rate. ``keep_checkpoints``:
+    how many step checkpoints to keep (the newest; ``latest.zip`` and ``model.zip`` always stay).
     """
     if stop_at_success is not None and not 0 < stop_at_success <= 1:
         raise ConfigError(f"stop-at-success must be a rate in (0, 1], got {stop_at_success}")
+    if isinstance(keep_checkpoints, bool) or not isinstance(keep_checkpoints, int) or keep_checkpoints < 1:
+        raise ConfigError(f"keep-checkpoints must be a positive integer, got {keep_checkpoints!r}")
     overrides = dict(overrides or {})
     threads_before = torch.get_num_threads()
     try:
         if torch_threads:
             torch.set_num_threads(torch_threads)
-        return _train(task, profile, overrides, seed, out, resume, extra_timesteps, progress, command, stop_at_success)
+        return _train(task, profile, overrides, seed, out, resume, extra_timesteps, progress, command,
+                      stop_at_success, keep_checkpoints)  # fmt: skip
     finally:
         torch.set_num_threads(threads_before)
 
 
-def _train(task, profile, overrides, seed, out, resume, extra_timesteps, progress, command, stop_at_success) -> Path:
-    history: list[dict[str, Any]] = []
+def _train(
+    task, profile, overrides, seed, out, resume, extra_timesteps, progress, command, stop_at_success, keep
+) -> Path:
     if resume is not None:
-        run_dir, zip_path = _locate_resume(Path(resume), out)
+        run_dir = _resume_folder(Path(resume), out)
+    else:
+        if task is None:
+            raise ConfigError("name a task or pass --resume")
+        run_dir = Path(out) if out else default_run_dir(task)
+        try:
+            run_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ConfigError(f"cannot create run folder {run_dir}: {exc.strerror}") from None
+    with RunLock(run_dir):
+        try:
+            return _train_locked(run_dir, task, profile, overrides, seed, resume, extra_timesteps, progress,
+                                 command, stop_at_success, keep)  # fmt: skip
+        except OSError as exc:
+            failure = write_failure(exc, run_dir)
+            if failure is None:
+                raise
+            raise failure from None
+
+
+def _resume_folder(path: Path, out: Path | None) -> Path:
+    """The run folder a ``--resume`` argument names (a run folder, or a model zip)."""
+    if path.is_dir():
+        return path
+    if not path.exists():
+        raise ModelFileError(f"nothing to resume at {path}: no such run folder or model file")
+    meta = read_meta(path)
+    if out is not None:
+        run_dir = Path(out)
+    elif meta.get("run_dir") and Path(meta["run_dir"]).is_dir():
+        run_dir = Path(meta["run_dir"])
+    else:
+        run_dir = default_run_dir(meta["task"])
+    run_dir.mkdir(parents=True, exist_ok=True)
+    return run_dir
+
+
+def _train_locked(
+    run_dir, task, profile, overrides, seed, resume, extra_timesteps, progress, command, stop_at_success, keep
+) -> Path:
+    history: list[dict[str, Any]] = []
+    zip_path = None
+    if resume is not None:
+        remove_partial_writes(run_dir)
+        zip_path = _checkpoint_to_resume(Path(resume), run_dir)
+        if zip_path is None:  # killed before its first checkpoint: start it again from its config
+            saved = yaml.safe_load((run_dir / "config.yaml").read_text())
+            task, profile, seed = saved["task"], saved["profile"], saved["seed"]
+            overrides = {**saved["hyperparams"], **overrides}
+            print(f"agilequad: {run_dir} has no checkpoint yet; starting it again from its config.yaml",
+                  file=sys.stderr)  # fmt: skip
+            for stale in ("checkpoints", "tb"):
+                _clear(run_dir / stale)
+    if zip_path is not None:
         meta = read_meta(zip_path)
         config = meta["config"]
+        if not (run_dir / "config.yaml").exists():
+            (run_dir / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
         if task is not None and task != config["task"]:
             raise ConfigError(f"{resume} is a {config['task']} run, not {task}")
         task = config["task"]
@@ -176,16 +247,12 @@ def _train(task, profile, overrides, seed, out, resume, extra_timesteps, progres
         history = _read_history(run_dir)
         _append_command(run_dir, command)
     else:
-        if task is None:
-            raise ConfigError("name a task (flip, dive or slalom) or pass --resume")
         if extra_timesteps is not None:
             overrides["n_timesteps"] = extra_timesteps
         config = resolve_config(task, profile, overrides, seed)
         hp = config["hyperparams"]
-        run_dir = Path(out) if out else default_run_dir(task)
-        if (run_dir / "model.zip").exists() or (run_dir / "checkpoints").exists():
+        if resume is None and ((run_dir / "model.zip").exists() or (run_dir / "checkpoints").exists()):
             raise ConfigError(f"{run_dir} already holds a run; choose another --out or use --resume {run_dir}")
-        run_dir.mkdir(parents=True, exist_ok=True)
         (run_dir / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
         _append_command(run_dir, command)
         stage = stage_at(hp, 0)
@@ -200,6 +267,7 @@ def _train(task, profile, overrides, seed, out, resume, extra_timesteps, progres
         path = run_dir / "checkpoints" / f"step-{tag}.zip"
         save_model(model, path, model_meta(config, model, venv, run_dir))
         save_model(model, run_dir / "checkpoints" / "latest.zip", model_meta(config, model, venv, run_dir))
+        prune_checkpoints(run_dir, keep)
         return path
 
     def live_eval():
@@ -268,28 +336,23 @@ def env_kwargs_of(config: dict[str, Any]) -> dict[str, Any]:
     return {"reward_variant": hp.get("reward_variant", "default"), **hp.get("env_kwargs", {})}
 
 
-def _locate_resume(path: Path, out: Path | None) -> tuple[Path, Path]:
-    if path.is_dir():
-        latest = path / "checkpoints" / "latest.zip"
-        final = path / "model.zip"
-        candidates = [p for p in (latest, final) if p.exists()]
-        if not candidates:
-            raise ModelFileError(f"{path} holds no checkpoint to resume (no checkpoints/latest.zip or model.zip)")
-        zip_path = max(candidates, key=lambda p: read_meta(p)["num_timesteps"])
-        return path, zip_path
-    if not path.exists():
-        raise ModelFileError(f"nothing to resume at {path}: no such run folder or model file")
-    meta = read_meta(path)
-    if out is not None:
-        run_dir = Path(out)
-    elif meta.get("run_dir") and Path(meta["run_dir"]).is_dir():
-        run_dir = Path(meta["run_dir"])
-    else:
-        run_dir = default_run_dir(meta["task"])
-    run_dir.mkdir(parents=True, exist_ok=True)
-    if not (run_dir / "config.yaml").exists():
-        (run_dir / "config.yaml").write_text(yaml.safe_dump(meta["config"], sort_keys=False))
-    return run_dir, path
+def _checkpoint_to_resume(path: Path, run_dir: Path) -> Path | None:
+    """The model zip to continue: ``path`` itself, or a run folder's newest readable checkpoint
+    (None if the folder has a config but no checkpoint yet)."""
+    if path.is_file():
+        return path
+    best = newest_checkpoint(run_dir)
+    if best is not None:
+        return best.path
+    if (run_dir / "config.yaml").exists():
+        return None
+    raise ModelFileError(f"{path} holds no checkpoint to resume and no config.yaml: is it a run folder?")
+
+
+def _clear(folder: Path) -> None:
+    if folder.is_dir():
+        for p in sorted(folder.rglob("*"), reverse=True):
+            p.unlink() if p.is_file() else p.rmdir()
 
 
 def _append_command(run_dir: Path, command: list[str] | None) -> None:
