@@ -39,7 +39,9 @@ def row(rate: float) -> tuple[float, float, float, float]:
     worst_w, worst_q = 0.0, 0.0
     for _ in range(round(SECONDS / DT)):
         x = step(x, zero, P, DT)
-        sol = solve_ivp(lambda t, s: state_derivative(s, zero, P), (0, DT), ref, method="DOP853", rtol=1e-10, atol=1e-12)
+        sol = solve_ivp(
+            lambda t, s: state_derivative(s, zero, P), (0, DT), ref, method="DOP853", rtol=1e-10, atol=1e-12
+        )
         ref = sol.y[:, -1]
         ref[6:10] /= np.linalg.norm(ref[6:10])
         if not np.isfinite(x).all():

@@ -7,8 +7,8 @@ import pytest
 
 from agilequad.evaluation import EVAL_SEED, Pilot, evaluate, wilson_interval
 from agilequad.pilots import card_path, pilot_path
-
 from agilequad.tasks import TASKS  # noqa: E402  (every registered task ships a pilot)
+
 EPISODES = 20
 
 
