@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import sys
 from pathlib import Path
@@ -83,6 +84,53 @@ def cmd_eval(args: argparse.Namespace) -> int:
         out.write_text(json.dumps({"model": str(path), **result.to_dict(per_episode=True)}, indent=1))
         print(f"wrote {out}")
     return 0
+
+
+# ----------------------------------------------------------------------------------- robustness
+
+
+def cmd_robustness(args: argparse.Namespace) -> int:
+    from agilequad.evaluation import Pilot
+    from agilequad.evaluation.robustness import meets_bar, robustness, table
+
+    path = resolve_model(args.task, args.model)
+    for target, kind in ((args.json, "--json"), (args.plot, "--plot")):
+        check_output_file(target, kind)
+    pilot = Pilot.load(path, expect_task=args.task)
+    print(f"model: {path}; {args.episodes} episodes per condition, seeds {args.seed}..{args.seed + args.episodes - 1}")
+
+    def progress(row):
+        lo, hi = row.result.success_ci95
+        print(f"  {row.label}: {100 * row.result.success_rate:.1f} % [{100 * lo:.1f}-{100 * hi:.1f} %]", flush=True)
+
+    rows = robustness(args.task, pilot, pilot.env_kwargs, args.episodes, args.seed, progress=progress)
+    print()
+    print(table(rows))
+    print(f"\nbar (>= 95 % nominal, >= 90 % under each perturbation alone and combined): "
+          f"{'met' if meets_bar(rows) else 'not met'}")  # fmt: skip
+    data = [r.to_dict() for r in rows]
+    if args.json:
+        Path(args.json).write_text(json.dumps({"model": str(path), "task": args.task, "rows": data}, indent=1))
+        print(f"wrote {args.json}")
+    if args.plot:
+        from agilequad.visualisation.plots import plot_robustness
+
+        print(f"wrote {plot_robustness(data, Path(args.plot), f'{args.task}: success under perturbations')}")
+    return 0
+
+
+def check_output_file(target: str | None, option: str) -> None:
+    """Refuse, before any work, an output file that cannot be written."""
+    if target is None:
+        return
+    path = Path(target)
+    if path.is_dir():
+        raise CLIError(f"{option} {path} is a folder; give a file name")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise CLIError(f"{option} {path}: folder {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise CLIError(f"{option} {path}: folder {parent} is not writable")
 
 
 # ------------------------------------------------------------------------------------------ main
@@ -172,6 +220,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--reward-variant", help="score returns with this reward table (default: the model's own)")
     p.add_argument("--single", action="store_true", help="use one Gymnasium env per episode instead of the batch")
     p.set_defaults(func=cmd_eval)
+
+    from agilequad.evaluation.robustness import ROBUSTNESS_SEED
+
+    p = sub.add_parser(
+        "robustness",
+        help="success under perturbed vehicles",
+        description="Fly N episodes per condition: nominal, each perturbation alone (mass, motor thrust, inertia, "
+        "motor lag, latency, sensor noise, wind), the milder levels together, and the randomisation presets. "
+        "Prints success with 95 % Wilson intervals per condition.",
+    )
+    p.add_argument("task", type=task_type, help=f"task: {task_names()}")
+    p.add_argument("--model", help="model zip (default: the bundled pilot of TASK)")
+    p.add_argument("--episodes", type=positive_int, default=200, help="episodes per condition (default 200)")
+    p.add_argument("--seed", type=int, default=ROBUSTNESS_SEED, help=f"first episode seed (default {ROBUSTNESS_SEED})")
+    p.add_argument("--json", metavar="FILE", help="also write every condition's results to FILE")
+    p.add_argument("--plot", metavar="FILE", help="also draw a bar chart PNG")
+    p.set_defaults(func=cmd_robustness)
 
     _add_visual_commands(sub)
     return parser

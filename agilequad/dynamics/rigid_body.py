@@ -90,7 +90,7 @@ def derivative(x, f, p, dx):
 
 
 @nb.njit(cache=True)
-def _normalise_quaternion(x) -> bool:
+def normalise_quaternion(x) -> bool:
     """Renormalise in place; False (and nothing divided) when the state is no longer finite."""
     n = np.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
     total = 0.0
@@ -125,7 +125,7 @@ def _step_one(x, f, p, h, substeps, method, max_rate, k1, k2, k3, k4, tmp):
             derivative(tmp, f, p, k4)
             for j in range(13):
                 x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-        if not _normalise_quaternion(x):
+        if not normalise_quaternion(x):
             return NON_FINITE
         if x[10] * x[10] + x[11] * x[11] + x[12] * x[12] > max_rate * max_rate:
             status = OVER_RATE

@@ -7,8 +7,10 @@ from collections.abc import Sequence
 import numpy as np
 from gymnasium.utils import seeding
 
-from agilequad.dynamics.params import VehicleParams
+from agilequad.dynamics.actuation import gust_step, integrate_actuated, sense
+from agilequad.dynamics.params import P_GRAVITY, P_MASS, VehicleParams
 from agilequad.dynamics.rigid_body import DIVERGENCE_REASONS, INTEGRATORS, STATE_DIM, integrate_inplace
+from agilequad.envs.realism import Realism, RealismState
 from agilequad.errors import OptionError
 from agilequad.tasks.base import StepInputs, StepOutputs, Task
 
@@ -33,6 +35,8 @@ class QuadBatch:
 
     ``params`` is one :class:`VehicleParams` for every drone or a sequence of N, one per drone.
     The first one is the *nominal* vehicle (``self.params``), the one policy actions are scaled to.
+    ``realism`` (a :class:`~agilequad.envs.realism.Realism`, a preset name or a dict) draws each
+    drone's vehicle, motors, latency, sensor noise and wind at every reset; off by default.
     """
 
     def __init__(
@@ -45,6 +49,7 @@ class QuadBatch:
         substeps: int = DEFAULT_SUBSTEPS,
         max_episode_steps: int | None = None,
         max_body_rate_radps: float = MAX_BODY_RATE_RADPS,
+        realism: Realism | str | dict | None = None,
     ) -> None:
         if isinstance(num_drones, bool) or int(num_drones) != num_drones or num_drones < 1:
             raise OptionError(f"num_drones must be a positive integer, got {num_drones!r}")
@@ -85,6 +90,13 @@ class QuadBatch:
         self._all = np.arange(n)
         self.set_vehicles(params)
         self.thrusts[:] = self.hover_thrusts[:, None]
+        self.realism = Realism.coerce(realism)
+        self._real: RealismState | None = None
+        if self.realism.enabled:
+            if len({tuple(v.packed()) for v in self.vehicles}) > 1:
+                raise OptionError("realism draws each drone's vehicle itself; pass one nominal VehicleParams with it")
+            self._real = RealismState(self.realism, n, self.dt, self.params.packed(), self.params.max_thrust_n)
+            self.substeps = max(self.substeps, self._real.substeps)
         self._inputs = StepInputs(self.prev_states, self.states, self.thrusts, self.task_state, self.episode, self.dt)
         self._outputs = StepOutputs(self.obs, self.reward, self.terms, self.terminated, self.success)
 
@@ -103,10 +115,10 @@ class QuadBatch:
             if len(vehicles) not in (1, self.n):
                 raise OptionError(f"need one VehicleParams or {self.n} (one per drone), got {len(vehicles)}")
             self.params = vehicles[0]
-            self.vehicles = vehicles * self.n if len(vehicles) == 1 else vehicles
-            self._packed_params = np.ascontiguousarray([v.packed() for v in self.vehicles])
-            self.max_thrusts = np.array([v.max_thrust_n for v in self.vehicles])  # (N,) N
-            self.hover_thrusts = np.array([v.hover_thrust_n for v in self.vehicles])  # (N,) N
+            every = vehicles * self.n if len(vehicles) == 1 else vehicles
+            self._packed_params = np.ascontiguousarray([v.packed() for v in every])
+            self.max_thrusts = np.array([v.max_thrust_n for v in every])  # (N,) N
+            self.hover_thrusts = np.array([v.hover_thrust_n for v in every])  # (N,) N
             return
         idx = np.atleast_1d(np.asarray(idx, dtype=np.int64))
         if len(vehicles) == 1:
@@ -114,10 +126,19 @@ class QuadBatch:
         if len(vehicles) != len(idx):
             raise OptionError(f"need one VehicleParams or {len(idx)} (one per index), got {len(vehicles)}")
         for i, v in zip(idx, vehicles):
-            self.vehicles[i] = v
             self._packed_params[i] = v.packed()
             self.max_thrusts[i] = v.max_thrust_n
             self.hover_thrusts[i] = v.hover_thrust_n
+
+    def vehicle(self, i: int) -> VehicleParams:
+        """The vehicle drone ``i`` flies now (with realism: this episode's draw)."""
+        p = self._packed_params[i]
+        hover = p[P_MASS] * p[P_GRAVITY] / 4.0
+        return VehicleParams(p[0], p[1], p[2], p[3], p[4], p[5], p[6], max_thrust_factor=self.max_thrusts[i] / hover)
+
+    @property
+    def vehicles(self) -> list[VehicleParams]:
+        return [self.vehicle(i) for i in range(self.n)]
 
     @property
     def max_thrust(self) -> float:
@@ -143,11 +164,28 @@ class QuadBatch:
         for name, values in start.episode.items():
             self.episode[name][idx] = values
         self.prev_states[idx] = self.states[idx]
+        if self._real is not None:
+            self._real.sample([self.rngs[i] for i in idx], idx, self._packed_params, self.hover_thrusts)
         self.thrusts[idx] = self.hover_thrusts[idx, None]
         self.steps[idx] = 0
         self.divergence[idx] = 0
-        self.task.observe(self.states, self.thrusts, self.task_state, self.episode, self.obs, idx)
+        self.task.observe(self._observed(idx), self.thrusts, self.task_state, self.episode, self.obs, idx)
         return self.obs
+
+    def _observed(self, idx: np.ndarray | None = None) -> np.ndarray:
+        """The states as the sensors report them: the true ones, or with realism's noise on drones ``idx``."""
+        real = self._real
+        if real is None or not self.realism.noisy:
+            return self.states
+        if idx is None:
+            sense(self.n, self.states, real.sigma, real.rng_state, real.sensed)
+        else:
+            streams = real.rng_state[idx]
+            sensed = np.empty((len(idx), STATE_DIM))
+            sense(len(idx), self.states[idx], real.sigma[idx], streams, sensed)
+            real.rng_state[idx] = streams
+            real.sensed[idx] = sensed
+        return real.sensed
 
     def validate_actions(self, actions) -> np.ndarray:
         a = np.asarray(actions, dtype=np.float64)
@@ -169,12 +207,24 @@ class QuadBatch:
         a = self.validate_actions(actions)
         np.clip(a, 0.0, self.max_thrusts[:, None], out=self.thrusts)
         self.prev_states[:] = self.states
-        integrate_inplace(
-            self.states, self.thrusts, self._packed_params, self.dt, self.substeps, self._method, self.max_body_rate,
-            self.status,
-        )  # fmt: skip
+        real = self._real
+        if real is not None and self.realism.actuated:
+            real.push(self.thrusts)
+            gust_step(self.n, real.gusts, real.gust_sigma, real.gust_tau, self.dt, real.rng_state)
+            np.add(real.wind, real.gusts, out=real.accel)
+            integrate_actuated(
+                self.states, real.motors, real.history, self._packed_params, real.actuation, real.accel, self.dt,
+                self.substeps, self._method, self.max_body_rate, self.status,
+            )  # fmt: skip
+        else:
+            integrate_inplace(
+                self.states, self.thrusts, self._packed_params, self.dt, self.substeps, self._method,
+                self.max_body_rate, self.status,
+            )  # fmt: skip
         self.steps += 1
         self.task.evaluate(self._inputs, self._outputs)
+        if real is not None and self.realism.noisy:
+            self.task.observe(self._observed(), self.thrusts, self.task_state, self.episode, self.obs, self._all)
         if self.status.any():
             self._end_diverged(np.flatnonzero(self.status))
         np.greater_equal(self.steps, self.max_episode_steps, out=self.truncated)
@@ -223,5 +273,6 @@ class QuadBatch:
             "substeps": self.substeps,
             "max_episode_steps": self.max_episode_steps,
             "max_body_rate_radps": self.max_body_rate,
+            "realism": self.realism.to_dict() if self.realism.enabled else None,
             "vehicle": self.params.to_dict(),
         }

@@ -7,6 +7,7 @@ from typing import Any
 
 from agilequad.dynamics.params import VehicleParams
 from agilequad.envs.core import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEPS, DT_S, MAX_BODY_RATE_RADPS, QuadBatch
+from agilequad.envs.realism import Realism
 from agilequad.tasks.registry import task_class
 
 
@@ -21,6 +22,7 @@ def make_batch(
     substeps: int = DEFAULT_SUBSTEPS,
     max_episode_steps: int | None = None,
     max_body_rate_radps: float = MAX_BODY_RATE_RADPS,
+    realism: Realism | str | dict | None = None,
     **task_options: Any,
 ) -> QuadBatch:
     """A :class:`QuadBatch` of ``num_drones`` flying ``task`` (a name from the task registry).
@@ -30,4 +32,4 @@ def make_batch(
     :class:`VehicleParams` (or a dict of its fields) for all drones, or one per drone.
     """
     t = task_class(task)(reward_variant=reward_variant, reward_weights=reward_weights, **task_options)
-    return QuadBatch(t, num_drones, params, dt, integrator, substeps, max_episode_steps, max_body_rate_radps)
+    return QuadBatch(t, num_drones, params, dt, integrator, substeps, max_episode_steps, max_body_rate_radps, realism)

@@ -14,6 +14,7 @@ import numpy as np
 from agilequad.dynamics.params import VehicleParams
 from agilequad.envs.core import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEPS, DT_S, MAX_BODY_RATE_RADPS, OBS_BOUND
 from agilequad.envs.factory import make_batch
+from agilequad.envs.realism import Realism
 from agilequad.errors import OptionError
 
 
@@ -31,6 +32,9 @@ class QuadRotor(gym.Env):
         substeps: physics steps per control step.
         max_episode_steps: time limit in control steps (truncation); default: the task's.
         max_body_rate_radps: gyro limit; a faster spin ends the episode as the task's failure.
+        realism: vehicle spread, motor lag, latency, sensor noise and wind drawn at every reset: a
+            preset (``"none"``, ``"realistic"``, ``"hard"``), a dict or a
+            :class:`~agilequad.envs.realism.Realism` (docs/robustness.md).
         **options: the task's declared options (docs/conventions.md lists them per task).
     """
 
@@ -50,6 +54,7 @@ class QuadRotor(gym.Env):
         substeps: int = DEFAULT_SUBSTEPS,
         max_episode_steps: int | None = None,
         max_body_rate_radps: float = MAX_BODY_RATE_RADPS,
+        realism: Realism | str | dict | None = None,
         **options: Any,
     ) -> None:
         task = task or self.task_name
@@ -61,7 +66,7 @@ class QuadRotor(gym.Env):
             )
         self.sim = make_batch(
             task, 1, reward_variant, reward_weights, params, dt, integrator, substeps, max_episode_steps,
-            max_body_rate_radps, **options,
+            max_body_rate_radps, realism, **options,
         )  # fmt: skip
         self.task = self.sim.task
         self.render_mode = render_mode

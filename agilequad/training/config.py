@@ -10,6 +10,7 @@ from typing import Any
 
 import yaml
 
+from agilequad.envs.realism import Realism
 from agilequad.errors import ConfigError, OptionError
 from agilequad.tasks.registry import env_id
 
@@ -22,6 +23,7 @@ RUN_KEYS = {
     "normalize": "normalise observations and rewards (VecNormalize)",
     "reward_variant": "reward table: 'default', 'report' (or a task's own, e.g. the flip's 'roll')",
     "env_kwargs": "task options, e.g. {recover: true}",
+    "realism": "randomisation trained under (preset 'none', 'realistic', 'hard' or a dict); evaluations stay nominal",
     "curriculum": "stages trained before the task itself: [{until: STEPS, reward_variant: ..., env_kwargs: {...}}]",
     "eval_freq": "env-steps between evaluations during training",
     "eval_episodes": "episodes per evaluation",
@@ -108,6 +110,10 @@ def validate(config: dict[str, Any]) -> None:
     if not isinstance(config.get("env_kwargs", {}), dict):
         raise ConfigError(f"env_kwargs must be a mapping such as {{recover: true}}, got {config['env_kwargs']!r}")
     validate_curriculum(config.get("curriculum", []))
+    try:
+        Realism.coerce(config.get("realism"))
+    except OptionError as exc:
+        raise ConfigError(str(exc)) from None
     if "learning_rate" in config and not (
         isinstance(config["learning_rate"], (int, float)) and config["learning_rate"] > 0
     ):

@@ -88,7 +88,9 @@ def stage_at(hp: dict[str, Any], steps: int) -> dict[str, Any]:
 
 def make_train_env(task: str, hp: dict[str, Any], stage: dict[str, Any], seed: int, normalisation: dict | None = None):
     """The SB3 training env; ``stage`` (from :func:`stage_at`) picks reward variant and env options."""
-    venv = QuadRotorSB3VecEnv(task, hp["n_envs"], reward_variant=stage["reward_variant"], **stage["env_kwargs"])
+    venv = QuadRotorSB3VecEnv(
+        task, hp["n_envs"], reward_variant=stage["reward_variant"], realism=hp.get("realism"), **stage["env_kwargs"]
+    )
     venv.seed(seed)
     venv = VecMonitor(venv)
     if hp.get("normalize", False):
@@ -107,6 +109,7 @@ def model_meta(config: dict[str, Any], model: PPO, venv, run_dir: Path | None) -
         "obs_dim": base.task.obs_dim,
         "env_kwargs": env_kwargs_of(config),
         "action_mapping": {"kind": ACTION_MAPPING, "max_thrust_n": base.sim.max_thrust},
+        "train_realism": base.sim.realism.to_dict() if base.sim.realism.enabled else None,
         "normalisation": normalisation_state(venv),
         "num_timesteps": int(model.num_timesteps),
         "config": config,

@@ -17,7 +17,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: F401  (register
 from agilequad.dynamics.params import MOTOR_NAMES
 from agilequad.tasks.presentation import Episode, GateShape, MarkerShape, PathPlot, TimePlot, ZoneShape
 
-__all__ = ["Episode", "plot_episode", "plot_training", "read_scalars"]
+__all__ = ["Episode", "plot_episode", "plot_robustness", "plot_training", "read_scalars"]
 
 
 def _save(fig: Figure, path: Path) -> Path:
@@ -232,3 +232,26 @@ def plot_training(run_dir: Path, path: Path | None = None, title: str | None = N
         ax.legend(fontsize=8)
     fig.suptitle(title or run_dir.name)
     return _save(fig, Path(path) if path else run_dir / "learning_curves.png")
+
+
+def plot_robustness(rows: list[dict], path: Path, title: str) -> Path:
+    """Bar chart of success per condition with 95 % intervals; ``rows`` as in the robustness JSON
+    (``label``, ``success_rate``, ``success_ci95``); a second set of rows may be compared with
+    ``rows[i]["compare"]`` (the same keys)."""
+    labels = [r["label"] for r in rows][::-1]
+    fig = Figure(figsize=(9, 0.45 * len(rows) + 1.4))
+    ax = fig.subplots()
+    y = np.arange(len(rows))
+    rates = np.array([100 * r["success_rate"] for r in rows][::-1])
+    lo = np.array([100 * r["success_ci95"][0] for r in rows][::-1])
+    hi = np.array([100 * r["success_ci95"][1] for r in rows][::-1])
+    ax.barh(y, rates, xerr=[rates - lo, hi - rates], color="tab:blue", capsize=3, label="success (95 % CI)")
+    for yi, rate in zip(y, rates):
+        inside = rate > 80  # on the bar, in white, clear of the interval's whisker
+        ax.text(rate - 12 if inside else rate + 3, yi + 0.25, f"{rate:.0f} %", va="center", fontsize=8,
+                color="white" if inside else "black")  # fmt: skip
+    ax.axvline(90, color="k", ls="--", lw=0.8, label="90 % bar (perturbed)")
+    ax.set_yticks(y, labels, fontsize=8)
+    ax.set(xlim=(0, 100), xlabel="success [%]", title=title)
+    ax.legend(fontsize=8, loc="lower right")
+    return _save(fig, Path(path))

@@ -4,7 +4,7 @@
 #             GAE lambda 0.95, no entropy bonus, the report's step budget, reward variant "report".
 #   default - (every task) tuned for this simulator: many batched drones, large rollouts and batches,
 #             observation/reward normalisation; what `agilequad train TASK` uses.
-# Keys other than PPO's own: n_timesteps, n_envs, normalize, reward_variant, env_kwargs,
+# Keys other than PPO's own: n_timesteps, n_envs, normalize, reward_variant, realism, env_kwargs,
 # eval_freq (env-steps), eval_episodes, checkpoint_freq (env-steps), curriculum (stages trained
 # before the task itself, each up to `until` env-steps with its own reward variant / env options).
 
@@ -26,7 +26,7 @@ agilequad/Flip-v0:
     eval_episodes: 100
     checkpoint_freq: 500_000
   default:
-    n_timesteps: 10_000_000  # 95 % came at 5.5-7.25 M (4 of 4 seeds)
+    n_timesteps: 20_000_000
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 3.0e-4
@@ -40,6 +40,7 @@ agilequad/Flip-v0:
     max_grad_norm: 0.5
     normalize: true
     reward_variant: default
+    realism: realistic  # vehicle spread, motor lag, latency, noise, wind (docs/robustness.md)
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
     env_kwargs: {recover: true}
     # Learn the roll first (plain flip, reward "roll"), then the recovering flip: from scratch
@@ -67,7 +68,7 @@ agilequad/Dive-v0:
     eval_episodes: 100
     checkpoint_freq: 500_000
   default:
-    n_timesteps: 12_000_000  # 95 % came at 3.0-4.5 M (3 of 4 seeds)
+    n_timesteps: 16_000_000
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 3.0e-4
@@ -81,6 +82,7 @@ agilequad/Dive-v0:
     max_grad_norm: 0.5
     normalize: true
     reward_variant: default
+    realism: realistic  # vehicle spread, motor lag, latency, noise, wind (docs/robustness.md)
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
     eval_freq: 250_000
     eval_episodes: 100
@@ -103,7 +105,7 @@ agilequad/Slalom-v0:
     eval_episodes: 100
     checkpoint_freq: 500_000
   default:
-    n_timesteps: 20_000_000  # 95 % came at 8.0-8.5 M (2 of 3 seeds)
+    n_timesteps: 24_000_000
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 3.0e-4
@@ -117,6 +119,7 @@ agilequad/Slalom-v0:
     max_grad_norm: 0.5
     normalize: true
     reward_variant: default
+    realism: realistic  # vehicle spread, motor lag, latency, noise, wind (docs/robustness.md)
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
     env_kwargs: {end_on_miss: true}
     eval_freq: 250_000
@@ -125,7 +128,7 @@ agilequad/Slalom-v0:
 
 agilequad/Hover-v0:
   default:
-    n_timesteps: 6_000_000  # seed 0: 95 % first at 4.0 M steps (87 % at 3 M)
+    n_timesteps: 10_000_000
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 3.0e-4
@@ -139,6 +142,7 @@ agilequad/Hover-v0:
     max_grad_norm: 0.5
     normalize: true
     reward_variant: default
+    realism: realistic  # vehicle spread, motor lag, latency, noise, wind (docs/robustness.md)
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
     eval_freq: 250_000
     eval_episodes: 100

@@ -1,0 +1,193 @@
+"""The vehicle as it really flies: motor lag, actuation latency, per-motor thrust gain, wind and
+drag, integrated per drone at the physics substep. Also per-drone random streams for gusts and
+sensor noise, so a batch of N still equals N single envs.
+
+Used only when an env's realism model is switched on; the ideal vehicle keeps the plain
+integrator of :mod:`agilequad.dynamics.rigid_body` (and its numbers, bit for bit).
+
+Per drone, each substep of h seconds:
+1. the command in force is the one sent ``latency_substeps`` substeps ago (commands are held over
+   a control step), times the motor's gain;
+2. each motor's thrust follows it as a first-order lag with time constant ``tau_up`` while
+   rising and ``tau_down`` while falling (exact exponential over the substep; the body sees the
+   mean thrust of the substep);
+3. the body is integrated with that thrust plus an external world-frame force per unit mass
+   (wind, gusts) and linear drag, -drag * v.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from agilequad.dynamics.rigid_body import FLYING, NON_FINITE, OVER_RATE, STATE_DIM, derivative, normalise_quaternion
+from agilequad.kernels import BatchedKernel
+
+# Columns of the per-drone actuation array (N, A).
+A_GAIN0 = 0  # 4 columns: thrust gain of each motor, action order
+A_TAU_UP, A_TAU_DOWN, A_LATENCY, A_DRAG = 4, 5, 6, 7
+N_ACTUATION = 8
+
+
+@nb.njit(cache=True, inline="always")
+def _lag(f0, target, h, tau):
+    """(end value, mean over the substep) of a first-order lag from f0 towards target."""
+    if tau <= 0.0:
+        return target, target
+    decay = math.exp(-h / tau)
+    end = target + (f0 - target) * decay
+    mean = target + (f0 - target) * (tau / h) * (1.0 - decay)
+    return end, mean
+
+
+@nb.njit(cache=True)
+def _derivative_external(x, f, p, accel, drag, dx):
+    derivative(x, f, p, dx)
+    dx[3] += accel[0] - drag * x[3]
+    dx[4] += accel[1] - drag * x[4]
+    dx[5] += accel[2] - drag * x[5]
+
+
+def _integrate_actuated(states, motors, history, params, actuation, accel, dt, substeps, method, max_rate, status):
+    h = dt / substeps
+    for i in nb.prange(states.shape[0]):
+        x = states[i]
+        m = motors[i]
+        act = actuation[i]
+        k1 = np.empty(STATE_DIM)
+        k2 = np.empty(STATE_DIM)
+        k3 = np.empty(STATE_DIM)
+        k4 = np.empty(STATE_DIM)
+        tmp = np.empty(STATE_DIM)
+        mean = np.empty(4)
+        latency = int(act[A_LATENCY])
+        drag = act[A_DRAG]
+        status[i] = FLYING
+        for k in range(substeps):
+            back = (latency - k + substeps - 1) // substeps if latency > k else 0
+            for j in range(4):
+                target = act[A_GAIN0 + j] * history[i, back, j]
+                tau = act[A_TAU_UP] if target > m[j] else act[A_TAU_DOWN]
+                m[j], mean[j] = _lag(m[j], target, h, tau)
+            if method == 0:
+                _derivative_external(x, mean, params[i], accel[i], drag, k1)
+                for j in range(STATE_DIM):
+                    x[j] += h * k1[j]
+            else:
+                _derivative_external(x, mean, params[i], accel[i], drag, k1)
+                for j in range(STATE_DIM):
+                    tmp[j] = x[j] + 0.5 * h * k1[j]
+                _derivative_external(tmp, mean, params[i], accel[i], drag, k2)
+                for j in range(STATE_DIM):
+                    tmp[j] = x[j] + 0.5 * h * k2[j]
+                _derivative_external(tmp, mean, params[i], accel[i], drag, k3)
+                for j in range(STATE_DIM):
+                    tmp[j] = x[j] + h * k3[j]
+                _derivative_external(tmp, mean, params[i], accel[i], drag, k4)
+                for j in range(STATE_DIM):
+                    x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+            if not normalise_quaternion(x):
+                status[i] = NON_FINITE
+                break
+            if x[10] * x[10] + x[11] * x[11] + x[12] * x[12] > max_rate * max_rate:
+                status[i] = OVER_RATE
+
+
+_integrate_actuated_kernel = BatchedKernel(_integrate_actuated)
+
+
+def integrate_actuated(
+    states: np.ndarray,
+    motors: np.ndarray,
+    history: np.ndarray,
+    params: np.ndarray,
+    actuation: np.ndarray,
+    accel: np.ndarray,
+    dt: float,
+    substeps: int,
+    method: int,
+    max_rate: float,
+    status: np.ndarray,
+) -> None:
+    """Advance (N, 13) ``states`` by one control step of ``dt`` s, in place.
+
+    ``motors`` (N, 4) N: each motor's actual thrust (updated); ``history`` (N, H, 4) N: the
+    commands of this step (``[:, 0]``) and the H - 1 before it; ``params`` (N, P) packed
+    vehicles; ``actuation`` (N, N_ACTUATION); ``accel`` (N, 3) m/s^2 external acceleration in
+    the world frame. ``status`` (N,) as for :func:`~agilequad.dynamics.rigid_body.integrate_inplace`.
+    """
+    _integrate_actuated_kernel(
+        states.shape[0], states, motors, history, params, actuation, accel, dt, substeps, method, max_rate, status
+    )
+
+
+# ------------------------------------------------------------------ per-drone random streams
+
+
+@nb.njit(cache=True, inline="always")
+def _next(state, i):
+    """splitmix64 step of drone i's stream; a uniform in [0, 1)."""
+    state[i] += np.uint64(0x9E3779B97F4A7C15)
+    z = state[i]
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    z = z ^ (z >> np.uint64(31))
+    return float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@nb.njit(cache=True, inline="always")
+def _normal(state, i):
+    u1 = _next(state, i)
+    u2 = _next(state, i)
+    return math.sqrt(-2.0 * math.log(1.0 - u1)) * math.cos(2.0 * math.pi * u2)
+
+
+def _gust_step(gusts, sigma, tau, dt, rng_state):
+    """Ornstein-Uhlenbeck gust acceleration (N, 3), exact over dt, stationary std ``sigma[i]``."""
+    for i in nb.prange(gusts.shape[0]):
+        if sigma[i] <= 0.0:
+            continue
+        a = math.exp(-dt / tau[i])
+        b = sigma[i] * math.sqrt(1.0 - a * a)
+        for j in range(3):
+            gusts[i, j] = a * gusts[i, j] + b * _normal(rng_state, i)
+
+
+gust_step = BatchedKernel(_gust_step)
+
+
+def _sense(states, sigma, rng_state, out):
+    """Noisy copy of the states: position, velocity and body rates plus Gaussian noise of std
+    ``sigma[i, 0]``, ``[1]``, ``[3]``; attitude rotated by a small random rotation of std ``[2]`` rad
+    per body axis."""
+    for i in nb.prange(states.shape[0]):
+        x = states[i]
+        o = out[i]
+        s = sigma[i]
+        for j in range(3):
+            o[j] = x[j] + s[0] * _normal(rng_state, i)
+            o[3 + j] = x[3 + j] + s[1] * _normal(rng_state, i)
+            o[10 + j] = x[10 + j] + s[3] * _normal(rng_state, i)
+        rx = s[2] * _normal(rng_state, i)
+        ry = s[2] * _normal(rng_state, i)
+        rz = s[2] * _normal(rng_state, i)
+        angle = math.sqrt(rx * rx + ry * ry + rz * rz)
+        if angle > 0.0:
+            c = math.cos(0.5 * angle)
+            k = math.sin(0.5 * angle) / angle
+            dw, dx, dy, dz = c, rx * k, ry * k, rz * k
+        else:
+            dw, dx, dy, dz = 1.0, 0.0, 0.0, 0.0
+        w, qx, qy, qz = x[6], x[7], x[8], x[9]  # q (x) dq: the error is a body-frame rotation
+        o[6] = w * dw - qx * dx - qy * dy - qz * dz
+        o[7] = w * dx + qx * dw + qy * dz - qz * dy
+        o[8] = w * dy - qx * dz + qy * dw + qz * dx
+        o[9] = w * dz + qx * dy - qy * dx + qz * dw
+
+
+sense = BatchedKernel(_sense)
+
+__all__ = ["A_DRAG", "A_GAIN0", "A_LATENCY", "A_TAU_DOWN", "A_TAU_UP", "N_ACTUATION", "gust_step",
+           "integrate_actuated", "sense"]  # fmt: skip

@@ -1,0 +1,240 @@
+"""How far the simulated vehicle is from the ideal one: parameter spread, motor lag, latency,
+sensor noise, wind and drag, drawn per drone at every reset.
+
+A :class:`Realism` holds a (low, high) range per quantity; a drone draws each uniformly from its
+own generator at reset (so a batch equals N singles). ``low == high`` fixes a value (the
+robustness conditions do that). Everything is off by default: ``Realism()`` is the ideal vehicle
+and the env then runs the plain integrator. Presets: ``"none"``, ``"realistic"``, ``"hard"``; the
+ranges and their sources are in docs/robustness.md.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields, replace
+from typing import Any
+
+import numpy as np
+
+from agilequad.dynamics.actuation import A_DRAG, A_GAIN0, A_LATENCY, A_TAU_DOWN, A_TAU_UP, N_ACTUATION
+from agilequad.dynamics.params import P_ARM, P_IXX, P_IYY, P_IZZ, P_MASS, P_TORQUE_RATIO
+from agilequad.errors import OptionError
+
+Range = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Realism:
+    """Ranges (low, high) drawn uniformly per drone at reset; scales multiply the nominal vehicle."""
+
+    mass_scale: Range = (1.0, 1.0)
+    """Mass (payload, battery) relative to nominal; the motors stay the same, so thrust-to-weight falls with it."""
+    inertia_scale: Range = (1.0, 1.0)
+    """Each principal inertia, drawn per axis."""
+    arm_scale: Range = (1.0, 1.0)
+    """Rotor spacing L."""
+    torque_scale: Range = (1.0, 1.0)
+    """Yaw torque coefficient k."""
+    motor_gain: Range = (1.0, 1.0)
+    """Thrust delivered per newton commanded, drawn per motor (battery sag, worn propellers)."""
+    motor_tau_up_s: Range = (0.0, 0.0)
+    """First-order motor time constant while thrust rises, s (0: instant)."""
+    motor_tau_down_s: Range = (0.0, 0.0)
+    """... while it falls, s."""
+    latency_s: Range = (0.0, 0.0)
+    """Delay from command to motor, s, at physics-substep resolution."""
+    wind_mps2: Range = (0.0, 0.0)
+    """Constant wind force per unit mass, m/s^2, from a random horizontal direction per episode."""
+    gust_mps2: float = 0.0
+    """Standard deviation of gusts (Ornstein-Uhlenbeck, 3 axes), m/s^2."""
+    gust_tau_s: float = 1.0
+    """Correlation time of the gusts, s."""
+    drag_per_s: Range = (0.0, 0.0)
+    """Linear drag: acceleration -drag * v, 1/s."""
+    noise_position_m: Range = (0.0, 0.0)
+    """Std of white position noise in the observation, per axis."""
+    noise_velocity_mps: Range = (0.0, 0.0)
+    noise_attitude_deg: Range = (0.0, 0.0)
+    """Std of a random rotation applied to the observed attitude, per body axis, degrees."""
+    noise_rate_radps: Range = (0.0, 0.0)
+    physics_hz: float = 200.0
+    """Physics substep rate used when any actuation effect (lag, latency) is on."""
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, tuple):
+                if len(value) != 2 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in value):
+                    raise OptionError(f"realism {f.name} must be a (low, high) pair of numbers, got {value!r}")
+                lo, hi = value
+                if lo > hi or lo < 0 or (f.name.endswith("scale") or f.name == "motor_gain") and lo <= 0:
+                    raise OptionError(f"realism {f.name} must be 0 <= low <= high (scales > 0), got {value!r}")
+            elif not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise OptionError(f"realism {f.name} must be a finite number >= 0, got {value!r}")
+        if self.physics_hz <= 0 or self.gust_tau_s <= 0:
+            raise OptionError("realism physics_hz and gust_tau_s must be positive")
+
+    @property
+    def enabled(self) -> bool:
+        return self != Realism()
+
+    @property
+    def actuated(self) -> bool:
+        """Needs the actuated integrator (anything but sensor noise)."""
+        sensing = {f.name: getattr(Realism(), f.name) for f in fields(self) if f.name.startswith("noise_")}
+        return replace(self, **sensing) != Realism()
+
+    @property
+    def noisy(self) -> bool:
+        return any(getattr(self, f.name) != (0.0, 0.0) for f in fields(self) if f.name.startswith("noise_"))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+    @classmethod
+    def coerce(cls, value: Realism | str | dict | None) -> Realism:
+        """A Realism from itself, a preset name, or a dict (a ``"preset"`` key plus changes)."""
+        if value is None:
+            return cls()
+        if isinstance(value, cls):
+            return value
+        if isinstance(value, str):
+            if value not in PRESETS:
+                raise OptionError(f"unknown realism preset {value!r}; choose one of {', '.join(PRESETS)}")
+            return PRESETS[value]
+        if isinstance(value, dict):
+            value = dict(value)
+            base = cls.coerce(value.pop("preset", "none"))
+            known = {f.name for f in fields(cls)}
+            unknown = set(value) - known
+            if unknown:
+                raise OptionError(
+                    f"unknown realism field(s) {', '.join(sorted(unknown))}; known: {', '.join(sorted(known))}"
+                )
+            return replace(base, **{k: tuple(v) if isinstance(v, list) else v for k, v in value.items()})
+        raise OptionError(f"realism must be a preset name, a dict or a Realism, got {value!r}")
+
+
+def fixed(**values: float) -> Realism:
+    """A Realism with fixed values (low == high), e.g. ``fixed(mass_scale=1.15)``."""
+    out = {}
+    for name, value in values.items():
+        out[name] = value if name in ("gust_mps2", "gust_tau_s", "physics_hz") else (float(value), float(value))
+    return Realism(**out)
+
+
+PRESETS: dict[str, Realism] = {
+    "none": Realism(),
+    # A 0.5 kg quadrotor as it flies (docs/robustness.md has the sources): payload and battery
+    # spread, motors of 20-40 ms, 0-25 ms from command to motor, a sagging battery, an IMU and
+    # estimator of a few cm / cm/s / degree, and a breeze.
+    "realistic": Realism(
+        mass_scale=(0.8, 1.2),
+        inertia_scale=(0.8, 1.4),
+        arm_scale=(0.95, 1.05),
+        torque_scale=(0.8, 1.2),
+        motor_gain=(0.85, 1.05),
+        motor_tau_up_s=(0.01, 0.04),
+        motor_tau_down_s=(0.01, 0.06),
+        latency_s=(0.0, 0.025),
+        wind_mps2=(0.0, 1.2),
+        gust_mps2=0.2,
+        drag_per_s=(0.0, 0.1),
+        noise_position_m=(0.0, 0.03),
+        noise_velocity_mps=(0.0, 0.07),
+        noise_attitude_deg=(0.0, 1.5),
+        noise_rate_radps=(0.0, 0.07),
+    ),
+    "hard": Realism(
+        mass_scale=(0.7, 1.3),
+        inertia_scale=(0.7, 1.6),
+        arm_scale=(0.9, 1.1),
+        torque_scale=(0.7, 1.3),
+        motor_gain=(0.75, 1.05),
+        motor_tau_up_s=(0.02, 0.06),
+        motor_tau_down_s=(0.02, 0.1),
+        latency_s=(0.0, 0.04),
+        wind_mps2=(0.0, 2.0),
+        gust_mps2=0.5,
+        drag_per_s=(0.0, 0.2),
+        noise_position_m=(0.0, 0.05),
+        noise_velocity_mps=(0.0, 0.1),
+        noise_attitude_deg=(0.0, 2.0),
+        noise_rate_radps=(0.0, 0.1),
+    ),
+}
+
+_RANGED = (
+    "mass_scale", "arm_scale", "torque_scale", "motor_tau_up_s", "motor_tau_down_s", "latency_s", "wind_mps2",
+    "drag_per_s", "noise_position_m", "noise_velocity_mps", "noise_attitude_deg", "noise_rate_radps",
+)  # fmt: skip
+N_DRAWS = len(_RANGED) + 3 + 4 + 1 + 1  # + inertia per axis, gain per motor, wind direction, stream seed
+
+
+class RealismState:
+    """Per-drone arrays of a batch flying ``realism`` (all drone-first)."""
+
+    def __init__(self, realism: Realism, n: int, dt: float, nominal_packed: np.ndarray, nominal_max_thrust: float):
+        self.realism = realism
+        self.substeps = max(1, round(realism.physics_hz * dt)) if realism.actuated else 1
+        h = dt / self.substeps
+        max_latency = round(realism.latency_s[1] / h)
+        self.history = np.zeros((n, max_latency // self.substeps + 2, 4))  # (N, H, 4) commands, newest first
+        self.motors = np.zeros((n, 4))  # (N, 4) N, actual motor thrusts
+        self.actuation = np.zeros((n, N_ACTUATION))  # (N, A) gains, time constants, latency, drag
+        self.actuation[:, A_GAIN0 : A_GAIN0 + 4] = 1.0
+        self.wind = np.zeros((n, 3))  # (N, 3) m/s^2 constant wind
+        self.gusts = np.zeros((n, 3))  # (N, 3) m/s^2 gust state
+        self.accel = np.zeros((n, 3))  # (N, 3) m/s^2 wind + gusts this step
+        self.sigma = np.zeros((n, 4))  # (N, 4) noise std: position, velocity, attitude (rad), rates
+        self.gust_sigma = np.full(n, realism.gust_mps2)
+        self.gust_tau = np.full(n, realism.gust_tau_s)
+        self.rng_state = np.zeros(n, dtype=np.uint64)  # (N,) per-drone noise stream
+        self.sensed = np.zeros((n, 13))  # (N, 13) the states as the sensors see them
+        self._nominal = np.asarray(nominal_packed, dtype=np.float64)
+        self.max_thrust = float(nominal_max_thrust)
+        self._h = h
+
+    def sample(self, rngs, idx: np.ndarray, packed: np.ndarray, hover: np.ndarray) -> None:
+        """Draw drones ``idx``'s vehicle and disturbances; writes their rows of ``packed`` (N, P)."""
+        r = self.realism
+        u = np.array([rng.random(N_DRAWS) for rng in rngs]).reshape(len(idx), N_DRAWS)
+        seeds = np.array([rng.integers(1, 2**63) for rng in rngs], dtype=np.uint64)
+        col = iter(range(N_DRAWS))
+
+        def draw(bounds):
+            lo, hi = bounds
+            return lo + (hi - lo) * u[:, next(col)]
+
+        v = {name: draw(getattr(r, name)) for name in _RANGED}
+        p = np.tile(self._nominal, (len(idx), 1))
+        p[:, P_MASS] *= v["mass_scale"]
+        for axis in (P_IXX, P_IYY, P_IZZ):
+            p[:, axis] *= draw(r.inertia_scale)
+        p[:, P_ARM] *= v["arm_scale"]
+        p[:, P_TORQUE_RATIO] *= v["torque_scale"]
+        packed[idx] = p
+        hover[idx] = p[:, P_MASS] * p[:, 1] / 4.0
+        act = np.zeros((len(idx), N_ACTUATION))
+        for j in range(4):
+            act[:, A_GAIN0 + j] = draw(r.motor_gain)
+        act[:, A_TAU_UP] = v["motor_tau_up_s"]
+        act[:, A_TAU_DOWN] = v["motor_tau_down_s"]
+        act[:, A_LATENCY] = np.round(v["latency_s"] / self._h)
+        act[:, A_DRAG] = v["drag_per_s"]
+        self.actuation[idx] = act
+        heading = 2.0 * np.pi * u[:, next(col)]
+        self.wind[idx] = np.c_[np.cos(heading), np.sin(heading), np.zeros(len(idx))] * v["wind_mps2"][:, None]
+        self.gusts[idx] = 0.0
+        self.sigma[idx] = np.c_[
+            v["noise_position_m"], v["noise_velocity_mps"], np.radians(v["noise_attitude_deg"]), v["noise_rate_radps"]
+        ]
+        self.rng_state[idx] = seeds
+        # Motors spin at the drone's own hover thrust, and the command history says so too.
+        self.motors[idx] = hover[idx, None]
+        self.history[idx] = (hover[idx, None] / act[:, A_GAIN0 : A_GAIN0 + 4])[:, None, :]
+
+    def push(self, commands: np.ndarray) -> None:
+        """Make ``commands`` (N, 4) the newest entry of the command history."""
+        self.history[:, 1:] = self.history[:, :-1]
+        self.history[:, 0] = commands

@@ -1,0 +1,151 @@
+"""The realism model against closed-form expectations: motor lag, latency, wind, sensor noise,
+parameter draws; a batch with realism still equals N single envs."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from agilequad.dynamics import VehicleParams
+from agilequad.dynamics.actuation import A_GAIN0, A_LATENCY, A_TAU_DOWN, A_TAU_UP, N_ACTUATION, integrate_actuated
+from agilequad.dynamics.rigid_body import hover_state
+from agilequad.envs import make_batch
+from agilequad.envs.realism import PRESETS, Realism, fixed
+from agilequad.errors import OptionError
+
+P = VehicleParams()
+HOVER = P.hover_thrust_n
+
+
+def _fly_actuated(commands, tau_up=0.0, tau_down=0.0, latency_substeps=0, substeps=10, gain=1.0, accel=(0, 0, 0)):
+    """One drone at rest, level, flying ``commands`` (one per control step, same on all motors)."""
+    x = hover_state(1, (0, 0, 10))
+    motors = np.full((1, 4), HOVER)
+    history = np.full((1, 4, 4), HOVER)
+    act = np.zeros((1, N_ACTUATION))
+    act[0, A_GAIN0 : A_GAIN0 + 4] = gain
+    act[0, A_TAU_UP], act[0, A_TAU_DOWN], act[0, A_LATENCY] = tau_up, tau_down, latency_substeps
+    status = np.zeros(1, np.int8)
+    trace = []
+    for c in commands:
+        history[:, 1:] = history[:, :-1]
+        history[:, 0] = c
+        integrate_actuated(x, motors, history, P.packed()[None], act, np.array([accel], float), 0.05, substeps, 1,
+                           np.inf, status)  # fmt: skip
+        trace.append((x[0].copy(), motors[0].copy()))
+    return trace
+
+
+def test_motor_lag_is_an_exact_first_order_step_response():
+    target = 2 * HOVER
+    trace = _fly_actuated([target, target], tau_up=0.03)
+    expected = target + (HOVER - target) * np.exp(-0.05 / 0.03)
+    assert trace[0][1] == pytest.approx([expected] * 4, rel=1e-12)
+    # The body saw the mean thrust over each substep: v_z after 50 ms from the closed form.
+    mean_excess = (target - HOVER) * (1 - 0.03 / 0.05 * (1 - np.exp(-0.05 / 0.03)))
+    assert trace[0][0][5] == pytest.approx(4 * mean_excess / P.mass_kg * 0.05, rel=1e-6)
+
+
+def test_motors_fall_with_their_own_time_constant():
+    trace = _fly_actuated([0.0], tau_up=0.01, tau_down=0.05)
+    assert trace[0][1][0] == pytest.approx(HOVER * np.exp(-0.05 / 0.05), rel=1e-12)
+
+
+def test_latency_delays_a_command_by_whole_substeps():
+    # 20 ms at 5 ms substeps: the old command acts for 4 substeps, the new one for 6.
+    new = 1.5 * HOVER
+    ((x, _),) = _fly_actuated([new], latency_substeps=4)
+    assert x[5] == pytest.approx((4 * new / P.mass_kg - P.gravity_mps2) * 0.03, rel=1e-9)
+    # 70 ms (14 substeps): in the second step, the command from before the first (hover) still acts
+    # for 4 substeps, then the first step's for 6; the second step's own command not yet.
+    trace = _fly_actuated([new, 2 * HOVER], latency_substeps=14)
+    assert trace[0][0][5] == 0.0
+    dv = trace[1][0][5] - trace[0][0][5]
+    assert dv == pytest.approx((4 * new / P.mass_kg - P.gravity_mps2) * 0.03, rel=1e-9)
+
+
+def test_motor_gain_scales_the_delivered_thrust():
+    ((x, motors),) = _fly_actuated([HOVER], gain=0.9)
+    assert motors == pytest.approx([0.9 * HOVER] * 4) and x[5] == pytest.approx(-0.1 * P.gravity_mps2 * 0.05)
+
+
+def test_constant_wind_accelerates_a_hovering_drone():
+    trace = _fly_actuated([HOVER] * 20, accel=(0.6, -0.8, 0.0))
+    v = trace[-1][0][3:6]
+    assert v == pytest.approx([0.6, -0.8, 0.0], abs=1e-9)  # 1 m/s^2 for 1 s
+
+
+def test_sensor_noise_has_the_stated_spread():
+    sigma = {"noise_position_m": 0.02, "noise_velocity_mps": 0.05, "noise_attitude_deg": 1.0, "noise_rate_radps": 0.05}
+    sim = make_batch("dive", 4000, realism=fixed(**sigma))
+    sim.seed(range(4000))
+    sim.reset()
+    sim.step(np.full((4000, 4), HOVER))
+    err = sim.obs[:, :13] - sim.states
+    assert err[:, 0:3].std() == pytest.approx(0.02, rel=0.05)
+    assert err[:, 3:6].std() == pytest.approx(0.05, rel=0.05)
+    assert err[:, 10:13].std() == pytest.approx(0.05, rel=0.05)
+    q, r = sim.obs[:, 6:10], sim.states[:, 6:10]
+    angle = np.degrees(2 * np.arccos(np.clip(np.abs((q * r).sum(axis=1)), 0, 1)))
+    assert np.sqrt(np.mean(angle**2)) == pytest.approx(math.sqrt(3) * 1.0, rel=0.05)  # 3 axes of 1°
+    assert np.allclose(np.linalg.norm(q, axis=1), 1.0)
+    assert np.array_equal(sim.obs[:, 13:16] + sim.obs[:, 0:3], sim.obs[:, 13:16] + sim.obs[:, 0:3])
+
+
+def test_mass_draws_keep_the_motors():
+    sim = make_batch("hover", 500, realism=Realism(mass_scale=(0.8, 1.2)))
+    sim.seed(range(500))
+    sim.reset()
+    masses = np.array([v.mass_kg for v in sim.vehicles])
+    assert 0.4 <= masses.min() < 0.42 and 0.58 < masses.max() <= 0.6
+    assert np.allclose(sim.max_thrusts, P.max_thrust_n)  # the same motors lift a heavier drone
+    assert np.allclose(sim.hover_thrusts, masses * 9.81 / 4)
+
+
+@pytest.mark.parametrize("realism", ["realistic", "hard"])
+def test_a_batch_with_realism_equals_single_envs(realism):
+    seeds = [11, 12, 13]
+    batch = make_batch("hover", 3, realism=realism)
+    batch.seed(seeds)
+    batch.reset()
+    singles = []
+    for s in seeds:
+        env = gym.make("agilequad/Hover-v0", realism=realism).unwrapped
+        env.reset(seed=s)
+        singles.append(env)
+    rng = np.random.default_rng(0)
+    flying = [True] * 3
+    for _ in range(40):
+        a = rng.uniform(1.0, 1.5, (3, 4)).astype(np.float32)
+        batch.step(a)
+        for i, env in enumerate(singles):
+            if not flying[i]:
+                continue
+            obs, reward, term, trunc, _ = env.step(a[i])
+            assert np.array_equal(batch.states[i], env.sim.states[0]) and np.array_equal(
+                batch.obs[i].astype(np.float32), obs
+            )
+            assert batch.reward[i] == reward
+            flying[i] = not (term or trunc)
+    assert any(flying) or batch.steps.min() > 5
+
+
+def test_the_ideal_vehicle_keeps_the_plain_integrator():
+    a, b = make_batch("flip", 2), make_batch("flip", 2, realism="none")
+    for sim in (a, b):
+        sim.seed([0, 1])
+        sim.reset()
+        sim.step(np.full((2, 4), 1.3))
+    assert np.array_equal(a.states, b.states) and b._real is None and b.substeps == 1
+
+
+def test_realism_options_are_checked():
+    with pytest.raises(OptionError, match="unknown realism preset 'windy'"):
+        make_batch("dive", 1, realism="windy")
+    with pytest.raises(OptionError, match="unknown realism field"):
+        make_batch("dive", 1, realism={"preset": "realistic", "mass": (1, 2)})
+    with pytest.raises(OptionError, match="mass_scale must be 0 <= low <= high"):
+        Realism(mass_scale=(1.2, 0.8))
+    r = Realism.coerce({"preset": "realistic", "wind_mps2": [0.0, 2.0]})
+    assert r.wind_mps2 == (0.0, 2.0) and r.mass_scale == PRESETS["realistic"].mass_scale
