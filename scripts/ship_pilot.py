@@ -20,6 +20,7 @@ import yaml
 
 from agilequad.envs import make_batch
 from agilequad.evaluation import EVAL_SEED, Pilot, evaluate
+from agilequad.evaluation.robustness import ROBUSTNESS_SEED, meets_bar, robustness
 from agilequad.models import read_meta
 from agilequad.pilots import card_path, pilot_path
 
@@ -32,6 +33,7 @@ def main() -> None:
     )
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--note", help="free text for the card, e.g. how the run was stopped")
+    parser.add_argument("--robustness-episodes", type=int, default=200, help="episodes per robustness condition")
     args = parser.parse_args()
     run = args.run_dir
     model = args.model or (run / "model.zip" if (run / "model.zip").exists() else run / "checkpoints" / "latest.zip")
@@ -44,6 +46,18 @@ def main() -> None:
     for name, changes in task_obj.presentation.also_evaluate.items():  # e.g. the flip judged both ways
         again = evaluate(task, pilot, args.episodes, EVAL_SEED, {**pilot.env_kwargs, **changes})
         extra[name] = again.to_dict()
+    rows = robustness(task, pilot, pilot.env_kwargs, args.robustness_episodes)
+    extra["robustness"] = {
+        "command": f"agilequad robustness {task} --episodes {args.robustness_episodes}",
+        "episodes_per_condition": args.robustness_episodes,
+        "seed": ROBUSTNESS_SEED,
+        "meets_bar": meets_bar(rows),
+        "rows": [
+            {"condition": r.condition, "label": r.label, "success_rate": r.result.success_rate,
+             "success_ci95": list(r.result.success_ci95), "metrics": r.result.to_dict()["metrics"]}
+            for r in rows
+        ],  # fmt: skip
+    }
     timing = json.loads((run / "timing.json").read_text())
     dest = pilot_path(task)
     shutil.copyfile(model, dest)
@@ -57,6 +71,7 @@ def main() -> None:
         "seed": meta["config"]["seed"],
         "profile": meta["config"]["profile"],
         "env_kwargs": pilot.env_kwargs,
+        "train_realism": meta.get("train_realism"),
         "env_steps": meta["num_timesteps"],
         "wall_clock_seconds": round(sum(t["wall_seconds"] for t in timing), 1),
         "machine": f"{platform.machine()}, 2 CPU cores (training shared the cores with other runs)",
@@ -68,7 +83,8 @@ def main() -> None:
     card_path(task).write_text(json.dumps(card, indent=1) + "\n")
     lo, hi = result.success_ci95
     print(f"{task}: {dest} ({card['size_bytes'] / 1024:.0f} KiB), success {100 * result.success_rate:.0f} % "
-          f"[{100 * lo:.0f}-{100 * hi:.0f} %] over {args.episodes} episodes")  # fmt: skip
+          f"[{100 * lo:.0f}-{100 * hi:.0f} %] over {args.episodes} episodes; robustness bar "
+          f"{'met' if extra['robustness']['meets_bar'] else 'NOT met'}")  # fmt: skip
 
 
 if __name__ == "__main__":
