@@ -37,8 +37,8 @@ def timed(step, seconds: float) -> float:
     return n / elapsed
 
 
-def single_env_rate(env_id: str, seconds: float) -> float:
-    env = gym.make(env_id)
+def single_env_rate(env_id: str, seconds: float, realism: str = "none") -> float:
+    env = gym.make(env_id, realism=realism)
     env.reset(seed=0)
     actions = np.random.default_rng(0).uniform(0, env.action_space.high, (4096, 4)).astype(np.float32)
     k = 0
@@ -55,8 +55,8 @@ def single_env_rate(env_id: str, seconds: float) -> float:
     return timed(step, seconds)
 
 
-def batched_rate(task: str, n: int, seconds: float) -> float:
-    venv = QuadRotorVectorEnv(task, n)
+def batched_rate(task: str, n: int, seconds: float, realism: str = "none") -> float:
+    venv = QuadRotorVectorEnv(task, n, realism=realism)
     venv.reset(seed=0)
     actions = np.random.default_rng(0).uniform(0, venv.sim.max_thrust, (8, n, 4)).astype(np.float32)
     k = 0
@@ -78,11 +78,17 @@ def main() -> None:
 
     header = "| task | single env (gym.make) | " + " | ".join(f"batched N={n}" for n in BATCH_SIZES) + " |"
     rows = [header, "|" + " --- |" * (2 + len(BATCH_SIZES))]
+    real_rows = ["| task | single env | ratio | batched N=4096 | ratio |", "| --- | --- | --- | --- | --- |"]
     for task in TASKS:
         single = single_env_rate(env_id(task), args.seconds)
         cells = [batched_rate(task, n, args.seconds) for n in BATCH_SIZES]
         rows.append(f"| {task} | {single:,.0f} | " + " | ".join(f"{c:,.0f}" for c in cells) + " |")
         print(rows[-1], flush=True)
+        real_single = single_env_rate(env_id(task), args.seconds, "realistic")
+        real_batch = batched_rate(task, BATCH_SIZES[-1], args.seconds, "realistic")
+        real_rows.append(f"| {task} | {real_single:,.0f} | {real_single / single:.0%} | {real_batch:,.0f} | "
+                         f"{real_batch / cells[-1]:.0%} |")  # fmt: skip
+        print(real_rows[-1], flush=True)
     body = "\n".join(
         [
             "## Simulator throughput (env-steps/s)",
@@ -92,6 +98,11 @@ def main() -> None:
             "batched >= 1,000,000/s at N = 4096.",
             "",
             *rows,
+            "",
+            "With `realism=\"realistic\"` (vehicle spread, motor lag and latency at a 200 Hz physics step,",
+            "gusts, sensor noise; target: at least 70 % of the ideal vehicle's rate):",
+            "",
+            *real_rows,
             "",
             f"Machine: {machine()}. Commit {git_rev()}.",
             "Reproduce: `.venv/bin/python benchmarks/sim_throughput.py`",

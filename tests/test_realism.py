@@ -149,3 +149,18 @@ def test_realism_options_are_checked():
         Realism(mass_scale=(1.2, 0.8))
     r = Realism.coerce({"preset": "realistic", "wind_mps2": [0.0, 2.0]})
     assert r.wind_mps2 == (0.0, 2.0) and r.mass_scale == PRESETS["realistic"].mass_scale
+
+
+def test_robustness_command_writes_table_json_and_chart(tmp_path):
+    import json
+
+    from tests.helpers import run_cli
+
+    proc = run_cli("robustness", "hover", "--episodes", 4, "--json", tmp_path / "r.json", "--plot", tmp_path / "r.png",
+                   check=True)  # fmt: skip
+    data = json.loads((tmp_path / "r.json").read_text())
+    assert [r["condition"] for r in data["rows"]][:3] == ["nominal", "mass_plus_15", "mass_minus_15"]
+    assert len(data["rows"]) == 12 and all(r["episodes"] == 4 for r in data["rows"])
+    assert (tmp_path / "r.png").read_bytes()[:4] == b"\x89PNG" and "| condition | success |" in proc.stdout
+    bad = run_cli("robustness", "hover", "--json", tmp_path)
+    assert bad.returncode == 2 and "is a folder" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
