@@ -120,7 +120,7 @@ def validate(config: dict[str, Any]) -> None:
         raise ConfigError(f"learning_rate must be a positive number, got {config['learning_rate']!r}")
 
 
-STAGE_KEYS = ("until", "reward_variant", "env_kwargs")
+STAGE_KEYS = ("until", "reward_variant", "env_kwargs", "realism")
 
 
 def validate_curriculum(stages: Any) -> None:
@@ -131,7 +131,7 @@ def validate_curriculum(stages: Any) -> None:
     for i, stage in enumerate(stages, 1):
         if not isinstance(stage, dict) or "until" not in stage or set(stage) - set(STAGE_KEYS):
             raise ConfigError(f"curriculum stage {i} must be a mapping with 'until' and optional "
-                              f"'reward_variant', 'env_kwargs'; got {stage!r}")  # fmt: skip
+                              f"'reward_variant', 'env_kwargs', 'realism'; got {stage!r}")  # fmt: skip
         until = stage["until"]
         if not isinstance(until, int) or isinstance(until, bool) or until <= previous:
             raise ConfigError(f"curriculum stage {i}: 'until' must be an integer above {previous}, got {until!r}")
@@ -143,14 +143,15 @@ def validate_curriculum(stages: Any) -> None:
 def stages(config: dict[str, Any]) -> list[dict[str, Any]]:
     """The training stages of a run: its curriculum, then the task itself up to ``n_timesteps``.
 
-    Each stage is ``{until, reward_variant, env_kwargs}``; a curriculum stage takes the run's
-    reward variant and env options unless it names its own. A run shorter than its curriculum
+    Each stage is ``{until, reward_variant, env_kwargs, realism}``; a curriculum stage takes the
+    run's reward variant, env options and realism unless it names its own. A run shorter than its curriculum
     ends inside it (the stage it ends in is cut short; later ones are dropped).
     """
     main = {
         "until": config["n_timesteps"],
         "reward_variant": config.get("reward_variant", "default"),
         "env_kwargs": config.get("env_kwargs", {}),
+        "realism": config.get("realism"),
     }
     out = []
     for stage in [*config.get("curriculum", []), main]:

@@ -89,7 +89,7 @@ def stage_at(hp: dict[str, Any], steps: int) -> dict[str, Any]:
 def make_train_env(task: str, hp: dict[str, Any], stage: dict[str, Any], seed: int, normalisation: dict | None = None):
     """The SB3 training env; ``stage`` (from :func:`stage_at`) picks reward variant and env options."""
     venv = QuadRotorSB3VecEnv(
-        task, hp["n_envs"], reward_variant=stage["reward_variant"], realism=hp.get("realism"), **stage["env_kwargs"]
+        task, hp["n_envs"], reward_variant=stage["reward_variant"], realism=stage.get("realism"), **stage["env_kwargs"]
     )
     venv.seed(seed)
     venv = VecMonitor(venv)
@@ -305,7 +305,8 @@ def _train_locked(
             venv = make_train_env(task, hp, stage, config["seed"] + model.num_timesteps, normalisation)
             model.set_env(venv)
             print(f"curriculum: from step {model.num_timesteps}, training with "
-                  f"{env_kwargs_of({'hyperparams': stage})}", file=sys.stderr)  # fmt: skip
+                  f"{env_kwargs_of({'hyperparams': stage})}, realism {stage.get('realism') or 'none'}",
+                  file=sys.stderr)  # fmt: skip
     finally:
         stopper.uninstall()
     wall = time.perf_counter() - t0

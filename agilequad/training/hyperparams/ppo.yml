@@ -43,10 +43,13 @@ agilequad/Flip-v0:
     realism: realistic  # vehicle spread, motor lag, latency, noise, wind (docs/robustness.md)
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
     env_kwargs: {recover: true}
-    # Learn the roll first (plain flip, reward "roll"), then the recovering flip: from scratch
-    # the recovering flip's reward alone settles on hovering (docs/results.md).
+    # Learn the roll first (plain flip, reward "roll"), then the recovering flip on the ideal
+    # vehicle, then under randomisation: from scratch the recovering flip's reward alone settles
+    # on hovering, and under randomisation from the start it rolls and sinks out of the band
+    # (docs/results.md, docs/robustness.md).
     curriculum:
-      - {until: 1_500_000, reward_variant: roll, env_kwargs: {recover: false}}
+      - {until: 1_500_000, reward_variant: roll, env_kwargs: {recover: false}, realism: none}
+      - {until: 8_000_000, realism: none}
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000
