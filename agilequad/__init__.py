@@ -16,6 +16,7 @@ register_envs()
 __all__ = [
     "TASKS",
     "Gate",
+    "Pilot",
     "QuadBatch",
     "QuadRotor",
     "QuadRotorSB3VecEnv",
@@ -23,6 +24,7 @@ __all__ = [
     "VehicleParams",
     "__version__",
     "env_id",
+    "load_pilot",
     "make_batch",
 ]
 
@@ -32,4 +34,8 @@ def __getattr__(name: str):
         from agilequad.envs.sb3 import QuadRotorSB3VecEnv
 
         return QuadRotorSB3VecEnv
+    if name in ("load_pilot", "Pilot"):
+        from agilequad.evaluation import pilot
+
+        return getattr(pilot, name)
     raise AttributeError(f"module 'agilequad' has no attribute {name!r}")

@@ -215,7 +215,7 @@ def small_disk(tmp_path):
 
 def test_a_full_disk_gives_one_line_and_keeps_the_earlier_checkpoints(small_disk):
     run = small_disk / "run"
-    proc = run_cli("train", "dive", "--timesteps", 20_000, "--out", run, *FAST)
+    proc = run_cli("train", "dive", "--timesteps", 20_480, "--out", run, *FAST)
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode != 0 and len(lines) == 1, proc.stderr
     line = lines[0]

@@ -300,3 +300,55 @@ def _with_func(parser, func):
             return args
 
     return Wrapped()
+
+
+def test_timesteps_rounding_is_stated_and_recorded(tmp_path):
+    proc = run_cli("train", "hover", "--timesteps", 300, "--out", tmp_path / "run", *TINY, check=True)
+    assert "training to 512 env-steps: 300 rounded up to whole rollouts of 8 drones x 32 steps = 256" in proc.stdout
+    config = yaml.safe_load((tmp_path / "run" / "config.yaml").read_text())
+    assert config["n_timesteps_effective"] == 512 and config["hyperparams"]["n_timesteps"] == 300
+    assert read_meta(tmp_path / "run" / "model.zip")["num_timesteps"] == 512
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["train", "dive", "--out", "FILE"], "is a file; give a folder"),
+        (["eval", "dive", "--json", "DIR"], "is a folder; give a file name"),
+        (["plot", "dive", "--out", "FILE"], "is a file; give a folder"),
+        (["plot-training", "DIR", "--out", "DIR/curves.txt"], "unsupported file type .txt"),
+        (["video", "dive", "--out", "DIR/dive.avi"], "unsupported file type .avi"),
+        (["video", "dive", "--out", "FILE/dive.mp4"], "is a file, not a folder"),
+        (["demo", "--out", "FILE"], "is a file; give a folder"),
+        (["robustness", "dive", "--plot", "DIR"], "is a folder; give a file name"),
+        (["eval", "dive", "--episods", "3"], "see `agilequad eval --help`"),
+    ],
+)
+def test_output_paths_are_checked_before_any_work(args, message, tmp_path):
+    (tmp_path / "file").write_text("x")
+    args = [a.replace("FILE", str(tmp_path / "file")).replace("DIR", str(tmp_path)) for a in args]
+    proc = run_cli(*args, timeout=60)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1 and message in lines[0], proc.stderr
+
+
+def test_a_plainly_loaded_policy_warns_in_one_line_and_load_pilot_flies(recwarn):
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    import agilequad
+    from agilequad.pilots import pilot_path
+
+    model = PPO.load(pilot_path("hover"), device="cpu")
+    with pytest.warns(UserWarning, match=r"agilequad\.load_pilot\(path\)"):
+        model.predict(np.zeros((1, 16), np.float32))
+    pilot = agilequad.load_pilot("hover")
+    env = gym.make("agilequad/Hover-v0", **pilot.env_kwargs)
+    obs, _ = env.reset(seed=1_000_000)
+    done = False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(pilot(obs[None])[0].astype(np.float32))
+        done = terminated or truncated
+    assert info["is_success"]  # the card's first evaluation episode succeeds
+    with pytest.raises(ValueError, match="no bundled pilot 'hoover'"):
+        agilequad.load_pilot("hoover")

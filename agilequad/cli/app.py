@@ -8,18 +8,27 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import signal
 import sys
 from pathlib import Path
 
-from agilequad.cli.common import CLIError, key_value, positive_int, resolve_model, task_names, task_type
+from agilequad.cli.common import (
+    CLIError,
+    check_output_file,
+    check_output_folder,
+    key_value,
+    positive_int,
+    resolve_model,
+    task_names,
+    task_type,
+)
 from agilequad.errors import UserError
 
 # ---------------------------------------------------------------------------------------- train
 
 
 def cmd_train(args: argparse.Namespace) -> int:
+    check_output_folder(args.out, "--out")
     from agilequad.training.config import parse_value
     from agilequad.training.train import Interrupted, train
 
@@ -69,6 +78,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 def cmd_eval(args: argparse.Namespace) -> int:
     from agilequad.evaluation import Pilot, evaluate, evaluate_single
 
+    check_output_file(args.json, "--json")
     path = resolve_model(args.task, args.model)
     pilot = Pilot.load(path, expect_task=args.task)
     env_kwargs = dict(pilot.env_kwargs)
@@ -117,20 +127,6 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 
         print(f"wrote {plot_robustness(data, Path(args.plot), f'{args.task}: success under perturbations')}")
     return 0
-
-
-def check_output_file(target: str | None, option: str) -> None:
-    """Refuse, before any work, an output file that cannot be written."""
-    if target is None:
-        return
-    path = Path(target)
-    if path.is_dir():
-        raise CLIError(f"{option} {path} is a folder; give a file name")
-    parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        raise CLIError(f"{option} {path}: folder {parent} does not exist")
-    if not os.access(parent, os.W_OK):
-        raise CLIError(f"{option} {path}: folder {parent} is not writable")
 
 
 # ------------------------------------------------------------------------------------------ main
@@ -239,6 +235,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_robustness)
 
     _add_visual_commands(sub)
+    for sp in sub.choices.values():
+        sp.set_defaults(subparser=sp)
     return parser
 
 
@@ -250,7 +248,9 @@ def _add_visual_commands(sub) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extras = parser.parse_known_args(argv)
+    if extras:  # name the subcommand whose --help lists its options
+        args.subparser.error(f"unrecognized arguments: {' '.join(extras)}")
     args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
         return int(args.func(args) or 0)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 
 from agilequad.errors import UserError
@@ -54,3 +55,40 @@ def resolve_model(task: str, model: str | None) -> Path:
             f"no bundled {task} pilot ({path} is missing); pass --model PATH or train one with `agilequad train {task}`"
         )
     return path
+
+
+def _nearest_existing(path: Path) -> Path:
+    path = path.absolute()
+    while not path.exists():
+        path = path.parent
+    return path
+
+
+def check_output_file(target, option: str, suffixes: tuple[str, ...] = ()) -> None:
+    """Refuse, before any work, an output file that cannot be written (one line, exit 2)."""
+    if target is None:
+        return
+    path = Path(target)
+    if path.is_dir():
+        raise CLIError(f"{option} {path} is a folder; give a file name")
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise CLIError(f"{option} {path}: unsupported file type {path.suffix or '(none)'}; use {' or '.join(suffixes)}")
+    base = _nearest_existing(path.parent)
+    if not base.is_dir():
+        raise CLIError(f"{option} {path}: {base} is a file, not a folder")
+    if not os.access(base, os.W_OK):
+        raise CLIError(f"{option} {path}: folder {base} is not writable")
+
+
+def check_output_folder(target, option: str) -> None:
+    """Refuse, before any work, an output folder that is a file or cannot be written."""
+    if target is None:
+        return
+    path = Path(target)
+    if path.exists() and not path.is_dir():
+        raise CLIError(f"{option} {path} is a file; give a folder")
+    base = _nearest_existing(path)
+    if not base.is_dir():
+        raise CLIError(f"{option} {path}: {base} is a file, not a folder")
+    if not os.access(base, os.W_OK):
+        raise CLIError(f"{option} {path}: folder {base} is not writable")

@@ -7,7 +7,14 @@ import json
 import time
 from pathlib import Path
 
-from agilequad.cli.common import CLIError, positive_int, resolve_model, task_type
+from agilequad.cli.common import (
+    CLIError,
+    check_output_file,
+    check_output_folder,
+    positive_int,
+    resolve_model,
+    task_type,
+)
 
 
 def _fly(task: str, model: str | None, seed: int, max_steps: int | None = None):
@@ -45,6 +52,7 @@ def _size(text: str) -> tuple[int, int]:
 def cmd_plot(args) -> int:
     from agilequad.visualisation.plots import plot_episode
 
+    check_output_folder(args.out, "--out")
     path, result, ep, _ = _fly(args.task, args.model, args.seed)
     files = plot_episode(ep, Path(args.out))
     print(f"model: {path}; episode seed {args.seed}: success {result.successes == 1}")
@@ -59,6 +67,7 @@ def cmd_plot_training(args) -> int:
     run_dir = Path(args.run_dir)
     if not run_dir.is_dir():
         raise CLIError(f"run folder not found: {run_dir}")
+    check_output_file(args.out, "--out", (".png",))
     try:
         print(f"wrote {plot_training(run_dir, args.out, args.title)}")
     except FileNotFoundError as exc:
@@ -67,12 +76,9 @@ def cmd_plot_training(args) -> int:
 
 
 def cmd_video(args) -> int:
-    from agilequad.visualisation.video import check_video_path, episode_frames, write_video
+    from agilequad.visualisation.video import VIDEO_SUFFIXES, episode_frames, write_video
 
-    try:
-        check_video_path(Path(args.out))
-    except ValueError as exc:
-        raise CLIError(str(exc)) from None
+    check_output_file(args.out, "--out", VIDEO_SUFFIXES)
     _quiet_pybullet()
     path, result, ep, dt = _fly(args.task, args.model, args.seed, args.max_steps)
     w, h = args.size
@@ -92,6 +98,7 @@ def cmd_demo(args) -> int:
         raise CLIError(
             f"bundled pilot missing for {', '.join(missing)} ({pilot_path(missing[0])}); reinstall agilequad"
         )
+    check_output_folder(args.out, "--out")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     if not args.no_video:

@@ -10,6 +10,7 @@ import numpy as np
 from agilequad.dynamics.params import VehicleParams
 from agilequad.envs.actions import ACTION_MAPPING, normalised_to_newtons
 from agilequad.models.files import ModelFileError, load_model
+from agilequad.pilots import bundled_names, pilot_path
 
 
 def action_scale_n(meta: dict[str, Any]) -> float:
@@ -37,6 +38,7 @@ class Pilot:
         self.env_kwargs = dict(meta.get("env_kwargs", {}))
         self.obs_dim = int(meta["obs_dim"])
         self.max_thrust = action_scale_n(meta)
+        policy.agilequad_managed = True  # normalisation and action mapping are added here
         self._norm = None
         if obs_norm is not None and obs_norm.get("norm_obs", True):
             mean = np.asarray(obs_norm["obs_rms"]["mean"], np.float64)
@@ -72,3 +74,23 @@ class Pilot:
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """Thrusts (N, 4) in newtons for raw observations (N, obs_dim)."""
         return normalised_to_newtons(self.actions(obs), self.max_thrust)
+
+
+def load_pilot(name_or_path: str | Path) -> Pilot:
+    """A pilot to fly: a bundled one by name (``"flip"``, ``"dive"``, ...) or a model zip.
+
+    ``pilot(obs)`` maps raw observations (N, obs_dim), as the env gives them, to thrusts (N, 4)
+    in newtons; ``pilot.env_kwargs`` are the env options it was trained for::
+
+        pilot = agilequad.load_pilot("hover")
+        env = gym.make("agilequad/Hover-v0", **pilot.env_kwargs)
+        obs, _ = env.reset(seed=0)
+        obs, reward, terminated, truncated, info = env.step(pilot(obs[None])[0])
+    """
+    text = str(name_or_path)
+    if text in bundled_names():
+        return Pilot.load(pilot_path(text))
+    path = Path(name_or_path)
+    if not path.exists() and path.suffix != ".zip":
+        raise ModelFileError(f"no bundled pilot {text!r} (bundled: {', '.join(bundled_names())}) and no file {path}")
+    return Pilot.load(path)

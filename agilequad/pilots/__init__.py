@@ -13,3 +13,9 @@ def pilot_path(task: str) -> Path:
 
 def card_path(task: str) -> Path:
     return pilot_path(task).with_suffix(".json")
+
+
+def bundled_names() -> list[str]:
+    """Names of the pilots shipped with the package (those with a zip)."""
+    folder = Path(str(resources.files("agilequad.pilots")))
+    return sorted(p.stem for p in folder.glob("*.zip"))

@@ -80,6 +80,17 @@ def _task_options(env_kwargs: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in env_kwargs.items() if k not in sim_keys}
 
 
+def effective_end(hp: dict[str, Any], start: int) -> int:
+    """Where training really ends: SB3 trains whole rollouts (n_envs x n_steps env-steps), so each
+    stage ends at the first rollout boundary at or past its ``until``."""
+    rollout = hp["n_envs"] * hp.get("n_steps", 2048)
+    t = start
+    for stage in stages(hp):
+        if stage["until"] > t:
+            t += -(-(stage["until"] - t) // rollout) * rollout
+    return t
+
+
 def stage_at(hp: dict[str, Any], steps: int) -> dict[str, Any]:
     """The training stage a run is in after ``steps`` env-steps (the last one once past them all)."""
     all_stages = stages(hp)
@@ -265,6 +276,14 @@ def _train_locked(
 
     (run_dir / "checkpoints").mkdir(exist_ok=True)
     eval_kwargs = env_kwargs_of(config)
+    end = effective_end(hp, done_steps)
+    if end != hp["n_timesteps"]:
+        rollout = hp["n_envs"] * hp.get("n_steps", 2048)
+        print(f"agilequad: training to {end:,} env-steps: {hp['n_timesteps']:,} rounded up to whole rollouts of "
+              f"{hp['n_envs']} drones x {hp.get('n_steps', 2048)} steps = {rollout:,}", flush=True)  # fmt: skip
+    if done_steps == 0:
+        config["n_timesteps_effective"] = end
+        (run_dir / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
 
     def save(tag: str) -> Path:
         path = run_dir / "checkpoints" / f"step-{tag}.zip"
@@ -284,7 +303,7 @@ def _train_locked(
         RewardTermLogger(),
         evaluator,
         Checkpoints(hp.get("checkpoint_freq", 500_000), save),
-        ProgressBar(hp["n_timesteps"], disable=not progress),
+        ProgressBar(end, disable=not progress),
     ]
     t0 = time.perf_counter()
     stopper.install()
