@@ -352,3 +352,23 @@ def test_a_plainly_loaded_policy_warns_in_one_line_and_load_pilot_flies(recwarn)
     assert info["is_success"]  # the card's first evaluation episode succeeds
     with pytest.raises(ValueError, match="no bundled pilot 'hoover'"):
         agilequad.load_pilot("hoover")
+
+
+def test_init_from_starts_a_run_from_another_pilots_weights(tmp_path):
+    import torch
+
+    from agilequad.models import load_model
+    from agilequad.pilots import pilot_path
+
+    run = tmp_path / "run"
+    run_cli("train", "hover", "--init-from", "hover", "--timesteps", 256, "--out", run, *TINY,
+            "--hp", "learning_rate=1e-12", check=True)  # fmt: skip
+    config = yaml.safe_load((run / "config.yaml").read_text())
+    assert config["init_from"]["task"] == "hover" and len(config["init_from"]["sha256"]) == 64
+    new, _ = load_model(run / "model.zip")
+    old, old_meta = load_model(pilot_path("hover"))
+    for (name, a), b in zip(new.policy.state_dict().items(), old.policy.state_dict().values()):
+        assert torch.allclose(a, b, atol=1e-6), name
+    bad = run_cli("train", "flip", "--init-from", "hover", "--timesteps", 256, "--out", tmp_path / "bad", *TINY)
+    lines = bad.stderr.strip().splitlines()
+    assert bad.returncode == 2 and len(lines) == 1 and "does not fit this run's" in lines[0]

@@ -53,6 +53,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             command=["agilequad", *args.argv],
             stop_at_success=args.stop_at_success,
             keep_checkpoints=args.keep_checkpoints,
+            init_from=args.init_from,
         )
     except Interrupted as stop:
         name = signal.Signals(stop.signum).name
@@ -190,6 +191,11 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         metavar="RATE",
         help="stop early once an evaluation during training reaches this success rate (e.g. 0.98)",
+    )
+    p.add_argument(
+        "--init-from",
+        metavar="PILOT_OR_ZIP",
+        help="start from a bundled pilot's (or a model zip's) weights and observation statistics",
     )
     p.add_argument(
         "--keep-checkpoints",

@@ -152,6 +152,7 @@ def train(
     command: list[str] | None = None,
     stop_at_success: float | None = None,
     keep_checkpoints: int = DEFAULT_KEEP_CHECKPOINTS,
+    init_from: str | Path | None = None,
 ) -> Path:
     """Train (or resume) a run; returns the run folder. Raises ConfigError/ModelFileError on bad
     input, RunLockedError when another training holds the folder, RunWriteError when a file of
@@ -160,7 +161,11 @@ def train(
     ``stop_at_success``: end training early once an evaluation during training (on seeds of its
     own, disjoint from the final evaluation's) reaches this success rate. ``keep_checkpoints``:
     how many step checkpoints to keep (the newest; ``latest.zip`` and ``model.zip`` always stay).
+    ``init_from``: a bundled pilot's name or a model zip whose policy weights and observation
+    statistics a new run starts from (transfer between tasks or from the ideal vehicle).
     """
+    if init_from is not None and resume is not None:
+        raise ConfigError("--init-from starts a new run; it cannot be combined with --resume")
     if stop_at_success is not None and not 0 < stop_at_success <= 1:
         raise ConfigError(f"stop-at-success must be a rate in (0, 1], got {stop_at_success}")
     if isinstance(keep_checkpoints, bool) or not isinstance(keep_checkpoints, int) or keep_checkpoints < 1:
@@ -171,13 +176,13 @@ def train(
         if torch_threads:
             torch.set_num_threads(torch_threads)
         return _train(task, profile, overrides, seed, out, resume, extra_timesteps, progress, command,
-                      stop_at_success, keep_checkpoints)  # fmt: skip
+                      stop_at_success, keep_checkpoints, init_from)  # fmt: skip
     finally:
         torch.set_num_threads(threads_before)
 
 
 def _train(
-    task, profile, overrides, seed, out, resume, extra_timesteps, progress, command, stop_at_success, keep
+    task, profile, overrides, seed, out, resume, extra_timesteps, progress, command, stop_at_success, keep, init_from
 ) -> Path:
     if resume is not None:
         run_dir = _resume_folder(Path(resume), out)
@@ -192,7 +197,7 @@ def _train(
     with RunLock(run_dir):
         try:
             return _train_locked(run_dir, task, profile, overrides, seed, resume, extra_timesteps, progress,
-                                 command, stop_at_success, keep)  # fmt: skip
+                                 command, stop_at_success, keep, init_from)  # fmt: skip
         except OSError as exc:
             failure = write_failure(exc, run_dir)
             if failure is None:
@@ -218,7 +223,18 @@ def _resume_folder(path: Path, out: Path | None) -> Path:
 
 
 def _train_locked(
-    run_dir, task, profile, overrides, seed, resume, extra_timesteps, progress, command, stop_at_success, keep
+    run_dir,
+    task,
+    profile,
+    overrides,
+    seed,
+    resume,
+    extra_timesteps,
+    progress,
+    command,
+    stop_at_success,
+    keep,
+    init_from=None,
 ) -> Path:
     history: list[dict[str, Any]] = []
     zip_path = None
@@ -267,11 +283,17 @@ def _train_locked(
         hp = config["hyperparams"]
         if resume is None and ((run_dir / "model.zip").exists() or (run_dir / "checkpoints").exists()):
             raise ConfigError(f"{run_dir} already holds a run; choose another --out or use --resume {run_dir}")
+        source = _init_source(init_from, task) if init_from is not None else None
+        if source is not None:
+            config["init_from"] = source
         (run_dir / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
         _append_command(run_dir, command)
         stage = stage_at(hp, 0)
-        venv = make_train_env(task, hp, stage, seed)
+        init_norm = read_meta(source["path"])["normalisation"] if source is not None else None
+        venv = make_train_env(task, hp, stage, seed, init_norm)
         model = PPO(env=venv, seed=seed, device="cpu", tensorboard_log=str(run_dir / "tb"), verbose=0, **ppo_kwargs(hp))
+        if source is not None:
+            _load_weights(model, Path(source["path"]))
         done_steps = 0
 
     (run_dir / "checkpoints").mkdir(exist_ok=True)
@@ -357,6 +379,33 @@ def env_kwargs_of(config: dict[str, Any]) -> dict[str, Any]:
     """The env options a run trains (and is evaluated) with."""
     hp = config["hyperparams"]
     return {"reward_variant": hp.get("reward_variant", "default"), **hp.get("env_kwargs", {})}
+
+
+def _init_source(init_from: str | Path, task: str) -> dict[str, Any]:
+    """Where a new run's starting weights come from: a bundled pilot's name or a model zip."""
+    import hashlib
+
+    from agilequad.pilots import bundled_names, pilot_path
+
+    path = pilot_path(str(init_from)) if str(init_from) in bundled_names() else Path(init_from)
+    meta = read_meta(path)
+    return {
+        "path": str(path),
+        "task": meta["task"],
+        "num_timesteps": int(meta["num_timesteps"]),
+        "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+    }
+
+
+def _load_weights(model: PPO, path: Path) -> None:
+    source, _ = load_model(path)
+    try:
+        model.policy.load_state_dict(source.policy.state_dict())
+    except RuntimeError:
+        raise ConfigError(
+            f"--init-from {path}: its network does not fit this run's (observation size "
+            f"{source.observation_space.shape} vs {model.observation_space.shape}, or another net_arch)"
+        ) from None
 
 
 def _checkpoint_to_resume(path: Path, run_dir: Path) -> Path | None:
