@@ -145,6 +145,25 @@ PRESETS: dict[str, Realism] = {
         noise_attitude_deg=(0.0, 1.5),
         noise_rate_radps=(0.0, 0.07),
     ),
+    # Half of "realistic" everywhere: a step between the ideal vehicle and the real one for
+    # training curricula.
+    "mild": Realism(
+        mass_scale=(0.9, 1.1),
+        inertia_scale=(0.9, 1.2),
+        arm_scale=(0.975, 1.025),
+        torque_scale=(0.9, 1.1),
+        motor_gain=(0.925, 1.025),
+        motor_tau_up_s=(0.005, 0.02),
+        motor_tau_down_s=(0.005, 0.03),
+        latency_s=(0.0, 0.0125),
+        wind_mps2=(0.0, 0.6),
+        gust_mps2=0.1,
+        drag_per_s=(0.0, 0.05),
+        noise_position_m=(0.0, 0.015),
+        noise_velocity_mps=(0.0, 0.035),
+        noise_attitude_deg=(0.0, 0.75),
+        noise_rate_radps=(0.0, 0.035),
+    ),
     "hard": Realism(
         mass_scale=(0.7, 1.3),
         inertia_scale=(0.7, 1.6),

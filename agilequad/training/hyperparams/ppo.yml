@@ -125,6 +125,12 @@ agilequad/Slalom-v0:
     realism: realistic  # vehicle spread, motor lag, latency, noise, wind (docs/robustness.md)
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
     env_kwargs: {end_on_miss: true}
+    # The course on the ideal vehicle first, then half the spread, then the real one: under
+    # "realistic" from the start the pilot hovers at the start for good, and switched straight
+    # from the ideal vehicle to "realistic" it unlearns gate 1 (docs/robustness.md).
+    curriculum:
+      - {until: 9_000_000, realism: none}
+      - {until: 13_000_000, realism: mild}
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000
