@@ -47,3 +47,26 @@ def test_pilot_flies_as_its_card_claims(task):
     if "per_episode" in card["evaluation"]:
         expected = [e["success"] for e in card["evaluation"]["per_episode"][:EPISODES]]
         assert [e["success"] for e in result.per_episode] == expected
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_card_robustness_table_meets_the_bar(task):
+    from agilequad.evaluation.robustness import BAR
+
+    rob = _card(task)["robustness"]
+    rows = {r["condition"]: r["success_rate"] for r in rob["rows"]}
+    assert rob["episodes_per_condition"] >= 200 and set(BAR) <= set(rows)
+    assert rows["nominal"] >= 0.95 and all(rows[c] >= 0.90 for c in BAR - {"nominal"}), rows
+    assert rob["meets_bar"]
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_robustness_reproduces_the_card(task):
+    from agilequad.evaluation.robustness import CONDITIONS, robustness
+
+    rob = _card(task)["robustness"]
+    wanted = [c for c in CONDITIONS if c.name in ("combined", "wind_1")]
+    pilot = Pilot.load(pilot_path(task), expect_task=task)
+    rows = robustness(task, pilot, pilot.env_kwargs, rob["episodes_per_condition"], rob["seed"], tuple(wanted))
+    card_rows = {r["condition"]: r["success_rate"] for r in rob["rows"]}
+    assert {r.condition: r.result.success_rate for r in rows} == {c.name: card_rows[c.name] for c in wanted}

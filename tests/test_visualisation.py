@@ -128,6 +128,18 @@ def test_plot_training_marks_the_curriculum_stage_ends(tmp_path):
 
     hp = load_profile("flip")
     (tmp_path / "config.yaml").write_text(yaml.safe_dump({"hyperparams": hp}))
-    assert _curriculum_ends(tmp_path) == [stage["until"] for stage in hp["curriculum"]] == [1_500_000]
+    assert _curriculum_ends(tmp_path) == [stage["until"] for stage in hp["curriculum"]] == [1_500_000, 8_000_000]
     (tmp_path / "config.yaml").write_text(yaml.safe_dump({"hyperparams": {**hp, "n_timesteps": 1000}}))
     assert _curriculum_ends(tmp_path) == []  # a run shorter than its curriculum never left stage 1
+
+
+def test_plot_training_without_evaluations_notes_it_and_shows_the_final_one(tmp_path):
+    from tests.helpers import TINY
+
+    run_cli("train", "hover", "--timesteps", 256, "--out", tmp_path / "run", *TINY, "--hp", "eval_freq=100000",
+            check=True)  # fmt: skip
+    from agilequad.visualisation.plots import read_scalars
+
+    assert "eval/success_rate" not in read_scalars(tmp_path / "run")
+    run_cli("plot-training", tmp_path / "run", "--out", tmp_path / "curves.png", check=True)
+    assert (tmp_path / "curves.png").stat().st_size > 5000

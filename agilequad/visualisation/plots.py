@@ -212,7 +212,7 @@ def plot_training(run_dir: Path, path: Path | None = None, title: str | None = N
     run_dir = Path(run_dir)
     scalars = read_scalars(run_dir)
     fig = Figure(figsize=(11, 3.8))
-    axes = fig.subplots(1, 2)
+    axes = fig.subplots(1, 2, sharex=True)
     if "rollout/ep_rew_mean" in scalars:
         x, y = scalars["rollout/ep_rew_mean"]
         axes[0].plot(x / 1e6, y, label="training episodes (mean of last 100)")
@@ -222,7 +222,19 @@ def plot_training(run_dir: Path, path: Path | None = None, title: str | None = N
     axes[0].set(xlabel="env-steps [millions]", ylabel="episode return", title="return")
     if "eval/success_rate" in scalars:
         x, y = scalars["eval/success_rate"]
-        axes[1].plot(x / 1e6, 100 * y, "o-", ms=3, color="tab:green")
+        axes[1].plot(x / 1e6, 100 * y, "o-", ms=3, color="tab:green", label="evaluations during training")
+    else:
+        axes[1].text(0.5, 0.55, "no evaluation during training\n(the run was shorter than eval_freq)",
+                     transform=axes[1].transAxes, ha="center", va="center", fontsize=9, color="grey")  # fmt: skip
+    final = run_dir / "eval.json"
+    if final.exists():
+        import json
+
+        report = json.loads(final.read_text())
+        steps = report.get("num_timesteps", 0) / 1e6
+        axes[1].plot([steps], [100 * report["success_rate"]], "*", ms=12, color="tab:red",
+                     label=f"final evaluation ({report['episodes']} fresh episodes)")  # fmt: skip
+        axes[0].plot([steps], [report["mean_return"]], "*", ms=12, color="tab:red", label="final evaluation")
     axes[1].axhline(95, color="k", ls="--", lw=0.8, label="95 % target")
     for i, until in enumerate(_curriculum_ends(run_dir)):
         for ax in axes:
