@@ -120,7 +120,7 @@ def validate(config: dict[str, Any]) -> None:
         raise ConfigError(f"learning_rate must be a positive number, got {config['learning_rate']!r}")
 
 
-STAGE_KEYS = ("until", "reward_variant", "env_kwargs", "realism")
+STAGE_KEYS = ("until", "reward_variant", "env_kwargs", "realism", "learning_rate")
 
 
 def validate_curriculum(stages: Any) -> None:
@@ -131,7 +131,7 @@ def validate_curriculum(stages: Any) -> None:
     for i, stage in enumerate(stages, 1):
         if not isinstance(stage, dict) or "until" not in stage or set(stage) - set(STAGE_KEYS):
             raise ConfigError(f"curriculum stage {i} must be a mapping with 'until' and optional "
-                              f"'reward_variant', 'env_kwargs', 'realism'; got {stage!r}")  # fmt: skip
+                              f"'reward_variant', 'env_kwargs', 'realism', 'learning_rate'; got {stage!r}")  # fmt: skip
         until = stage["until"]
         if not isinstance(until, int) or isinstance(until, bool) or until <= previous:
             raise ConfigError(f"curriculum stage {i}: 'until' must be an integer above {previous}, got {until!r}")
@@ -152,6 +152,7 @@ def stages(config: dict[str, Any]) -> list[dict[str, Any]]:
         "reward_variant": config.get("reward_variant", "default"),
         "env_kwargs": config.get("env_kwargs", {}),
         "realism": config.get("realism"),
+        "learning_rate": config.get("learning_rate", 3e-4),
     }
     out = []
     for stage in [*config.get("curriculum", []), main]:

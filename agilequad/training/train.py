@@ -318,6 +318,7 @@ def _train_locked(
         pilot = Pilot(model.policy, {**model_meta(config, model, venv, run_dir)}, normalisation_state(venv))
         return evaluate(task, pilot, hp.get("eval_episodes", 100), TRAIN_EVAL_SEED, eval_kwargs)
 
+    _set_learning_rate(model, stage)
     stopper = StopOnSignal()
     evaluator = PeriodicEval(hp.get("eval_freq", 250_000), live_eval, history, stop_at_success)
     callbacks = [
@@ -345,6 +346,7 @@ def _train_locked(
             venv.close()
             venv = make_train_env(task, hp, stage, config["seed"] + model.num_timesteps, normalisation)
             model.set_env(venv)
+            _set_learning_rate(model, stage)
             print(f"curriculum: from step {model.num_timesteps}, training with "
                   f"{env_kwargs_of({'hyperparams': stage})}, realism {stage.get('realism') or 'none'}",
                   file=sys.stderr)  # fmt: skip
@@ -379,6 +381,14 @@ def env_kwargs_of(config: dict[str, Any]) -> dict[str, Any]:
     """The env options a run trains (and is evaluated) with."""
     hp = config["hyperparams"]
     return {"reward_variant": hp.get("reward_variant", "default"), **hp.get("env_kwargs", {})}
+
+
+def _set_learning_rate(model: PPO, stage: dict[str, Any]) -> None:
+    """A stage may train at a learning rate of its own (e.g. lower once the dynamics are randomised)."""
+    rate = stage.get("learning_rate")
+    if rate is not None and rate != model.learning_rate:
+        model.learning_rate = rate
+        model._setup_lr_schedule()
 
 
 def _init_source(init_from: str | Path, task: str) -> dict[str, Any]:

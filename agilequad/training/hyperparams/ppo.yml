@@ -29,7 +29,7 @@ agilequad/Flip-v0:
     n_timesteps: 20_000_000
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
-    learning_rate: 3.0e-4
+    learning_rate: 1.0e-4  # the randomised stage; the stages before it train at 3e-4
     n_steps: 64
     batch_size: 4096
     n_epochs: 5
@@ -46,10 +46,12 @@ agilequad/Flip-v0:
     # Learn the roll first (plain flip, reward "roll"), then the recovering flip on the ideal
     # vehicle, then under randomisation: from scratch the recovering flip's reward alone settles
     # on hovering, and under randomisation from the start it rolls and sinks out of the band
-    # (docs/results.md, docs/robustness.md).
+    # (docs/results.md, docs/robustness.md). At 3e-4 the randomised stage reached the robustness
+    # bar's neighbourhood by 12.5 M steps and then collapsed again and again (14.5 M: 35 %,
+    # 17.75 M: 50 % nominal); it trains at 1e-4.
     curriculum:
-      - {until: 1_500_000, reward_variant: roll, env_kwargs: {recover: false}, realism: none}
-      - {until: 8_000_000, realism: none}
+      - {until: 1_500_000, reward_variant: roll, env_kwargs: {recover: false}, realism: none, learning_rate: 3.0e-4}
+      - {until: 8_000_000, realism: none, learning_rate: 3.0e-4}
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000
