@@ -193,6 +193,7 @@ def test_resume_applies_changed_ppo_settings(flip_run, tmp_path):
     from agilequad.models import load_model
 
     model, meta = load_model(run / "model.zip")
+    # A learning rate given on the command line applies to every stage, the curriculum's too.
     assert model.n_epochs == 3 and model.lr_schedule(1.0) == pytest.approx(1e-4)
     assert meta["config"]["hyperparams"]["n_epochs"] == 3
 
@@ -215,8 +216,12 @@ def test_stage_at_picks_the_stage_by_env_steps():
     hp = load_profile("flip")
     first, main = stage_at(hp, 0), stage_at(hp, hp["n_timesteps"] - 1)
     assert first["reward_variant"] == "roll" and first["env_kwargs"] == {"recover": False}
+    assert first["realism"] == "none" and first["learning_rate"] == 3e-4
     assert main["reward_variant"] == "default" and main["env_kwargs"]["recover"] is True
-    assert stage_at(hp, first["until"]) == main and stage_at(hp, first["until"] - 1) == first
+    assert main["realism"] == "realistic" and main["learning_rate"] == 1e-4
+    second = stage_at(hp, first["until"])
+    assert second["env_kwargs"]["recover"] is True and second["realism"] == "none"
+    assert stage_at(hp, second["until"]) == main and stage_at(hp, first["until"] - 1) == first
     short = {**hp, "n_timesteps": 1000}  # a run shorter than its curriculum ends inside it
     assert stage_at(short, 0) == {**first, "until": 1000} == stage_at(short, 5000)
 
@@ -294,10 +299,10 @@ def test_only_user_errors_become_one_line(monkeypatch, capsys):
 
 def _with_func(parser, func):
     class Wrapped:
-        def parse_args(self, argv):
-            args = parser.parse_args(argv)
+        def parse_known_args(self, argv):
+            args, extras = parser.parse_known_args(argv)
             args.func = func
-            return args
+            return args, extras
 
     return Wrapped()
 

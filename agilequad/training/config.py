@@ -89,6 +89,11 @@ def apply_overrides(config: dict[str, Any], overrides: dict[str, Any]) -> dict[s
                 f"{', '.join(sorted(RUN_KEYS))}"
             )
         out[key] = value
+    if "learning_rate" in overrides and "curriculum" not in overrides:
+        # a learning rate asked for applies to every stage, not only to the last one
+        out["curriculum"] = [{k: v for k, v in st.items() if k != "learning_rate"} for st in out.get("curriculum", [])]
+        if not out["curriculum"]:
+            out.pop("curriculum")
     validate(out)
     return out
 
