@@ -142,7 +142,7 @@ agilequad/Hover-v0:
     n_timesteps: 10_000_000
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
-    learning_rate: 3.0e-4
+    learning_rate: 1.0e-4  # the randomised stage; the ideal-vehicle stage trains at 3e-4
     n_steps: 64
     batch_size: 4096
     n_epochs: 5
@@ -155,6 +155,10 @@ agilequad/Hover-v0:
     reward_variant: default
     realism: realistic  # vehicle spread, motor lag, latency, noise, wind (docs/robustness.md)
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
+    # Hold the setpoint on the ideal vehicle first (95 % came at 4.0 M steps), then under
+    # randomisation at the lower learning rate that kept the flip's randomised stage stable.
+    curriculum:
+      - {until: 4_000_000, realism: none, learning_rate: 3.0e-4}
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000
