@@ -139,7 +139,7 @@ agilequad/Slalom-v0:
 
 agilequad/Hover-v0:
   default:
-    n_timesteps: 10_000_000
+    n_timesteps: 12_000_000
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 1.0e-4  # the randomised stage; the ideal-vehicle stage trains at 3e-4
@@ -155,10 +155,12 @@ agilequad/Hover-v0:
     reward_variant: default
     realism: realistic  # vehicle spread, motor lag, latency, noise, wind (docs/robustness.md)
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
-    # Hold the setpoint on the ideal vehicle first (95 % came at 4.0 M steps), then under
-    # randomisation at the lower learning rate that kept the flip's randomised stage stable.
+    # Hold the setpoint on the ideal vehicle first (95 % came at 3.5-4.0 M steps), then half the
+    # spread, then the real one, at the lower learning rate that kept the flip's randomised stage
+    # stable: switched straight from the ideal vehicle to "realistic" at 4 M it fell from 96 % to 0 %.
     curriculum:
       - {until: 4_000_000, realism: none, learning_rate: 3.0e-4}
+      - {until: 7_000_000, realism: mild}
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000
