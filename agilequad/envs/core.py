@@ -50,7 +50,10 @@ class QuadBatch:
         max_episode_steps: int | None = None,
         max_body_rate_radps: float = MAX_BODY_RATE_RADPS,
         realism: Realism | str | dict | None = None,
+        action_history: int = 0,
     ) -> None:
+        if isinstance(action_history, bool) or not isinstance(action_history, int) or action_history < 0:
+            raise OptionError(f"action_history must be a whole number of steps >= 0, got {action_history!r}")
         if isinstance(num_drones, bool) or int(num_drones) != num_drones or num_drones < 1:
             raise OptionError(f"num_drones must be a positive integer, got {num_drones!r}")
         if integrator not in INTEGRATORS:
@@ -78,7 +81,11 @@ class QuadBatch:
         self.task_state = np.zeros((n, task.n_state_columns))  # (N, K) task bookkeeping
         self.episode = task.empty_episode(n)  # name -> (N, ...) episode data drawn at reset
         self.steps = np.zeros(n, dtype=np.int64)  # (N,) steps since reset
-        self.obs = np.zeros((n, task.obs_dim))  # (N, obs_dim)
+        self.action_history = action_history
+        self.obs_dim = task.obs_dim + 4 * action_history
+        """The task's observation, then the last ``action_history`` commanded thrusts (N, newest first)."""
+        self.obs = np.zeros((n, self.obs_dim))  # (N, obs_dim)
+        self._commands = np.zeros((n, action_history, 4))  # (N, K, 4) N, newest first
         self.reward = np.zeros(n)  # (N,)
         self.terms = np.zeros((n, len(task.term_names)))  # (N, T) weighted reward terms
         self.terminated = np.zeros(n, dtype=bool)
@@ -170,6 +177,9 @@ class QuadBatch:
         self.steps[idx] = 0
         self.divergence[idx] = 0
         self.task.observe(self._observed(idx), self.thrusts, self.task_state, self.episode, self.obs, idx)
+        if self.action_history:
+            self._commands[idx] = self.thrusts[idx, None, :]
+            self.obs[idx, self.task.obs_dim :] = self._commands[idx].reshape(len(idx), -1)
         return self.obs
 
     def _observed(self, idx: np.ndarray | None = None) -> np.ndarray:
@@ -225,6 +235,10 @@ class QuadBatch:
         self.task.evaluate(self._inputs, self._outputs)
         if real is not None and self.realism.noisy:
             self.task.observe(self._observed(), self.thrusts, self.task_state, self.episode, self.obs, self._all)
+        if self.action_history:
+            self._commands[:, 1:] = self._commands[:, :-1]
+            self._commands[:, 0] = self.thrusts
+            self.obs[:, self.task.obs_dim :] = self._commands.reshape(self.n, -1)
         if self.status.any():
             self._end_diverged(np.flatnonzero(self.status))
         np.greater_equal(self.steps, self.max_episode_steps, out=self.truncated)
@@ -274,5 +288,6 @@ class QuadBatch:
             "max_episode_steps": self.max_episode_steps,
             "max_body_rate_radps": self.max_body_rate,
             "realism": self.realism.to_dict() if self.realism.enabled else None,
+            "action_history": self.action_history,
             "vehicle": self.params.to_dict(),
         }

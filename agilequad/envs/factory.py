@@ -23,6 +23,7 @@ def make_batch(
     max_episode_steps: int | None = None,
     max_body_rate_radps: float = MAX_BODY_RATE_RADPS,
     realism: Realism | str | dict | None = None,
+    action_history: int = 0,
     **task_options: Any,
 ) -> QuadBatch:
     """A :class:`QuadBatch` of ``num_drones`` flying ``task`` (a name from the task registry).
@@ -32,4 +33,6 @@ def make_batch(
     :class:`VehicleParams` (or a dict of its fields) for all drones, or one per drone.
     """
     t = task_class(task)(reward_variant=reward_variant, reward_weights=reward_weights, **task_options)
-    return QuadBatch(t, num_drones, params, dt, integrator, substeps, max_episode_steps, max_body_rate_radps, realism)
+    return QuadBatch(
+        t, num_drones, params, dt, integrator, substeps, max_episode_steps, max_body_rate_radps, realism, action_history
+    )

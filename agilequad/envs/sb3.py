@@ -33,7 +33,7 @@ class QuadRotorSB3VecEnv(VecEnv):
         self.task = self.sim.task
         self.render_mode = None
         self.normalize_actions = normalize_actions
-        obs_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (self.task.obs_dim,), np.float32)
+        obs_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (self.sim.obs_dim,), np.float32)
         if normalize_actions:
             act_space = gym.spaces.Box(-1.0, 1.0, (4,), np.float32)
         else:

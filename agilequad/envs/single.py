@@ -35,6 +35,7 @@ class QuadRotor(gym.Env):
         realism: vehicle spread, motor lag, latency, sensor noise and wind drawn at every reset: a
             preset (``"none"``, ``"realistic"``, ``"hard"``), a dict or a
             :class:`~agilequad.envs.realism.Realism` (docs/robustness.md).
+        action_history: append the last K commanded thrusts (N, newest first) to the observation.
         **options: the task's declared options (docs/conventions.md lists them per task).
     """
 
@@ -55,6 +56,7 @@ class QuadRotor(gym.Env):
         max_episode_steps: int | None = None,
         max_body_rate_radps: float = MAX_BODY_RATE_RADPS,
         realism: Realism | str | dict | None = None,
+        action_history: int = 0,
         **options: Any,
     ) -> None:
         task = task or self.task_name
@@ -66,11 +68,11 @@ class QuadRotor(gym.Env):
             )
         self.sim = make_batch(
             task, 1, reward_variant, reward_weights, params, dt, integrator, substeps, max_episode_steps,
-            max_body_rate_radps, realism, **options,
+            max_body_rate_radps, realism, action_history, **options,
         )  # fmt: skip
         self.task = self.sim.task
         self.render_mode = render_mode
-        self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (self.task.obs_dim,), np.float32)
+        self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (self.sim.obs_dim,), np.float32)
         self.action_space = gym.spaces.Box(0.0, np.float32(self.sim.max_thrust), (4,), np.float32)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.sim.dt)}
         self._renderer = None

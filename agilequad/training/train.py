@@ -76,7 +76,8 @@ def check_task_settings(task: str, hp: dict[str, Any]) -> None:
 
 def _task_options(env_kwargs: dict[str, Any]) -> dict[str, Any]:
     """The task's own options among env kwargs (the rest go to the simulation)."""
-    sim_keys = {"params", "dt", "integrator", "substeps", "max_episode_steps", "reward_variant", "reward_weights"}
+    sim_keys = {"params", "dt", "integrator", "substeps", "max_episode_steps", "reward_variant", "reward_weights",
+                "max_body_rate_radps", "realism", "action_history"}  # fmt: skip
     return {k: v for k, v in env_kwargs.items() if k not in sim_keys}
 
 
@@ -117,7 +118,7 @@ def model_meta(config: dict[str, Any], model: PPO, venv, run_dir: Path | None) -
         "agilequad_version": __version__,
         "task": config["task"],
         "env_id": config["env_id"],
-        "obs_dim": base.task.obs_dim,
+        "obs_dim": base.sim.obs_dim,
         "env_kwargs": env_kwargs_of(config),
         "action_mapping": {"kind": ACTION_MAPPING, "max_thrust_n": base.sim.max_thrust},
         "train_realism": base.sim.realism.to_dict() if base.sim.realism.enabled else None,

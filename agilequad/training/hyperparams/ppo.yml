@@ -155,6 +155,9 @@ agilequad/Hover-v0:
     reward_variant: default
     realism: realistic  # vehicle spread, motor lag, latency, noise, wind (docs/robustness.md)
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
+    # With the last two commands in view the pilot can act incrementally (integral action): without
+    # them, under randomised mass it settled 0.24 m off the setpoint, outside the 0.1 m tolerance.
+    env_kwargs: {action_history: 2}
     # Hold the setpoint on the ideal vehicle first (95 % came at 3.5-4.0 M steps), then half the
     # spread, then the real one, at the lower learning rate that kept the flip's randomised stage
     # stable: switched straight from the ideal vehicle to "realistic" at 4 M it fell from 96 % to 0 %.
