@@ -164,3 +164,19 @@ def test_robustness_command_writes_table_json_and_chart(tmp_path):
     assert (tmp_path / "r.png").read_bytes()[:4] == b"\x89PNG" and "| condition | success |" in proc.stdout
     bad = run_cli("robustness", "hover", "--json", tmp_path)
     assert bad.returncode == 2 and "is a folder" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_action_history_appends_the_last_commands_newest_first():
+    sim = make_batch("dive", 2, action_history=2)
+    sim.seed([0, 1])
+    sim.reset()
+    assert sim.obs.shape == (2, 24) and np.allclose(sim.obs[:, 16:], HOVER)
+    first, second = np.full((2, 4), 1.5), np.array([[1.0, 2.0, 3.0, 0.5]] * 2)
+    sim.step(first)
+    sim.step(second)
+    assert np.array_equal(sim.obs[:, 16:20], second) and np.array_equal(sim.obs[:, 20:24], first)
+    sim.reset(np.array([1]))
+    assert np.allclose(sim.obs[1, 16:], HOVER) and np.array_equal(sim.obs[0, 16:20], second)
+    assert make_batch("dive", 1).obs.shape == (1, 16)  # the task's own layout by default
+    with pytest.raises(OptionError, match="action_history must be a whole number"):
+        make_batch("dive", 1, action_history=-1)
