@@ -176,7 +176,7 @@ def test_action_history_appends_the_last_commands_newest_first():
     sim.step(second)
     assert np.array_equal(sim.obs[:, 16:20], second) and np.array_equal(sim.obs[:, 20:24], first)
     sim.reset(np.array([1]))
-    assert np.allclose(sim.obs[1, 16:], HOVER) and np.array_equal(sim.obs[0, 16:20], second)
+    assert np.allclose(sim.obs[1, 16:], HOVER) and np.array_equal(sim.obs[0, 16:20], second[0])
     assert make_batch("dive", 1).obs.shape == (1, 16)  # the task's own layout by default
     with pytest.raises(OptionError, match="action_history must be a whole number"):
         make_batch("dive", 1, action_history=-1)
