@@ -21,7 +21,7 @@ TRAIL_EVERY = 2  # add a trail marker every this many frames
 TRAIL_MAX = 300
 GATE_COLOUR = [0.95, 0.75, 0.1, 1.0]
 POST_COLOUR = [0.5, 0.5, 0.5, 1.0]
-ZONE_COLOUR = [0.1, 0.8, 0.2, 0.25]
+ZONE_COLOUR = [0.1, 0.8, 0.2, 1.0]
 PAD_COLOUR = [0.1, 0.6, 0.2, 1.0]
 MARKER_COLOUR = [0.2, 0.4, 1.0, 1.0]
 
@@ -138,12 +138,17 @@ class SceneRenderer:
                                              halfExtents=[0.03, 0.03, post_h]))  # fmt: skip
             return bodies
         if isinstance(shape, ZoneShape):
+            # A flat pad and thin posts on the zone's rim up to its top: the TinyRenderer draws no
+            # transparency, and a solid cylinder would hide the drone for the whole landing.
             x, y, z = shape.centre
-            return [
-                self._body(pb.GEOM_CYLINDER, [x, y, z], colour=ZONE_COLOUR, radius=shape.radius,
-                           length=2 * shape.half_height),
-                self._body(pb.GEOM_CYLINDER, [x, y, 0.01], colour=PAD_COLOUR, radius=shape.radius, length=0.02),
-            ]  # fmt: skip
+            top = z + shape.half_height
+            bodies = [self._body(pb.GEOM_CYLINDER, [x, y, 0.01], colour=PAD_COLOUR, radius=shape.radius, length=0.02)]
+            for k in range(8):
+                a = 2 * np.pi * k / 8
+                px, py = x + shape.radius * np.cos(a), y + shape.radius * np.sin(a)
+                bodies.append(self._body(pb.GEOM_BOX, [px, py, top / 2], colour=ZONE_COLOUR,
+                                         halfExtents=[0.015, 0.015, top / 2]))  # fmt: skip
+            return bodies
         if isinstance(shape, MarkerShape):
             return [self._body(pb.GEOM_SPHERE, shape.position, radius=shape.radius)]
         raise TypeError(f"cannot draw {type(shape).__name__}")
