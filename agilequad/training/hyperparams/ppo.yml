@@ -139,10 +139,10 @@ agilequad/Slalom-v0:
 
 agilequad/Hover-v0:
   default:
-    n_timesteps: 12_000_000
+    n_timesteps: 6_000_000  # seed 0: 95 % first at 4.0 M steps (87 % at 3 M)
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
-    learning_rate: 1.0e-4  # the randomised stage; the ideal-vehicle stage trains at 3e-4
+    learning_rate: 3.0e-4
     n_steps: 64
     batch_size: 4096
     n_epochs: 5
@@ -153,17 +153,11 @@ agilequad/Hover-v0:
     max_grad_norm: 0.5
     normalize: true
     reward_variant: default
-    realism: realistic  # vehicle spread, motor lag, latency, noise, wind (docs/robustness.md)
+    # The ideal vehicle only: under randomisation no profile tried in this version holds the
+    # setpoint within 0.1 m (a 1 m/s^2 wind pushes it 0.2 m off, even with the last commands in
+    # view and 5 for being in tolerance; docs/robustness.md), so the hover pilot is not robust yet.
+    realism: none
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
-    # With the last two commands in view the pilot can act incrementally (integral action): without
-    # them, under randomised mass it settled 0.24 m off the setpoint, outside the 0.1 m tolerance.
-    env_kwargs: {action_history: 2}
-    # Hold the setpoint on the ideal vehicle first (95 % came at 3.5-4.0 M steps), then half the
-    # spread, then the real one, at the lower learning rate that kept the flip's randomised stage
-    # stable: switched straight from the ideal vehicle to "realistic" at 4 M it fell from 96 % to 0 %.
-    curriculum:
-      - {until: 4_000_000, realism: none, learning_rate: 3.0e-4}
-      - {until: 7_000_000, realism: mild}
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000
