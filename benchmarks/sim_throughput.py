@@ -99,7 +99,7 @@ def main() -> None:
             "",
             *rows,
             "",
-            "With `realism=\"realistic\"` (vehicle spread, motor lag and latency at a 200 Hz physics step,",
+            'With `realism="realistic"` (vehicle spread, motor lag and latency at a 100 Hz physics step,',
             "gusts, sensor noise; target: at least 70 % of the ideal vehicle's rate):",
             "",
             *real_rows,

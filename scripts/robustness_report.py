@@ -33,13 +33,26 @@ def pct(rate: float, ci=None) -> str:
 
 
 def section(old_dir: Path) -> str:
-    out = ["### Old pilots against new, 200 episodes per condition", ""]
+    out = [
+        "### Old pilots against new, 200 episodes per condition",
+        "",
+        "Old: the bundled pilots of commit ec671ee, trained for the ideal vehicle; their column was measured",
+        "with the realism physics at 200 Hz and an earlier noise stream, the new one at today's 100 Hz.",
+        "",
+    ]
     for task in TASKS:
         card = json.loads(card_path(task).read_text())
         new = {r["condition"]: r for r in card["robustness"]["rows"]}
         old_file = old_dir / f"{task}.json"
         old = {r["condition"]: r for r in json.loads(old_file.read_text())["rows"]} if old_file.exists() else {}
-        out += [f"**{task}** (new: `{card['commands'][0].split(' --out')[0]}`, {card['env_steps'] / 1e6:.1f} M env-steps)", "",
+        old_card = old_dir / f"{task}.card.json"
+        same = old_card.exists() and json.loads(old_card.read_text())["sha256"] == card["sha256"]
+        what = (
+            "the same pilot: not retrained under randomisation"
+            if same
+            else (f"new: `{card['commands'][0].split(' --out')[0]}`, {card['env_steps'] / 1e6:.1f} M env-steps")
+        )
+        out += [f"**{task}** ({what})", "",
                 "| condition | old pilot | new pilot |", "| --- | --- | --- |"]  # fmt: skip
         for name, row in new.items():
             before = old.get(name)

@@ -53,8 +53,13 @@ def main() -> None:
         "seed": ROBUSTNESS_SEED,
         "meets_bar": meets_bar(rows),
         "rows": [
-            {"condition": r.condition, "label": r.label, "success_rate": r.result.success_rate,
-             "success_ci95": list(r.result.success_ci95), "metrics": r.result.to_dict()["metrics"]}
+            {
+                "condition": r.condition,
+                "label": r.label,
+                "success_rate": r.result.success_rate,
+                "success_ci95": list(r.result.success_ci95),
+                "metrics": r.result.to_dict()["metrics"],
+            }
             for r in rows
         ],  # fmt: skip
     }

@@ -32,14 +32,13 @@ N_ACTUATION = 8
 
 
 @nb.njit(cache=True, inline="always")
-def _lag(f0, target, h, tau):
-    """(end value, mean over the substep) of a first-order lag from f0 towards target."""
+def _lag_factors(h, tau):
+    """(decay, mean factor) of a first-order lag over a substep of h: after it, f - target has
+    shrunk by ``decay``, and its mean over the substep by ``mean factor`` (both 0 for tau = 0)."""
     if tau <= 0.0:
-        return target, target
+        return 0.0, 0.0
     decay = math.exp(-h / tau)
-    end = target + (f0 - target) * decay
-    mean = target + (f0 - target) * (tau / h) * (1.0 - decay)
-    return end, mean
+    return decay, (tau / h) * (1.0 - decay)
 
 
 @nb.njit(cache=True)
@@ -50,49 +49,68 @@ def _derivative_external(x, f, p, accel, drag, dx):
     dx[5] += accel[2] - drag * x[5]
 
 
+CHUNK = 64
+"""Drones per scratch allocation: allocating per drone costs more than the arithmetic at N = 4096."""
+
+
 def _integrate_actuated(states, motors, history, params, actuation, accel, dt, substeps, method, max_rate, status):
     h = dt / substeps
-    for i in nb.prange(states.shape[0]):
-        x = states[i]
-        m = motors[i]
-        act = actuation[i]
+    n = states.shape[0]
+    for c in nb.prange((n + CHUNK - 1) // CHUNK):
         k1 = np.empty(STATE_DIM)
         k2 = np.empty(STATE_DIM)
         k3 = np.empty(STATE_DIM)
         k4 = np.empty(STATE_DIM)
         tmp = np.empty(STATE_DIM)
         mean = np.empty(4)
-        latency = int(act[A_LATENCY])
-        drag = act[A_DRAG]
-        status[i] = FLYING
-        for k in range(substeps):
-            back = (latency - k + substeps - 1) // substeps if latency > k else 0
-            for j in range(4):
-                target = act[A_GAIN0 + j] * history[i, back, j]
-                tau = act[A_TAU_UP] if target > m[j] else act[A_TAU_DOWN]
-                m[j], mean[j] = _lag(m[j], target, h, tau)
-            if method == 0:
-                _derivative_external(x, mean, params[i], accel[i], drag, k1)
-                for j in range(STATE_DIM):
-                    x[j] += h * k1[j]
+        for i in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
+            _actuated_one(i, states, motors, history, params, actuation, accel, h, substeps, method, max_rate, status,
+                          k1, k2, k3, k4, tmp, mean)  # fmt: skip
+
+
+@nb.njit(cache=True)
+def _actuated_one(i, states, motors, history, params, actuation, accel, h, substeps, method, max_rate, status,
+                  k1, k2, k3, k4, tmp, mean):  # fmt: skip
+    """One drone's control step with the realism model (see the module docstring)."""
+    x = states[i]
+    m = motors[i]
+    act = actuation[i]
+    latency = int(act[A_LATENCY])
+    drag = act[A_DRAG]
+    decay_up, mean_up = _lag_factors(h, act[A_TAU_UP])
+    decay_down, mean_down = _lag_factors(h, act[A_TAU_DOWN])
+    status[i] = FLYING
+    for k in range(substeps):
+        back = (latency - k + substeps - 1) // substeps if latency > k else 0
+        for j in range(4):
+            target = act[A_GAIN0 + j] * history[i, back, j]
+            gap = m[j] - target
+            if target > m[j]:
+                m[j], mean[j] = target + gap * decay_up, target + gap * mean_up
             else:
-                _derivative_external(x, mean, params[i], accel[i], drag, k1)
-                for j in range(STATE_DIM):
-                    tmp[j] = x[j] + 0.5 * h * k1[j]
-                _derivative_external(tmp, mean, params[i], accel[i], drag, k2)
-                for j in range(STATE_DIM):
-                    tmp[j] = x[j] + 0.5 * h * k2[j]
-                _derivative_external(tmp, mean, params[i], accel[i], drag, k3)
-                for j in range(STATE_DIM):
-                    tmp[j] = x[j] + h * k3[j]
-                _derivative_external(tmp, mean, params[i], accel[i], drag, k4)
-                for j in range(STATE_DIM):
-                    x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-            if not normalise_quaternion(x):
-                status[i] = NON_FINITE
-                break
-            if x[10] * x[10] + x[11] * x[11] + x[12] * x[12] > max_rate * max_rate:
-                status[i] = OVER_RATE
+                m[j], mean[j] = target + gap * decay_down, target + gap * mean_down
+        if method == 0:
+            _derivative_external(x, mean, params[i], accel[i], drag, k1)
+            for j in range(STATE_DIM):
+                x[j] += h * k1[j]
+        else:
+            _derivative_external(x, mean, params[i], accel[i], drag, k1)
+            for j in range(STATE_DIM):
+                tmp[j] = x[j] + 0.5 * h * k1[j]
+            _derivative_external(tmp, mean, params[i], accel[i], drag, k2)
+            for j in range(STATE_DIM):
+                tmp[j] = x[j] + 0.5 * h * k2[j]
+            _derivative_external(tmp, mean, params[i], accel[i], drag, k3)
+            for j in range(STATE_DIM):
+                tmp[j] = x[j] + h * k3[j]
+            _derivative_external(tmp, mean, params[i], accel[i], drag, k4)
+            for j in range(STATE_DIM):
+                x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        if not normalise_quaternion(x):
+            status[i] = NON_FINITE
+            return
+        if x[10] * x[10] + x[11] * x[11] + x[12] * x[12] > max_rate * max_rate:
+            status[i] = OVER_RATE
 
 
 _integrate_actuated_kernel = BatchedKernel(_integrate_actuated)
@@ -138,10 +156,12 @@ def _next(state, i):
 
 
 @nb.njit(cache=True, inline="always")
-def _normal(state, i):
+def _normal_pair(state, i):
+    """Two independent standard normals from drone i's stream (Box-Muller)."""
     u1 = _next(state, i)
     u2 = _next(state, i)
-    return math.sqrt(-2.0 * math.log(1.0 - u1)) * math.cos(2.0 * math.pi * u2)
+    radius = math.sqrt(-2.0 * math.log(1.0 - u1))
+    return radius * math.cos(2.0 * math.pi * u2), radius * math.sin(2.0 * math.pi * u2)
 
 
 def _gust_step(gusts, sigma, tau, dt, rng_state):
@@ -151,8 +171,11 @@ def _gust_step(gusts, sigma, tau, dt, rng_state):
             continue
         a = math.exp(-dt / tau[i])
         b = sigma[i] * math.sqrt(1.0 - a * a)
-        for j in range(3):
-            gusts[i, j] = a * gusts[i, j] + b * _normal(rng_state, i)
+        n0, n1 = _normal_pair(rng_state, i)
+        n2, _ = _normal_pair(rng_state, i)
+        gusts[i, 0] = a * gusts[i, 0] + b * n0
+        gusts[i, 1] = a * gusts[i, 1] + b * n1
+        gusts[i, 2] = a * gusts[i, 2] + b * n2
 
 
 gust_step = BatchedKernel(_gust_step)
@@ -167,12 +190,18 @@ def _sense(states, sigma, rng_state, out):
         o = out[i]
         s = sigma[i]
         for j in range(3):
-            o[j] = x[j] + s[0] * _normal(rng_state, i)
-            o[3 + j] = x[3 + j] + s[1] * _normal(rng_state, i)
-            o[10 + j] = x[10 + j] + s[3] * _normal(rng_state, i)
-        rx = s[2] * _normal(rng_state, i)
-        ry = s[2] * _normal(rng_state, i)
-        rz = s[2] * _normal(rng_state, i)
+            a, b = _normal_pair(rng_state, i)
+            o[j] = x[j] + s[0] * a
+            o[3 + j] = x[3 + j] + s[1] * b
+        a, b = _normal_pair(rng_state, i)
+        c, d = _normal_pair(rng_state, i)
+        o[10] = x[10] + s[3] * a
+        o[11] = x[11] + s[3] * b
+        o[12] = x[12] + s[3] * c
+        rx = s[2] * d
+        ry, rz = _normal_pair(rng_state, i)
+        ry *= s[2]
+        rz *= s[2]
         angle = math.sqrt(rx * rx + ry * ry + rz * rz)
         if angle > 0.0:
             c = math.cos(0.5 * angle)

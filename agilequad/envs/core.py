@@ -98,6 +98,7 @@ class QuadBatch:
         self.set_vehicles(params)
         self.thrusts[:] = self.hover_thrusts[:, None]
         self.realism = Realism.coerce(realism)
+        self._actuated, self._noisy = self.realism.actuated, self.realism.noisy  # checked every step
         self._real: RealismState | None = None
         if self.realism.enabled:
             if len({tuple(v.packed()) for v in self.vehicles}) > 1:
@@ -185,7 +186,7 @@ class QuadBatch:
     def _observed(self, idx: np.ndarray | None = None) -> np.ndarray:
         """The states as the sensors report them: the true ones, or with realism's noise on drones ``idx``."""
         real = self._real
-        if real is None or not self.realism.noisy:
+        if real is None or not self._noisy:
             return self.states
         if idx is None:
             sense(self.n, self.states, real.sigma, real.rng_state, real.sensed)
@@ -218,7 +219,7 @@ class QuadBatch:
         np.clip(a, 0.0, self.max_thrusts[:, None], out=self.thrusts)
         self.prev_states[:] = self.states
         real = self._real
-        if real is not None and self.realism.actuated:
+        if real is not None and self._actuated:
             real.push(self.thrusts)
             gust_step(self.n, real.gusts, real.gust_sigma, real.gust_tau, self.dt, real.rng_state)
             np.add(real.wind, real.gusts, out=real.accel)
@@ -233,7 +234,7 @@ class QuadBatch:
             )  # fmt: skip
         self.steps += 1
         self.task.evaluate(self._inputs, self._outputs)
-        if real is not None and self.realism.noisy:
+        if real is not None and self._noisy:
             self.task.observe(self._observed(), self.thrusts, self.task_state, self.episode, self.obs, self._all)
         if self.action_history:
             self._commands[:, 1:] = self._commands[:, :-1]

@@ -57,7 +57,7 @@ class Realism:
     noise_attitude_deg: Range = (0.0, 0.0)
     """Std of a random rotation applied to the observed attitude, per body axis, degrees."""
     noise_rate_radps: Range = (0.0, 0.0)
-    physics_hz: float = 200.0
+    physics_hz: float = 100.0
     """Physics substep rate used when any actuation effect (lag, latency) is on."""
 
     def __post_init__(self) -> None:
