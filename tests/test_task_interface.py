@@ -284,8 +284,8 @@ def test_sb3_env_reports_each_reward_terms_episode_sum():
 
 # ---------------------------------------------------------------------------------- layering
 
-LAYERS = ["version", "errors", "pilots", "kernels", "dynamics", "tasks", "rendering", "envs", "models", "evaluation",
-          "training", "visualisation", "cli"]  # fmt: skip
+LAYERS = ["version", "errors", "pilots", "deploy", "kernels", "dynamics", "tasks", "rendering", "envs", "models",
+          "evaluation", "export", "training", "visualisation", "cli"]  # fmt: skip
 """Bottom to top: a part may import only parts listed before it (imports inside functions too)."""
 
 

@@ -130,6 +130,25 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------------------- export
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from agilequad.export import FORMATS
+
+    if (args.pilot is None) == (args.model is None):
+        raise CLIError("name exactly one of --pilot NAME or --model PATH")
+    check_output_file(args.out, "--out", (FORMATS[args.format],))
+    from agilequad.evaluation.pilot import load_pilot
+    from agilequad.export import export_pilot
+
+    pilot = load_pilot(args.pilot if args.pilot is not None else args.model)
+    out = export_pilot(pilot, args.format, args.out)
+    print(f"wrote {out} ({out.stat().st_size / 1024:.0f} KiB): {pilot.task} pilot, observation ({pilot.obs_dim},) "
+          "raw as the env gives it -> 4 thrusts in newtons (FR, RL, FL, RR)")  # fmt: skip
+    return 0
+
+
 # ------------------------------------------------------------------------------------------ main
 
 
@@ -239,6 +258,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="FILE", help="also write every condition's results to FILE")
     p.add_argument("--plot", metavar="FILE", help="also draw a bar chart PNG")
     p.set_defaults(func=cmd_robustness)
+
+    p = sub.add_parser(
+        "export",
+        help="export a pilot: ONNX, numpy .npz or a C99 header",
+        description="Write a pilot with its observation normalisation and the mapping to newtons built in: "
+        "input the raw observation, output 4 thrusts in newtons. npz loads with agilequad.deploy (numpy only).",
+    )
+    p.add_argument("--pilot", help="a bundled pilot's name (flip, dive, slalom, hover)")
+    p.add_argument("--model", help="a model zip from `agilequad train`")
+    p.add_argument("--format", required=True, choices=("onnx", "npz", "c"), help="onnx, npz or c (a .h header)")
+    p.add_argument("--out", required=True, help="output file: .onnx, .npz or .h")
+    p.set_defaults(func=cmd_export)
 
     _add_visual_commands(sub)
     for sp in sub.choices.values():

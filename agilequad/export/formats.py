@@ -1,0 +1,184 @@
+"""Writers for the three export formats (see the package docstring)."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agilequad.errors import UserError
+from agilequad.evaluation.pilot import Pilot
+
+FORMATS = {"npz": ".npz", "c": ".h", "onnx": ".onnx"}
+
+
+def policy_arrays(pilot: Pilot) -> dict[str, Any]:
+    """The pilot as float32 arrays: normalisation, layers (weight (out, in), bias), action scale."""
+    state = {k: v.detach().cpu().numpy() for k, v in pilot.policy.state_dict().items()}
+    linear = sorted(k for k in state if k.startswith("mlp_extractor.policy_net.") and k.endswith(".weight"))
+    names = [k[: -len(".weight")] for k in linear] + ["action_net.0"]
+    if "action_net.0.weight" not in state:
+        raise UserError("only BoundedMeanPolicy pilots (agilequad's default profile) can be exported")
+    if pilot._norm is None:
+        mean, std, clip = np.zeros(pilot.obs_dim), np.ones(pilot.obs_dim), np.inf
+    else:
+        mean, std, clip = pilot._norm
+    out: dict[str, Any] = {
+        "obs_mean": np.asarray(mean, np.float32),
+        "obs_std": np.asarray(std, np.float32),
+        "clip_obs": np.float32(clip),
+        "max_thrust_n": np.float32(pilot.max_thrust),
+        "n_layers": np.int64(len(names)),
+    }
+    for k, name in enumerate(names):
+        out[f"w{k}"] = state[f"{name}.weight"].astype(np.float32)
+        out[f"b{k}"] = state[f"{name}.bias"].astype(np.float32)
+    meta = {"task": pilot.task, "env_kwargs": pilot.env_kwargs, "obs_dim": pilot.obs_dim,
+            "action_order": ["FR", "RL", "FL", "RR"], "units": "thrusts in newtons"}  # fmt: skip
+    out["meta"] = np.array(json.dumps(meta))
+    return out
+
+
+def _npz(arrays: dict[str, Any]) -> bytes:
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    return buf.getvalue()
+
+
+def _floats(values: np.ndarray) -> str:
+    flat = np.asarray(values, np.float32).ravel()
+    return ",\n    ".join(", ".join(f"{v!r}f" for v in flat[i : i + 6].tolist()) for i in range(0, flat.size, 6))
+
+
+def _c_header(arrays: dict[str, Any]) -> bytes:
+    """One C99 header: const float weights and ``void agilequad_policy(const float *obs, float *thrusts)``.
+
+    No allocation (static scratch buffers: not re-entrant), no libm beyond tanhf."""
+    n = int(arrays["n_layers"])
+    widths = [arrays["w0"].shape[1]] + [arrays[f"w{k}"].shape[0] for k in range(n)]
+    meta = json.loads(str(arrays["meta"]))
+    lines = [
+        "/* agilequad pilot, exported by `agilequad export --format c` (C99).",
+        f" * task: {meta['task']}; env options: {json.dumps(meta['env_kwargs'])}",
+        f" * input: the raw observation, {widths[0]} floats, as the env gives it (docs/conventions.md)",
+        " * output: 4 thrusts in newtons, order FR, RL, FL, RR",
+        " * no allocation; static scratch buffers (not re-entrant); uses tanhf from <math.h> only */",
+        "#ifndef AGILEQUAD_POLICY_H", "#define AGILEQUAD_POLICY_H", "#include <math.h>", "",
+        f"#define AGILEQUAD_OBS_DIM {widths[0]}", "#define AGILEQUAD_ACT_DIM 4", "",
+        f"static const float agilequad_obs_mean[{widths[0]}] = {{\n    {_floats(arrays['obs_mean'])}}};",
+        f"static const float agilequad_obs_std[{widths[0]}] = {{\n    {_floats(arrays['obs_std'])}}};",
+        f"static const float agilequad_clip_obs = {float(arrays['clip_obs'])!r}f;",
+        f"static const float agilequad_max_thrust_n = {float(arrays['max_thrust_n'])!r}f;",
+    ]  # fmt: skip
+    for k in range(n):
+        lines.append(
+            f"static const float agilequad_w{k}[{widths[k + 1] * widths[k]}] = {{\n    {_floats(arrays[f'w{k}'])}}};"
+        )
+        lines.append(f"static const float agilequad_b{k}[{widths[k + 1]}] = {{\n    {_floats(arrays[f'b{k}'])}}};")
+    width = max(widths)
+    lines += [
+        "",
+        "static void agilequad_dense_tanh(const float *w, const float *b, const float *x, float *y, int n_in, int n_out) {",
+        "    for (int i = 0; i < n_out; ++i) {",
+        "        float s = b[i];",
+        "        for (int j = 0; j < n_in; ++j) s += w[i * n_in + j] * x[j];",
+        "        y[i] = tanhf(s);",
+        "    }",
+        "}",
+        "",
+        "static void agilequad_policy(const float *obs, float *thrusts) {",
+        f"    static float a[{width}], b[{width}];",
+        "    for (int j = 0; j < AGILEQUAD_OBS_DIM; ++j) {",
+        "        float v = (obs[j] - agilequad_obs_mean[j]) / agilequad_obs_std[j];",
+        "        a[j] = v > agilequad_clip_obs ? agilequad_clip_obs : (v < -agilequad_clip_obs ? -agilequad_clip_obs : v);",
+        "    }",
+    ]  # fmt: skip
+    src, dst = "a", "b"
+    for k in range(n):
+        lines.append(
+            f"    agilequad_dense_tanh(agilequad_w{k}, agilequad_b{k}, {src}, {dst}, {widths[k]}, {widths[k + 1]});"
+        )
+        src, dst = dst, src
+    lines += [
+        "    for (int i = 0; i < AGILEQUAD_ACT_DIM; ++i) {",
+        f"        float u = {src}[i] > 1.0f ? 1.0f : ({src}[i] < -1.0f ? -1.0f : {src}[i]);",
+        "        thrusts[i] = (u + 1.0f) * (0.5f * agilequad_max_thrust_n);",
+        "    }",
+        "}",
+        "",
+        "#endif /* AGILEQUAD_POLICY_H */",
+        "",
+    ]
+    return "\n".join(lines).encode()
+
+
+def _onnx(arrays: dict[str, Any]) -> bytes:
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+
+    n = int(arrays["n_layers"])
+    obs_dim = arrays["w0"].shape[1]
+    inits = [
+        numpy_helper.from_array(arrays["obs_mean"], "obs_mean"),
+        numpy_helper.from_array(arrays["obs_std"], "obs_std"),
+        numpy_helper.from_array(np.float32(-arrays["clip_obs"]), "clip_lo"),
+        numpy_helper.from_array(np.float32(arrays["clip_obs"]), "clip_hi"),
+        numpy_helper.from_array(np.float32(-1.0), "one_lo"),
+        numpy_helper.from_array(np.float32(1.0), "one_hi"),
+        numpy_helper.from_array(np.float32(0.5 * arrays["max_thrust_n"]), "half_max"),
+    ]
+    nodes = [
+        helper.make_node("Sub", ["observation", "obs_mean"], ["centred"]),
+        helper.make_node("Div", ["centred", "obs_std"], ["scaled"]),
+        helper.make_node("Clip", ["scaled", "clip_lo", "clip_hi"], ["h_in"]),
+    ]
+    x = "h_in"
+    for k in range(n):
+        inits += [numpy_helper.from_array(arrays[f"w{k}"], f"w{k}"), numpy_helper.from_array(arrays[f"b{k}"], f"b{k}")]
+        nodes += [helper.make_node("Gemm", [x, f"w{k}", f"b{k}"], [f"z{k}"], transB=1),
+                  helper.make_node("Tanh", [f"z{k}"], [f"h{k}"])]  # fmt: skip
+        x = f"h{k}"
+    nodes += [
+        helper.make_node("Clip", [x, "one_lo", "one_hi"], ["action"]),
+        helper.make_node("Add", ["action", "one_hi"], ["shifted"]),
+        helper.make_node("Mul", ["shifted", "half_max"], ["thrusts"]),
+    ]
+    graph = helper.make_graph(
+        nodes, "agilequad_pilot",
+        [helper.make_tensor_value_info("observation", TensorProto.FLOAT, ["N", obs_dim])],
+        [helper.make_tensor_value_info("thrusts", TensorProto.FLOAT, ["N", 4])],
+        inits,
+    )  # fmt: skip
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)], producer_name="agilequad")
+    model.ir_version = 8
+    model.doc_string = "raw observation in (docs/conventions.md), thrusts in newtons out (FR, RL, FL, RR)"
+    onnx.checker.check_model(model)
+    return model.SerializeToString()
+
+
+WRITERS = {"npz": _npz, "c": _c_header, "onnx": _onnx}
+
+
+def export_pilot(pilot: Pilot, fmt: str, out: str | Path) -> Path:
+    """Write ``pilot`` as ``fmt`` (npz, c, onnx) to ``out``, atomically; returns the path."""
+    if fmt not in WRITERS:
+        raise UserError(f"unknown export format {fmt!r}; choose one of {', '.join(WRITERS)}")
+    data = WRITERS[fmt](policy_arrays(pilot))
+    out = Path(out)
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}-", dir=out.parent if str(out.parent) else ".")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)
+        os.replace(tmp, out)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return out
