@@ -21,6 +21,7 @@ from agilequad.cli.common import (
     resolve_model,
     task_names,
     task_type,
+    with_course,
 )
 from agilequad.errors import UserError
 
@@ -82,7 +83,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     check_output_file(args.json, "--json")
     path = resolve_model(args.task, args.model)
     pilot = Pilot.load(path, expect_task=args.task)
-    env_kwargs = dict(pilot.env_kwargs)
+    env_kwargs = with_course(args.task, dict(pilot.env_kwargs), args.course)
     if args.reward_variant is not None:
         env_kwargs["reward_variant"] = args.reward_variant
     fn = evaluate_single if args.single else evaluate
@@ -114,7 +115,8 @@ def cmd_robustness(args: argparse.Namespace) -> int:
         lo, hi = row.result.success_ci95
         print(f"  {row.label}: {100 * row.result.success_rate:.1f} % [{100 * lo:.1f}-{100 * hi:.1f} %]", flush=True)
 
-    rows = robustness(args.task, pilot, pilot.env_kwargs, args.episodes, args.seed, progress=progress)
+    env_kwargs = with_course(args.task, dict(pilot.env_kwargs), args.course)
+    rows = robustness(args.task, pilot, env_kwargs, args.episodes, args.seed, progress=progress)
     print()
     print(table(rows))
     print(f"\nbar (>= 95 % nominal, >= 90 % under each perturbation alone and combined): "
@@ -240,6 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="FILE", help="also write the results (with per-episode rows) to FILE")
     p.add_argument("--reward-variant", help="score returns with this reward table (default: the model's own)")
     p.add_argument("--single", action="store_true", help="use one Gymnasium env per episode instead of the batch")
+    p.add_argument("--course", metavar="FILE", help="slalom: fly this course (a YAML/JSON course file, or 'random')")
     p.set_defaults(func=cmd_eval)
 
     from agilequad.evaluation.robustness import ROBUSTNESS_SEED
@@ -257,6 +260,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=ROBUSTNESS_SEED, help=f"first episode seed (default {ROBUSTNESS_SEED})")
     p.add_argument("--json", metavar="FILE", help="also write every condition's results to FILE")
     p.add_argument("--plot", metavar="FILE", help="also draw a bar chart PNG")
+    p.add_argument("--course", metavar="FILE", help="slalom: fly this course (a YAML/JSON course file, or 'random')")
     p.set_defaults(func=cmd_robustness)
 
     p = sub.add_parser(

@@ -92,3 +92,14 @@ def check_output_folder(target, option: str) -> None:
         raise CLIError(f"{option} {path}: {base} is a file, not a folder")
     if not os.access(base, os.W_OK):
         raise CLIError(f"{option} {path}: folder {base} is not writable")
+
+
+def with_course(task: str, env_kwargs: dict, course: str | None) -> dict:
+    """The env options with ``--course`` applied (a course file, or ``random``; slalom only)."""
+    if course is None:
+        return env_kwargs
+    if "course" not in getattr(TASKS[task].Options, "__dataclass_fields__", {}):
+        raise CLIError(f"--course is for tasks with courses (slalom), not {task}")
+    if course != "random" and not Path(course).is_file():
+        raise CLIError(f"--course {course}: no such course file (or pass 'random')")
+    return {**env_kwargs, "course": course if course == "random" else str(Path(course).resolve())}

@@ -14,10 +14,11 @@ from agilequad.cli.common import (
     positive_int,
     resolve_model,
     task_type,
+    with_course,
 )
 
 
-def _fly(task: str, model: str | None, seed: int, max_steps: int | None = None):
+def _fly(task: str, model: str | None, seed: int, max_steps: int | None = None, course: str | None = None):
     """Fly one deterministic episode of the pilot; returns (pilot path, result, Episode, dt)."""
     from agilequad.envs import make_batch
     from agilequad.evaluation import Pilot, evaluate
@@ -25,7 +26,7 @@ def _fly(task: str, model: str | None, seed: int, max_steps: int | None = None):
 
     path = resolve_model(task, model)
     pilot = Pilot.load(path, expect_task=task)
-    env_kwargs = dict(pilot.env_kwargs)
+    env_kwargs = with_course(task, dict(pilot.env_kwargs), course)
     if max_steps is not None:
         env_kwargs["max_episode_steps"] = max_steps
     result, traj = evaluate(task, pilot, 1, seed, env_kwargs, record=True)
@@ -53,7 +54,7 @@ def cmd_plot(args) -> int:
     from agilequad.visualisation.plots import plot_episode
 
     check_output_folder(args.out, "--out")
-    path, result, ep, _ = _fly(args.task, args.model, args.seed)
+    path, result, ep, _ = _fly(args.task, args.model, args.seed, course=args.course)
     files = plot_episode(ep, Path(args.out))
     print(f"model: {path}; episode seed {args.seed}: success {result.successes == 1}")
     for f in files:
@@ -80,7 +81,7 @@ def cmd_video(args) -> int:
 
     check_output_file(args.out, "--out", VIDEO_SUFFIXES)
     _quiet_pybullet()
-    path, result, ep, dt = _fly(args.task, args.model, args.seed, args.max_steps)
+    path, result, ep, dt = _fly(args.task, args.model, args.seed, args.max_steps, args.course)
     w, h = args.size
     out = write_video(episode_frames(ep, dt, w, h, not args.no_overlay), Path(args.out), 1.0 / dt)
     print(f"model: {path}; {len(ep.states)} frames at {1 / dt:.0f} fps; success {result.successes == 1}")
@@ -149,6 +150,7 @@ def add_commands(sub) -> None:
     p.add_argument("--model", help="model zip (default: the bundled pilot)")
     p.add_argument("--out", default="plots", help="output folder (default ./plots)")
     p.add_argument("--seed", type=int, default=EVAL_SEED, help="episode seed")
+    p.add_argument("--course", metavar="FILE", help="slalom: fly this course (a YAML/JSON course file, or 'random')")
     p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("plot-training", help="learning curves of a run",
@@ -167,6 +169,7 @@ def add_commands(sub) -> None:
     p.add_argument("--size", type=_size, default=(480, 360), help="frame size WIDTHxHEIGHT (default 480x360)")
     p.add_argument("--max-steps", type=positive_int, help="cut the episode after this many steps")
     p.add_argument("--no-overlay", action="store_true", help="no time/progress/thrust overlay")
+    p.add_argument("--course", metavar="FILE", help="slalom: fly this course (a YAML/JSON course file, or 'random')")
     p.set_defaults(func=cmd_video)
 
     p = sub.add_parser("demo", help="fly the bundled pilots: plots, videos and a summary",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from pathlib import Path
 
 import numba as nb
 import numpy as np
@@ -12,6 +13,7 @@ from agilequad.errors import OptionError
 from agilequad.kernels import BatchedKernel
 from agilequad.tasks.base import Reset, Task
 from agilequad.tasks.common import norm3, uniform_hover_start, weighted_sum
+from agilequad.tasks.courses import DEFAULT_START, RANDOM_MAX_GATES, course_bounds, random_course, read_course
 from agilequad.tasks.options import TaskOptions, boolean, count, option, positive
 from agilequad.tasks.presentation import Camera, GateShape, Line, PathPlot, Presentation, Reference, TimePlot
 from agilequad.tasks.registry import register_task
@@ -38,12 +40,20 @@ class Gate:
 
     @classmethod
     def from_dict(cls, d: dict) -> Gate:
-        """A gate from plain data: ``centre`` and optional ``normal`` or ``yaw_deg``, sizes."""
+        """A gate from plain data: ``centre`` (or ``center``) and optional ``normal`` or
+        ``yaw_deg``, ``size`` [width, height] or ``width_m``/``height_m``, ``frame_m``."""
+        d = dict(d)
+        if "center" in d and "centre" not in d:
+            d["centre"] = d.pop("center")
+        if "size" in d:
+            size = d.pop("size")
+            if not isinstance(size, (list, tuple)) or len(size) != 2:
+                raise OptionError(f"a gate's size is [width, height] in metres, got {size!r}")
+            d["width_m"], d["height_m"] = float(size[0]), float(size[1])
         known = {f.name for f in fields(cls)} | {"yaw_deg"}
         unknown = set(d) - known
         if unknown or "centre" not in d:
-            raise OptionError(f"a gate needs 'centre' and may have {', '.join(sorted(known - {'centre'}))}; got {d!r}")
-        d = dict(d)
+            raise OptionError(f"a gate needs 'center' and may have yaw_deg, size, normal, frame_m; got {d!r}")
         if "yaw_deg" in d:
             if "normal" in d:
                 raise OptionError(f"give a gate 'normal' or 'yaw_deg', not both; got {d!r}")
@@ -60,24 +70,36 @@ def report_course() -> tuple[Gate, ...]:
 
 @dataclass(frozen=True)
 class Bounds:
-    """Flight box; leaving it ends the episode."""
+    """Flight box; leaving it ends the episode. The defaults are the report's, for its course."""
 
-    max_abs_x: float = 10.0
+    min_x: float = -10.0
+    max_x: float = 10.0
     min_y: float = -5.0
     max_y: float = 85.0
     max_z: float = 10.0
     ground_z: float = 0.2
+
+    def row(self) -> np.ndarray:
+        return np.array([self.min_x, self.max_x, self.min_y, self.max_y, self.max_z, self.ground_z])
 
 
 @dataclass(frozen=True)
 class SlalomOptions(TaskOptions):
     """Options of the slalom (``agilequad/Slalom-v0``)."""
 
-    course: tuple[Gate, ...] | None = option(
-        None, "gates flown in order (list of Gate or dicts); None: the report's five gates"
+    course: tuple[Gate, ...] | str | None = option(
+        None,
+        "gates flown in order: Gates, dicts, a YAML/JSON course file, or 'random' (a new course per "
+        "drone per episode); None: the report's five gates",
     )
-    bounds: Bounds = option(
-        Bounds(), "flight box (max_abs_x, min_y, max_y, max_z, ground_z); leaving it ends the episode", "m"
+    bounds: Bounds | None = option(
+        None,
+        "flight box (min_x, max_x, min_y, max_y, max_z, ground_z); None: the report's for its course, "
+        "else 10 m around the course's gates and start",
+        "m",
+    )
+    start: tuple[float, float, float] | None = option(
+        None, "start hover position; None: the course file's, else (0, 0, 2)", "m"
     )
     end_on_miss: bool = option(False, "a missed gate ends the episode (success is out of reach then)", check=boolean)
     lookahead: int = option(
@@ -87,8 +109,10 @@ class SlalomOptions(TaskOptions):
 
 
 # Packed config: the options as the kernels read them.
-K_MAX_ABS_X, K_MIN_Y, K_MAX_Y, K_MAX_Z, K_GROUND_Z, K_END_ON_MISS, K_LOOKAHEAD, K_SPEED_LIMIT = range(8)
-N_CONFIG = 8
+K_END_ON_MISS, K_LOOKAHEAD, K_SPEED_LIMIT = range(3)
+N_CONFIG = 3
+# Per-drone flight box (episode data "bounds"): it follows each drone's course.
+B_MIN_X, B_MAX_X, B_MIN_Y, B_MAX_Y, B_MAX_Z, B_GROUND_Z = range(6)
 
 # Packed gate row: centre xyz, unit normal (x, y), half width, half height, frame.
 G_CX, G_CY, G_CZ, G_NX, G_NY, G_HW, G_HH, G_FRAME = range(8)
@@ -188,13 +212,15 @@ def _observe(states, gates, n_gates, ts, lookahead, obs, idx):
 
 
 def _evaluate(
-    prev_states, states, ts, weights, cfg, all_gates, all_n_gates, dt, obs, reward, terms, terminated, success
-):
+    prev_states, states, ts, weights, cfg, all_gates, all_n_gates, all_bounds, dt, obs, reward, terms, terminated,
+    success,
+):  # fmt: skip
     end_on_miss = cfg[K_END_ON_MISS] != 0.0
     lookahead = int(cfg[K_LOOKAHEAD])
     for i in nb.prange(states.shape[0]):
         gates = all_gates[i]
         n_gates = int(all_n_gates[i])
+        box = all_bounds[i]
         x = states[i]
         s = ts[i]
         t = terms[i]
@@ -225,9 +251,10 @@ def _evaluate(
         d = _distance_to(x, gates[k]) if not finished else 0.0
         s[C_PREV_D] = d
         t[T_DIST] = d
-        if x[2] < cfg[K_GROUND_Z]:
+        if x[2] < box[B_GROUND_Z]:
             collided = True
-        oob = abs(x[0]) > cfg[K_MAX_ABS_X] or x[1] < cfg[K_MIN_Y] or x[1] > cfg[K_MAX_Y] or x[2] > cfg[K_MAX_Z]
+        oob = x[0] < box[B_MIN_X] or x[0] > box[B_MAX_X] or x[1] < box[B_MIN_Y] or x[1] > box[B_MAX_Y]
+        oob = oob or x[2] > box[B_MAX_Z]
         if collided:
             s[C_COLLISIONS] += 1.0
             t[T_COLLISION] = 1.0
@@ -295,18 +322,42 @@ class SlalomTask(Task):
 
     def __init__(self, reward_variant="default", reward_weights=None, options=None, **option_values):
         super().__init__(reward_variant, reward_weights, options, **option_values)
-        self.course = self.options.course or report_course()
-        self.gates = pack_course(self.course)
-        """(G, 8) packed gate rows of the course."""
+        o = self.options
+        self.random = o.course == "random"
+        self.start = tuple(o.start) if o.start is not None else DEFAULT_START
+        if self.random:
+            self.course, self.gates = None, None
+            self._max_gates = RANDOM_MAX_GATES
+        else:
+            self.course = o.course or report_course()
+            self.gates = pack_course(self.course)
+            """(G, 8) packed gate rows of the course (None for random courses)."""
+            self._max_gates = len(self.gates)
+        if o.bounds is not None:
+            self._bounds = o.bounds.row()
+        elif o.course is None:
+            self._bounds = Bounds().row()
+        else:
+            self._bounds = None if self.random else course_bounds(self.gates, self.start)
 
     @classmethod
     def coerce_options(cls, values):
         values = dict(values)
         course = values.get("course")
-        if course is not None:
-            if isinstance(course, (str, bytes)) or not hasattr(course, "__iter__"):
-                raise OptionError(f"course must be a list of gates, got {course!r}")
-            values["course"] = tuple(g if isinstance(g, Gate) else Gate.from_dict(g) for g in course)
+        if course is not None and course != "random":
+            if isinstance(course, Path):
+                course = str(course)
+            if isinstance(course, bytes) or not (isinstance(course, str) or hasattr(course, "__iter__")):
+                raise OptionError(f"course must be a list of gates, a course file or 'random', got {course!r}")
+            if isinstance(course, (str, dict)):
+                gates, start = read_course(course)
+                if start is not None and values.get("start") is None:
+                    values["start"] = start
+            else:
+                gates = list(course)
+            values["course"] = tuple(g if isinstance(g, Gate) else Gate.from_dict(g) for g in gates)
+        if values.get("start") is not None:
+            values["start"] = tuple(float(v) for v in values["start"])
         if isinstance(values.get("bounds"), dict):
             try:
                 values["bounds"] = Bounds(**values["bounds"])
@@ -330,31 +381,39 @@ class SlalomTask(Task):
 
     @property
     def episode_fields(self):
-        return {"gates": self.gates.shape, "n_gates": ()}
+        return {"gates": (self._max_gates, 8), "n_gates": (), "bounds": (6,)}
 
     def packed_config(self):
-        o, b = self.options, self.options.bounds
+        o = self.options
         cfg = np.zeros(N_CONFIG)
-        cfg[K_MAX_ABS_X], cfg[K_MIN_Y], cfg[K_MAX_Y], cfg[K_MAX_Z], cfg[K_GROUND_Z] = (
-            b.max_abs_x, b.min_y, b.max_y, b.max_z, b.ground_z)  # fmt: skip
         cfg[K_END_ON_MISS] = float(o.end_on_miss)
         cfg[K_LOOKAHEAD] = o.lookahead
         cfg[K_SPEED_LIMIT] = o.speed_limit_mps
         return cfg
 
     def sample(self, rngs):
-        states = uniform_hover_start(rngs, (0.0, 0.0, 2.0))
+        states = uniform_hover_start(rngs, self.start)
         m = len(rngs)
-        gates = np.broadcast_to(self.gates, (m, *self.gates.shape)).copy()
+        if self.random:  # drawn after the start, from the same generator: a seed gives one course
+            drawn = [random_course(rng, self.start) for rng in rngs]
+            gates = np.array([g for g, _ in drawn]).reshape(m, RANDOM_MAX_GATES, 8)
+            n_gates = np.array([float(n) for _, n in drawn])
+            bounds = np.array([course_bounds(g[:n], self.start) for g, n in drawn]).reshape(m, 6)
+            if self._bounds is not None:
+                bounds[:] = self._bounds
+        else:
+            gates = np.broadcast_to(self.gates, (m, *self.gates.shape)).copy()
+            n_gates = np.full(m, float(len(self.gates)))
+            bounds = np.tile(self._bounds, (m, 1))
         rows = np.zeros((m, len(COLUMNS)))
         rows[:, C_PREV_D] = np.linalg.norm(gates[:, 0, :3] - states[:, :3], axis=1)
         rows[:, C_COURSE_TIME] = np.nan
-        return Reset(states, rows, {"gates": gates, "n_gates": np.full(m, float(len(self.gates)))})
+        return Reset(states, rows, {"gates": gates, "n_gates": n_gates, "bounds": bounds})
 
     def evaluate(self, step, out):
         _evaluate(
             step.states.shape[0], step.prev_states, step.states, step.task_state, self.weights, self.config_array,
-            step.episode["gates"], step.episode["n_gates"], step.dt,
+            step.episode["gates"], step.episode["n_gates"], step.episode["bounds"], step.dt,
             out.obs, out.reward, out.terms, out.terminated, out.success,
         )  # fmt: skip
 
@@ -363,7 +422,8 @@ class SlalomTask(Task):
 
     def options_config(self):
         out = super().options_config()
-        out["course"] = None if self.options.course is None else [_gate_dict(g) for g in self.options.course]
+        if self.options.course is not None and not self.random:
+            out["course"] = [_gate_dict(g) for g in self.options.course]
         return out
 
     def scenery(self, data):
@@ -375,7 +435,7 @@ class SlalomTask(Task):
 
     @property
     def presentation(self) -> Presentation:
-        n = len(self.gates)
+        n = "3-7" if self.random else len(self.gates)
         return Presentation(
             plots=(
                 PathPlot("slalom_topdown", "slalom: top-down path", view="top"),

@@ -1,0 +1,106 @@
+"""Slalom courses as data: files in the documented format, bounds that follow the course, and
+random courses per drone per episode within the stated ranges."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from agilequad.envs import make_batch
+from agilequad.errors import OptionError
+from agilequad.tasks.courses import course_bounds
+from agilequad.tasks.slalom import Bounds, report_course
+from tests.helpers import ROOT, run_cli
+
+COURSES = sorted((ROOT / "docs" / "courses").glob("*.yaml"))
+
+
+def test_the_documented_format_loads(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text(
+        "gates:\n  - center: [5, 15, 2]\n    yaw_deg: 90\n    size: [3, 1.5]\n  - center: [0, 30, 2.5]\nstart: [1, 0, 2]\n"
+    )
+    sim = make_batch("slalom", 1, course=str(path))
+    g = sim.task.gates
+    assert g.shape == (2, 8) and g[0, :3].tolist() == [5, 15, 2] and g[0, 3:5] == pytest.approx([-1.0, 0.0])
+    assert g[0, 5:7].tolist() == [1.5, 0.75] and sim.task.start == (1.0, 0.0, 2.0)
+    sim.seed([0])
+    sim.reset()
+    assert np.abs(sim.states[0, :3] - [1, 0, 2]).max() <= 0.1 + 1e-12  # the start, with the usual perturbation
+
+
+def test_the_report_course_keeps_the_report_box_and_other_courses_get_their_own():
+    default = make_batch("slalom", 1)
+    default.reset()
+    assert default.episode["bounds"][0].tolist() == Bounds().row().tolist() == [-10, 10, -5, 85, 10, 0.2]
+    explicit = make_batch("slalom", 1, course=[{"centre": list(g.centre)} for g in report_course()])
+    explicit.reset()
+    box = explicit.episode["bounds"][0]
+    assert box.tolist() == course_bounds(explicit.task.gates, (0, 0, 2)).tolist() == [-15, 15, -10, 85, 9, 0.2]
+
+
+def test_a_course_file_through_the_cli_and_gym(tmp_path):
+    env = gym.make("agilequad/Slalom-v0", course=str(COURSES[0]))
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (16,)
+    proc = run_cli("eval", "slalom", "--course", COURSES[0], "--episodes", 4, check=True)
+    assert "success rate" in proc.stdout
+    bad = run_cli("eval", "slalom", "--course", tmp_path / "missing.yaml")
+    assert bad.returncode == 2 and "no such course file" in bad.stderr
+
+
+def test_bad_course_files_fail_in_one_line(tmp_path):
+    cases = {
+        "nogates.yaml": "start: [0, 0, 2]\n",
+        "empty.yaml": "gates: []\n",
+        "typo.yaml": "gates:\n  - centr: [0, 5, 2]\n",
+    }
+    for name, text in cases.items():
+        (tmp_path / name).write_text(text)
+        with pytest.raises(OptionError) as err:
+            make_batch("slalom", 1, course=str(tmp_path / name))
+        assert "\n" not in str(err.value)
+
+
+def test_random_courses_are_drawn_per_drone_within_the_stated_ranges():
+    n = 300
+    sim = make_batch("slalom", n, course="random")
+    sim.seed(range(n))
+    sim.reset()
+    counts = sim.episode["n_gates"].astype(int)
+    assert counts.min() == 3 and counts.max() == 7
+    for i in range(n):
+        g = sim.episode["gates"][i, : counts[i]]
+        points = np.vstack([[0.0, 0.0], g[:, :2]])
+        legs = np.diff(points, axis=0)
+        spacing = np.linalg.norm(legs, axis=1)
+        assert spacing.min() >= 8 - 1e-9 and spacing.max() <= 20 + 1e-9
+        heading = np.arctan2(legs[:, 1], legs[:, 0])
+        turns = np.degrees(np.angle(np.exp(1j * np.diff(heading))))
+        assert np.abs(turns).max() <= 60 + 1e-6 and abs(math.degrees(heading[0]) - 90) < 1e-6
+        normal_heading = np.arctan2(g[:, 4], g[:, 3])
+        assert np.abs(np.degrees(np.angle(np.exp(1j * (normal_heading - heading))))).max() <= 30 + 1e-6
+        assert g[:, 2].min() >= 1 and g[:, 2].max() <= 4
+    assert len({tuple(np.round(sim.episode["gates"][i, 0, :2], 6)) for i in range(n)}) > 250  # every drone its own
+    first = sim.episode["gates"][0].copy()
+    sim.reset(np.array([0]))
+    assert not np.array_equal(first, sim.episode["gates"][0])  # a new course each episode
+
+
+def test_a_random_course_batch_equals_single_envs():
+    batch = make_batch("slalom", 2, course="random")
+    batch.seed([5, 6])
+    batch.reset()
+    for i, seed in enumerate((5, 6)):
+        env = gym.make("agilequad/Slalom-v0", course="random").unwrapped
+        env.reset(seed=seed)
+        assert np.array_equal(env.sim.episode["gates"][0], batch.episode["gates"][i])
+        assert np.array_equal(env.sim.states[0], batch.states[i])
+
+
+@pytest.mark.parametrize("path", COURSES, ids=[p.stem for p in COURSES])
+def test_the_hand_made_courses_load(path):
+    sim = make_batch("slalom", 1, course=str(path))
+    sim.reset()
+    assert sim.episode["n_gates"][0] == 5
