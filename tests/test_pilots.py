@@ -74,3 +74,19 @@ def test_robustness_reproduces_the_card(task):
     rows = robustness(task, pilot, pilot.env_kwargs, rob["episodes_per_condition"], rob["seed"], tuple(wanted))
     card_rows = {r["condition"]: r["success_rate"] for r in rob["rows"]}
     assert {r.condition: r.result.success_rate for r in rows} == {c.name: card_rows[c.name] for c in wanted}
+
+
+def test_pilots_command_lists_every_bundled_pilot_and_pilot_flag_flies_one(tmp_path):
+    from tests.helpers import run_cli
+
+    proc = run_cli("pilots", check=True)
+    lines = proc.stdout.splitlines()
+    for task in TASKS:
+        row = next(line for line in lines if line.startswith(task + " "))
+        card = _card(task)
+        assert f"{100 * card['evaluation']['success_rate']:.0f}%" in row
+        assert ("yes" if card["robustness"]["meets_bar"] else "no") in row.split()
+    out = run_cli("eval", "hover", "--pilot", "hover", "--episodes", 5, check=True)
+    assert "hover.zip" in out.stdout
+    bad = run_cli("eval", "hover", "--pilot", "hovr")
+    assert bad.returncode == 2 and "no bundled pilot 'hovr'" in bad.stderr

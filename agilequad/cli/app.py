@@ -14,6 +14,7 @@ from pathlib import Path
 
 from agilequad.cli.common import (
     CLIError,
+    add_model_args,
     check_output_file,
     check_output_folder,
     key_value,
@@ -81,7 +82,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     from agilequad.evaluation import Pilot, evaluate, evaluate_single
 
     check_output_file(args.json, "--json")
-    path = resolve_model(args.task, args.model)
+    path = resolve_model(args.task, args.model, args.pilot)
     pilot = Pilot.load(path, expect_task=args.task)
     env_kwargs = with_course(args.task, dict(pilot.env_kwargs), args.course)
     if args.reward_variant is not None:
@@ -105,7 +106,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     from agilequad.evaluation import Pilot
     from agilequad.evaluation.robustness import meets_bar, robustness, table
 
-    path = resolve_model(args.task, args.model)
+    path = resolve_model(args.task, args.model, args.pilot)
     for target, kind in ((args.json, "--json"), (args.plot, "--plot")):
         check_output_file(target, kind)
     pilot = Pilot.load(path, expect_task=args.task)
@@ -129,6 +130,31 @@ def cmd_robustness(args: argparse.Namespace) -> int:
         from agilequad.visualisation.plots import plot_robustness
 
         print(f"wrote {plot_robustness(data, Path(args.plot), f'{args.task}: success under perturbations')}")
+    return 0
+
+
+# --------------------------------------------------------------------------------------- pilots
+
+
+def cmd_pilots(args: argparse.Namespace) -> int:
+    from agilequad.pilots import bundled_names, card_path
+
+    rows = []
+    for name in bundled_names():
+        card = json.loads(card_path(name).read_text())
+        rob = {r["condition"]: r["success_rate"] for r in card.get("robustness", {}).get("rows", [])}
+        options = ", ".join(f"{k}={v}" for k, v in card["env_kwargs"].items() if k != "reward_variant") or "-"
+        worst = min((v for k, v in rob.items() if k not in ("nominal", "realistic", "hard")), default=float("nan"))
+        rows.append((name, card["task"], options, card["evaluation"]["success_rate"], worst,
+                     rob.get("combined", float("nan")), card.get("robustness", {}).get("meets_bar")))  # fmt: skip
+    print(f"{'pilot':<8} {'task':<7} {'success':>7} {'worst perturbed':>15} {'combined':>8}  robust  options")
+    for name, task, options, nominal, worst, combined, robust in rows:
+        print(f"{name:<8} {task:<7} {100 * nominal:>6.0f}% {100 * worst:>14.0f}% {100 * combined:>7.0f}%  "
+              f"{'yes' if robust else 'no':<6}  {options}")  # fmt: skip
+    print(
+        "\nsuccess: 100 fresh episodes of the ideal vehicle; perturbed: 200 episodes per condition "
+        "(`agilequad robustness TASK`); cards in agilequad/pilots/*.json"
+    )
     return 0
 
 
@@ -236,7 +262,7 @@ def build_parser() -> argparse.ArgumentParser:
         "success rate with a 95 % Wilson interval, the mean return and the task metrics.",
     )
     p.add_argument("task", type=task_type, help=f"task: {task_names()}")
-    p.add_argument("--model", help="model zip (default: the bundled pilot of TASK)")
+    add_model_args(p)
     p.add_argument("--episodes", type=positive_int, default=100, help="number of episodes (default 100)")
     p.add_argument("--seed", type=int, default=EVAL_SEED, help=f"first episode seed (default {EVAL_SEED})")
     p.add_argument("--json", metavar="FILE", help="also write the results (with per-episode rows) to FILE")
@@ -255,13 +281,20 @@ def build_parser() -> argparse.ArgumentParser:
         "Prints success with 95 % Wilson intervals per condition.",
     )
     p.add_argument("task", type=task_type, help=f"task: {task_names()}")
-    p.add_argument("--model", help="model zip (default: the bundled pilot of TASK)")
+    add_model_args(p)
     p.add_argument("--episodes", type=positive_int, default=200, help="episodes per condition (default 200)")
     p.add_argument("--seed", type=int, default=ROBUSTNESS_SEED, help=f"first episode seed (default {ROBUSTNESS_SEED})")
     p.add_argument("--json", metavar="FILE", help="also write every condition's results to FILE")
     p.add_argument("--plot", metavar="FILE", help="also draw a bar chart PNG")
     p.add_argument("--course", metavar="FILE", help="slalom: fly this course (a YAML/JSON course file, or 'random')")
     p.set_defaults(func=cmd_robustness)
+
+    p = sub.add_parser(
+        "pilots",
+        help="list the bundled pilots",
+        description="List the bundled pilots with their task options and success, nominal and perturbed, from their cards.",
+    )
+    p.set_defaults(func=cmd_pilots)
 
     p = sub.add_parser(
         "export",

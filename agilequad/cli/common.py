@@ -44,11 +44,22 @@ def key_value(text: str) -> tuple[str, str]:
     return key.strip(), value
 
 
-def resolve_model(task: str, model: str | None) -> Path:
+def add_model_args(p: argparse.ArgumentParser) -> None:
+    """``--model PATH`` or ``--pilot NAME`` (default: the bundled pilot of the task)."""
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--model", help="a model zip (default: the bundled pilot of TASK)")
+    group.add_argument("--pilot", help="a bundled pilot by name (`agilequad pilots` lists them)")
+
+
+def resolve_model(task: str, model: str | None, pilot: str | None = None) -> Path:
+    from agilequad.pilots import bundled_names, pilot_path
+
     if model is not None:
         return Path(model)
-    from agilequad.pilots import pilot_path
-
+    if pilot is not None:
+        if pilot not in bundled_names():
+            raise CLIError(f"no bundled pilot {pilot!r}; bundled: {', '.join(bundled_names())}")
+        return pilot_path(pilot)
     path = pilot_path(task)
     if not path.exists():
         raise CLIError(

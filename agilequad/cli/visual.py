@@ -9,6 +9,7 @@ from pathlib import Path
 
 from agilequad.cli.common import (
     CLIError,
+    add_model_args,
     check_output_file,
     check_output_folder,
     positive_int,
@@ -18,13 +19,13 @@ from agilequad.cli.common import (
 )
 
 
-def _fly(task: str, model: str | None, seed: int, max_steps: int | None = None, course: str | None = None):
+def _fly(task: str, model, seed: int, max_steps: int | None = None, course: str | None = None, pilot=None):
     """Fly one deterministic episode of the pilot; returns (pilot path, result, Episode, dt)."""
     from agilequad.envs import make_batch
     from agilequad.evaluation import Pilot, evaluate
     from agilequad.tasks.presentation import Episode
 
-    path = resolve_model(task, model)
+    path = resolve_model(task, model, pilot)
     pilot = Pilot.load(path, expect_task=task)
     env_kwargs = with_course(task, dict(pilot.env_kwargs), course)
     if max_steps is not None:
@@ -54,7 +55,7 @@ def cmd_plot(args) -> int:
     from agilequad.visualisation.plots import plot_episode
 
     check_output_folder(args.out, "--out")
-    path, result, ep, _ = _fly(args.task, args.model, args.seed, course=args.course)
+    path, result, ep, _ = _fly(args.task, args.model, args.seed, course=args.course, pilot=args.pilot)
     files = plot_episode(ep, Path(args.out))
     print(f"model: {path}; episode seed {args.seed}: success {result.successes == 1}")
     for f in files:
@@ -81,7 +82,7 @@ def cmd_video(args) -> int:
 
     check_output_file(args.out, "--out", VIDEO_SUFFIXES)
     _quiet_pybullet()
-    path, result, ep, dt = _fly(args.task, args.model, args.seed, args.max_steps, args.course)
+    path, result, ep, dt = _fly(args.task, args.model, args.seed, args.max_steps, args.course, args.pilot)
     w, h = args.size
     out = write_video(episode_frames(ep, dt, w, h, not args.no_overlay), Path(args.out), 1.0 / dt)
     print(f"model: {path}; {len(ep.states)} frames at {1 / dt:.0f} fps; success {result.successes == 1}")
@@ -147,7 +148,7 @@ def add_commands(sub) -> None:
     p = sub.add_parser("plot", help="plot one episode of a pilot",
                        description="Fly one evaluation episode and save the report's figures as PNGs.")  # fmt: skip
     p.add_argument("task", type=task_type, help=names)
-    p.add_argument("--model", help="model zip (default: the bundled pilot)")
+    add_model_args(p)
     p.add_argument("--out", default="plots", help="output folder (default ./plots)")
     p.add_argument("--seed", type=int, default=EVAL_SEED, help="episode seed")
     p.add_argument("--course", metavar="FILE", help="slalom: fly this course (a YAML/JSON course file, or 'random')")
@@ -163,7 +164,7 @@ def add_commands(sub) -> None:
     p = sub.add_parser("video", help="render an episode to MP4 or GIF",
                        description="Render one episode with pybullet (headless) at real-time frame rate.")  # fmt: skip
     p.add_argument("task", type=task_type, help=names)
-    p.add_argument("--model", help="model zip (default: the bundled pilot)")
+    add_model_args(p)
     p.add_argument("--out", required=True, help="output file, .mp4 or .gif")
     p.add_argument("--seed", type=int, default=EVAL_SEED, help="episode seed")
     p.add_argument("--size", type=_size, default=(480, 360), help="frame size WIDTHxHEIGHT (default 480x360)")
