@@ -112,34 +112,29 @@ def test_default_rk4_within_1cm_of_dop853_over_aggressive_2s(seed):
     assert np.linalg.norm(x[0, :3] - ref[:3]) < 0.01
 
 
-def test_euler_converges_at_first_order():
+def _convergence_orders(integrator: str, substeps: tuple[int, ...]) -> np.ndarray:
+    """Observed orders of ``integrator`` over 2 s of random thrusts, halving the substep each time."""
     rng = np.random.default_rng(3)
     thrusts = rng.uniform(0.3, 1.7, (40, 4)) * P.hover_thrust_n
     x0 = hover_state(1, (0, 0, 2))[0]
     ref = _reference(x0, thrusts)
     errors = []
-    for substeps in (4, 8, 16, 32):
+    for n in substeps:
         x = x0[None].copy()
         for f in thrusts:
-            x = step(x, f, P, DT, substeps, "euler")
+            x = step(x, f, P, DT, n, integrator)
         errors.append(np.linalg.norm(x[0, :3] - ref[:3]))
-    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    return np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+
+
+def test_euler_converges_at_first_order():
+    orders = _convergence_orders("euler", (4, 8, 16, 32))
     assert np.all(np.abs(orders - 1.0) < 0.15), orders
 
 
 def test_rk4_converges_at_fourth_order():
     # A wrong stage still lands within the 1 cm bar above (0.7-1.4 mm); only the order catches it.
-    rng = np.random.default_rng(3)
-    thrusts = rng.uniform(0.3, 1.7, (40, 4)) * P.hover_thrust_n
-    x0 = hover_state(1, (0, 0, 2))[0]
-    ref = _reference(x0, thrusts)
-    errors = []
-    for substeps in (1, 2, 4, 8):
-        x = x0[None].copy()
-        for f in thrusts:
-            x = step(x, f, P, DT, substeps, "rk4")
-        errors.append(np.linalg.norm(x[0, :3] - ref[:3]))
-    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    orders = _convergence_orders("rk4", (1, 2, 4, 8))
     assert np.all(np.abs(orders - 4.0) < 0.2), orders
 
 

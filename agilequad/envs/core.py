@@ -103,7 +103,7 @@ class QuadBatch:
         if self.realism.enabled:
             if len({tuple(v.packed()) for v in self.vehicles}) > 1:
                 raise OptionError("realism draws each drone's vehicle itself; pass one nominal VehicleParams with it")
-            self._real = RealismState(self.realism, n, self.dt, self.params.packed(), self.params.max_thrust_n)
+            self._real = RealismState(self.realism, n, self.dt, self.params.packed())
             self.substeps = max(self.substeps, self._real.substeps)
         self._inputs = StepInputs(self.prev_states, self.states, self.thrusts, self.task_state, self.episode, self.dt)
         self._outputs = StepOutputs(self.obs, self.reward, self.terms, self.terminated, self.success)

@@ -193,7 +193,7 @@ N_DRAWS = len(_RANGED) + 3 + 4 + 1 + 1  # + inertia per axis, gain per motor, wi
 class RealismState:
     """Per-drone arrays of a batch flying ``realism`` (all drone-first)."""
 
-    def __init__(self, realism: Realism, n: int, dt: float, nominal_packed: np.ndarray, nominal_max_thrust: float):
+    def __init__(self, realism: Realism, n: int, dt: float, nominal_packed: np.ndarray):
         self.realism = realism
         self.substeps = max(1, round(realism.physics_hz * dt)) if realism.actuated else 1
         h = dt / self.substeps
@@ -211,7 +211,6 @@ class RealismState:
         self.rng_state = np.zeros(n, dtype=np.uint64)  # (N,) per-drone noise stream
         self.sensed = np.zeros((n, 13))  # (N, 13) the states as the sensors see them
         self._nominal = np.asarray(nominal_packed, dtype=np.float64)
-        self.max_thrust = float(nominal_max_thrust)
         self._h = h
 
     def sample(self, rngs, idx: np.ndarray, packed: np.ndarray, hover: np.ndarray) -> None:

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import io
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -13,6 +11,7 @@ import numpy as np
 
 from agilequad.errors import UserError
 from agilequad.evaluation.pilot import Pilot
+from agilequad.models.files import atomic_write_bytes
 
 FORMATS = {"npz": ".npz", "c": ".h", "onnx": ".onnx"}
 
@@ -168,17 +167,4 @@ def export_pilot(pilot: Pilot, fmt: str, out: str | Path) -> Path:
     """Write ``pilot`` as ``fmt`` (npz, c, onnx) to ``out``, atomically; returns the path."""
     if fmt not in WRITERS:
         raise UserError(f"unknown export format {fmt!r}; choose one of {', '.join(WRITERS)}")
-    data = WRITERS[fmt](policy_arrays(pilot))
-    out = Path(out)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}-", dir=out.parent if str(out.parent) else ".")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)
-        os.replace(tmp, out)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return out
+    return atomic_write_bytes(out, WRITERS[fmt](policy_arrays(pilot)))

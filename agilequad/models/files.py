@@ -11,6 +11,7 @@ import json
 import os
 import tempfile
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +21,16 @@ from agilequad.errors import ModelFileError
 
 META_ENTRY = "agilequad.json"
 
-__all__ = ["META_ENTRY", "ModelFileError", "load_model", "normalisation_state", "read_meta", "save_model"]
+__all__ = [
+    "META_ENTRY",
+    "ModelFileError",
+    "atomic_write",
+    "atomic_write_bytes",
+    "load_model",
+    "normalisation_state",
+    "read_meta",
+    "save_model",
+]
 
 
 def normalisation_state(venv) -> dict[str, Any] | None:
@@ -59,21 +69,18 @@ def _umask() -> int:
     return mask
 
 
-def save_model(model, path: str | Path, meta: dict[str, Any]) -> Path:
-    """Atomically write ``model`` with ``meta`` (env config, normalisation, run info) to ``path``.
-
-    The file gets the permissions the user's umask gives new files (not the temporary file's
-    0600). A failed write raises ``OSError`` naming ``path`` and leaves any older file there intact.
-    """
+def atomic_write(path: str | Path, write: Callable[[str], None], suffix: str = ".tmp") -> Path:
+    """Write ``path`` atomically: ``write(tmp)`` fills a hidden temporary file in the same folder,
+    which is fsynced, given the permissions the user's umask gives new files (not mkstemp's
+    0600) and renamed over ``path``. A failed write raises ``OSError`` naming ``path`` and leaves
+    any older file there intact; a kill leaves at most the hidden temporary file."""
     path = Path(path)
     tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(suffix=".zip", prefix=f".{path.stem}-", dir=path.parent)
+        fd, tmp = tempfile.mkstemp(suffix=suffix, prefix=f".{path.stem}-", dir=path.parent)
         os.close(fd)
-        model.save(tmp)
-        with zipfile.ZipFile(tmp, "a", compression=zipfile.ZIP_DEFLATED) as archive:
-            archive.writestr(META_ENTRY, json.dumps(meta, indent=1, default=_json_default))
+        write(tmp)
         with open(tmp, "rb") as f:
             os.fsync(f.fileno())
         os.chmod(tmp, 0o666 & ~_umask())
@@ -84,6 +91,21 @@ def save_model(model, path: str | Path, meta: dict[str, Any]) -> Path:
         if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
     return path
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    return atomic_write(path, lambda tmp: Path(tmp).write_bytes(data))
+
+
+def save_model(model, path: str | Path, meta: dict[str, Any]) -> Path:
+    """Atomically write ``model`` with ``meta`` (env config, normalisation, run info) to ``path``."""
+
+    def write(tmp: str) -> None:
+        model.save(tmp)
+        with zipfile.ZipFile(tmp, "a", compression=zipfile.ZIP_DEFLATED) as archive:
+            archive.writestr(META_ENTRY, json.dumps(meta, indent=1, default=_json_default))
+
+    return atomic_write(path, write, suffix=".zip")
 
 
 def read_meta(path: str | Path) -> dict[str, Any]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numba as nb
 import numpy as np
@@ -217,7 +218,7 @@ class DiveTask(Task):
         o = self.options
         return [ZoneShape(tuple(data["target"]), o.zone_radius_m, o.zone_half_height_m, "success zone")]
 
-    @property
+    @cached_property  # the options are frozen: built once per task
     def presentation(self) -> Presentation:
         o = self.options
         tz = o.target[2]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numba as nb
 import numpy as np
@@ -351,7 +352,7 @@ class FlipTask(Task):
     def scenery(self, data):
         return [MarkerShape((0.0, 1.0, self.options.target_altitude_m), "target altitude", 0.02)]
 
-    @property
+    @cached_property  # the options are frozen: built once per task
     def presentation(self) -> Presentation:
         o = self.options
         altitude_refs = [

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numba as nb
 import numpy as np
@@ -209,7 +210,7 @@ class HoverTask(Task):
     def scenery(self, data):
         return [MarkerShape(tuple(data["setpoint"]), "setpoint", 0.05)]
 
-    @property
+    @cached_property  # the options are frozen: built once per task
     def presentation(self) -> Presentation:
         o = self.options
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from functools import cached_property
 from pathlib import Path
 
 import numba as nb
@@ -433,7 +434,7 @@ class SlalomTask(Task):
             for k, g in enumerate(data["gates"][:n])
         ]
 
-    @property
+    @cached_property  # the options are frozen: built once per task
     def presentation(self) -> Presentation:
         n = "3-7" if self.random else len(self.gates)
         return Presentation(

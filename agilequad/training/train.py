@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime as dt
+import inspect
 import json
 import shlex
 import sys
@@ -16,11 +17,13 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
 from agilequad.envs.actions import ACTION_MAPPING
+from agilequad.envs.factory import make_batch
 from agilequad.envs.sb3 import QuadRotorSB3VecEnv
 from agilequad.evaluation.evaluate import EVAL_SEED, evaluate
 from agilequad.evaluation.pilot import Pilot
 from agilequad.models.files import (
     ModelFileError,
+    atomic_write_bytes,
     load_model,
     normalisation_state,
     read_meta,
@@ -74,11 +77,13 @@ def check_task_settings(task: str, hp: dict[str, Any]) -> None:
             raise ConfigError(str(exc)) from None
 
 
+SIM_KEYS = set(inspect.signature(make_batch).parameters) - {"task", "num_drones", "task_options"}
+"""Env kwargs that configure the simulation, not the task."""
+
+
 def _task_options(env_kwargs: dict[str, Any]) -> dict[str, Any]:
     """The task's own options among env kwargs (the rest go to the simulation)."""
-    sim_keys = {"params", "dt", "integrator", "substeps", "max_episode_steps", "reward_variant", "reward_weights",
-                "max_body_rate_radps", "realism", "action_history"}  # fmt: skip
-    return {k: v for k, v in env_kwargs.items() if k not in sim_keys}
+    return {k: v for k, v in env_kwargs.items() if k not in SIM_KEYS}
 
 
 def effective_end(hp: dict[str, Any], start: int) -> int:
@@ -135,9 +140,7 @@ def default_run_dir(task: str) -> Path:
 
 
 def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
+    atomic_write_bytes(path, text.encode())
 
 
 def train(
