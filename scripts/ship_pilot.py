@@ -1,6 +1,6 @@
 """Copy a trained run's model into the package as a bundled pilot, with its model card.
 
-    python scripts/ship_pilot.py RUN_DIR [--episodes 100]
+    python scripts/ship_pilot.py RUN_DIR [--name NAME] [--episodes 100]
 
 The card records what produced the model (the run's command lines, seed, env-steps, wall-clock
 time, package version) and a fresh evaluation on EVAL_SEED.. (seeds the training never saw),
@@ -31,6 +31,7 @@ def main() -> None:
     parser.add_argument(
         "--model", type=Path, help="model zip inside the run (default RUN_DIR/model.zip, else the latest checkpoint)"
     )
+    parser.add_argument("--name", help="pilot name (default: the task's), e.g. dive-ctbr")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--note", help="free text for the card, e.g. how the run was stopped")
     parser.add_argument("--robustness-episodes", type=int, default=200, help="episodes per robustness condition")
@@ -46,9 +47,10 @@ def main() -> None:
     for name, changes in task_obj.presentation.also_evaluate.items():  # e.g. the flip judged both ways
         again = evaluate(task, pilot, args.episodes, EVAL_SEED, {**pilot.env_kwargs, **changes})
         extra[name] = again.to_dict()
+    name = args.name or task
     rows = robustness(task, pilot, pilot.env_kwargs, args.robustness_episodes)
     extra["robustness"] = {
-        "command": f"agilequad robustness {task} --episodes {args.robustness_episodes}",
+        "command": f"agilequad robustness {task} --pilot {name} --episodes {args.robustness_episodes}",
         "episodes_per_condition": args.robustness_episodes,
         "seed": ROBUSTNESS_SEED,
         "meets_bar": meets_bar(rows),
@@ -64,9 +66,10 @@ def main() -> None:
         ],  # fmt: skip
     }
     timing = json.loads((run / "timing.json").read_text())
-    dest = pilot_path(task)
+    dest = pilot_path(name)
     shutil.copyfile(model, dest)
     card = {
+        "name": name,
         "task": task,
         "file": dest.name,
         "sha256": hashlib.sha256(dest.read_bytes()).hexdigest(),
@@ -85,9 +88,9 @@ def main() -> None:
         "evaluation": result.to_dict(per_episode=True),
         **extra,
     }
-    card_path(task).write_text(json.dumps(card, indent=1) + "\n")
+    card_path(name).write_text(json.dumps(card, indent=1) + "\n")
     lo, hi = result.success_ci95
-    print(f"{task}: {dest} ({card['size_bytes'] / 1024:.0f} KiB), success {100 * result.success_rate:.0f} % "
+    print(f"{name}: {dest} ({card['size_bytes'] / 1024:.0f} KiB), success {100 * result.success_rate:.0f} % "
           f"[{100 * lo:.0f}-{100 * hi:.0f} %] over {args.episodes} episodes; robustness bar "
           f"{'met' if extra['robustness']['meets_bar'] else 'NOT met'}")  # fmt: skip
 

@@ -10,7 +10,7 @@ import pytest
 
 import agilequad
 from agilequad.envs import make_batch
-from agilequad.tasks import TASKS
+from agilequad.pilots import bundled_names
 from tests.helpers import run_cli
 
 
@@ -29,34 +29,36 @@ def real_observations(pilot, n=10_000, drones=100):
     return np.concatenate(out)[:n]
 
 
-@pytest.fixture(scope="module", params=list(TASKS))
+OUTPUT = {"thrust": "thrusts", "ctbr": "ctbr"}
+"""The exported output's name per action mode."""
+
+
+@pytest.fixture(scope="module", params=bundled_names())
 def exported(request, tmp_path_factory):
-    task = request.param
-    folder = tmp_path_factory.mktemp(task)
+    name = request.param
+    folder = tmp_path_factory.mktemp(name)
     for fmt, suffix in (("onnx", "onnx"), ("npz", "npz"), ("c", "h")):
-        run_cli("export", "--pilot", task, "--format", fmt, "--out", folder / f"{task}.{suffix}", check=True)
-    pilot = agilequad.load_pilot(task)
+        run_cli("export", "--pilot", name, "--format", fmt, "--out", folder / f"{name}.{suffix}", check=True)
+    pilot = agilequad.load_pilot(name)
     obs = real_observations(pilot)
-    return task, folder, obs, pilot(obs)
+    return name, folder, obs, pilot(obs), OUTPUT[pilot.action_mode]
 
 
-def test_onnx_matches_the_pilot_within_1e5_newtons(exported):
+def test_onnx_matches_the_pilot_within_1e5(exported):
     import onnx
     import onnxruntime as ort
 
-    task, folder, obs, expected = exported
+    task, folder, obs, expected, output = exported
     model = onnx.load(folder / f"{task}.onnx")
     onnx.checker.check_model(model)
-    assert [i.name for i in model.graph.input] == ["observation"] and [o.name for o in model.graph.output] == [
-        "thrusts"
-    ]
-    got = ort.InferenceSession(str(folder / f"{task}.onnx")).run(["thrusts"], {"observation": obs})[0]
+    assert [i.name for i in model.graph.input] == ["observation"] and [o.name for o in model.graph.output] == [output]
+    got = ort.InferenceSession(str(folder / f"{task}.onnx")).run([output], {"observation": obs})[0]
     assert got.dtype == np.float32 and got.shape == (10_000, 4)
     assert np.abs(got - expected).max() < 1e-5
 
 
 def test_numpy_deploy_matches_and_imports_no_torch(exported):
-    task, folder, obs, expected = exported
+    task, folder, obs, expected, _ = exported
     code = (
         "import sys, numpy as np; from agilequad.deploy import NumpyPilot;"
         f"p = NumpyPilot.load({str(folder / (task + '.npz'))!r});"
@@ -86,11 +88,11 @@ int main(int argc, char **argv) {
 
 
 @pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler (cc) on this machine")
-def test_c_header_compiles_and_matches_within_1e4_newtons(exported):
-    task, folder, obs, expected = exported
+def test_c_header_compiles_and_matches_within_1e4(exported):
+    task, folder, obs, expected, output = exported
     shutil.copy(folder / f"{task}.h", folder / "policy.h")
     text = (folder / "policy.h").read_text()
-    assert "malloc" not in text and "agilequad_policy(const float *obs, float *thrusts)" in text
+    assert "malloc" not in text and f"agilequad_policy(const float *obs, float *{output})" in text
     (folder / "harness.c").write_text(HARNESS)
     subprocess.run(["cc", "-std=c99", "-O2", "-Wall", "-Werror", "-o", str(folder / "harness"), str(folder / "harness.c"),
                     "-lm"], check=True, cwd=folder)  # fmt: skip

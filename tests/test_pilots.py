@@ -6,35 +6,42 @@ import json
 import pytest
 
 from agilequad.evaluation import EVAL_SEED, Pilot, evaluate, wilson_interval
-from agilequad.pilots import card_path, pilot_path
-from agilequad.tasks import TASKS  # noqa: E402  (every registered task ships a pilot)
+from agilequad.pilots import bundled_names, card_path, pilot_path
+from agilequad.tasks import TASKS
 
 EPISODES = 20
+PILOTS = bundled_names()
+"""Every bundled pilot: one per task (named after it) and variants such as ``dive-ctbr``."""
 
 
-def _card(task):
-    if not pilot_path(task).exists():
-        pytest.fail(f"bundled pilot {pilot_path(task)} is missing")
-    return json.loads(card_path(task).read_text())
+def _card(name):
+    if not pilot_path(name).exists():
+        pytest.fail(f"bundled pilot {pilot_path(name)} is missing")
+    return json.loads(card_path(name).read_text())
 
 
-@pytest.mark.parametrize("task", TASKS)
-def test_model_card_matches_the_file(task):
-    card = _card(task)
+def test_every_task_ships_a_pilot():
+    assert set(TASKS) <= set(PILOTS)
+
+
+@pytest.mark.parametrize("name", PILOTS)
+def test_model_card_matches_the_file(name):
+    card = _card(name)
     for key in ("task", "sha256", "agilequad_version", "commands", "seed", "env_steps", "wall_clock_seconds",
                 "evaluation", "env_kwargs", "hyperparameters"):  # fmt: skip
         assert key in card, key
-    data = pilot_path(task).read_bytes()
+    data = pilot_path(name).read_bytes()
     assert hashlib.sha256(data).hexdigest() == card["sha256"]
-    assert card["task"] == task and len(data) < 1_000_000
+    assert card.get("name", card["task"]) == name and card["task"] in TASKS and len(data) < 1_000_000
     assert all(c.startswith("agilequad train") for c in card["commands"])
     assert card["evaluation"]["episodes"] >= 100 and card["evaluation"]["seed"] == EVAL_SEED
 
 
-@pytest.mark.parametrize("task", TASKS)
-def test_pilot_flies_as_its_card_claims(task):
-    card = _card(task)
-    pilot = Pilot.load(pilot_path(task), expect_task=task)
+@pytest.mark.parametrize("name", PILOTS)
+def test_pilot_flies_as_its_card_claims(name):
+    card = _card(name)
+    task = card["task"]
+    pilot = Pilot.load(pilot_path(name), expect_task=task)
     # 20 episodes on the first evaluation seeds (a subset of the card's 100).
     result = evaluate(task, pilot, EPISODES, EVAL_SEED, card["env_kwargs"])
     claimed = card["evaluation"]["successes"] / card["evaluation"]["episodes"]
@@ -49,28 +56,29 @@ def test_pilot_flies_as_its_card_claims(task):
         assert [e["success"] for e in result.per_episode] == expected
 
 
-ROBUST = ("flip", "dive", "slalom")
+ROBUST = ("flip", "dive", "slalom", "dive-ctbr", "flip-ctbr")
 """Pilots trained to survive a real vehicle; the hover is not yet (docs/robustness.md)."""
 
 
-@pytest.mark.parametrize("task", TASKS)
-def test_card_robustness_table_meets_the_bar(task):
+@pytest.mark.parametrize("name", PILOTS)
+def test_card_robustness_table_meets_the_bar(name):
     from agilequad.evaluation.robustness import BAR
 
-    rob = _card(task)["robustness"]
+    rob = _card(name)["robustness"]
     rows = {r["condition"]: r["success_rate"] for r in rob["rows"]}
     assert rob["episodes_per_condition"] >= 200 and set(BAR) <= set(rows)
     passes = rows["nominal"] >= 0.95 and all(rows[c] >= 0.90 for c in BAR - {"nominal"})
-    assert passes == rob["meets_bar"] == (task in ROBUST), rows
+    assert passes == rob["meets_bar"] == (name in ROBUST), rows
 
 
-@pytest.mark.parametrize("task", TASKS)
-def test_robustness_reproduces_the_card(task):
+@pytest.mark.parametrize("name", PILOTS)
+def test_robustness_reproduces_the_card(name):
     from agilequad.evaluation.robustness import CONDITIONS, robustness
 
-    rob = _card(task)["robustness"]
+    card = _card(name)
+    rob, task = card["robustness"], card["task"]
     wanted = [c for c in CONDITIONS if c.name in ("combined", "wind_1")]
-    pilot = Pilot.load(pilot_path(task), expect_task=task)
+    pilot = Pilot.load(pilot_path(name), expect_task=task)
     rows = robustness(task, pilot, pilot.env_kwargs, rob["episodes_per_condition"], rob["seed"], tuple(wanted))
     card_rows = {r["condition"]: r["success_rate"] for r in rob["rows"]}
     assert {r.condition: r.result.success_rate for r in rows} == {c.name: card_rows[c.name] for c in wanted}
@@ -81,9 +89,9 @@ def test_pilots_command_lists_every_bundled_pilot_and_pilot_flag_flies_one(tmp_p
 
     proc = run_cli("pilots", check=True)
     lines = proc.stdout.splitlines()
-    for task in TASKS:
-        row = next(line for line in lines if line.startswith(task + " "))
-        card = _card(task)
+    for name in PILOTS:
+        row = next(line for line in lines if line.startswith(name + " "))
+        card = _card(name)
         assert f"{100 * card['evaluation']['success_rate']:.0f}%" in row
         assert ("yes" if card["robustness"]["meets_bar"] else "no") in row.split()
     out = run_cli("eval", "hover", "--pilot", "hover", "--episodes", 5, check=True)

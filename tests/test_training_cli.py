@@ -250,7 +250,9 @@ def test_tensorboard_shows_each_reward_terms_episode_sum(flip_run):
 
 def test_model_records_its_action_mapping(flip_run):
     meta = read_meta(flip_run / "model.zip")
-    assert meta["action_mapping"] == {"kind": "normalised", "max_thrust_n": pytest.approx(3 * 0.5 * 9.81 / 4)}
+    max_thrust = pytest.approx(3 * 0.5 * 9.81 / 4)
+    assert meta["action_mapping"] == {"kind": "normalised", "max_thrust_n": max_thrust, "action_mode": "thrust",
+                                      "low": [0.0] * 4, "high": [max_thrust] * 4}  # fmt: skip
 
 
 def test_train_restores_torch_threads(tmp_path):

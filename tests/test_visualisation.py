@@ -117,6 +117,7 @@ def test_demo_runs_end_to_end_on_the_bundled_pilots(tmp_path):
     for task in TASKS:
         assert (tmp_path / "demo" / task / f"{task}.mp4").stat().st_size > 0
         assert (tmp_path / "demo" / task / f"{task}_thrusts.png").exists()
+        assert "<canvas" in (tmp_path / "demo" / task / f"{task}.html").read_text()
     assert "demo finished" in proc.stdout and "success" in proc.stdout
 
 

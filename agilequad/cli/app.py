@@ -147,9 +147,9 @@ def cmd_pilots(args: argparse.Namespace) -> int:
         worst = min((v for k, v in rob.items() if k not in ("nominal", "realistic", "hard")), default=float("nan"))
         rows.append((name, card["task"], options, card["evaluation"]["success_rate"], worst,
                      rob.get("combined", float("nan")), card.get("robustness", {}).get("meets_bar")))  # fmt: skip
-    print(f"{'pilot':<8} {'task':<7} {'success':>7} {'worst perturbed':>15} {'combined':>8}  robust  options")
+    print(f"{'pilot':<10} {'task':<7} {'success':>7} {'worst perturbed':>15} {'combined':>8}  robust  options")
     for name, task, options, nominal, worst, combined, robust in rows:
-        print(f"{name:<8} {task:<7} {100 * nominal:>6.0f}% {100 * worst:>14.0f}% {100 * combined:>7.0f}%  "
+        print(f"{name:<10} {task:<7} {100 * nominal:>6.0f}% {100 * worst:>14.0f}% {100 * combined:>7.0f}%  "
               f"{'yes' if robust else 'no':<6}  {options}")  # fmt: skip
     print(
         "\nsuccess: 100 fresh episodes of the ideal vehicle; perturbed: 200 episodes per condition "
@@ -172,8 +172,30 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     pilot = load_pilot(args.pilot if args.pilot is not None else args.model)
     out = export_pilot(pilot, args.format, args.out)
+    what = ("collective thrust N and body rates p, q, r rad/s (ctbr)" if pilot.action_mode == "ctbr"
+            else "4 thrusts in newtons (FR, RL, FL, RR)")  # fmt: skip
     print(f"wrote {out} ({out.stat().st_size / 1024:.0f} KiB): {pilot.task} pilot, observation ({pilot.obs_dim},) "
-          "raw as the env gives it -> 4 thrusts in newtons (FR, RL, FL, RR)")  # fmt: skip
+          f"raw as the env gives it -> {what}")  # fmt: skip
+    return 0
+
+
+# ----------------------------------------------------------------------------------- zoo-config
+
+
+def cmd_zoo_config(args: argparse.Namespace) -> int:
+    check_output_file(args.out, "--out", (".yml", ".yaml"))
+    from agilequad.tasks import env_id
+    from agilequad.training.zoo import zoo_config, zoo_tasks
+
+    tasks = args.tasks or zoo_tasks(args.profile)
+    text = zoo_config(tasks, args.profile)
+    if args.out is None:
+        print(text, end="")
+        return 0
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(text)
+    print(f"wrote {args.out}: python -m rl_zoo3.train --algo ppo --env {env_id(tasks[0])} --gym-packages agilequad "
+          f"-conf {args.out}")  # fmt: skip
     return 0
 
 
@@ -208,8 +230,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--profile",
         default="default",
-        choices=("default", "report"),
-        help="hyperparameter profile: 'default' (batched, tuned) or 'report' (the report's setup)",
+        choices=("default", "report", "ctbr"),
+        help="hyperparameter profile: 'default' (batched, tuned), 'report' (the report's setup) or 'ctbr' "
+        "(collective thrust + body rates at 50 Hz; dive and flip)",
     )
     p.add_argument("--timesteps", type=positive_int, help="env-steps to train (with --resume: how many more to train)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the run (default 0)")
@@ -302,11 +325,23 @@ def build_parser() -> argparse.ArgumentParser:
         description="Write a pilot with its observation normalisation and the mapping to newtons built in: "
         "input the raw observation, output 4 thrusts in newtons. npz loads with agilequad.deploy (numpy only).",
     )
-    p.add_argument("--pilot", help="a bundled pilot's name (flip, dive, slalom, hover)")
+    p.add_argument("--pilot", help="a bundled pilot's name (see `agilequad pilots`)")
     p.add_argument("--model", help="a model zip from `agilequad train`")
     p.add_argument("--format", required=True, choices=("onnx", "npz", "c"), help="onnx, npz or c (a .h header)")
     p.add_argument("--out", required=True, help="output file: .onnx, .npz or .h")
     p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser(
+        "zoo-config",
+        help="write our training profiles in rl-baselines3-zoo's format",
+        description="Write the tasks' training profiles as an rl-baselines3-zoo hyperparameter file, for "
+        "`python -m rl_zoo3.train --algo ppo --env agilequad/Dive-v0 --gym-packages agilequad -conf FILE`. "
+        "A curriculum has no zoo equivalent: the last stage is written, with a comment.",
+    )
+    p.add_argument("tasks", nargs="*", type=task_type, help=f"tasks (default: all): {task_names()}")
+    p.add_argument("--profile", default="default", choices=("default", "ctbr"), help="profile (default 'default')")
+    p.add_argument("--out", help="output .yml file (default: print it)")
+    p.set_defaults(func=cmd_zoo_config)
 
     _add_visual_commands(sub)
     for sp in sub.choices.values():

@@ -1,4 +1,4 @@
-"""CLI commands that make pictures: plot, plot-training, video and demo."""
+"""CLI commands that make pictures: plot, plot-training, video, replay and demo."""
 
 from __future__ import annotations
 
@@ -90,9 +90,43 @@ def cmd_video(args) -> int:
     return 0
 
 
+def _replay_record(task: str, label: str, result, ep):
+    from agilequad.visualisation.replay import episode_record
+
+    key, fmt = ep.task.presentation.key_metric
+    value = result.metrics.get(key, float("nan"))
+    return episode_record(label, ep, bool(result.successes), fmt.format(value) if value == value else "")
+
+
+def cmd_replay(args) -> int:
+    from agilequad.visualisation.replay import write_replay
+
+    check_output_file(args.out, "--out", (".html",))
+    sources = [("model", m) for m in args.model or []] + [("pilot", p) for p in args.pilot or []]
+    if not sources:
+        sources = [("pilot", None)]
+    records = []
+    for kind, value in sources:
+        model, pilot = (value, None) if kind == "model" else (None, value)
+        for k in range(args.episodes):
+            seed = args.seed + k
+            path, result, ep, _ = _fly(args.task, model, seed, args.max_steps, args.course, pilot)
+            label = Path(path).stem if kind == "model" else (pilot or args.task)
+            if len(sources) > 1 and kind == "model" and sum(s[0] == "model" for s in sources) > 1:
+                label = str(Path(path).parent.name + "/" + Path(path).stem)
+            records.append(
+                _replay_record(args.task, label + (f" seed {seed}" if args.episodes > 1 else ""), result, ep)
+            )
+            print(f"{label}: episode seed {seed}: success {result.successes == 1}", flush=True)
+    out = write_replay(Path(args.out), f"agilequad replay: {args.task}", records)
+    print(f"wrote {out} ({out.stat().st_size / 1024:.0f} KiB; open it in a browser, no network needed)")
+    return 0
+
+
 def cmd_demo(args) -> int:
     from agilequad.pilots import pilot_path
     from agilequad.visualisation.plots import plot_episode
+    from agilequad.visualisation.replay import write_replay
     from agilequad.visualisation.video import episode_frames, write_video
 
     missing = [t for t in args.tasks if not pilot_path(t).exists()]
@@ -114,6 +148,8 @@ def cmd_demo(args) -> int:
         if not args.no_video:
             w, h = args.size
             files.append(write_video(episode_frames(ep, dt, w, h), folder / f"{task}.mp4", 1.0 / dt))
+        files.append(write_replay(folder / f"{task}.html", f"agilequad replay: {task}",
+                                  [_replay_record(task, task, result, ep)]))  # fmt: skip
         key, fmt = ep.task.presentation.key_metric
         value = result.metrics.get(key, float("nan"))
         rows.append(
@@ -173,8 +209,25 @@ def add_commands(sub) -> None:
     p.add_argument("--course", metavar="FILE", help="slalom: fly this course (a YAML/JSON course file, or 'random')")
     p.set_defaults(func=cmd_video)
 
-    p = sub.add_parser("demo", help="fly the bundled pilots: plots, videos and a summary",
-                       description="Fly one episode of each bundled pilot and write plots and a video per task.")  # fmt: skip
+    p = sub.add_parser(
+        "replay", help="an interactive 3D replay: one self-contained HTML file",
+        description="Fly episodes and write one HTML page (opens offline) with a 3D scene of the drones, their "
+        "trails and the scenery, a time slider, play/pause and speed, and thrusts and the task's quantities "
+        "against time. Several --model/--pilot (and --episodes) are compared in one page.",
+    )  # fmt: skip
+    p.add_argument("task", type=task_type, help=names)
+    p.add_argument("--model", action="append", help="a model zip (repeatable)")
+    p.add_argument("--pilot", action="append", help="a bundled pilot by name (repeatable; default: TASK's)")
+    p.add_argument("--out", required=True, help="output file, .html")
+    p.add_argument("--seed", type=int, default=EVAL_SEED, help="first episode seed")
+    p.add_argument("--episodes", type=positive_int, default=1, help="episodes per pilot (seeds SEED, SEED+1, ...)")
+    p.add_argument("--max-steps", type=positive_int, help="cut episodes after this many steps")
+    p.add_argument("--course", metavar="FILE", help="slalom: fly this course (a YAML/JSON course file, or 'random')")
+    p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("demo", help="fly the bundled pilots: plots, videos, replays and a summary",
+                       description="Fly one episode of each bundled pilot and write plots, a video and an "
+                       "interactive HTML replay per task.")  # fmt: skip
     p.add_argument("--out", default="agilequad-demo", help="output folder (default ./agilequad-demo)")
     p.add_argument("--tasks", nargs="+", type=task_type, default=list(TASKS), help=f"tasks to fly (default: {names})")
     p.add_argument("--seed", type=int, default=EVAL_SEED, help="episode seed")

@@ -2,11 +2,12 @@
 
     from agilequad.deploy import NumpyPilot
     pilot = NumpyPilot.load("dive.npz")
-    thrusts = pilot(observations)          # (N, obs_dim) raw observations -> (N, 4) newtons
+    thrusts = pilot(observations)          # (N, obs_dim) raw observations -> (N, 4) newtons (or ctbr)
 
 Importing this module imports neither torch nor stable_baselines3 (tested in a fresh interpreter).
 The computation is the package pilot's: normalise the observation with the stored statistics and
-clip, an MLP with tanh activations, a tanh on the mean, then [-1, 1] -> [0, max_thrust_n].
+clip, an MLP with tanh activations, a tanh on the mean, then the affine map [-1, 1] -> [low, high]
+of the env's actions (motor thrusts in newtons, or collective thrust and body rates for a ctbr pilot).
 """
 
 from __future__ import annotations
@@ -26,7 +27,12 @@ class NumpyPilot:
         self.obs_mean = np.asarray(arrays["obs_mean"], np.float32)
         self.obs_std = np.asarray(arrays["obs_std"], np.float32)
         self.clip_obs = np.float32(arrays["clip_obs"])
-        self.max_thrust_n = np.float32(arrays["max_thrust_n"])
+        if "action_low" in arrays:
+            self.action_low = np.asarray(arrays["action_low"], np.float32)
+            self.action_scale = np.asarray(arrays["action_scale"], np.float32)
+        else:  # files of the first export version: per-motor thrusts in [0, max_thrust_n]
+            self.action_low = np.zeros(4, np.float32)
+            self.action_scale = np.full(4, 0.5 * np.float32(arrays["max_thrust_n"]), np.float32)
         n_layers = int(arrays["n_layers"])
         self.weights = [np.asarray(arrays[f"w{k}"], np.float32) for k in range(n_layers)]
         self.biases = [np.asarray(arrays[f"b{k}"], np.float32) for k in range(n_layers)]
@@ -39,11 +45,12 @@ class NumpyPilot:
             return cls({k: data[k] for k in data.files})
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        """Thrusts (N, 4) in newtons, action order [F_FR, F_RL, F_FL, F_RR], for raw observations (N, obs_dim)."""
+        """Actions (N, 4) for raw observations (N, obs_dim): thrusts in newtons, action order
+        [F_FR, F_RL, F_FL, F_RR], or for a ctbr pilot [collective N, p, q, r rad/s]."""
         x = np.asarray(obs, np.float32)
         if x.ndim != 2 or x.shape[1] != self.obs_dim:
             raise ValueError(f"observations must have shape (N, {self.obs_dim}), got {x.shape}")
         x = np.clip((x - self.obs_mean) / self.obs_std, -self.clip_obs, self.clip_obs)
         for w, b in zip(self.weights, self.biases):
             x = np.tanh(x @ w.T + b)  # hidden layers and the bounded mean all end in tanh
-        return (np.clip(x, -1.0, 1.0) + 1.0) * (0.5 * self.max_thrust_n)
+        return (np.clip(x, -1.0, 1.0) + 1.0) * self.action_scale + self.action_low

@@ -2,15 +2,18 @@
 drag, integrated per drone at the physics substep. Also per-drone random streams for gusts and
 sensor noise, so a batch of N still equals N single envs.
 
-Used only when an env's realism model is switched on; the ideal vehicle keeps the plain
-integrator of :mod:`agilequad.dynamics.rigid_body` (and its numbers, bit for bit).
+Used when an env's realism model is switched on or it flies the ``ctbr`` action mode; the ideal
+vehicle with per-motor commands keeps the plain integrator of :mod:`agilequad.dynamics.rigid_body`
+(and its numbers, bit for bit).
 
 Per drone, each substep of h seconds:
 1. the command in force is the one sent ``latency_substeps`` substeps ago (commands are held over
-   a control step), times the motor's gain;
-2. each motor's thrust follows it as a first-order lag with time constant ``tau_up`` while
-   rising and ``tau_down`` while falling (exact exponential over the substep; the body sees the
-   mean thrust of the substep);
+   a control step); in the ``ctbr`` action mode it is a collective thrust and body rates, and the
+   on-board rate loop (:mod:`agilequad.dynamics.rate_control`) turns it into four motor commands
+   on the body rates of this substep;
+2. each motor's command, times the motor's gain, is followed by its thrust as a first-order lag
+   with time constant ``tau_up`` while rising and ``tau_down`` while falling (exact exponential
+   over the substep; the body sees the mean thrust of the substep);
 3. the body is integrated with that thrust plus an external world-frame force per unit mass
    (wind, gusts) and linear drag, -drag * v.
 """
@@ -22,6 +25,7 @@ import math
 import numba as nb
 import numpy as np
 
+from agilequad.dynamics.rate_control import N_CONTROL, mix_ctbr
 from agilequad.dynamics.rigid_body import FLYING, NON_FINITE, OVER_RATE, STATE_DIM, derivative, normalise_quaternion
 from agilequad.kernels import BatchedKernel
 
@@ -53,7 +57,8 @@ CHUNK = 64
 """Drones per scratch allocation: allocating per drone costs more than the arithmetic at N = 4096."""
 
 
-def _integrate_actuated(states, motors, history, params, actuation, accel, dt, substeps, method, max_rate, status):
+def _integrate_actuated(states, motors, history, params, actuation, accel, dt, substeps, method, max_rate, status,
+                        ctbr, control, applied):  # fmt: skip
     h = dt / substeps
     n = states.shape[0]
     for c in nb.prange((n + CHUNK - 1) // CHUNK):
@@ -63,14 +68,36 @@ def _integrate_actuated(states, motors, history, params, actuation, accel, dt, s
         k4 = np.empty(STATE_DIM)
         tmp = np.empty(STATE_DIM)
         mean = np.empty(4)
+        command = np.empty(4)
         for i in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
             _actuated_one(i, states, motors, history, params, actuation, accel, h, substeps, method, max_rate, status,
-                          k1, k2, k3, k4, tmp, mean)  # fmt: skip
+                          ctbr, control, applied, k1, k2, k3, k4, tmp, mean, command)  # fmt: skip
+
+
+@nb.njit(cache=True, inline="always")
+def _advance(x, f, p, accel, drag, h, method, k1, k2, k3, k4, tmp):
+    """One substep of h seconds of one drone under thrusts ``f``, external ``accel`` and ``drag``."""
+    _derivative_external(x, f, p, accel, drag, k1)
+    if method == 0:
+        for j in range(STATE_DIM):
+            x[j] += h * k1[j]
+        return
+    for j in range(STATE_DIM):
+        tmp[j] = x[j] + 0.5 * h * k1[j]
+    _derivative_external(tmp, f, p, accel, drag, k2)
+    for j in range(STATE_DIM):
+        tmp[j] = x[j] + 0.5 * h * k2[j]
+    _derivative_external(tmp, f, p, accel, drag, k3)
+    for j in range(STATE_DIM):
+        tmp[j] = x[j] + h * k3[j]
+    _derivative_external(tmp, f, p, accel, drag, k4)
+    for j in range(STATE_DIM):
+        x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
 
 @nb.njit(cache=True)
 def _actuated_one(i, states, motors, history, params, actuation, accel, h, substeps, method, max_rate, status,
-                  k1, k2, k3, k4, tmp, mean):  # fmt: skip
+                  ctbr, control, applied, k1, k2, k3, k4, tmp, mean, command):  # fmt: skip
     """One drone's control step with the realism model (see the module docstring)."""
     x = states[i]
     m = motors[i]
@@ -80,32 +107,26 @@ def _actuated_one(i, states, motors, history, params, actuation, accel, h, subst
     decay_up, mean_up = _lag_factors(h, act[A_TAU_UP])
     decay_down, mean_down = _lag_factors(h, act[A_TAU_DOWN])
     status[i] = FLYING
+    if ctbr:
+        for j in range(4):
+            applied[i, j] = 0.0
     for k in range(substeps):
         back = (latency - k + substeps - 1) // substeps if latency > k else 0
+        if ctbr:  # the on-board rate loop turns the ctbr command in force into motor commands
+            mix_ctbr(history[i, back], x, control[i], command)
+            for j in range(4):
+                applied[i, j] += command[j] / substeps
+        else:
+            for j in range(4):
+                command[j] = history[i, back, j]
         for j in range(4):
-            target = act[A_GAIN0 + j] * history[i, back, j]
+            target = act[A_GAIN0 + j] * command[j]
             gap = m[j] - target
             if target > m[j]:
                 m[j], mean[j] = target + gap * decay_up, target + gap * mean_up
             else:
                 m[j], mean[j] = target + gap * decay_down, target + gap * mean_down
-        if method == 0:
-            _derivative_external(x, mean, params[i], accel[i], drag, k1)
-            for j in range(STATE_DIM):
-                x[j] += h * k1[j]
-        else:
-            _derivative_external(x, mean, params[i], accel[i], drag, k1)
-            for j in range(STATE_DIM):
-                tmp[j] = x[j] + 0.5 * h * k1[j]
-            _derivative_external(tmp, mean, params[i], accel[i], drag, k2)
-            for j in range(STATE_DIM):
-                tmp[j] = x[j] + 0.5 * h * k2[j]
-            _derivative_external(tmp, mean, params[i], accel[i], drag, k3)
-            for j in range(STATE_DIM):
-                tmp[j] = x[j] + h * k3[j]
-            _derivative_external(tmp, mean, params[i], accel[i], drag, k4)
-            for j in range(STATE_DIM):
-                x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        _advance(x, mean, params[i], accel[i], drag, h, method, k1, k2, k3, k4, tmp)
         if not normalise_quaternion(x):
             status[i] = NON_FINITE
             return
@@ -128,6 +149,8 @@ def integrate_actuated(
     method: int,
     max_rate: float,
     status: np.ndarray,
+    control: np.ndarray | None = None,
+    applied: np.ndarray | None = None,
 ) -> None:
     """Advance (N, 13) ``states`` by one control step of ``dt`` s, in place.
 
@@ -135,10 +158,21 @@ def integrate_actuated(
     commands of this step (``[:, 0]``) and the H - 1 before it; ``params`` (N, P) packed
     vehicles; ``actuation`` (N, N_ACTUATION); ``accel`` (N, 3) m/s^2 external acceleration in
     the world frame. ``status`` (N,) as for :func:`~agilequad.dynamics.rigid_body.integrate_inplace`.
+
+    With ``control`` (N, N_CONTROL) the commands are ctbr commands (collective N, p, q, r rad/s)
+    that the on-board rate loop of :mod:`~agilequad.dynamics.rate_control` turns into motor
+    commands at every substep; their mean over the step is written to ``applied`` (N, 4).
     """
+    ctbr = control is not None
+    if not ctbr:
+        control = applied = _NO_CONTROL
     _integrate_actuated_kernel(
-        states.shape[0], states, motors, history, params, actuation, accel, dt, substeps, method, max_rate, status
-    )
+        states.shape[0], states, motors, history, params, actuation, accel, dt, substeps, method, max_rate, status,
+        ctbr, control, applied,
+    )  # fmt: skip
+
+
+_NO_CONTROL = np.zeros((1, N_CONTROL))
 
 
 # ------------------------------------------------------------------ per-drone random streams

@@ -38,6 +38,10 @@ class VehicleParams:
     """L: distance between adjacent rotors (each rotor sits at (±L/2, ±L/2))."""
     max_thrust_factor: float = 3.0
     """Upper thrust limit per motor as a multiple of the hover thrust."""
+    rate_gain_rp_per_s: float = 20.0
+    """Roll and pitch gain of the on-board body-rate loop (``action_mode="ctbr"``): its bandwidth, 1/s."""
+    rate_gain_yaw_per_s: float = 10.0
+    """Yaw gain of the on-board body-rate loop, 1/s."""
 
     def __post_init__(self) -> None:
         for f in fields(self):

@@ -3,14 +3,22 @@
 The SB3 VecEnv (:mod:`agilequad.envs.sb3`) imports stable_baselines3 and is loaded on first use.
 """
 
-from agilequad.envs.actions import newtons_to_normalised, normalised_to_newtons
-from agilequad.envs.core import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEPS, DT_S, QuadBatch
+from agilequad.envs.actions import (
+    action_to_normalised,
+    newtons_to_normalised,
+    normalised_to_action,
+    normalised_to_newtons,
+)
+from agilequad.envs.core import ACTION_MODES, DEFAULT_INTEGRATOR, DEFAULT_SUBSTEPS, DT_S, QuadBatch
 from agilequad.envs.factory import make_batch
 from agilequad.envs.registration import register_envs
 from agilequad.envs.single import QuadRotor, QuadRotorDive, QuadRotorFlip, QuadRotorSlalom
 from agilequad.envs.vector import QuadRotorVectorEnv
 
 __all__ = [
+    "ACTION_MODES",
+    "action_to_normalised",
+    "normalised_to_action",
     "DEFAULT_INTEGRATOR",
     "DEFAULT_SUBSTEPS",
     "DT_S",

@@ -1,8 +1,11 @@
-"""The one mapping from a policy's normalised actions to motor thrusts in newtons.
+"""The one mapping from a policy's normalised actions to the env's action units.
 
-Policies (SB3's, exported ones) act in the box [-1, 1]^4; the simulator takes newtons in
-[0, max_thrust_n]. Training, evaluation and the bundled pilots all go through these two functions,
-and a model file records the ``max_thrust_n`` it was trained with.
+Policies (SB3's, exported ones) act in the box [-1, 1]^4; the simulator takes per-motor thrusts
+in newtons in [0, max_thrust_n] (action mode ``thrust``) or a collective thrust in newtons and
+body rates in rad/s within their bounds (action mode ``ctbr``). Either way the map is affine per
+component, from ``low`` (a = -1) to ``high`` (a = +1). Training, evaluation, the bundled pilots
+and the exports all go through these functions, and a model file records the bounds it was
+trained with.
 """
 
 from __future__ import annotations
@@ -10,15 +13,27 @@ from __future__ import annotations
 import numpy as np
 
 ACTION_MAPPING = "normalised"
-"""Name recorded in model files for this mapping: a = -1 is 0 N, a = +1 is ``max_thrust_n``."""
+"""Name recorded in model files for this mapping: a = -1 is ``low``, a = +1 is ``high``."""
+
+
+def normalised_to_action(actions, low, high) -> np.ndarray:
+    """Actions (N, 4) in env units from normalised actions (N, 4) in [-1, 1] (clipped first)."""
+    a = np.clip(np.asarray(actions, dtype=np.float64), -1.0, 1.0)
+    low = np.asarray(low, dtype=np.float64)
+    return (a + 1.0) * (0.5 * (np.asarray(high, dtype=np.float64) - low)) + low
+
+
+def action_to_normalised(actions, low, high) -> np.ndarray:
+    """The inverse: normalised actions from actions in env units."""
+    low = np.asarray(low, dtype=np.float64)
+    return (np.asarray(actions, dtype=np.float64) - low) / (0.5 * (np.asarray(high, dtype=np.float64) - low)) - 1.0
 
 
 def normalised_to_newtons(actions, max_thrust_n) -> np.ndarray:
-    """Thrusts (N, 4) in newtons from normalised actions (N, 4) in [-1, 1] (clipped first)."""
-    a = np.clip(np.asarray(actions, dtype=np.float64), -1.0, 1.0)
-    return (a + 1.0) * (0.5 * np.asarray(max_thrust_n, dtype=np.float64))
+    """Thrusts (N, 4) in newtons from normalised actions in [-1, 1]: the ``thrust`` mode's map."""
+    return normalised_to_action(actions, 0.0, max_thrust_n)
 
 
 def newtons_to_normalised(thrusts, max_thrust_n) -> np.ndarray:
-    """The inverse: normalised actions from thrusts in newtons."""
-    return np.asarray(thrusts, dtype=np.float64) / (0.5 * np.asarray(max_thrust_n, dtype=np.float64)) - 1.0
+    """The inverse of :func:`normalised_to_newtons`."""
+    return action_to_normalised(thrusts, 0.0, max_thrust_n)

@@ -9,13 +9,21 @@ from gymnasium.utils import seeding
 
 from agilequad.dynamics.actuation import gust_step, integrate_actuated, sense
 from agilequad.dynamics.params import P_GRAVITY, P_MASS, VehicleParams
+from agilequad.dynamics.rate_control import C_GAIN_P, C_GAIN_R, N_CONTROL, pack_controller
 from agilequad.dynamics.rigid_body import DIVERGENCE_REASONS, INTEGRATORS, STATE_DIM, integrate_inplace
 from agilequad.envs.realism import Realism, RealismState
 from agilequad.errors import OptionError
 from agilequad.tasks.base import StepInputs, StepOutputs, Task
 
 DT_S = 0.05
-"""Control step of every task (report)."""
+"""Control step of every task by default (report): 20 Hz."""
+ACTION_MODES = ("thrust", "ctbr")
+"""``thrust``: four motor thrusts, N (the report's); ``ctbr``: collective thrust, N, and body rates
+p, q, r, rad/s, which an on-board rate loop turns into motor thrusts at ``rate_loop_hz``."""
+CTBR_MAX_RATES_RADPS = (15.0, 15.0, 5.0)
+"""Body-rate setpoint bounds of the ctbr mode, rad/s (roll, pitch, yaw): about 860 and 290 deg/s."""
+RATE_LOOP_HZ = 500.0
+"""Default rate of the ctbr mode's on-board rate loop (the physics substep then runs at least this fast)."""
 DEFAULT_INTEGRATOR = "rk4"
 DEFAULT_SUBSTEPS = 1
 """RK4 with one substep (20 Hz) keeps aggressive 2 s manoeuvres within 1 cm of a DOP853 reference."""
@@ -51,7 +59,24 @@ class QuadBatch:
         max_body_rate_radps: float = MAX_BODY_RATE_RADPS,
         realism: Realism | str | dict | None = None,
         action_history: int = 0,
+        action_mode: str = "thrust",
+        control_rate_hz: float | None = None,
+        rate_loop_hz: float = RATE_LOOP_HZ,
     ) -> None:
+        if action_mode not in ACTION_MODES:
+            raise OptionError(f"unknown action_mode {action_mode!r}; choose one of {', '.join(ACTION_MODES)}")
+        if control_rate_hz is not None:
+            if (
+                isinstance(control_rate_hz, bool)
+                or not isinstance(control_rate_hz, (int, float))
+                or not (1.0 <= control_rate_hz <= 1000.0)
+            ):
+                raise OptionError(f"control_rate_hz must be a number of Hz in [1, 1000], got {control_rate_hz!r}")
+            if dt != DT_S and abs(dt * control_rate_hz - 1.0) > 1e-9:
+                raise OptionError(f"dt={dt!r} and control_rate_hz={control_rate_hz!r} disagree; give one of them")
+            dt = 1.0 / float(control_rate_hz)
+        if not (isinstance(rate_loop_hz, (int, float)) and 0 < rate_loop_hz <= 10_000):
+            raise OptionError(f"rate_loop_hz must be a number of Hz in (0, 10000], got {rate_loop_hz!r}")
         if isinstance(action_history, bool) or not isinstance(action_history, int) or action_history < 0:
             raise OptionError(f"action_history must be a whole number of steps >= 0, got {action_history!r}")
         if isinstance(num_drones, bool) or int(num_drones) != num_drones or num_drones < 1:
@@ -70,7 +95,7 @@ class QuadBatch:
         self.dt = float(dt)
         self.integrator = integrator
         self.substeps = int(substeps)
-        self.max_episode_steps = int(max_episode_steps or task.max_episode_steps)
+        self.max_episode_steps = int(max_episode_steps or round(task.episode_s / self.dt))
         if self.max_episode_steps < 1:
             raise OptionError(f"max_episode_steps must be positive, got {max_episode_steps!r}")
         self._method = INTEGRATORS[integrator]
@@ -95,15 +120,23 @@ class QuadBatch:
         self.divergence = np.zeros(n, dtype=np.int8)  # (N,) why the episode diverged (0: it did not)
         self.rngs = [seeding.np_random()[0] for _ in range(n)]
         self._all = np.arange(n)
+        self.action_mode = action_mode
+        self.ctbr = action_mode == "ctbr"
+        self.rate_loop_hz = float(rate_loop_hz)
+        self._control = np.zeros((n, N_CONTROL))  # (N, C) the on-board rate loop's tuning, per drone
+        self._applied = np.zeros((n, 4))  # (N, 4) N, mean motor commands of the rate loop last step
         self.set_vehicles(params)
         self.thrusts[:] = self.hover_thrusts[:, None]
         self.realism = Realism.coerce(realism)
-        self._actuated, self._noisy = self.realism.actuated, self.realism.noisy  # checked every step
+        self._actuated, self._noisy = self.realism.actuated or self.ctbr, self.realism.noisy  # checked every step
         self._real: RealismState | None = None
-        if self.realism.enabled:
-            if len({tuple(v.packed()) for v in self.vehicles}) > 1:
+        if self.realism.enabled or self.ctbr:
+            if self.realism.enabled and len({tuple(v.packed()) for v in self.vehicles}) > 1:
                 raise OptionError("realism draws each drone's vehicle itself; pass one nominal VehicleParams with it")
-            self._real = RealismState(self.realism, n, self.dt, self.params.packed())
+            loop = int(np.ceil(self.rate_loop_hz * self.dt - 1e-9)) if self.ctbr else 1
+            self._real = RealismState(self.realism, n, self.dt, self.params.packed(), min_substeps=loop)
+            if not self.realism.enabled:
+                self._real.motors[:] = self.hover_thrusts[:, None]
             self.substeps = max(self.substeps, self._real.substeps)
         self._inputs = StepInputs(self.prev_states, self.states, self.thrusts, self.task_state, self.episode, self.dt)
         self._outputs = StepOutputs(self.obs, self.reward, self.terms, self.terminated, self.success)
@@ -127,6 +160,7 @@ class QuadBatch:
             self._packed_params = np.ascontiguousarray([v.packed() for v in every])
             self.max_thrusts = np.array([v.max_thrust_n for v in every])  # (N,) N
             self.hover_thrusts = np.array([v.hover_thrust_n for v in every])  # (N,) N
+            self._control[:] = [pack_controller(v) for v in every]
             return
         idx = np.atleast_1d(np.asarray(idx, dtype=np.int64))
         if len(vehicles) == 1:
@@ -137,12 +171,17 @@ class QuadBatch:
             self._packed_params[i] = v.packed()
             self.max_thrusts[i] = v.max_thrust_n
             self.hover_thrusts[i] = v.hover_thrust_n
+            self._control[i] = pack_controller(v)
 
     def vehicle(self, i: int) -> VehicleParams:
         """The vehicle drone ``i`` flies now (with realism: this episode's draw)."""
         p = self._packed_params[i]
         hover = p[P_MASS] * p[P_GRAVITY] / 4.0
-        return VehicleParams(p[0], p[1], p[2], p[3], p[4], p[5], p[6], max_thrust_factor=self.max_thrusts[i] / hover)
+        c = self._control[i]
+        return VehicleParams(
+            p[0], p[1], p[2], p[3], p[4], p[5], p[6], max_thrust_factor=self.max_thrusts[i] / hover,
+            rate_gain_rp_per_s=c[C_GAIN_P], rate_gain_yaw_per_s=c[C_GAIN_R],
+        )  # fmt: skip
 
     @property
     def vehicles(self) -> list[VehicleParams]:
@@ -150,8 +189,22 @@ class QuadBatch:
 
     @property
     def max_thrust(self) -> float:
-        """Upper thrust limit of the nominal vehicle, N (the scale of normalised actions)."""
+        """Upper thrust limit of the nominal vehicle, N."""
         return self.params.max_thrust_n
+
+    @property
+    def action_low(self) -> np.ndarray:
+        """Lower action bounds (4,) of the nominal vehicle: 0 N per motor, or (0 N, -rates) in ctbr."""
+        if self.ctbr:
+            return np.array([0.0, *(-r for r in CTBR_MAX_RATES_RADPS)])
+        return np.zeros(4)
+
+    @property
+    def action_high(self) -> np.ndarray:
+        """Upper action bounds (4,): max thrust per motor, or (4 x max thrust, rates) in ctbr."""
+        if self.ctbr:
+            return np.array([4.0 * self.max_thrust, *CTBR_MAX_RATES_RADPS])
+        return np.full(4, self.max_thrust)
 
     # --------------------------------------------------------------------------- simulation
 
@@ -172,14 +225,20 @@ class QuadBatch:
         for name, values in start.episode.items():
             self.episode[name][idx] = values
         self.prev_states[idx] = self.states[idx]
-        if self._real is not None:
-            self._real.sample([self.rngs[i] for i in idx], idx, self._packed_params, self.hover_thrusts)
+        real = self._real
+        if real is not None and self.realism.enabled:
+            real.sample([self.rngs[i] for i in idx], idx, self._packed_params, self.hover_thrusts)
         self.thrusts[idx] = self.hover_thrusts[idx, None]
+        if self.ctbr:  # the pilot "sent" a hover command before the episode, and the motors obey it
+            collective = 4.0 * self.hover_thrusts[idx] / real.actuation[idx, :4].mean(axis=1)
+            real.history[idx] = 0.0
+            real.history[idx, :, 0] = collective[:, None]
+            real.motors[idx] = self.hover_thrusts[idx, None]
         self.steps[idx] = 0
         self.divergence[idx] = 0
         self.task.observe(self._observed(idx), self.thrusts, self.task_state, self.episode, self.obs, idx)
         if self.action_history:
-            self._commands[idx] = self.thrusts[idx, None, :]
+            self._commands[idx] = real.history[idx, :1] if self.ctbr else self.thrusts[idx, None, :]
             self.obs[idx, self.task.obs_dim :] = self._commands[idx].reshape(len(idx), -1)
         return self.obs
 
@@ -200,33 +259,43 @@ class QuadBatch:
 
     def validate_actions(self, actions) -> np.ndarray:
         a = np.asarray(actions, dtype=np.float64)
+        what = "collective thrust in newtons, body rates in rad/s" if self.ctbr else "thrusts in newtons"
         if a.shape != (self.n, 4):
             if self.n == 1 and a.shape == (4,):
                 a = a.reshape(1, 4)
             else:
-                raise ValueError(f"actions must have shape ({self.n}, 4) (thrusts in newtons), got {a.shape}")
+                raise ValueError(f"actions must have shape ({self.n}, 4) ({what}), got {a.shape}")
         if not np.isfinite(a).all():
             bad = np.argwhere(~np.isfinite(a))
-            raise ValueError(f"actions contain NaN or infinite thrusts at (drone, motor) {bad.tolist()}")
+            raise ValueError(f"actions contain NaN or infinite values at (drone, component) {bad.tolist()}")
         return a
 
     def step(self, actions) -> None:
-        """Apply thrusts (N, 4) in newtons (clipped to each drone's [0, max]) for one control step.
+        """Apply one control step of actions (N, 4): thrusts in newtons (clipped to each drone's
+        [0, max]), or in the ctbr mode collective thrust and body rates (clipped to their bounds).
 
         Updates ``obs``, ``reward``, ``terms``, ``terminated``, ``truncated``, ``success`` in place.
         """
         a = self.validate_actions(actions)
-        np.clip(a, 0.0, self.max_thrusts[:, None], out=self.thrusts)
+        if self.ctbr:
+            high = np.broadcast_to(self.action_high, a.shape).copy()
+            high[:, 0] = 4.0 * self.max_thrusts
+            commands = np.clip(a, self.action_low, high)
+        else:
+            commands = np.clip(a, 0.0, self.max_thrusts[:, None], out=self.thrusts)
         self.prev_states[:] = self.states
         real = self._real
         if real is not None and self._actuated:
-            real.push(self.thrusts)
+            real.push(commands)
             gust_step(self.n, real.gusts, real.gust_sigma, real.gust_tau, self.dt, real.rng_state)
             np.add(real.wind, real.gusts, out=real.accel)
             integrate_actuated(
                 self.states, real.motors, real.history, self._packed_params, real.actuation, real.accel, self.dt,
                 self.substeps, self._method, self.max_body_rate, self.status,
+                self._control if self.ctbr else None, self._applied,
             )  # fmt: skip
+            if self.ctbr:
+                self.thrusts[:] = self._applied
         else:
             integrate_inplace(
                 self.states, self.thrusts, self._packed_params, self.dt, self.substeps, self._method,
@@ -238,7 +307,7 @@ class QuadBatch:
             self.task.observe(self._observed(), self.thrusts, self.task_state, self.episode, self.obs, self._all)
         if self.action_history:
             self._commands[:, 1:] = self._commands[:, :-1]
-            self._commands[:, 0] = self.thrusts
+            self._commands[:, 0] = commands
             self.obs[:, self.task.obs_dim :] = self._commands.reshape(self.n, -1)
         if self.status.any():
             self._end_diverged(np.flatnonzero(self.status))
@@ -290,5 +359,8 @@ class QuadBatch:
             "max_body_rate_radps": self.max_body_rate,
             "realism": self.realism.to_dict() if self.realism.enabled else None,
             "action_history": self.action_history,
+            "action_mode": self.action_mode,
+            "control_rate_hz": 1.0 / self.dt,
+            "rate_loop_hz": self.rate_loop_hz,
             "vehicle": self.params.to_dict(),
         }

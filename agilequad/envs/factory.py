@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from agilequad.dynamics.params import VehicleParams
-from agilequad.envs.core import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEPS, DT_S, MAX_BODY_RATE_RADPS, QuadBatch
+from agilequad.envs.core import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEPS, DT_S, MAX_BODY_RATE_RADPS, RATE_LOOP_HZ, QuadBatch
 from agilequad.envs.realism import Realism
 from agilequad.tasks.registry import task_class
 
@@ -24,6 +24,9 @@ def make_batch(
     max_body_rate_radps: float = MAX_BODY_RATE_RADPS,
     realism: Realism | str | dict | None = None,
     action_history: int = 0,
+    action_mode: str = "thrust",
+    control_rate_hz: float | None = None,
+    rate_loop_hz: float = RATE_LOOP_HZ,
     **task_options: Any,
 ) -> QuadBatch:
     """A :class:`QuadBatch` of ``num_drones`` flying ``task`` (a name from the task registry).
@@ -34,5 +37,6 @@ def make_batch(
     """
     t = task_class(task)(reward_variant=reward_variant, reward_weights=reward_weights, **task_options)
     return QuadBatch(
-        t, num_drones, params, dt, integrator, substeps, max_episode_steps, max_body_rate_radps, realism, action_history
-    )
+        t, num_drones, params, dt, integrator, substeps, max_episode_steps, max_body_rate_radps, realism, action_history,
+        action_mode, control_rate_hz, rate_loop_hz,
+    )  # fmt: skip

@@ -193,9 +193,9 @@ N_DRAWS = len(_RANGED) + 3 + 4 + 1 + 1  # + inertia per axis, gain per motor, wi
 class RealismState:
     """Per-drone arrays of a batch flying ``realism`` (all drone-first)."""
 
-    def __init__(self, realism: Realism, n: int, dt: float, nominal_packed: np.ndarray):
+    def __init__(self, realism: Realism, n: int, dt: float, nominal_packed: np.ndarray, min_substeps: int = 1):
         self.realism = realism
-        self.substeps = max(1, round(realism.physics_hz * dt)) if realism.actuated else 1
+        self.substeps = max(min_substeps, round(realism.physics_hz * dt) if realism.actuated else 1)
         h = dt / self.substeps
         max_latency = round(realism.latency_s[1] / h)
         self.history = np.zeros((n, max_latency // self.substeps + 2, 4))  # (N, H, 4) commands, newest first

@@ -1,7 +1,8 @@
 """Stable-Baselines3 ``VecEnv`` over the shared batched simulation.
 
-Actions are normalised to [-1, 1] (SB3 expects a symmetric Box) and mapped to newtons by
-:func:`agilequad.envs.actions.normalised_to_newtons`. Ended episodes carry
+Actions are normalised to [-1, 1] (SB3 expects a symmetric Box) and mapped to the env's units
+(newtons, or collective thrust and body rates in the ctbr mode) by
+:func:`agilequad.envs.actions.normalised_to_action`. Ended episodes carry
 ``terminal_observation`` and ``TimeLimit.truncated`` so PPO bootstraps on time-outs and not on
 crashes, and ``episode_reward_terms``: the episode's sum of every active reward term.
 """
@@ -14,14 +15,15 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from agilequad.envs.actions import normalised_to_newtons
+from agilequad.envs.actions import normalised_to_action
 from agilequad.envs.core import OBS_BOUND
 from agilequad.envs.factory import make_batch
 
 
 class QuadRotorSB3VecEnv(VecEnv):
     """``num_envs`` drones flying ``task`` as one SB3 VecEnv (keyword arguments as for
-    :class:`~agilequad.envs.QuadRotor`). With ``normalize_actions=False`` actions are newtons.
+    :class:`~agilequad.envs.QuadRotor`). With ``normalize_actions=False`` actions are in the env's
+    units (newtons; collective thrust and body rates in the ctbr mode).
 
     The drones share one simulation, so ``get_attr``, ``set_attr`` and ``env_method`` act on
     the whole batch: they accept ``indices`` that cover every drone and raise otherwise, except
@@ -37,15 +39,17 @@ class QuadRotorSB3VecEnv(VecEnv):
         if normalize_actions:
             act_space = gym.spaces.Box(-1.0, 1.0, (4,), np.float32)
         else:
-            act_space = gym.spaces.Box(0.0, np.float32(self.sim.max_thrust), (4,), np.float32)
+            act_space = gym.spaces.Box(
+                self.sim.action_low.astype(np.float32), self.sim.action_high.astype(np.float32), (4,), np.float32
+            )
         super().__init__(self.sim.n, obs_space, act_space)
         self._actions = None
         self._term_sums = np.zeros((self.sim.n, len(self.task.active_columns)))
 
     def to_thrusts(self, actions: np.ndarray) -> np.ndarray:
-        """Newtons (N, 4) from this env's action units."""
+        """The simulator's actions (N, 4) (newtons, or ctbr) from this env's action units."""
         if self.normalize_actions:
-            return normalised_to_newtons(actions, self.sim.max_thrust)
+            return normalised_to_action(actions, self.sim.action_low, self.sim.action_high)
         return np.asarray(actions, dtype=np.float64)
 
     def reset(self):

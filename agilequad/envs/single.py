@@ -12,14 +12,22 @@ import gymnasium as gym
 import numpy as np
 
 from agilequad.dynamics.params import VehicleParams
-from agilequad.envs.core import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEPS, DT_S, MAX_BODY_RATE_RADPS, OBS_BOUND
+from agilequad.envs.core import (
+    DEFAULT_INTEGRATOR,
+    DEFAULT_SUBSTEPS,
+    DT_S,
+    MAX_BODY_RATE_RADPS,
+    OBS_BOUND,
+    RATE_LOOP_HZ,
+)
 from agilequad.envs.factory import make_batch
 from agilequad.envs.realism import Realism
 from agilequad.errors import OptionError
 
 
 class QuadRotor(gym.Env):
-    """One quadrotor flying ``task``; actions are the thrusts ``[F_FR, F_RL, F_FL, F_RR]`` in newtons.
+    """One quadrotor flying ``task``; actions are the thrusts ``[F_FR, F_RL, F_FL, F_RR]`` in newtons
+    (or, with ``action_mode="ctbr"``, ``[collective thrust N, p, q, r rad/s]``).
 
     Args:
         task: a registered task name (``flip``, ``dive``, ``slalom``, ``hover``).
@@ -27,7 +35,7 @@ class QuadRotor(gym.Env):
         reward_variant: the task's reward table (``"default"``; ``"report"`` for the report's tasks).
         reward_weights: single weights overriding the variant, e.g. ``{"crash": -2000}``.
         params: :class:`~agilequad.dynamics.VehicleParams` (or a dict of its fields).
-        dt: control step, s.
+        dt: control step, s (or give ``control_rate_hz``).
         integrator: ``"rk4"`` or ``"euler"``.
         substeps: physics steps per control step.
         max_episode_steps: time limit in control steps (truncation); default: the task's.
@@ -35,7 +43,12 @@ class QuadRotor(gym.Env):
         realism: vehicle spread, motor lag, latency, sensor noise and wind drawn at every reset: a
             preset (``"none"``, ``"realistic"``, ``"hard"``), a dict or a
             :class:`~agilequad.envs.realism.Realism` (docs/robustness.md).
-        action_history: append the last K commanded thrusts (N, newest first) to the observation.
+        action_history: append the last K commanded actions (newest first) to the observation.
+        action_mode: ``"thrust"`` (four motor thrusts, the default) or ``"ctbr"`` (collective thrust
+            and body rates, flown by an on-board rate loop; docs/conventions.md).
+        control_rate_hz: control steps per second (20 by default; 50 and 100 are supported): episode
+            lengths, hold times and thresholds stay in seconds.
+        rate_loop_hz: rate of the ctbr mode's on-board rate loop (the physics substep).
         **options: the task's declared options (docs/conventions.md lists them per task).
     """
 
@@ -57,6 +70,9 @@ class QuadRotor(gym.Env):
         max_body_rate_radps: float = MAX_BODY_RATE_RADPS,
         realism: Realism | str | dict | None = None,
         action_history: int = 0,
+        action_mode: str = "thrust",
+        control_rate_hz: float | None = None,
+        rate_loop_hz: float = RATE_LOOP_HZ,
         **options: Any,
     ) -> None:
         task = task or self.task_name
@@ -68,12 +84,14 @@ class QuadRotor(gym.Env):
             )
         self.sim = make_batch(
             task, 1, reward_variant, reward_weights, params, dt, integrator, substeps, max_episode_steps,
-            max_body_rate_radps, realism, action_history, **options,
+            max_body_rate_radps, realism, action_history, action_mode, control_rate_hz, rate_loop_hz, **options,
         )  # fmt: skip
         self.task = self.sim.task
         self.render_mode = render_mode
         self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (self.sim.obs_dim,), np.float32)
-        self.action_space = gym.spaces.Box(0.0, np.float32(self.sim.max_thrust), (4,), np.float32)
+        self.action_space = gym.spaces.Box(
+            self.sim.action_low.astype(np.float32), self.sim.action_high.astype(np.float32), (4,), np.float32
+        )
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.sim.dt)}
         self._renderer = None
         self._ended: tuple | None = None  # the last step's result once an episode has ended
@@ -97,7 +115,8 @@ class QuadRotor(gym.Env):
         sim = self.sim
         a = np.asarray(action)
         if a.shape != (4,):
-            raise ValueError(f"action must have shape (4,) (thrusts in newtons), got {a.shape}")
+            what = "collective thrust N, body rates rad/s" if sim.ctbr else "thrusts in newtons"
+            raise ValueError(f"action must have shape (4,) ({what}), got {a.shape}")
         sim.step(a.reshape(1, 4))
         terminated = bool(sim.terminated[0])
         truncated = bool(sim.truncated[0])

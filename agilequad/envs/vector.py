@@ -33,7 +33,9 @@ class QuadRotorVectorEnv(VectorEnv):
         self.task = self.sim.task
         self.num_envs = self.sim.n
         self.single_observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (self.sim.obs_dim,), np.float32)
-        self.single_action_space = gym.spaces.Box(0.0, np.float32(self.sim.max_thrust), (4,), np.float32)
+        self.single_action_space = gym.spaces.Box(
+            self.sim.action_low.astype(np.float32), self.sim.action_high.astype(np.float32), (4,), np.float32
+        )
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
 

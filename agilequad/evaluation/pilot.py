@@ -1,4 +1,5 @@
-"""A trained pilot: a saved PPO policy that maps raw observations to thrusts in newtons."""
+"""A trained pilot: a saved PPO policy that maps raw observations to the env's actions (thrusts in
+newtons, or collective thrust and body rates in the ctbr action mode)."""
 
 from __future__ import annotations
 
@@ -8,27 +9,31 @@ from typing import Any
 import numpy as np
 
 from agilequad.dynamics.params import VehicleParams
-from agilequad.envs.actions import ACTION_MAPPING, normalised_to_newtons
+from agilequad.envs.actions import ACTION_MAPPING, normalised_to_action
 from agilequad.models.files import ModelFileError, load_model
 from agilequad.pilots import bundled_names, pilot_path
 
 
-def action_scale_n(meta: dict[str, Any]) -> float:
-    """The ``max_thrust_n`` a model's normalised actions are scaled to."""
+def action_bounds(meta: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """The (low, high) bounds (4,) a model's normalised actions are mapped to (a = -1, a = +1)."""
     mapping = meta.get("action_mapping")
     if mapping is not None:
         if mapping.get("kind") != ACTION_MAPPING:
             raise ModelFileError(f"unknown action mapping {mapping!r} in model file")
-        return float(mapping["max_thrust_n"])
-    # Models written before the mapping was recorded: the nominal vehicle of their env options.
-    return VehicleParams.coerce(meta.get("env_kwargs", {}).get("params")).max_thrust_n
+        if "low" in mapping:
+            return np.asarray(mapping["low"], np.float64), np.asarray(mapping["high"], np.float64)
+        max_thrust = float(mapping["max_thrust_n"])
+    else:  # models written before the mapping was recorded: the nominal vehicle of their env options
+        max_thrust = VehicleParams.coerce(meta.get("env_kwargs", {}).get("params")).max_thrust_n
+    return np.zeros(4), np.full(4, max_thrust)
 
 
 class Pilot:
     """Deterministic policy of a saved model, with its observation normalisation and action mapping.
 
-    ``pilot(obs)`` takes raw observations (N, obs_dim) as the env gives them and returns thrusts
-    (N, 4) in newtons; ``pilot.env_kwargs`` are the env options it was trained with.
+    ``pilot(obs)`` takes raw observations (N, obs_dim) as the env gives them and returns the env's
+    actions (N, 4): thrusts in newtons, or in the ctbr action mode collective thrust (N) and body
+    rates (rad/s); ``pilot.env_kwargs`` are the env options it was trained with.
     """
 
     def __init__(self, policy, meta: dict[str, Any], obs_norm: dict[str, Any] | None = None) -> None:
@@ -37,7 +42,8 @@ class Pilot:
         self.task = meta["task"]
         self.env_kwargs = dict(meta.get("env_kwargs", {}))
         self.obs_dim = int(meta["obs_dim"])
-        self.max_thrust = action_scale_n(meta)
+        self.action_low, self.action_high = action_bounds(meta)
+        self.action_mode = self.env_kwargs.get("action_mode", "thrust")
         policy.agilequad_managed = True  # normalisation and action mapping are added here
         self._norm = None
         if obs_norm is not None and obs_norm.get("norm_obs", True):
@@ -72,15 +78,15 @@ class Pilot:
         return np.clip(actions, -1.0, 1.0)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        """Thrusts (N, 4) in newtons for raw observations (N, obs_dim)."""
-        return normalised_to_newtons(self.actions(obs), self.max_thrust)
+        """The env's actions (N, 4) for raw observations (N, obs_dim)."""
+        return normalised_to_action(self.actions(obs), self.action_low, self.action_high)
 
 
 def load_pilot(name_or_path: str | Path) -> Pilot:
     """A pilot to fly: a bundled one by name (``"flip"``, ``"dive"``, ...) or a model zip.
 
-    ``pilot(obs)`` maps raw observations (N, obs_dim), as the env gives them, to thrusts (N, 4)
-    in newtons; ``pilot.env_kwargs`` are the env options it was trained for::
+    ``pilot(obs)`` maps raw observations (N, obs_dim), as the env gives them, to the env's actions
+    (N, 4) (thrusts in newtons); ``pilot.env_kwargs`` are the env options it was trained for::
 
         pilot = agilequad.load_pilot("hover")
         env = gym.make("agilequad/Hover-v0", **pilot.env_kwargs)

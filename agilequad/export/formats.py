@@ -15,9 +15,20 @@ from agilequad.models.files import atomic_write_bytes
 
 FORMATS = {"npz": ".npz", "c": ".h", "onnx": ".onnx"}
 
+OUTPUTS = {
+    "thrust": ("thrusts", "4 thrusts in newtons, order FR, RL, FL, RR"),
+    "ctbr": ("ctbr", "collective thrust in newtons, then body rates p, q, r in rad/s about body x, y, z"),
+}
+"""Per action mode: the output's name (ONNX output, C argument) and what it holds."""
+
+
+def output_of(arrays: dict[str, Any]) -> tuple[str, str]:
+    return OUTPUTS[json.loads(str(arrays["meta"])).get("action_mode", "thrust")]
+
 
 def policy_arrays(pilot: Pilot) -> dict[str, Any]:
-    """The pilot as float32 arrays: normalisation, layers (weight (out, in), bias), action scale."""
+    """The pilot as float32 arrays: normalisation, layers (weight (out, in), bias), action map
+    ``low + (a + 1) * action_scale``."""
     state = {k: v.detach().cpu().numpy() for k, v in pilot.policy.state_dict().items()}
     linear = sorted(k for k in state if k.startswith("mlp_extractor.policy_net.") and k.endswith(".weight"))
     names = [k[: -len(".weight")] for k in linear] + ["action_net.0"]
@@ -31,14 +42,17 @@ def policy_arrays(pilot: Pilot) -> dict[str, Any]:
         "obs_mean": np.asarray(mean, np.float32),
         "obs_std": np.asarray(std, np.float32),
         "clip_obs": np.float32(clip),
-        "max_thrust_n": np.float32(pilot.max_thrust),
+        "action_low": np.asarray(pilot.action_low, np.float32),
+        "action_scale": np.asarray(0.5 * (pilot.action_high - pilot.action_low), np.float32),
         "n_layers": np.int64(len(names)),
     }
     for k, name in enumerate(names):
         out[f"w{k}"] = state[f"{name}.weight"].astype(np.float32)
         out[f"b{k}"] = state[f"{name}.bias"].astype(np.float32)
     meta = {"task": pilot.task, "env_kwargs": pilot.env_kwargs, "obs_dim": pilot.obs_dim,
-            "action_order": ["FR", "RL", "FL", "RR"], "units": "thrusts in newtons"}  # fmt: skip
+            "action_mode": pilot.action_mode, "output": OUTPUTS[pilot.action_mode][1]}  # fmt: skip
+    if pilot.action_mode == "thrust":
+        meta.update(action_order=["FR", "RL", "FL", "RR"], units="thrusts in newtons")
     out["meta"] = np.array(json.dumps(meta))
     return out
 
@@ -55,24 +69,27 @@ def _floats(values: np.ndarray) -> str:
 
 
 def _c_header(arrays: dict[str, Any]) -> bytes:
-    """One C99 header: const float weights and ``void agilequad_policy(const float *obs, float *thrusts)``.
+    """One C99 header: const float weights and ``void agilequad_policy(const float *obs, float *thrusts)``
+    (``float *ctbr`` for a ctbr pilot).
 
     No allocation (static scratch buffers: not re-entrant), no libm beyond tanhf."""
     n = int(arrays["n_layers"])
+    out_name, out_text = output_of(arrays)
     widths = [arrays["w0"].shape[1]] + [arrays[f"w{k}"].shape[0] for k in range(n)]
     meta = json.loads(str(arrays["meta"]))
     lines = [
         "/* agilequad pilot, exported by `agilequad export --format c` (C99).",
         f" * task: {meta['task']}; env options: {json.dumps(meta['env_kwargs'])}",
         f" * input: the raw observation, {widths[0]} floats, as the env gives it (docs/conventions.md)",
-        " * output: 4 thrusts in newtons, order FR, RL, FL, RR",
+        f" * output: {out_text}",
         " * no allocation; static scratch buffers (not re-entrant); uses tanhf from <math.h> only */",
         "#ifndef AGILEQUAD_POLICY_H", "#define AGILEQUAD_POLICY_H", "#include <math.h>", "",
         f"#define AGILEQUAD_OBS_DIM {widths[0]}", "#define AGILEQUAD_ACT_DIM 4", "",
         f"static const float agilequad_obs_mean[{widths[0]}] = {{\n    {_floats(arrays['obs_mean'])}}};",
         f"static const float agilequad_obs_std[{widths[0]}] = {{\n    {_floats(arrays['obs_std'])}}};",
         f"static const float agilequad_clip_obs = {float(arrays['clip_obs'])!r}f;",
-        f"static const float agilequad_max_thrust_n = {float(arrays['max_thrust_n'])!r}f;",
+        f"static const float agilequad_action_low[4] = {{{_floats(arrays['action_low'])}}};",
+        f"static const float agilequad_action_scale[4] = {{{_floats(arrays['action_scale'])}}};",
     ]  # fmt: skip
     for k in range(n):
         lines.append(
@@ -90,7 +107,7 @@ def _c_header(arrays: dict[str, Any]) -> bytes:
         "    }",
         "}",
         "",
-        "static void agilequad_policy(const float *obs, float *thrusts) {",
+        f"static void agilequad_policy(const float *obs, float *{out_name}) {{",
         f"    static float a[{width}], b[{width}];",
         "    for (int j = 0; j < AGILEQUAD_OBS_DIM; ++j) {",
         "        float v = (obs[j] - agilequad_obs_mean[j]) / agilequad_obs_std[j];",
@@ -106,7 +123,7 @@ def _c_header(arrays: dict[str, Any]) -> bytes:
     lines += [
         "    for (int i = 0; i < AGILEQUAD_ACT_DIM; ++i) {",
         f"        float u = {src}[i] > 1.0f ? 1.0f : ({src}[i] < -1.0f ? -1.0f : {src}[i]);",
-        "        thrusts[i] = (u + 1.0f) * (0.5f * agilequad_max_thrust_n);",
+        f"        {out_name}[i] = (u + 1.0f) * agilequad_action_scale[i] + agilequad_action_low[i];",
         "    }",
         "}",
         "",
@@ -122,6 +139,7 @@ def _onnx(arrays: dict[str, Any]) -> bytes:
 
     n = int(arrays["n_layers"])
     obs_dim = arrays["w0"].shape[1]
+    out_name, out_text = output_of(arrays)
     inits = [
         numpy_helper.from_array(arrays["obs_mean"], "obs_mean"),
         numpy_helper.from_array(arrays["obs_std"], "obs_std"),
@@ -129,7 +147,8 @@ def _onnx(arrays: dict[str, Any]) -> bytes:
         numpy_helper.from_array(np.float32(arrays["clip_obs"]), "clip_hi"),
         numpy_helper.from_array(np.float32(-1.0), "one_lo"),
         numpy_helper.from_array(np.float32(1.0), "one_hi"),
-        numpy_helper.from_array(np.float32(0.5 * arrays["max_thrust_n"]), "half_max"),
+        numpy_helper.from_array(np.asarray(arrays["action_scale"], np.float32), "action_scale"),
+        numpy_helper.from_array(np.asarray(arrays["action_low"], np.float32), "action_low"),
     ]
     nodes = [
         helper.make_node("Sub", ["observation", "obs_mean"], ["centred"]),
@@ -145,17 +164,18 @@ def _onnx(arrays: dict[str, Any]) -> bytes:
     nodes += [
         helper.make_node("Clip", [x, "one_lo", "one_hi"], ["action"]),
         helper.make_node("Add", ["action", "one_hi"], ["shifted"]),
-        helper.make_node("Mul", ["shifted", "half_max"], ["thrusts"]),
+        helper.make_node("Mul", ["shifted", "action_scale"], ["scaled_action"]),
+        helper.make_node("Add", ["scaled_action", "action_low"], [out_name]),
     ]
     graph = helper.make_graph(
         nodes, "agilequad_pilot",
         [helper.make_tensor_value_info("observation", TensorProto.FLOAT, ["N", obs_dim])],
-        [helper.make_tensor_value_info("thrusts", TensorProto.FLOAT, ["N", 4])],
+        [helper.make_tensor_value_info(out_name, TensorProto.FLOAT, ["N", 4])],
         inits,
     )  # fmt: skip
     model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)], producer_name="agilequad")
     model.ir_version = 8
-    model.doc_string = "raw observation in (docs/conventions.md), thrusts in newtons out (FR, RL, FL, RR)"
+    model.doc_string = f"raw observation in (docs/conventions.md); {out_name} out: {out_text}"
     onnx.checker.check_model(model)
     return model.SerializeToString()
 

@@ -81,7 +81,8 @@ class Task(ABC):
     summary: ClassVar[str]
     """One line saying what the task is."""
     Options: ClassVar[type[TaskOptions]]
-    max_episode_steps: ClassVar[int]
+    episode_s: ClassVar[float]
+    """Time limit of an episode, s (truncation; at 20 Hz, 20 steps per second)."""
     term_names: ClassVar[tuple[str, ...]]
     """Reward features, in kernel column order."""
     variants: ClassVar[dict[str, dict[str, float]]]

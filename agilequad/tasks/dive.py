@@ -137,7 +137,7 @@ class DiveTask(Task):
     summary = "descend from about 20 m and arrive slowly in the zone around (0, 0, 1) m (report §4.2)"
     Options = DiveOptions
     obs_dim = 16
-    max_episode_steps = 600
+    episode_s = 30.0
     term_names = TERMS
     failure_term = "ground_collision"
     state_columns = COLUMNS

@@ -256,7 +256,7 @@ class FlipTask(Task):
     summary = "one full roll about body x from hover, holding 2 m (report §4.1); recover=True also levels out"
     Options = FlipOptions
     obs_dim = 18
-    max_episode_steps = 400
+    episode_s = 20.0
     term_names = TERMS
     failure_term = "crash"
     state_columns = COLUMNS

@@ -140,7 +140,7 @@ class HoverTask(Task):
     summary = "recover to a random setpoint 1.5-3 m high and hold it within 0.1 m for the last 2 s of 5 s"
     Options = HoverOptions
     obs_dim = 16
-    max_episode_steps = 100  # 5 s at 20 Hz
+    episode_s = 5.0
     term_names = TERMS
     failure_term = "crash"
     state_columns = COLUMNS

@@ -283,7 +283,7 @@ class SlalomTask(Task):
     env_name = "Slalom"
     summary = "through five gates alternating left and right along world +y (report §4.3)"
     Options = SlalomOptions
-    max_episode_steps = 400
+    episode_s = 20.0
     term_names = TERMS
     failure_term = "crash"
     state_columns = COLUMNS

@@ -14,7 +14,8 @@ from agilequad.envs.realism import Realism
 from agilequad.errors import ConfigError, OptionError
 from agilequad.tasks.registry import env_id
 
-PROFILES = ("default", "report")
+PROFILES = ("default", "report", "ctbr")
+"""``ctbr``: collective thrust and body rates at 50 Hz, for a flight controller's rate loop."""
 
 # Our own keys; everything else must be a PPO constructor argument.
 RUN_KEYS = {
@@ -149,7 +150,8 @@ def stages(config: dict[str, Any]) -> list[dict[str, Any]]:
     """The training stages of a run: its curriculum, then the task itself up to ``n_timesteps``.
 
     Each stage is ``{until, reward_variant, env_kwargs, realism}``; a curriculum stage takes the
-    run's reward variant, env options and realism unless it names its own. A run shorter than its curriculum
+    run's reward variant and realism unless it names its own, and the run's env options updated
+    with its own (so the action mode and control rate hold in every stage). A run shorter than its curriculum
     ends inside it (the stage it ends in is cut short; later ones are dropped).
     """
     main = {
@@ -161,7 +163,8 @@ def stages(config: dict[str, Any]) -> list[dict[str, Any]]:
     }
     out = []
     for stage in [*config.get("curriculum", []), main]:
-        out.append({**main, **stage, "until": min(stage["until"], main["until"])})
+        env_kwargs = {**main["env_kwargs"], **stage.get("env_kwargs", {})}
+        out.append({**main, **stage, "env_kwargs": env_kwargs, "until": min(stage["until"], main["until"])})
         if out[-1]["until"] == main["until"]:
             break
     return out

@@ -1,0 +1,59 @@
+"""rl-baselines3-zoo trains and replays our envs with our settings (``agilequad zoo-config``)."""
+
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from agilequad.tasks import TASKS
+from agilequad.training.config import ppo_keys
+from tests.helpers import run_cli
+
+ZOO_KEYS = {"n_timesteps", "n_envs", "normalize", "env_kwargs", "env_wrapper", "policy"}
+"""Keys zoo's ExpManager consumes itself; the rest go to the PPO constructor."""
+
+
+def test_every_task_has_a_zoo_entry_with_only_keys_zoo_knows(tmp_path):
+    out = tmp_path / "zoo.yml"
+    run_cli("zoo-config", "--out", out, check=True)
+    table = yaml.safe_load(out.read_text())
+    assert set(table) == {f"agilequad/{name}-v0" for name in (TASKS[t].env_name for t in TASKS)}
+    for entry in table.values():
+        assert set(entry) - ZOO_KEYS <= ppo_keys()
+        assert entry["policy"] == "agilequad.training.policy.BoundedMeanPolicy"
+    assert "curriculum stages dropped" in out.read_text()  # the flip's and slalom's, said in a comment
+    assert table["agilequad/Dive-v0"]["env_kwargs"]["realism"] == "realistic"
+
+
+def test_zoo_config_refuses_bad_input_in_one_line(tmp_path):
+    for args, message in (
+        (["zoo-config", "--out", tmp_path / "x.json"], "unsupported file type .json"),
+        (["zoo-config", "slalom", "--profile", "ctbr"], "slalom has no 'ctbr' profile"),
+    ):
+        proc = run_cli(*args)
+        assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1 and message in proc.stderr
+
+
+def test_rl_zoo3_trains_and_enjoys_the_dive_with_our_settings(tmp_path):
+    pytest.importorskip("rl_zoo3", reason="rl_zoo3 is not installed (pip install 'agilequad[zoo]')")
+    conf = tmp_path / "dive.yml"
+    run_cli("zoo-config", "dive", "--out", conf, check=True)
+    common = ["--algo", "ppo", "--env", "agilequad/Dive-v0", "--gym-packages", "agilequad", "-f", str(tmp_path / "logs"),
+              "--device", "cpu"]  # fmt: skip
+    train = subprocess.run(
+        [sys.executable, "-m", "rl_zoo3.train", *common, "-conf", str(conf), "-n", "1024", "--seed", "0",
+         "--eval-freq", "-1", "--hyperparams", "n_envs:4", "n_steps:64", "batch_size:128", "n_epochs:1"],
+        capture_output=True, text=True, timeout=600, cwd=tmp_path,
+    )  # fmt: skip
+    assert train.returncode == 0, train.stderr[-2000:]
+    run = tmp_path / "logs" / "ppo" / "agilequad-Dive-v0_1"
+    saved = dict(yaml.unsafe_load((run / "agilequad-Dive-v0" / "config.yml").read_text()))
+    assert saved["gamma"] == 0.99 and saved["gae_lambda"] == 0.95 and saved["normalize"] is True
+    assert (run / "agilequad-Dive-v0.zip").exists() and (run / "agilequad-Dive-v0" / "vecnormalize.pkl").exists()
+    enjoy = subprocess.run(
+        [sys.executable, "-m", "rl_zoo3.enjoy", *common, "--exp-id", "1", "-n", "200", "--no-render", "--deterministic"],
+        capture_output=True, text=True, timeout=600, cwd=tmp_path,
+    )  # fmt: skip
+    assert enjoy.returncode == 0, enjoy.stderr[-2000:]
+    assert "Success rate:" in enjoy.stdout and "Mean reward:" in enjoy.stdout
