@@ -36,7 +36,7 @@ def test_rgb_frames_show_the_drone(task):
                                                physicsClientId=r.client)  # fmt: skip
         empty = np.asarray(rgba, np.uint8).reshape(240, 320, 4)[:, :, :3]
         changed = np.abs(with_drone.astype(int) - empty).sum(axis=2) > 30
-        assert changed.sum() >= 20  # pixels where the drone stands
+        assert changed.sum() >= 150, changed.sum()  # pixels where the drone stands: large enough to see its attitude
         rows, cols = np.nonzero(changed)
         assert 40 <= rows.mean() <= 200 and 60 <= cols.mean() <= 260  # near the middle: the camera follows it
     finally:
@@ -144,3 +144,18 @@ def test_plot_training_without_evaluations_notes_it_and_shows_the_final_one(tmp_
     assert "eval/success_rate" not in read_scalars(tmp_path / "run")
     run_cli("plot-training", tmp_path / "run", "--out", tmp_path / "curves.png", check=True)
     assert (tmp_path / "curves.png").stat().st_size > 5000
+
+
+@pytest.mark.parametrize("task", ["dive", "slalom"])
+def test_a_minimap_keeps_the_overview_of_tasks_that_cover_ground(task):
+    from agilequad.visualisation.video import minimap
+
+    assert make_batch(task, 1).task.presentation.camera.minimap in ("top", "side")
+    _, traj = evaluate(task, hover_pilot, 1, record=True, env_kwargs={"max_episode_steps": 40})
+    ep = Episode(make_batch(task, 1).task, traj)
+    base = np.full((360, 480, 3), 90, np.uint8)
+    first, last = minimap(base, ep, 0, "side" if task == "dive" else "top"), minimap(base, ep, 40, "top")
+    corner = (slice(22, 22 + int(360 * 0.42)), slice(480 - int(480 * 0.3) - 4, 476))
+    assert first[corner].mean() > 180 and (first[:20] == 90).all()  # a light box in the top-right corner only
+    red = (last[corner][..., 0] > 200) & (last[corner][..., 1] < 60)
+    assert red.sum() >= 9  # the drone's dot

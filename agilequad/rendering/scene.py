@@ -138,11 +138,19 @@ class SceneRenderer:
                                              halfExtents=[0.03, 0.03, post_h]))  # fmt: skip
             return bodies
         if isinstance(shape, ZoneShape):
-            # A flat pad and thin posts on the zone's rim up to its top: the TinyRenderer draws no
-            # transparency, and a solid cylinder would hide the drone for the whole landing.
+            # A ring on the ground, a small centre pad and thin posts on the rim up to the zone's top:
+            # the TinyRenderer draws no transparency, and a solid cylinder (or a full pad seen from a
+            # close camera) would hide the drone and the ground for the whole landing.
             x, y, z = shape.centre
             top = z + shape.half_height
-            bodies = [self._body(pb.GEOM_CYLINDER, [x, y, 0.01], colour=PAD_COLOUR, radius=shape.radius, length=0.02)]
+            bodies = [self._body(pb.GEOM_CYLINDER, [x, y, 0.01], colour=PAD_COLOUR, radius=0.25, length=0.02)]
+            segments = 32
+            for k in range(segments):
+                a = 2 * np.pi * (k + 0.5) / segments
+                orn = pb.getQuaternionFromEuler([0, 0, a + np.pi / 2])
+                bodies.append(self._body(pb.GEOM_BOX, [x + shape.radius * np.cos(a), y + shape.radius * np.sin(a), 0.01],
+                                         orn, PAD_COLOUR,
+                                         halfExtents=[np.pi * shape.radius / segments, 0.05, 0.01]))  # fmt: skip
             for k in range(8):
                 a = 2 * np.pi * k / 8
                 px, py = x + shape.radius * np.cos(a), y + shape.radius * np.sin(a)

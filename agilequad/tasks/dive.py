@@ -250,7 +250,7 @@ class DiveTask(Task):
                     (Reference(f"{o.max_tilt_deg:g}° tilt limit", value=o.max_tilt_deg),),
                 ),
             ),  # fmt: skip
-            camera=Camera(eye_offset=(-1.6, -1.6, 0.9), target_offset=(0.0, 0.0, -0.2)),
+            camera=Camera(eye_offset=(-0.9, -0.9, 0.55), target_offset=(0.0, 0.0, -0.1), minimap="side"),
             summary={
                 "time_to_target_s": "time to target [s]",
                 "max_tilt_deg": "max tilt [deg]",

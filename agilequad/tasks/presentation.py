@@ -136,6 +136,9 @@ class Camera:
     eye_offset: tuple[float, float, float]
     target_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     fov_deg: float = 60.0
+    minimap: str | None = None
+    """A wide view drawn into the video's corner, for tasks that cover ground: ``"top"`` (x-y) or
+    ``"side"`` (horizontal distance from the start against altitude); None for none."""
 
 
 @dataclass(frozen=True)

@@ -452,7 +452,7 @@ class SlalomTask(Task):
                     lambda ep: (Reference(f"all {int(ep.data['n_gates'])} gates", value=float(ep.data["n_gates"])),),
                 ),
             ),  # fmt: skip
-            camera=Camera(eye_offset=(0.0, -4.0, 1.8), target_offset=(0.0, 2.0, 0.0)),
+            camera=Camera(eye_offset=(0.0, -1.6, 0.7), target_offset=(0.0, 1.0, 0.0), minimap="top"),
             summary={
                 "gates_passed": f"gates passed (of {n})",
                 "course_time_s": "course time [s]",

@@ -130,31 +130,44 @@ def _path_3d(ep: Episode, spec: PathPlot, shapes, path: Path) -> Path:
 
 
 def _path_top(ep: Episode, spec: PathPlot, shapes, path: Path) -> Path:
+    """Top view with equal axes; a course longer in y than in x is turned a quarter (y to the
+    right, x down, still a true top view) so that it fills a wide figure instead of a thin strip."""
     s = ep.states
-    span = np.ptp(np.vstack([s[:, :2], *[np.array([sh.centre[:2]]) for sh in shapes if hasattr(sh, "centre")]]), axis=0)
-    width = 4.0 + 8.0 * min(1.5, max(0.4, span[0] / max(span[1], 1e-9)))
-    fig = Figure(figsize=(min(width, 12), 8))
+    pts = np.vstack([s[:, :2], *[np.array([sh.centre[:2]]) for sh in shapes if hasattr(sh, "centre")]])
+    span = np.ptp(pts, axis=0) + 2.0
+    turned = span[1] > span[0]
+    h, v = (1, 0) if turned else (0, 1)  # world axes on the horizontal and vertical of the figure
+    ratio = span[v] / span[h]
+    fig = Figure(figsize=(11, float(np.clip(11 * ratio + 1.5, 3.5, 9))))
     ax = fig.subplots()
-    ax.plot(s[:, 0], s[:, 1], label="path", color="tab:blue")
+    ax.plot(s[:, h], s[:, v], label="path", color="tab:blue")
+    ax.scatter(s[0, h], s[0, v], color="tab:blue", s=20, label="start", zorder=3)
     first_gate = True
     for shape in shapes:
         if isinstance(shape, GateShape):
             c = np.array(shape.centre)
             lat = np.array([-shape.normal[1], shape.normal[0], 0.0])
             a, b = c - lat * shape.half_width, c + lat * shape.half_width
-            ax.plot([a[0], b[0]], [a[1], b[1]], color="green", lw=2.5, label="gate opening" if first_gate else None)
+            ax.plot([a[h], b[h]], [a[v], b[v]], color="green", lw=2.5, label="gate opening" if first_gate else None)
             for sgn in (1, -1):
                 p, q = c + sgn * lat * shape.half_width, c + sgn * lat * (shape.half_width + shape.frame)
-                ax.plot([p[0], q[0]], [p[1], q[1]], color="k", lw=4, label="frame" if first_gate and sgn == 1 else None)
-            ax.annotate(shape.label, (c[0], c[1]), xytext=(8, -4), textcoords="offset points", fontsize=10)
+                ax.plot(
+                    [p[h], q[h]], [p[v], q[v]], color="k", lw=4, label="gate frame" if first_gate and sgn == 1 else None
+                )
+            ax.annotate(f"gate {shape.label}", (c[h], c[v]), xytext=(6, 6), textcoords="offset points", fontsize=9)
             first_gate = False
         elif isinstance(shape, ZoneShape):
             t = np.linspace(0, 2 * np.pi, 60)
-            ax.plot(shape.centre[0] + shape.radius * np.cos(t), shape.centre[1] + shape.radius * np.sin(t),
-                    color="green", label=shape.label)  # fmt: skip
+            ring = np.c_[shape.centre[0] + shape.radius * np.cos(t), shape.centre[1] + shape.radius * np.sin(t)]
+            ax.plot(ring[:, h], ring[:, v], color="green", label=shape.label)
         elif isinstance(shape, MarkerShape):
-            ax.scatter(shape.position[0], shape.position[1], color="tab:purple", marker="x", label=shape.label)
-    ax.set(xlabel="x [m]", ylabel="y [m]", title=spec.title, aspect="equal")
+            ax.scatter(shape.position[h], shape.position[v], color="tab:purple", marker="x", label=shape.label)
+    names = "xy"
+    ax.set(xlabel=f"{names[h]} [m]", ylabel=f"{names[v]} [m]", title=spec.title + (" (x down)" if turned else ""),
+           aspect="equal")  # fmt: skip
+    if turned:
+        ax.invert_yaxis()  # y right, x down: the top view turned a quarter, not mirrored
+    ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="best")
     return _save(fig, path)
 

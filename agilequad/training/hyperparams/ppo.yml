@@ -76,8 +76,9 @@ agilequad/Flip-v0:
     normalize: true
     reward_variant: default
     realism: realistic
-    # Exploration noise in rate space walks the attitude away: std 0.14 of the range (2 rad/s), not 0.37.
-    policy_kwargs: {log_std_init: -2.0, net_arch: [128, 128]}
+    # The roll needs fast roll-rate commands found by exploration: at std 0.14 of the range (as the
+    # dive's) no drone ever flipped in 11 M steps; std 0.37 (5.5 rad/s).
+    policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
     env_kwargs: {recover: true, action_mode: ctbr, control_rate_hz: 50}
     curriculum:
       - {until: 3_000_000, reward_variant: roll, env_kwargs: {recover: false}, realism: none, learning_rate: 3.0e-4}
