@@ -232,7 +232,10 @@ function axes(ctx, cv, x0, x1, y0, y1, title, ylabel) {
   ctx.fillStyle = "#fff"; ctx.fillRect(0, 0, cv.width, cv.height);
   ctx.strokeStyle = "#999"; ctx.lineWidth = 1; ctx.strokeRect(L, T, w, h);
   ctx.fillStyle = "#222"; ctx.font = "12px system-ui"; ctx.fillText(title + (ylabel ? "  [" + ylabel + "]" : ""), 4, 14);
-  for (const v of [y0, (y0 + y1) / 2, y1]) ctx.fillText((Math.abs(v) < 1e-9 ? 0 : v).toFixed(Math.abs(y1 - y0) < 5 ? 2 : 0), 4, T + h - (v - y0) / (y1 - y0 || 1) * h + 4);
+  for (const v of [y0, (y0 + y1) / 2, y1]) {
+    const text = v.toFixed(Math.abs(y1 - y0) < 5 ? 2 : 0).replace(/^-(0\.?0*)$/, "$1"); // no "-0"
+    ctx.fillText(text, 4, T + h - (v - y0) / (y1 - y0 || 1) * h + 4);
+  }
   ctx.fillText("0 s", L, cv.height - 8); ctx.fillText(x1.toFixed(1) + " s", L + w - 34, cv.height - 8);
   const X = (x) => L + (x - x0) / (x1 - x0 || 1) * w, Y = (y) => T + h - (y - y0) / (y1 - y0 || 1) * h;
   return {X, Y, L, T, w, h};

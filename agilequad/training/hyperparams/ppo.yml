@@ -77,11 +77,14 @@ agilequad/Flip-v0:
     reward_variant: default
     realism: realistic
     # The roll needs fast roll-rate commands found by exploration: at std 0.14 of the range (as the
-    # dive's) no drone ever flipped in 11 M steps; std 0.37 (5.5 rad/s).
+    # dive's) no drone ever flipped in 11 M steps; std 0.37 (5.5 rad/s). With the task's 10 m/s
+    # speed limit in the roll stage every drone ended at 10 m/s, 140 degrees into a roll at full
+    # collective: the roll stage allows 25 m/s, the stages after it the task's 10.
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
     env_kwargs: {recover: true, action_mode: ctbr, control_rate_hz: 50}
     curriculum:
-      - {until: 3_000_000, reward_variant: roll, env_kwargs: {recover: false}, realism: none, learning_rate: 3.0e-4}
+      - {until: 3_000_000, reward_variant: roll, env_kwargs: {recover: false, max_speed_mps: 25.0}, realism: none,
+         learning_rate: 3.0e-4}
       - {until: 10_000_000, realism: none, learning_rate: 3.0e-4}
     eval_freq: 500_000
     eval_episodes: 100
