@@ -60,7 +60,10 @@ def test_the_page_loads_without_errors_and_draws(page, tmp_path):
     dom = _browse(["--dump-dom"], page.as_uri() + "#t=3", tmp_path).stdout
     body = re.search(r"<body[^>]*>", dom).group(0)
     assert 'data-status="drawn"' in body and 'data-time="3.000"' in body, body
-    assert "data-errors" not in body, body
+    assert "data-errors" not in body, body  # no exception and no console.error while loading and drawing
+    end = float(_data(page)["episodes"][0]["time"][-1])
+    moved = re.search(r"<body[^>]*>", _browse(["--dump-dom"], page.as_uri() + "#slider=500", tmp_path).stdout).group(0)
+    assert f'data-time="{0.5 * end:.3f}"' in moved, moved  # the slider's input event moved the clock
 
 
 @needs_browser
@@ -68,11 +71,23 @@ def test_a_screenshot_is_not_blank_and_changes_with_the_slider(page, tmp_path):
     import matplotlib.image as mpimg
 
     shots = []
-    for k, t in enumerate((0.5, 12.0)):
+    for k, position in enumerate((30, 800)):  # the slider moved by an input event, as a user's drag
         out = tmp_path / f"shot{k}.png"
-        _browse([f"--screenshot={out}"], page.as_uri() + f"#t={t}", tmp_path)
+        _browse([f"--screenshot={out}"], page.as_uri() + f"#slider={position}", tmp_path)
         shots.append(mpimg.imread(out)[..., :3])
     scene = [s[100:690, 10:770] for s in shots]  # the 3D view
     for s in scene:
         assert s.std() > 0.02 and len(np.unique(s.reshape(-1, 3), axis=0)) > 50  # drawn, not one colour
     assert np.abs(scene[0] - scene[1]).mean() > 1e-3  # the drones moved
+
+
+@needs_browser
+def test_the_browser_check_catches_a_broken_page(page, tmp_path):
+    # The same page with an episode that lacks its plots: the script throws, and the test sees it.
+    from agilequad.visualisation.replay import replay_html
+
+    data = _data(page)
+    broken = [{k: v for k, v in data["episodes"][0].items() if k != "charts"}]
+    (tmp_path / "broken.html").write_text(replay_html("broken", broken))
+    body = re.search(r"<body[^>]*>", _browse(["--dump-dom"], (tmp_path / "broken.html").as_uri(), tmp_path).stdout)
+    assert "data-errors" in body.group(0) and 'data-status="drawn"' not in body.group(0)

@@ -5,7 +5,8 @@ grid, the task's scenery to scale (gates, the target zone, markers), each drone'
 drone itself (four arms, rotors, the front arms red, a short body-z stalk) at its attitude. A time
 slider, play/pause and a speed choice drive it; the thrusts and the task's quantities are plotted
 against time below, with a cursor at the slider's time (click a plot to jump there). Drag to orbit,
-wheel to zoom, "follow" to chase the selected drone. ``#t=SECONDS`` in the URL sets the start time.
+wheel to zoom, "follow" to chase the selected drone. ``#t=SECONDS`` in the URL sets the start time,
+``#slider=0..1000`` moves the slider (an input event, as a user's drag).
 
 Several episodes (pilots, seeds) in one page share the clock, one colour each.
 """
@@ -114,7 +115,11 @@ canvas.plot{background:#fff;border:1px solid #ccc;width:100%}
 <div id="side"><canvas class="plot" id="chase" width="460" height="230"></canvas><canvas class="plot" id="thrusts" width="460" height="250"></canvas>
 <canvas class="plot" id="quantity" width="460" height="250"></canvas><div id="info"></div></div></main>
 <script>
-window.onerror = (msg) => { document.body.dataset.errors = (document.body.dataset.errors || "") + msg + ";"; };
+// Errors and console errors are written onto <body data-errors> (what the browser test reads).
+const noteError = (msg) => { document.body.dataset.errors = (document.body.dataset.errors || "") + msg + ";"; };
+window.onerror = (msg) => noteError(msg);
+const consoleError = console.error.bind(console);
+console.error = (...args) => { noteError(args.join(" ")); consoleError(...args); };
 </script>
 <script>
 "use strict";
@@ -293,8 +298,14 @@ window.onmouseup = () => { drag = null; };
 window.onmousemove = (ev) => { if (!drag) return; view.az -= (ev.clientX - drag[0]) * 0.01;
   view.el = Math.max(-0.2, Math.min(1.5, view.el + (ev.clientY - drag[1]) * 0.01)); drag = [ev.clientX, ev.clientY]; draw(); };
 sc.onwheel = (ev) => { ev.preventDefault(); view.dist *= Math.exp(0.001 * ev.deltaY); draw(); };
-const m = /t=([0-9.]+)/.exec(location.hash); setTime(m ? parseFloat(m[1]) : 0);
-window.addEventListener("hashchange", () => { const h = /t=([0-9.]+)/.exec(location.hash); if (h) setTime(parseFloat(h[1])); });
+// #t=SECONDS starts at that time; #slider=0..1000 moves the slider as a user would (input event).
+function fromHash() {
+  const time = /t=([0-9.]+)/.exec(location.hash), pos = /slider=([0-9]+)/.exec(location.hash);
+  if (pos) { $("slider").value = pos[1]; $("slider").dispatchEvent(new Event("input")); }
+  else setTime(time ? parseFloat(time[1]) : 0);
+}
+fromHash();
+window.addEventListener("hashchange", fromHash);
 </script></body></html>
 """
 
