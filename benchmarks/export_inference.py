@@ -81,7 +81,7 @@ def main() -> None:
             (
                 "ONNX (onnxruntime, 1 thread)",
                 files["onnx"].stat().st_size,
-                per_call_us(lambda o: session.run(["thrusts"], {"observation": o}), obs),
+                per_call_us(lambda o: session.run(None, {"observation": o}), obs),  # its one output
             ),  # fmt: skip
             ("C99 header (cc -O2)", files["c"].stat().st_size, c_us),
         ]

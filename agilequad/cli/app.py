@@ -179,6 +179,39 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------------------------- sweep
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    if args.resume is None and args.task is None:
+        raise CLIError(f"name a task ({task_names()}), or pass --resume SWEEP_DIR")
+    if args.resume is not None and (args.task or args.hp or args.seeds or args.timesteps):
+        raise CLIError("--resume continues a sweep as it was planned; give no task, --seeds, --hp or --timesteps")
+    check_output_folder(args.out, "--out")
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        raise CLIError("agilequad sweep needs Ray Tune: pip install 'agilequad[sweep]'") from None
+    from agilequad.training.sweep import parse_grid, parse_seeds, run_sweep
+
+    out = run_sweep(
+        task=args.task, seeds=parse_seeds(args.seeds or "0"), grid=parse_grid(args.hp), out=args.out,
+        timesteps=args.timesteps, profile=args.profile, n_envs=args.n_envs, address=args.address,
+        resume=args.resume,
+    )  # fmt: skip
+    print((out / "summary.md").read_text(), end="")
+    print(f"wrote {out / 'summary.json'}, {out / 'summary.md'}, {out / 'summary.png'}"
+          + (f", {out / 'best_model.zip'}" if (out / "best_model.zip").exists() else ""))  # fmt: skip
+    print(f"tensorboard --logdir {out / 'trials'}")
+    summary = json.loads((out / "summary.json").read_text())
+    unfinished = sum(not r["finished"] for r in summary["trials"])
+    if unfinished:
+        print(f"agilequad: {unfinished} of {summary['of']} trials did not finish (interrupted or failed; their run "
+              f"folders keep their checkpoints); continue with: agilequad sweep --resume {out}", file=sys.stderr)  # fmt: skip
+        return 1
+    return 0
+
+
 # ----------------------------------------------------------------------------------- zoo-config
 
 
@@ -232,7 +265,7 @@ def build_parser() -> argparse.ArgumentParser:
         default="default",
         choices=("default", "report", "ctbr"),
         help="hyperparameter profile: 'default' (batched, tuned), 'report' (the report's setup) or 'ctbr' "
-        "(collective thrust + body rates at 50 Hz; dive and flip)",
+        "(collective thrust + body rates at 50 Hz; the dive)",
     )
     p.add_argument("--timesteps", type=positive_int, help="env-steps to train (with --resume: how many more to train)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the run (default 0)")
@@ -330,6 +363,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--format", required=True, choices=("onnx", "npz", "c"), help="onnx, npz or c (a .h header)")
     p.add_argument("--out", required=True, help="output file: .onnx, .npz or .h")
     p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser(
+        "sweep",
+        help="seeds and hyperparameters on Ray Tune: every trial an agilequad train run",
+        description="Train a grid of seeds x hyperparameter values with Ray Tune (locally, or on a cluster with "
+        "--address), one CPU per trial. Each trial is a run folder under OUT/trials; at the end a summary table "
+        "(time to 95 %, final success), summary.json, summary.png and the best model. Ctrl-C stops the trials, "
+        "--resume OUT finishes them.",
+    )
+    p.add_argument("task", nargs="?", type=task_type, help=f"task: {task_names()}")
+    p.add_argument("--seeds", help="seeds, e.g. 0-7 or 0,3,5 (default 0)")
+    p.add_argument("--hp", type=key_value, action="append", default=[], metavar="KEY=V1,V2",
+                   help="a hyperparameter and its values, e.g. --hp learning_rate=1e-4,3e-4 (repeatable)")  # fmt: skip
+    p.add_argument("--timesteps", type=positive_int, help="env-steps per trial (default: the profile's)")
+    p.add_argument("--profile", default="default", choices=("default", "report", "ctbr"), help="training profile")
+    p.add_argument("--n-envs", type=positive_int, help="batched drones per trial (default: the profile's)")
+    p.add_argument("--out", type=Path, help="sweep folder (default sweeps/TASK)")
+    p.add_argument("--address", help="a running Ray cluster's address (default: Ray on this machine)")
+    p.add_argument("--resume", type=Path, metavar="SWEEP_DIR", help="finish the unfinished trials of a sweep")
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser(
         "zoo-config",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import signal
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -66,9 +67,16 @@ class RewardTermLogger(BaseCallback):
 class PeriodicEval(BaseCallback):
     """Every ``every`` env-steps, run ``evaluate_fn()`` and log its success rate and metrics."""
 
-    def __init__(self, every: int, evaluate_fn: Callable, history: list, stop_at_success: float | None = None) -> None:
+    def __init__(
+        self,
+        every: int,
+        evaluate_fn: Callable,
+        history: list,
+        stop_at_success: float | None = None,
+        on_eval: Callable[[dict], None] | None = None,
+    ) -> None:
         super().__init__()
-        self.every, self.evaluate_fn, self.history = every, evaluate_fn, history
+        self.every, self.evaluate_fn, self.history, self.on_eval = every, evaluate_fn, history, on_eval
         self.stop_at_success = stop_at_success
         self.reached = False
         self._next = None
@@ -97,6 +105,8 @@ class PeriodicEval(BaseCallback):
                     "mean_return": result.mean_return,
                 }
             )
+            if self.on_eval is not None:  # e.g. a sweep reporting to Ray Tune
+                self.on_eval(dict(self.history[-1]))
             if self.stop_at_success is not None and result.success_rate >= self.stop_at_success:
                 self.reached = True
                 return False
@@ -135,12 +145,15 @@ class StopOnSignal(BaseCallback):
         self.received = signum
 
     def install(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return  # signals reach only the main thread (e.g. a Ray Tune trial runs in a thread of its own)
         for sig in (signal.SIGINT, signal.SIGTERM):
             self._previous[sig] = signal.signal(sig, self._handler)
 
     def uninstall(self) -> None:
         for sig, handler in self._previous.items():
             signal.signal(sig, handler)
+        self._previous.clear()
 
     def _on_step(self) -> bool:
         return self.received is None

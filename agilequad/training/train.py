@@ -8,6 +8,7 @@ import json
 import shlex
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -163,6 +164,7 @@ def train(
     stop_at_success: float | None = None,
     keep_checkpoints: int = DEFAULT_KEEP_CHECKPOINTS,
     init_from: str | Path | None = None,
+    on_eval: Callable[[dict], None] | None = None,
 ) -> Path:
     """Train (or resume) a run; returns the run folder. Raises ConfigError/ModelFileError on bad
     input, RunLockedError when another training holds the folder, RunWriteError when a file of
@@ -173,6 +175,8 @@ def train(
     how many step checkpoints to keep (the newest; ``latest.zip`` and ``model.zip`` always stay).
     ``init_from``: a bundled pilot's name or a model zip whose policy weights and observation
     statistics a new run starts from (transfer between tasks or from the ideal vehicle).
+    ``on_eval``: called with each in-training evaluation (``timesteps``, ``wall_seconds``,
+    ``success_rate``, ``mean_return``), e.g. to report to a sweep.
     """
     if init_from is not None and resume is not None:
         raise ConfigError("--init-from starts a new run; it cannot be combined with --resume")
@@ -186,14 +190,15 @@ def train(
         if torch_threads:
             torch.set_num_threads(torch_threads)
         return _train(task, profile, overrides, seed, out, resume, extra_timesteps, progress, command,
-                      stop_at_success, keep_checkpoints, init_from)  # fmt: skip
+                      stop_at_success, keep_checkpoints, init_from, on_eval)  # fmt: skip
     finally:
         torch.set_num_threads(threads_before)
 
 
 def _train(
-    task, profile, overrides, seed, out, resume, extra_timesteps, progress, command, stop_at_success, keep, init_from
-) -> Path:
+    task, profile, overrides, seed, out, resume, extra_timesteps, progress, command, stop_at_success, keep, init_from,
+    on_eval=None,
+) -> Path:  # fmt: skip
     if resume is not None:
         run_dir = _resume_folder(Path(resume), out)
     else:
@@ -207,7 +212,7 @@ def _train(
     with RunLock(run_dir):
         try:
             return _train_locked(run_dir, task, profile, overrides, seed, resume, extra_timesteps, progress,
-                                 command, stop_at_success, keep, init_from)  # fmt: skip
+                                 command, stop_at_success, keep, init_from, on_eval)  # fmt: skip
         except OSError as exc:
             failure = write_failure(exc, run_dir)
             if failure is None:
@@ -245,6 +250,7 @@ def _train_locked(
     stop_at_success,
     keep,
     init_from=None,
+    on_eval=None,
 ) -> Path:
     history: list[dict[str, Any]] = []
     zip_path = None
@@ -330,7 +336,7 @@ def _train_locked(
 
     _set_learning_rate(model, stage)
     stopper = StopOnSignal()
-    evaluator = PeriodicEval(hp.get("eval_freq", 250_000), live_eval, history, stop_at_success)
+    evaluator = PeriodicEval(hp.get("eval_freq", 250_000), live_eval, history, stop_at_success, on_eval)
     callbacks = [
         stopper,
         RewardTermLogger(),

@@ -4,7 +4,7 @@
 #             GAE lambda 0.95, no entropy bonus, the report's step budget, reward variant "report".
 #   default - (every task) tuned for this simulator: many batched drones, large rollouts and batches,
 #             observation/reward normalisation; what `agilequad train TASK` uses.
-#   ctbr    - (dive, flip) the default's approach with collective thrust + body rates at 50 Hz.
+#   ctbr    - (dive) the default's approach with collective thrust + body rates at 50 Hz.
 # Keys other than PPO's own: n_timesteps, n_envs, normalize, reward_variant, realism, env_kwargs,
 # eval_freq (env-steps), eval_episodes, checkpoint_freq (env-steps), curriculum (stages trained
 # before the task itself, each up to `until` env-steps with its own reward variant / env options).
@@ -54,39 +54,6 @@ agilequad/Flip-v0:
       - {until: 1_500_000, reward_variant: roll, env_kwargs: {recover: false}, realism: none, learning_rate: 3.0e-4}
       - {until: 8_000_000, realism: none, learning_rate: 3.0e-4}
     eval_freq: 250_000
-    eval_episodes: 100
-    checkpoint_freq: 500_000
-
-  ctbr:
-    # The recovering flip flown as a flight controller is: collective thrust and body rates at
-    # 50 Hz into an on-board rate loop at 500 Hz (docs/conventions.md). gamma and GAE lambda keep
-    # the default profile's horizon in seconds (0.99 and 0.95 per 50 ms step).
-    n_timesteps: 30_000_000
-    n_envs: 256
-    policy: agilequad.training.policy:BoundedMeanPolicy
-    learning_rate: 1.0e-4  # the randomised stage; the stages before it train at 3e-4
-    n_steps: 128
-    batch_size: 8192
-    n_epochs: 5
-    gamma: 0.996
-    gae_lambda: 0.98
-    ent_coef: 0.0
-    clip_range: 0.2
-    max_grad_norm: 0.5
-    normalize: true
-    reward_variant: default
-    realism: realistic
-    # The roll needs fast roll-rate commands found by exploration: at std 0.14 of the range (as the
-    # dive's) no drone ever flipped in 11 M steps; std 0.37 (5.5 rad/s). With the task's 10 m/s
-    # speed limit in the roll stage every drone ended at 10 m/s, 140 degrees into a roll at full
-    # collective: the roll stage allows 25 m/s, the stages after it the task's 10.
-    policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
-    env_kwargs: {recover: true, action_mode: ctbr, control_rate_hz: 50}
-    curriculum:
-      - {until: 3_000_000, reward_variant: roll, env_kwargs: {recover: false, max_speed_mps: 25.0}, realism: none,
-         learning_rate: 3.0e-4}
-      - {until: 10_000_000, realism: none, learning_rate: 3.0e-4}
-    eval_freq: 500_000
     eval_episodes: 100
     checkpoint_freq: 500_000
 

@@ -1,0 +1,76 @@
+"""agilequad sweep on Ray Tune: a real small sweep on this machine, its summary, Ctrl-C and --resume."""
+
+import json
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+
+from agilequad.errors import ConfigError
+from agilequad.training.sweep import parse_grid, parse_seeds, plan_trials
+from tests.helpers import cli_command, run_cli
+
+pytest.importorskip("ray", reason="Ray Tune is not installed (pip install 'agilequad[sweep]')")
+
+SMALL = ["--n-envs", "8", "--hp", "n_steps=32", "--hp", "batch_size=128", "--hp", "n_epochs=1", "--hp",
+         "eval_freq=1024", "--hp", "eval_episodes=4", "--hp", "checkpoint_freq=512"]  # fmt: skip
+
+
+def test_seeds_and_grids_parse_and_plan_every_combination():
+    assert parse_seeds("0-3,8") == [0, 1, 2, 3, 8]
+    grid = parse_grid([("learning_rate", "1e-4,3e-4"), ("n_epochs", "5")])
+    assert grid == {"learning_rate": [1e-4, 3e-4], "n_epochs": [5]}
+    trials = plan_trials([0, 1], grid)
+    assert [t["name"] for t in trials] == ["seed0-learning_rate=0.0001-n_epochs=5", "seed1-learning_rate=0.0001-n_epochs=5",
+                                           "seed0-learning_rate=0.0003-n_epochs=5", "seed1-learning_rate=0.0003-n_epochs=5"]  # fmt: skip
+    for bad in ("x-3", "1,1", ""):
+        with pytest.raises(ConfigError):
+            parse_seeds(bad)
+
+
+def test_bad_sweeps_are_refused_in_one_line_before_ray_starts(tmp_path):
+    for args, message in (
+        (["sweep", "hover", "--hp", "n_epoch=1,2", "--out", tmp_path / "a"], "n_epoch"),
+        (["sweep", "--resume", tmp_path], "no sweep.json"),
+        (["sweep"], "name a task"),
+    ):
+        proc = run_cli(*args)
+        assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1 and message in proc.stderr, (
+            proc.stderr
+        )
+
+
+def test_a_sweep_writes_run_folders_a_summary_and_the_best_model(tmp_path):
+    out = tmp_path / "sweep"
+    proc = run_cli("sweep", "hover", "--seeds", "0-1", "--timesteps", 2048, *SMALL, "--out", out, check=True)
+    assert "trial" in proc.stdout and "env-steps" in proc.stdout  # Tune's live table, then ours
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["of"] == 2 and all(r["finished"] for r in summary["trials"])
+    for row in summary["trials"]:
+        run = out / "trials" / row["trial"]
+        for name in ("config.yaml", "command.txt", "model.zip", "eval.json", "tb"):
+            assert (run / name).exists(), name
+        assert row["env_steps"] == 2048 and 0 <= row["final_success"] <= 1 and row["history"]
+        assert (run / "command.txt").read_text().split("  ", 2)[-1].startswith("agilequad train hover")
+    assert (out / "best_model.zip").exists() and (out / "summary.png").stat().st_size > 0
+    assert "| seed0" in (out / "summary.md").read_text() and "| seed1" in (out / "summary.md").read_text()
+
+
+def test_ctrl_c_stops_every_trial_and_resume_finishes_them(tmp_path):
+    out = tmp_path / "sweep"
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen(cli_command("sweep", "hover", "--seeds", "0-1", "--timesteps", 40_960, *SMALL,
+                                        "--out", out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)  # fmt: skip
+    deadline = time.time() + 300
+    while time.time() < deadline and len(list(out.glob("trials/*/checkpoints/step-*.zip"))) < 2:
+        time.sleep(1)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=180)
+    assert proc.returncode == 1 and "continue with: agilequad sweep --resume" in err, err[-1500:]
+    assert not list(out.glob("trials/*/eval.json"))  # stopped before any trial finished
+    assert list(out.glob("trials/*/checkpoints/latest.zip"))
+    run_cli("sweep", "--resume", out, check=True)
+    summary = json.loads((out / "summary.json").read_text())
+    assert all(r["finished"] and r["env_steps"] == 40_960 for r in summary["trials"])
