@@ -258,3 +258,57 @@ def test_dive_horizontal_progress_sums_to_the_horizontal_approach():
         sim.evaluate_step()
         paid += sim.terms[0, col]
     assert paid == pytest.approx(start - np.hypot(3.0, sim.states[0, 1]))
+
+
+def _scripted_turn(axis, direction, turns, steps_per_turn=20, spin=None, flown=None):
+    """Drive the flip's step evaluation with a pure rotation at 1 turn/s about the flip axis, at 2 m
+    (``spin`` -1 the other way round, ``flown`` turns only)."""
+    spin = direction if spin is None else spin
+    flown = turns if flown is None else flown
+    from agilequad.envs import make_batch
+
+    sim = make_batch("flip", 1, axis=axis, direction=direction, turns=turns, max_episode_steps=10_000)
+    sim.seed([0])
+    sim.reset()
+    sim.states[0] = 0.0
+    sim.states[0, 2], sim.states[0, 6] = 2.0, 1.0
+    sim.task_state[0, 0] = sim.task_state[0, 1] = 0.0
+    k = "roll pitch".split().index(axis)
+    for step in range(1, steps_per_turn * flown + 1):
+        sim.prev_states[:] = sim.states
+        half = spin * np.pi * (step / steps_per_turn + 1e-9)  # a hair past each whole turn: no rounding ties
+        sim.states[0, 6], sim.states[0, 7 + k] = np.cos(half), np.sin(half)
+        sim.states[0, 10 + k] = spin * 2 * np.pi
+        sim.evaluate_step()
+        if sim.terminated[0]:
+            return step, sim
+    return None, sim
+
+
+@pytest.mark.parametrize("axis, direction, turns", [("roll", 1, 1), ("roll", -1, 1), ("roll", 1, 2),
+                                                    ("pitch", 1, 1), ("pitch", -1, 1), ("pitch", -1, 2)])  # fmt: skip
+def test_flip_variants_count_turns_about_their_axis(axis, direction, turns):
+    # Z-Y-X pitch spans only ±90°: the pitch turn is the twist about body y, and it reaches 360°.
+    step, sim = _scripted_turn(axis, direction, turns)
+    assert step == 20 * turns and sim.success[0]
+    assert np.degrees(sim.task_state[0, 0]) == pytest.approx(360 * turns * direction, abs=1e-5)
+    assert sim.task.named_metrics(sim.task_state[0])["flip_time_s"] == pytest.approx(turns, abs=1e-9)
+
+
+def test_a_turn_the_wrong_way_or_short_of_the_count_is_no_flip():
+    for axis, direction in (("pitch", -1), ("roll", 1)):
+        step, sim = _scripted_turn(axis, direction, 1, spin=-direction)
+        assert step is None and sim.task_state[0, 0] * direction < 0 and not sim.success[0]
+    step, sim = _scripted_turn("roll", 1, 2, flown=1)
+    assert step is None and np.degrees(sim.task_state[0, 0]) == pytest.approx(360, abs=1e-5)
+
+
+def test_flip_variant_options_are_checked():
+    from agilequad.envs import make_batch
+    from agilequad.errors import OptionError
+
+    for kwargs, message in (({"axis": "yaw"}, "axis must be one of 'roll', 'pitch'"),
+                            ({"direction": 0}, "direction must be one of 1, -1"),
+                            ({"turns": 3}, "turns must be one of 1, 2")):  # fmt: skip
+        with pytest.raises(OptionError, match=message):
+            make_batch("flip", 1, **kwargs)

@@ -1,4 +1,10 @@
-"""Roll flip (report §4.1): one full roll about body x from 0° to 360°, holding 2 m altitude."""
+"""Roll flip (report §4.1): one full roll about body x from 0° to 360°, holding 2 m altitude.
+
+Variants: ``axis="pitch"`` flips about body y, ``direction=-1`` the other way round, ``turns=2``
+twice. The turn angle phi_cum is counted per axis: about x, the unwrapped Z-Y-X roll (the
+report's, and what the bundled roll pilots were trained on); about y, the unwrapped twist of the
+attitude about body y (Z-Y-X pitch spans only ±90°).
+"""
 
 from __future__ import annotations
 
@@ -14,7 +20,7 @@ from agilequad.errors import OptionError
 from agilequad.kernels import BatchedKernel
 from agilequad.tasks.base import Reset, Task
 from agilequad.tasks.common import cos_tilt, norm3, uniform_hover_start, weighted_sum, wrap_angle, zyx_angles
-from agilequad.tasks.options import TaskOptions, boolean, finite, option, optional_boolean, positive
+from agilequad.tasks.options import TaskOptions, boolean, finite, one_of, option, optional_boolean, positive
 from agilequad.tasks.presentation import Camera, Line, MarkerShape, Presentation, Reference, TimePlot
 from agilequad.tasks.registry import register_task
 
@@ -29,9 +35,9 @@ TERMS = (
     "position",  # |z - 2|, m
     "low_altitude",  # max(0, 1.5 - z), m: how far below 1.5 m
     "velocity",  # ||v||, m/s
-    "angular_velocity",  # ||(q, r)||, rad/s
+    "angular_velocity",  # ||(q, r)|| (roll axis) or ||(p, r)|| (pitch axis): rates off the flip axis, rad/s
     "efficiency",  # Var(F), N^2
-    "orientation",  # |pitch| + |yaw|, rad
+    "orientation",  # |pitch| + |yaw| (roll axis), or the angle between body y and world y (pitch axis), rad
     "crash",  # 1 on a crash, too-high or too-fast termination (or leaving 1-3 m with band_termination)
     "recovery_tilt",  # tilt (rad) while recovering after the roll (recover=True)
     "recovery_rate",  # ||omega|| (rad/s) while recovering after the roll (recover=True)
@@ -47,8 +53,8 @@ TERMS = (
 (T_SAFE_GAIN, T_LOW_STOP, T_HOLD_GAIN, T_CRASH_BEFORE, T_CRASH_AFTER) = range(15, len(TERMS))
 
 COLUMNS = (
-    "phi_cum",  # cumulative unwrapped roll, rad
-    "prev_roll",  # roll at the previous step, rad
+    "phi_cum",  # cumulative unwrapped turn angle about the flip axis, rad (signed)
+    "prev_roll",  # turn angle at the previous step, rad (Z-Y-X roll, or the twist about body y)
     "flipped",  # 1 once phi_cum >= 360°
     "hold_steps",  # consecutive level steps after the roll
     "recovered",  # 1 once recovered
@@ -70,7 +76,9 @@ C_MAX_HOLD = 13
 (K_TARGET_Z, K_MIN_Z, K_MAX_Z, K_MAX_SPEED, K_BAND_LO, K_BAND_HI, K_BONUS_BAND) = range(7)
 (K_RECOVER, K_BAND_STOP, K_RECOVER_TILT, K_RECOVER_RATE, K_RECOVER_ALT_BAND, K_RECOVER_HOLD_S) = range(7, 13)
 (K_STOP_DECEL, K_SAFE_STOP_Z, K_SAFE_STOP_RAMP, K_LOW_Z) = range(13, 17)
-N_CONFIG = 17
+(K_AXIS, K_DIRECTION, K_TURNS) = range(17, 20)
+N_CONFIG = 20
+AXES = ("roll", "pitch")
 
 
 @dataclass(frozen=True)
@@ -80,6 +88,13 @@ class FlipOptions(TaskOptions):
     recover: bool = option(
         False, "after the roll, also level out and hold near the target altitude for `recover_hold_s`", check=boolean
     )
+    axis: str = option("roll", "flip about body x (`roll`) or body y (`pitch`)", check=one_of(*AXES))
+    direction: int = option(
+        1, "+1: positive rotation about the axis (a roll to the right; a pitch nose-down), -1: the other way",
+        check=one_of(1, -1),
+    )
+    turns: int = option(1, "full turns to fly (1 or 2); success needs direction * phi_cum >= 360° x turns",
+                        check=one_of(1, 2))  # fmt: skip
     band_termination: bool | None = option(
         None,
         "end the episode (as a crash) when z leaves the success band; None: same as `recover`",
@@ -124,6 +139,15 @@ def stopping_altitude(z, vz, decel):
     return z - vz * vz / (2.0 * decel)
 
 
+@nb.njit(cache=True, inline="always")
+def turn_angle(x, axis):
+    """The angle counted for the flip: Z-Y-X roll about x (axis 0), the twist about body y (axis 1)."""
+    if axis == 0:
+        w, qx, qy, qz = x[6], x[7], x[8], x[9]
+        return math.atan2(2.0 * (w * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+    return 2.0 * math.atan2(x[8], x[6])
+
+
 @nb.njit(cache=True)
 def _observe_one(x, f, ts, out):
     roll, pitch, yaw = zyx_angles(x)
@@ -152,23 +176,27 @@ def _evaluate(states, thrusts, ts, weights, cfg, dt, obs, reward, terms, termina
     recover = cfg[K_RECOVER] != 0.0
     band_stop = cfg[K_BAND_STOP] != 0.0
     target_z = cfg[K_TARGET_Z]
+    axis = int(cfg[K_AXIS])
+    sign = cfg[K_DIRECTION]
+    goal = TWO_PI * cfg[K_TURNS]
     for i in nb.prange(states.shape[0]):
         x = states[i]
         s = ts[i]
         t = terms[i]
         roll, pitch, yaw = zyx_angles(x)
-        gain_prev = min(1.0, max(0.0, s[C_PHI] / TWO_PI))
-        s[C_PHI] += wrap_angle(roll - s[C_PREV_ROLL])
-        s[C_PREV_ROLL] = roll
+        angle = turn_angle(x, axis)
+        gain_prev = min(1.0, max(0.0, sign * s[C_PHI] / goal))
+        s[C_PHI] += wrap_angle(angle - s[C_PREV_ROLL])
+        s[C_PREV_ROLL] = angle
         s[C_TIME] += dt
-        progress = min(1.0, max(0.0, s[C_PHI] / TWO_PI))
+        progress = min(1.0, max(0.0, sign * s[C_PHI] / goal))
         z = x[2]
         alt_err = abs(z - target_z)
         speed = norm3(x[3], x[4], x[5])
         rates = norm3(x[10], x[11], x[12])
         tilt = math.acos(min(1.0, max(-1.0, cos_tilt(x))))
 
-        just_flipped = s[C_FLIPPED] == 0.0 and s[C_PHI] >= TWO_PI
+        just_flipped = s[C_FLIPPED] == 0.0 and sign * s[C_PHI] >= goal
         if just_flipped:
             s[C_FLIPPED] = 1.0
             s[C_FLIP_TIME] = s[C_TIME]
@@ -179,8 +207,14 @@ def _evaluate(states, thrusts, ts, weights, cfg, dt, obs, reward, terms, termina
         if just_flipped and s[C_ALT_OK] == 1.0 and not crashed:
             s[C_FLIP_OK] = 1.0
         s[C_MAX_ALT] = max(s[C_MAX_ALT], alt_err)
-        s[C_MAX_PITCH] = max(s[C_MAX_PITCH], abs(math.degrees(pitch)))
-        s[C_MAX_YAW] = max(s[C_MAX_YAW], abs(math.degrees(yaw)))
+        if axis == 0:
+            off_axis = abs(pitch) + abs(yaw)
+            s[C_MAX_PITCH] = max(s[C_MAX_PITCH], abs(math.degrees(pitch)))
+            s[C_MAX_YAW] = max(s[C_MAX_YAW], abs(math.degrees(yaw)))
+        else:  # body y against world y: Z-Y-X roll and yaw jump by 180° as the pitch passes 90°
+            off_axis = math.acos(min(1.0, max(-1.0, 1.0 - 2.0 * (x[7] * x[7] + x[9] * x[9]))))
+            s[C_MAX_PITCH] = max(s[C_MAX_PITCH], math.degrees(off_axis))
+            s[C_MAX_YAW] = s[C_MAX_PITCH]
 
         just_recovered = False
         recovering = recover and s[C_FLIPPED] == 1.0 and s[C_RECOVERED] == 0.0
@@ -216,9 +250,10 @@ def _evaluate(states, thrusts, ts, weights, cfg, dt, obs, reward, terms, termina
         t[T_LOW_STOP] = max(0.0, cfg[K_LOW_Z] - z_stop)
         t[T_HOLD_GAIN] = (s[C_MAX_HOLD] - hold_prev) / hold_needed * s[C_ALT_OK]
         t[T_VEL] = speed
-        t[T_ANG] = math.sqrt(x[11] * x[11] + x[12] * x[12])
+        off = x[10] if axis == 1 else x[11]  # the body rate about the other horizontal axis
+        t[T_ANG] = math.sqrt(off * off + x[12] * x[12])
         t[T_EFF] = var_f
-        t[T_ORI] = abs(pitch) + abs(yaw)
+        t[T_ORI] = off_axis
         t[T_CRASH] = 1.0 if crashed else 0.0
         t[T_CRASH_BEFORE] = t[T_CRASH] * (1.0 - s[C_FLIPPED])
         t[T_CRASH_AFTER] = t[T_CRASH] * s[C_FLIPPED]
@@ -318,6 +353,9 @@ class FlipTask(Task):
         cfg[K_SAFE_STOP_Z] = o.safe_stop_altitude_m
         cfg[K_SAFE_STOP_RAMP] = o.safe_stop_ramp_m
         cfg[K_LOW_Z] = o.low_altitude_m
+        cfg[K_AXIS] = float(AXES.index(o.axis))
+        cfg[K_DIRECTION] = float(o.direction)
+        cfg[K_TURNS] = float(o.turns)
         return cfg
 
     @property
@@ -333,9 +371,12 @@ class FlipTask(Task):
     def sample(self, rngs):
         states = uniform_hover_start(rngs, (0.0, 0.0, self.options.target_altitude_m))
         rows = np.zeros((len(rngs), len(COLUMNS)))
-        roll = quaternion_to_euler(states[:, 6:10])[:, 0]
-        rows[:, C_PHI] = roll
-        rows[:, C_PREV_ROLL] = roll
+        if self.options.axis == "roll":
+            angle = quaternion_to_euler(states[:, 6:10])[:, 0]
+        else:
+            angle = 2.0 * np.arctan2(states[:, 8], states[:, 6])
+        rows[:, C_PHI] = angle
+        rows[:, C_PREV_ROLL] = angle
         rows[:, C_ALT_OK] = 1.0
         rows[:, C_FLIP_TIME] = np.nan
         return Reset(states, rows, {})
@@ -355,6 +396,10 @@ class FlipTask(Task):
     @cached_property  # the options are frozen: built once per task
     def presentation(self) -> Presentation:
         o = self.options
+        target = 360 * o.turns * o.direction
+        roll = o.axis == "roll"
+        off_axis = {"max_abs_pitch_deg": "max |pitch| [deg]", "max_abs_yaw_deg": "max |yaw| [deg]"} if roll else {
+            "max_abs_pitch_deg": "max tilt of body y off world y [deg]"}  # fmt: skip
         altitude_refs = [
             Reference(f"target {o.target_altitude_m:g} m", value=o.target_altitude_m),
             Reference(
@@ -371,14 +416,14 @@ class FlipTask(Task):
             plots=(
                 TimePlot(
                     "flip_attitude",
-                    "flip: attitude (Z-Y-X angles, roll unwrapped)",
+                    "flip: attitude (Z-Y-X angles, roll unwrapped)" if roll else "flip: pitch turn (twist about body y, unwrapped)",
                     "angle [deg]",
                     (
                         Line("roll (cumulative)", lambda ep: np.degrees(ep.column("phi_cum"))),
                         Line("pitch", lambda ep: np.degrees(quaternion_to_euler(ep.states[:, 6:10])[:, 1])),
                         Line("yaw", lambda ep: np.degrees(quaternion_to_euler(ep.states[:, 6:10])[:, 2])),
-                    ),
-                    (Reference("360° target", value=360.0),),
+                    ) if roll else (Line("pitch turn (cumulative)", lambda ep: np.degrees(ep.column("phi_cum"))),),
+                    (Reference(f"{target}° target", value=float(target)),),
                 ),
                 TimePlot(
                     "flip_altitude",
@@ -388,20 +433,20 @@ class FlipTask(Task):
                     tuple(altitude_refs),
                 ),
             ),  # fmt: skip
-            camera=Camera(eye_offset=(0.0, -1.1, 0.25)),  # beside the roll axis: the flip is seen face-on
+            # beside the flip axis: the flip is seen face-on
+            camera=Camera(eye_offset=(0.0, -1.1, 0.25) if roll else (1.1, 0.0, 0.25)),
             summary={
                 "report_flip_success": "report-style flip success",
                 "max_altitude_error_m": "max altitude error [m]",
-                "max_abs_pitch_deg": "max |pitch| [deg]",
-                "max_abs_yaw_deg": "max |yaw| [deg]",
+                **off_axis,
                 "flip_time_s": "flip time [s]",
             },
             key_metric=("flip_time_s", "flip time {:.2f} s"),
-            overlay=_overlay,
+            overlay=lambda ep, k: _overlay(ep, k, o.axis, target),
             also_evaluate={f"evaluation_with_recover_{str(not o.recover).lower()}": {"recover": not o.recover}},
         )
 
 
-def _overlay(ep, k: int) -> str:
-    text = f"roll {math.degrees(ep.column('phi_cum')[k]):6.0f} / 360 deg"
+def _overlay(ep, k: int, axis: str = "roll", target: int = 360) -> str:
+    text = f"{axis} {math.degrees(ep.column('phi_cum')[k]):6.0f} / {target} deg"
     return text + ("  recovered" if ep.column("recovered")[k] == 1.0 else "")

@@ -51,6 +51,16 @@ def count(value) -> str | None:
     return None if ok else "must be a whole number >= 0"
 
 
+def one_of(*allowed):
+    """A check that the value is one of ``allowed`` (compared by value and type)."""
+
+    def check(value) -> str | None:
+        ok = any(value == a and type(value) is type(a) for a in allowed)
+        return None if ok else f"must be one of {', '.join(map(repr, allowed))}"
+
+    return check
+
+
 def vector3(value) -> str | None:
     try:
         ok = len(value) == 3 and all(finite(v) is None for v in value)
