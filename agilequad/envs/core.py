@@ -21,7 +21,8 @@ ACTION_MODES = ("thrust", "ctbr")
 """``thrust``: four motor thrusts, N (the report's); ``ctbr``: collective thrust, N, and body rates
 p, q, r, rad/s, which an on-board rate loop turns into motor thrusts at ``rate_loop_hz``."""
 CTBR_MAX_RATES_RADPS = (15.0, 15.0, 5.0)
-"""Body-rate setpoint bounds of the ctbr mode, rad/s (roll, pitch, yaw): about 860 and 290 deg/s."""
+"""Default body-rate setpoint bounds of the ctbr mode, rad/s (roll, pitch, yaw): about 860 and
+290 deg/s (option ``ctbr_max_rates_radps``; racing and freestyle rates reach 1800 deg/s)."""
 RATE_LOOP_HZ = 500.0
 """Default rate of the ctbr mode's on-board rate loop (the physics substep then runs at least this fast)."""
 DEFAULT_INTEGRATOR = "rk4"
@@ -62,6 +63,7 @@ class QuadBatch:
         action_mode: str = "thrust",
         control_rate_hz: float | None = None,
         rate_loop_hz: float = RATE_LOOP_HZ,
+        ctbr_max_rates_radps: Sequence[float] = CTBR_MAX_RATES_RADPS,
     ) -> None:
         if action_mode not in ACTION_MODES:
             raise OptionError(f"unknown action_mode {action_mode!r}; choose one of {', '.join(ACTION_MODES)}")
@@ -77,6 +79,12 @@ class QuadBatch:
             dt = 1.0 / float(control_rate_hz)
         if not (isinstance(rate_loop_hz, (int, float)) and 0 < rate_loop_hz <= 10_000):
             raise OptionError(f"rate_loop_hz must be a number of Hz in (0, 10000], got {rate_loop_hz!r}")
+        rates = tuple(ctbr_max_rates_radps) if isinstance(ctbr_max_rates_radps, (list, tuple)) else ()
+        if len(rates) != 3 or not all(isinstance(r, (int, float)) and 0 < r <= 1000 for r in rates):
+            raise OptionError(
+                f"ctbr_max_rates_radps must be three positive rates (p, q, r) in rad/s, got {ctbr_max_rates_radps!r}"
+            )
+        self.ctbr_max_rates = tuple(float(r) for r in rates)
         if isinstance(action_history, bool) or not isinstance(action_history, int) or action_history < 0:
             raise OptionError(f"action_history must be a whole number of steps >= 0, got {action_history!r}")
         if isinstance(num_drones, bool) or int(num_drones) != num_drones or num_drones < 1:
@@ -196,14 +204,14 @@ class QuadBatch:
     def action_low(self) -> np.ndarray:
         """Lower action bounds (4,) of the nominal vehicle: 0 N per motor, or (0 N, -rates) in ctbr."""
         if self.ctbr:
-            return np.array([0.0, *(-r for r in CTBR_MAX_RATES_RADPS)])
+            return np.array([0.0, *(-r for r in self.ctbr_max_rates)])
         return np.zeros(4)
 
     @property
     def action_high(self) -> np.ndarray:
         """Upper action bounds (4,): max thrust per motor, or (4 x max thrust, rates) in ctbr."""
         if self.ctbr:
-            return np.array([4.0 * self.max_thrust, *CTBR_MAX_RATES_RADPS])
+            return np.array([4.0 * self.max_thrust, *self.ctbr_max_rates])
         return np.full(4, self.max_thrust)
 
     # --------------------------------------------------------------------------- simulation
@@ -362,5 +370,6 @@ class QuadBatch:
             "action_mode": self.action_mode,
             "control_rate_hz": 1.0 / self.dt,
             "rate_loop_hz": self.rate_loop_hz,
+            "ctbr_max_rates_radps": list(self.ctbr_max_rates),
             "vehicle": self.params.to_dict(),
         }

@@ -6,7 +6,15 @@ from collections.abc import Sequence
 from typing import Any
 
 from agilequad.dynamics.params import VehicleParams
-from agilequad.envs.core import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEPS, DT_S, MAX_BODY_RATE_RADPS, RATE_LOOP_HZ, QuadBatch
+from agilequad.envs.core import (
+    CTBR_MAX_RATES_RADPS,
+    DEFAULT_INTEGRATOR,
+    DEFAULT_SUBSTEPS,
+    DT_S,
+    MAX_BODY_RATE_RADPS,
+    RATE_LOOP_HZ,
+    QuadBatch,
+)
 from agilequad.envs.realism import Realism
 from agilequad.tasks.registry import task_class
 
@@ -27,6 +35,7 @@ def make_batch(
     action_mode: str = "thrust",
     control_rate_hz: float | None = None,
     rate_loop_hz: float = RATE_LOOP_HZ,
+    ctbr_max_rates_radps: Sequence[float] = CTBR_MAX_RATES_RADPS,
     **task_options: Any,
 ) -> QuadBatch:
     """A :class:`QuadBatch` of ``num_drones`` flying ``task`` (a name from the task registry).
@@ -38,5 +47,5 @@ def make_batch(
     t = task_class(task)(reward_variant=reward_variant, reward_weights=reward_weights, **task_options)
     return QuadBatch(
         t, num_drones, params, dt, integrator, substeps, max_episode_steps, max_body_rate_radps, realism, action_history,
-        action_mode, control_rate_hz, rate_loop_hz,
+        action_mode, control_rate_hz, rate_loop_hz, ctbr_max_rates_radps,
     )  # fmt: skip

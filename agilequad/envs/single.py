@@ -13,6 +13,7 @@ import numpy as np
 
 from agilequad.dynamics.params import VehicleParams
 from agilequad.envs.core import (
+    CTBR_MAX_RATES_RADPS,
     DEFAULT_INTEGRATOR,
     DEFAULT_SUBSTEPS,
     DT_S,
@@ -49,6 +50,7 @@ class QuadRotor(gym.Env):
         control_rate_hz: control steps per second (20 by default; 50 and 100 are supported): episode
             lengths, hold times and thresholds stay in seconds.
         rate_loop_hz: rate of the ctbr mode's on-board rate loop (the physics substep).
+        ctbr_max_rates_radps: the ctbr mode's body-rate setpoint bounds (p, q, r), rad/s.
         **options: the task's declared options (docs/conventions.md lists them per task).
     """
 
@@ -73,6 +75,7 @@ class QuadRotor(gym.Env):
         action_mode: str = "thrust",
         control_rate_hz: float | None = None,
         rate_loop_hz: float = RATE_LOOP_HZ,
+        ctbr_max_rates_radps: tuple[float, float, float] = CTBR_MAX_RATES_RADPS,
         **options: Any,
     ) -> None:
         task = task or self.task_name
@@ -84,7 +87,8 @@ class QuadRotor(gym.Env):
             )
         self.sim = make_batch(
             task, 1, reward_variant, reward_weights, params, dt, integrator, substeps, max_episode_steps,
-            max_body_rate_radps, realism, action_history, action_mode, control_rate_hz, rate_loop_hz, **options,
+            max_body_rate_radps, realism, action_history, action_mode, control_rate_hz, rate_loop_hz,
+            ctbr_max_rates_radps, **options,
         )  # fmt: skip
         self.task = self.sim.task
         self.render_mode = render_mode

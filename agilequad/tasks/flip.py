@@ -90,7 +90,8 @@ class FlipOptions(TaskOptions):
     )
     axis: str = option("roll", "flip about body x (`roll`) or body y (`pitch`)", check=one_of(*AXES))
     direction: int = option(
-        1, "+1: positive rotation about the axis (a roll to the right; a pitch nose-down), -1: the other way",
+        1,
+        "+1: positive rotation about the axis (a roll to the right; a pitch nose-down), -1: the other way",
         check=one_of(1, -1),
     )
     turns: int = option(1, "full turns to fly (1 or 2); success needs direction * phi_cum >= 360° x turns",
@@ -416,13 +417,17 @@ class FlipTask(Task):
             plots=(
                 TimePlot(
                     "flip_attitude",
-                    "flip: attitude (Z-Y-X angles, roll unwrapped)" if roll else "flip: pitch turn (twist about body y, unwrapped)",
+                    "flip: attitude (Z-Y-X angles, roll unwrapped)"
+                    if roll
+                    else "flip: pitch turn (twist about body y, unwrapped)",
                     "angle [deg]",
                     (
                         Line("roll (cumulative)", lambda ep: np.degrees(ep.column("phi_cum"))),
                         Line("pitch", lambda ep: np.degrees(quaternion_to_euler(ep.states[:, 6:10])[:, 1])),
                         Line("yaw", lambda ep: np.degrees(quaternion_to_euler(ep.states[:, 6:10])[:, 2])),
-                    ) if roll else (Line("pitch turn (cumulative)", lambda ep: np.degrees(ep.column("phi_cum"))),),
+                    )
+                    if roll
+                    else (Line("pitch turn (cumulative)", lambda ep: np.degrees(ep.column("phi_cum"))),),
                     (Reference(f"{target}° target", value=float(target)),),
                 ),
                 TimePlot(
