@@ -295,6 +295,26 @@ def test_flip_variants_count_turns_about_their_axis(axis, direction, turns):
     assert sim.task.named_metrics(sim.task_state[0])["flip_time_s"] == pytest.approx(turns, abs=1e-9)
 
 
+@pytest.mark.parametrize("axis", ["roll", "pitch"])
+def test_the_observed_attitude_turns_smoothly_through_the_flip(axis):
+    # The angle about the flip axis spans (-180°, 180°] and the other two stay at zero: Z-Y-X for a
+    # roll, Z-X-Y for a pitch flip (Z-Y-X would flip roll and yaw by 180° as the pitch passes 90°).
+    from agilequad.envs import make_batch
+
+    k = "roll pitch".split().index(axis)
+    sim = make_batch("flip", 1, axis=axis)
+    sim.seed([0])
+    sim.reset()
+    for deg in np.arange(-175.0, 180.0, 5.0):
+        half = np.radians(deg) / 2
+        sim.states[0, 6:10] = 0.0
+        sim.states[0, 6], sim.states[0, 7 + k] = np.cos(half), np.sin(half)
+        sim.task.observe(sim.states, sim.thrusts, sim.task_state, sim.episode, sim.obs, np.array([0]))
+        angles = np.degrees(sim.obs[0, 6:9])
+        assert angles[k] == pytest.approx(deg, abs=1e-9)
+        assert np.delete(angles, k) == pytest.approx([0.0, 0.0], abs=1e-9)
+
+
 def test_a_turn_the_wrong_way_or_short_of_the_count_is_no_flip():
     for axis, direction in (("pitch", -1), ("roll", 1)):
         step, sim = _scripted_turn(axis, direction, 1, spin=-direction)
@@ -312,3 +332,21 @@ def test_flip_variant_options_are_checked():
                             ({"turns": 3}, "turns must be one of 1, 2")):  # fmt: skip
         with pytest.raises(OptionError, match=message):
             make_batch("flip", 1, **kwargs)
+
+
+def test_zxy_angles_invert_the_z_x_y_composition():
+    from agilequad.dynamics.rotations import quaternion_multiply
+    from agilequad.tasks.common import zxy_angles
+
+    def about(axis, angle):
+        q = np.zeros(4)
+        q[0], q[1 + axis] = np.cos(angle / 2), np.sin(angle / 2)
+        return q
+
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        roll, pitch, yaw = rng.uniform(-1.5, 1.5), rng.uniform(-np.pi, np.pi), rng.uniform(-np.pi, np.pi)
+        q = quaternion_multiply(quaternion_multiply(about(2, yaw), about(0, roll)), about(1, pitch))
+        x = np.zeros(13)
+        x[6:10] = q
+        assert zxy_angles(x) == pytest.approx((roll, pitch, yaw), abs=1e-9)

@@ -22,6 +22,22 @@ def zyx_angles(x):
     return roll, pitch, yaw
 
 
+@nb.njit(cache=True)
+def zxy_angles(x):
+    """Roll, pitch, yaw (rad) of one state row (13,) in intrinsic Z-X-Y order: R = Rz(yaw) Rx(roll) Ry(pitch).
+
+    Here the pitch spans (-180°, 180°] and the roll ±90°: the order for flips about body y, as
+    Z-Y-X is for flips about body x.
+    """
+    w, qx, qy, qz = x[6], x[7], x[8], x[9]
+    s = 2.0 * (w * qx + qy * qz)
+    s = min(1.0, max(-1.0, s))
+    roll = math.asin(s)
+    pitch = math.atan2(2.0 * (w * qy - qx * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+    yaw = math.atan2(2.0 * (w * qz - qx * qy), 1.0 - 2.0 * (qx * qx + qz * qz))
+    return roll, pitch, yaw
+
+
 @nb.njit(cache=True, inline="always")
 def cos_tilt(x):
     """cos of the angle between body z and world z."""

@@ -3,7 +3,9 @@
 Variants: ``axis="pitch"`` flips about body y, ``direction=-1`` the other way round, ``turns=2``
 twice. The turn angle phi_cum is counted per axis: about x, the unwrapped Z-Y-X roll (the
 report's, and what the bundled roll pilots were trained on); about y, the unwrapped twist of the
-attitude about body y (Z-Y-X pitch spans only ±90°).
+attitude about body y (Z-Y-X pitch spans only ±90°). The observation's attitude triple follows
+the axis too: Z-Y-X angles for a roll, Z-X-Y for a pitch flip, so that the angle that turns spans
+(-180°, 180°] and the other two stay continuous through the flip.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from agilequad.dynamics.rotations import quaternion_to_euler
 from agilequad.errors import OptionError
 from agilequad.kernels import BatchedKernel
 from agilequad.tasks.base import Reset, Task
-from agilequad.tasks.common import cos_tilt, norm3, uniform_hover_start, weighted_sum, wrap_angle, zyx_angles
+from agilequad.tasks.common import cos_tilt, norm3, uniform_hover_start, weighted_sum, wrap_angle, zxy_angles, zyx_angles
 from agilequad.tasks.options import TaskOptions, boolean, finite, one_of, option, optional_boolean, positive
 from agilequad.tasks.presentation import Camera, Line, MarkerShape, Presentation, Reference, TimePlot
 from agilequad.tasks.registry import register_task
@@ -150,8 +152,11 @@ def turn_angle(x, axis):
 
 
 @nb.njit(cache=True)
-def _observe_one(x, f, ts, out):
-    roll, pitch, yaw = zyx_angles(x)
+def _observe_one(x, f, ts, axis, out):
+    if axis == 0:
+        roll, pitch, yaw = zyx_angles(x)
+    else:  # about body y the pitch is the angle that spans the turn
+        roll, pitch, yaw = zxy_angles(x)
     for j in range(6):
         out[j] = x[j]
     out[6] = roll
@@ -167,9 +172,9 @@ def _observe_one(x, f, ts, out):
 
 
 @nb.njit(cache=True)
-def _observe(states, thrusts, ts, obs, idx):
+def _observe(states, thrusts, ts, axis, obs, idx):
     for i in idx:
-        _observe_one(states[i], thrusts[i], ts[i], obs[i])
+        _observe_one(states[i], thrusts[i], ts[i], axis, obs[i])
 
 
 def _evaluate(states, thrusts, ts, weights, cfg, dt, obs, reward, terms, terminated, success):
@@ -262,7 +267,7 @@ def _evaluate(states, thrusts, ts, weights, cfg, dt, obs, reward, terms, termina
         t[T_RRATE] = rates if recovering and not just_recovered else 0.0
         t[T_RECOVERED] = 1.0 if just_recovered and s[C_ALT_OK] == 1.0 else 0.0
         reward[i] = weighted_sum(t, weights)
-        _observe_one(x, thrusts[i], s, obs[i])
+        _observe_one(x, thrusts[i], s, axis, obs[i])
 
 
 _evaluate = BatchedKernel(_evaluate)
@@ -389,7 +394,7 @@ class FlipTask(Task):
         )  # fmt: skip
 
     def observe(self, states, thrusts, task_state, episode, obs, idx):
-        _observe(states, thrusts, task_state, obs, idx)
+        _observe(states, thrusts, task_state, int(self.config_array[K_AXIS]), obs, idx)
 
     def scenery(self, data):
         return [MarkerShape((0.0, 1.0, self.options.target_altitude_m), "target altitude", 0.02)]

@@ -2,7 +2,8 @@
 
 Start within 1 m of a setpoint 1.5-3 m high, moving up to 1 m/s per axis, rolled and pitched up
 to ±30°, any yaw, body rates up to ±1 rad/s. Success: no crash and, for the last 2 s of the
-5 s episode, within 0.1 m and 0.2 m/s of the setpoint with tilt below 5°.
+5 s episode, within 0.1 m and 0.2 m/s of the setpoint with tilt below 10° (holding against a
+1 m/s^2 wind takes 5.8°).
 """
 
 from __future__ import annotations
@@ -66,7 +67,7 @@ class HoverOptions(TaskOptions):
     start_rate_radps: float = option(1.0, "start body rates ~ U(-w, w) per axis", "rad/s", positive)
     tolerance_m: float = option(0.1, "success: distance to the setpoint below this ...", "m", positive)
     tolerance_speed_mps: float = option(0.2, "... and speed below this ...", "m/s", positive)
-    tolerance_tilt_deg: float = option(5.0, "... and tilt below this ...", "deg", positive)
+    tolerance_tilt_deg: float = option(10.0, "... and tilt below this ...", "deg", positive)
     hold_s: float = option(2.0, "... for this long at the end of the episode", "s", positive)
     ground_altitude_m: float = option(0.1, "below this the drone has hit the ground (episode ends)", "m", positive)
     max_distance_m: float = option(
