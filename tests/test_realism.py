@@ -18,14 +18,14 @@ P = VehicleParams()
 HOVER = P.hover_thrust_n
 
 
-def _fly_actuated(commands, tau_up=0.0, tau_down=0.0, latency_substeps=0, substeps=10, gain=1.0, accel=(0, 0, 0)):
+def _fly_actuated(commands, tau_up=0.0, tau_down=0.0, latency_s=0.0, substeps=10, gain=1.0, accel=(0, 0, 0)):
     """One drone at rest, level, flying ``commands`` (one per control step, same on all motors)."""
     x = hover_state(1, (0, 0, 10))
     motors = np.full((1, 4), HOVER)
     history = np.full((1, 4, 4), HOVER)
     act = np.zeros((1, N_ACTUATION))
     act[0, A_GAIN0 : A_GAIN0 + 4] = gain
-    act[0, A_TAU_UP], act[0, A_TAU_DOWN], act[0, A_LATENCY] = tau_up, tau_down, latency_substeps
+    act[0, A_TAU_UP], act[0, A_TAU_DOWN], act[0, A_LATENCY] = tau_up, tau_down, latency_s
     status = np.zeros(1, np.int8)
     trace = []
     for c in commands:
@@ -52,17 +52,25 @@ def test_motors_fall_with_their_own_time_constant():
     assert trace[0][1][0] == pytest.approx(HOVER * np.exp(-0.05 / 0.05), rel=1e-12)
 
 
-def test_latency_delays_a_command_by_whole_substeps():
-    # 20 ms at 5 ms substeps: the old command acts for 4 substeps, the new one for 6.
+@pytest.mark.parametrize("substeps", [1, 10])
+def test_latency_delays_a_command_exactly_in_time(substeps):
+    # 20 ms: the old command acts for 20 ms of the 50 ms step, the new one for 30 ms, with one
+    # substep as with ten (the switch is resolved inside the substep).
     new = 1.5 * HOVER
-    ((x, _),) = _fly_actuated([new], latency_substeps=4)
+    ((x, _),) = _fly_actuated([new], latency_s=0.02, substeps=substeps)
     assert x[5] == pytest.approx((4 * new / P.mass_kg - P.gravity_mps2) * 0.03, rel=1e-9)
-    # 70 ms (14 substeps): in the second step, the command from before the first (hover) still acts
-    # for 4 substeps, then the first step's for 6; the second step's own command not yet.
-    trace = _fly_actuated([new, 2 * HOVER], latency_substeps=14)
-    assert trace[0][0][5] == 0.0
+    # 70 ms: in the second step, the command from before the first (hover) still acts for 20 ms,
+    # then the first step's for 30 ms; the second step's own command not yet.
+    trace = _fly_actuated([new, 2 * HOVER], latency_s=0.07, substeps=substeps)
+    assert trace[0][0][5] == pytest.approx(0.0, abs=1e-12)
     dv = trace[1][0][5] - trace[0][0][5]
     assert dv == pytest.approx((4 * new / P.mass_kg - P.gravity_mps2) * 0.03, rel=1e-9)
+    # Off any grid: 12.3 ms with a 30 ms motor: the impulse is the exact integral of the thrust.
+    ((x, motors),) = _fly_actuated([new], tau_up=0.03, latency_s=0.0123, substeps=substeps)
+    on = 0.05 - 0.0123
+    mean_excess = (new - HOVER) * (1 - 0.03 / on * (1 - np.exp(-on / 0.03))) * on / 0.05
+    assert x[5] == pytest.approx(4 * mean_excess / P.mass_kg * 0.05, rel=1e-9)
+    assert motors == pytest.approx([new + (HOVER - new) * np.exp(-on / 0.03)] * 4, rel=1e-12)
 
 
 def test_motor_gain_scales_the_delivered_thrust():
@@ -180,3 +188,54 @@ def test_action_history_appends_the_last_commands_newest_first():
     assert make_batch("dive", 1).obs.shape == (1, 16)  # the task's own layout by default
     with pytest.raises(OptionError, match="action_history must be a whole number"):
         make_batch("dive", 1, action_history=-1)
+
+
+def _reference_flight(x0, commands, tau_up, tau_down, latency, dt=0.05):
+    """DOP853 on the rigid body plus four first-order motors as ODE states, split where a command
+    takes over (sent at k dt, in force from k dt + latency): positions at every control step."""
+    from scipy.integrate import solve_ivp
+
+    from agilequad.dynamics.rigid_body import derivative
+
+    packed = P.packed()
+    starts = [k * dt + latency for k in range(len(commands))]
+    ends = sorted({*starts, *(k * dt for k in range(len(commands) + 1))})
+    y, out = np.r_[x0, np.full(4, HOVER)], []
+    for a, b in zip(ends[:-1], ends[1:]):
+        in_force = [c for c, t in zip(commands, starts) if t <= a + 1e-12]
+        c = in_force[-1] if in_force else np.full(4, HOVER)
+
+        def rhs(t, y, c=c):
+            f = y[13:]
+            dx = np.empty(13)
+            derivative(y[:13], f, packed, dx)
+            return np.r_[dx, (c - f) / np.where(c > f, tau_up, tau_down)]
+
+        y = solve_ivp(rhs, (a, b), y, method="DOP853", rtol=1e-10, atol=1e-12).y[:, -1]
+        y[6:10] /= np.linalg.norm(y[6:10])
+        if abs(b / dt - round(b / dt)) < 1e-9:
+            out.append(y[:3].copy())
+    return np.array(out)
+
+
+def test_lag_and_latency_at_one_substep_stay_within_1_cm_of_dop853():
+    # 2 s of aggressive random thrusts through 13/45 ms motors and an 8.2 ms latency.
+    rng = np.random.default_rng(1)
+    commands = rng.uniform(0.3, 1.7, (40, 4)) * HOVER
+    x0 = hover_state(1, (0, 0, 2))[0]
+    ref = _reference_flight(x0, commands, 0.013, 0.045, 0.0082)
+    errors = []
+    for substeps in (1, 2):
+        x, motors, history = x0[None].copy(), np.full((1, 4), HOVER), np.full((1, 3, 4), HOVER)
+        act = np.zeros((1, N_ACTUATION))
+        act[0, A_GAIN0 : A_GAIN0 + 4] = 1.0
+        act[0, A_TAU_UP], act[0, A_TAU_DOWN], act[0, A_LATENCY] = 0.013, 0.045, 0.0082
+        track = []
+        for c in commands:
+            history[:, 1:] = history[:, :-1]
+            history[:, 0] = c
+            integrate_actuated(x, motors, history, P.packed()[None], act, np.zeros((1, 3)), 0.05, substeps, 1,
+                               np.inf, np.zeros(1, np.int8))  # fmt: skip
+            track.append(x[0, :3].copy())
+        errors.append(np.abs(np.array(track) - ref).max())
+    assert errors[0] < 0.01 and errors[1] < errors[0] / 2  # the ideal vehicle's bar, and converging

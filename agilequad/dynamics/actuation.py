@@ -7,15 +7,18 @@ vehicle with per-motor commands keeps the plain integrator of :mod:`agilequad.dy
 (and its numbers, bit for bit).
 
 Per drone, each substep of h seconds:
-1. the command in force is the one sent ``latency_substeps`` substeps ago (commands are held over
-   a control step); in the ``ctbr`` action mode it is a collective thrust and body rates, and the
-   on-board rate loop (:mod:`agilequad.dynamics.rate_control`) turns it into four motor commands
-   on the body rates of this substep;
+1. the command in force is the one sent ``latency`` seconds ago (commands are held over a control
+   step, so in each step one switch happens, ``latency mod dt`` into it, and it is resolved
+   exactly in time); in the ``ctbr`` action mode it is a collective thrust and body rates, and the
+   on-board rate loop (:mod:`agilequad.dynamics.rate_control`) samples the setpoint in force at
+   the start of each substep and turns it into four motor commands held over the substep;
 2. each motor's command, times the motor's gain, is followed by its thrust as a first-order lag
-   with time constant ``tau_up`` while rising and ``tau_down`` while falling (exact exponential
-   over the substep; the body sees the mean thrust of the substep);
-3. the body is integrated with that thrust plus an external world-frame force per unit mass
-   (wind, gusts) and linear drag, -drag * v.
+   with time constant ``tau_up`` while rising and ``tau_down`` while falling, solved exactly
+   (piecewise exponential, through the switch);
+3. the body is integrated by RK4 with the thrust at the start and the end of the substep and, at
+   the middle stages, the value that makes RK4's (1, 4, 1) / 6 weights reproduce the substep's
+   exact mean thrust — the impulse is exact however fast the motors are — plus an external
+   world-frame force per unit mass (wind, gusts) and linear drag, -drag * v.
 """
 
 from __future__ import annotations
@@ -36,13 +39,20 @@ N_ACTUATION = 8
 
 
 @nb.njit(cache=True, inline="always")
-def _lag_factors(h, tau):
-    """(decay, mean factor) of a first-order lag over a substep of h: after it, f - target has
-    shrunk by ``decay``, and its mean over the substep by ``mean factor`` (both 0 for tau = 0)."""
+def _lag(m, target, tau_up, tau_down, t):
+    """A first-order motor from thrust ``m`` toward ``target`` for ``t`` s: (thrust after, mean thrust).
+
+    Rising it follows ``tau_up``, falling ``tau_down``; it moves monotonically, so one constant
+    holds for the whole interval. A time constant of 0 is an ideal motor.
+    """
+    if t <= 0.0:
+        return m, m
+    tau = tau_up if target > m else tau_down
     if tau <= 0.0:
-        return 0.0, 0.0
-    decay = math.exp(-h / tau)
-    return decay, (tau / h) * (1.0 - decay)
+        return target, target
+    decay = math.exp(-t / tau)
+    gap = m - target
+    return target + gap * decay, target + gap * (tau / t) * (1.0 - decay)
 
 
 @nb.njit(cache=True)
@@ -59,7 +69,6 @@ CHUNK = 64
 
 def _integrate_actuated(states, motors, history, params, actuation, accel, dt, substeps, method, max_rate, status,
                         ctbr, control, applied):  # fmt: skip
-    h = dt / substeps
     n = states.shape[0]
     for c in nb.prange((n + CHUNK - 1) // CHUNK):
         k1 = np.empty(STATE_DIM)
@@ -67,66 +76,82 @@ def _integrate_actuated(states, motors, history, params, actuation, accel, dt, s
         k3 = np.empty(STATE_DIM)
         k4 = np.empty(STATE_DIM)
         tmp = np.empty(STATE_DIM)
-        mean = np.empty(4)
+        f0 = np.empty(4)
+        fm = np.empty(4)
+        f1 = np.empty(4)
         command = np.empty(4)
         for i in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
-            _actuated_one(i, states, motors, history, params, actuation, accel, h, substeps, method, max_rate, status,
-                          ctbr, control, applied, k1, k2, k3, k4, tmp, mean, command)  # fmt: skip
+            _actuated_one(i, states, motors, history, params, actuation, accel, dt, substeps, method, max_rate, status,
+                          ctbr, control, applied, k1, k2, k3, k4, tmp, f0, fm, f1, command)  # fmt: skip
 
 
 @nb.njit(cache=True, inline="always")
-def _advance(x, f, p, accel, drag, h, method, k1, k2, k3, k4, tmp):
-    """One substep of h seconds of one drone under thrusts ``f``, external ``accel`` and ``drag``."""
-    _derivative_external(x, f, p, accel, drag, k1)
+def _advance(x, f0, fm, f1, p, accel, drag, h, method, k1, k2, k3, k4, tmp):
+    """One substep of h seconds of one drone: RK4 with the thrusts ``f0`` at its start, ``fm`` at
+    its middle stages and ``f1`` at its end (Euler: ``fm``), external ``accel`` and ``drag``."""
     if method == 0:
+        _derivative_external(x, fm, p, accel, drag, k1)
         for j in range(STATE_DIM):
             x[j] += h * k1[j]
         return
+    _derivative_external(x, f0, p, accel, drag, k1)
     for j in range(STATE_DIM):
         tmp[j] = x[j] + 0.5 * h * k1[j]
-    _derivative_external(tmp, f, p, accel, drag, k2)
+    _derivative_external(tmp, fm, p, accel, drag, k2)
     for j in range(STATE_DIM):
         tmp[j] = x[j] + 0.5 * h * k2[j]
-    _derivative_external(tmp, f, p, accel, drag, k3)
+    _derivative_external(tmp, fm, p, accel, drag, k3)
     for j in range(STATE_DIM):
         tmp[j] = x[j] + h * k3[j]
-    _derivative_external(tmp, f, p, accel, drag, k4)
+    _derivative_external(tmp, f1, p, accel, drag, k4)
     for j in range(STATE_DIM):
         x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
 
 @nb.njit(cache=True)
-def _actuated_one(i, states, motors, history, params, actuation, accel, h, substeps, method, max_rate, status,
-                  ctbr, control, applied, k1, k2, k3, k4, tmp, mean, command):  # fmt: skip
+def _actuated_one(i, states, motors, history, params, actuation, accel, dt, substeps, method, max_rate, status,
+                  ctbr, control, applied, k1, k2, k3, k4, tmp, f0, fm, f1, command):  # fmt: skip
     """One drone's control step with the realism model (see the module docstring)."""
     x = states[i]
     m = motors[i]
     act = actuation[i]
-    latency = int(act[A_LATENCY])
+    h = dt / substeps
+    latency = act[A_LATENCY]
+    tau_up, tau_down = act[A_TAU_UP], act[A_TAU_DOWN]
     drag = act[A_DRAG]
-    decay_up, mean_up = _lag_factors(h, act[A_TAU_UP])
-    decay_down, mean_down = _lag_factors(h, act[A_TAU_DOWN])
+    # The command sent `back` steps ago is in force from latency - back * dt on: in this step the
+    # one from `late + 1` steps ago until `switch` s into it, then the one from `late` steps ago.
+    late = int(math.floor(latency / dt + 1e-9))
+    switch = latency - late * dt
+    if switch < 1e-9 * dt:
+        switch = 0.0
     status[i] = FLYING
     if ctbr:
         for j in range(4):
             applied[i, j] = 0.0
     for k in range(substeps):
-        back = (latency - k + substeps - 1) // substeps if latency > k else 0
-        if ctbr:  # the on-board rate loop turns the ctbr command in force into motor commands
+        t0 = k * h
+        back = late + 1 if t0 < switch - 1e-12 else late
+        if ctbr:  # the rate loop samples the setpoint in force and holds its motor commands
             mix_ctbr(history[i, back], x, control[i], command)
             for j in range(4):
                 applied[i, j] += command[j] / substeps
-        else:
-            for j in range(4):
-                command[j] = history[i, back, j]
+        split = 0.0 if ctbr or not (t0 < switch - 1e-12 < t0 + h) else switch - t0
         for j in range(4):
-            target = act[A_GAIN0 + j] * command[j]
-            gap = m[j] - target
-            if target > m[j]:
-                m[j], mean[j] = target + gap * decay_up, target + gap * mean_up
+            f0[j] = m[j]
+            if split > 0.0:  # the newer command takes over inside this substep
+                mid, mean_a = _lag(m[j], act[A_GAIN0 + j] * history[i, back, j], tau_up, tau_down, split)
+                end, mean_b = _lag(mid, act[A_GAIN0 + j] * history[i, late, j], tau_up, tau_down, h - split)
+                mean = (split * mean_a + (h - split) * mean_b) / h
             else:
-                m[j], mean[j] = target + gap * decay_down, target + gap * mean_down
-        _advance(x, mean, params[i], accel[i], drag, h, method, k1, k2, k3, k4, tmp)
+                target = act[A_GAIN0 + j] * (command[j] if ctbr else history[i, back, j])
+                end, mean = _lag(m[j], target, tau_up, tau_down, h)
+            m[j] = end
+            f1[j] = end
+            # Middle stages chosen so that RK4's weights (1, 4, 1) / 6 give the exact mean thrust:
+            # the impulse over the substep is exact however fast the motor is.
+            fm[j] = (6.0 * mean - f0[j] - end) / 4.0
+        _advance(x, f0, fm, f1, params[i], accel[i], drag, h, method, k1, k2, k3, k4, tmp)
         if not normalise_quaternion(x):
             status[i] = NON_FINITE
             return
@@ -191,11 +216,15 @@ def _next(state, i):
 
 @nb.njit(cache=True, inline="always")
 def _normal_pair(state, i):
-    """Two independent standard normals from drone i's stream (Box-Muller)."""
-    u1 = _next(state, i)
-    u2 = _next(state, i)
-    radius = math.sqrt(-2.0 * math.log(1.0 - u1))
-    return radius * math.cos(2.0 * math.pi * u2), radius * math.sin(2.0 * math.pi * u2)
+    """Two independent standard normals from drone i's stream (Marsaglia's polar method: one log
+    and one square root per pair, no sine or cosine)."""
+    while True:
+        u = 2.0 * _next(state, i) - 1.0
+        v = 2.0 * _next(state, i) - 1.0
+        r2 = u * u + v * v
+        if 0.0 < r2 < 1.0:
+            k = math.sqrt(-2.0 * math.log(r2) / r2)
+            return u * k, v * k
 
 
 def _gust_step(gusts, sigma, tau, dt, rng_state):

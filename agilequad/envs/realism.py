@@ -57,8 +57,10 @@ class Realism:
     noise_attitude_deg: Range = (0.0, 0.0)
     """Std of a random rotation applied to the observed attitude, per body axis, degrees."""
     noise_rate_radps: Range = (0.0, 0.0)
-    physics_hz: float = 100.0
-    """Physics substep rate used when any actuation effect (lag, latency) is on."""
+    physics_hz: float = 20.0
+    """Least physics substep rate when any actuation effect (lag, latency) is on. Motor lag and
+    latency are solved exactly in time within a substep, so one RK4 step per 20 Hz control step
+    is as accurate as the ideal vehicle's (docs/robustness.md)."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -196,9 +198,7 @@ class RealismState:
     def __init__(self, realism: Realism, n: int, dt: float, nominal_packed: np.ndarray, min_substeps: int = 1):
         self.realism = realism
         self.substeps = max(min_substeps, round(realism.physics_hz * dt) if realism.actuated else 1)
-        h = dt / self.substeps
-        max_latency = round(realism.latency_s[1] / h)
-        self.history = np.zeros((n, max_latency // self.substeps + 2, 4))  # (N, H, 4) commands, newest first
+        self.history = np.zeros((n, int(realism.latency_s[1] / dt + 1e-9) + 2, 4))  # (N, H, 4) commands, newest first
         self.motors = np.zeros((n, 4))  # (N, 4) N, actual motor thrusts
         self.actuation = np.zeros((n, N_ACTUATION))  # (N, A) gains, time constants, latency, drag
         self.actuation[:, A_GAIN0 : A_GAIN0 + 4] = 1.0
@@ -211,13 +211,13 @@ class RealismState:
         self.rng_state = np.zeros(n, dtype=np.uint64)  # (N,) per-drone noise stream
         self.sensed = np.zeros((n, 13))  # (N, 13) the states as the sensors see them
         self._nominal = np.asarray(nominal_packed, dtype=np.float64)
-        self._h = h
 
     def sample(self, rngs, idx: np.ndarray, packed: np.ndarray, hover: np.ndarray) -> None:
         """Draw drones ``idx``'s vehicle and disturbances; writes their rows of ``packed`` (N, P)."""
         r = self.realism
         u = np.array([rng.random(N_DRAWS) for rng in rngs]).reshape(len(idx), N_DRAWS)
-        seeds = np.array([rng.integers(1, 2**63) for rng in rngs], dtype=np.uint64)
+        # The last draw seeds the drone's noise stream (53 random bits; one generator call per drone).
+        seeds = (u[:, -1] * 2.0**53).astype(np.uint64) + np.uint64(1)
         col = iter(range(N_DRAWS))
 
         def draw(bounds):
@@ -238,7 +238,7 @@ class RealismState:
             act[:, A_GAIN0 + j] = draw(r.motor_gain)
         act[:, A_TAU_UP] = v["motor_tau_up_s"]
         act[:, A_TAU_DOWN] = v["motor_tau_down_s"]
-        act[:, A_LATENCY] = np.round(v["latency_s"] / self._h)
+        act[:, A_LATENCY] = v["latency_s"]
         act[:, A_DRAG] = v["drag_per_s"]
         self.actuation[idx] = act
         heading = 2.0 * np.pi * u[:, next(col)]
