@@ -21,7 +21,15 @@ from agilequad.dynamics.rotations import quaternion_to_euler
 from agilequad.errors import OptionError
 from agilequad.kernels import BatchedKernel
 from agilequad.tasks.base import Reset, Task
-from agilequad.tasks.common import cos_tilt, norm3, uniform_hover_start, weighted_sum, wrap_angle, zxy_angles, zyx_angles
+from agilequad.tasks.common import (
+    cos_tilt,
+    norm3,
+    uniform_hover_start,
+    weighted_sum,
+    wrap_angle,
+    zxy_angles,
+    zyx_angles,
+)
 from agilequad.tasks.options import TaskOptions, boolean, finite, one_of, option, optional_boolean, positive
 from agilequad.tasks.presentation import Camera, Line, MarkerShape, Presentation, Reference, TimePlot
 from agilequad.tasks.registry import register_task
