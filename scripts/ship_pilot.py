@@ -25,6 +25,31 @@ from agilequad.models import read_meta
 from agilequad.pilots import card_path, pilot_path
 
 
+def wall_clock_at(run: Path, timing: list[dict], steps: int) -> float:
+    """Training seconds up to env-step ``steps``: whole segments (one per `agilequad train` call,
+    from timing.json) before it, plus TensorBoard's wall clock within the segment that holds it."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    done, start_steps = 0.0, 0
+    for segment in timing:
+        if steps >= segment["env_steps"]:
+            done += segment["wall_seconds"]
+            start_steps = segment["env_steps"]
+            continue
+        events = []
+        for f in sorted(run.rglob("events.out.tfevents.*")):
+            acc = EventAccumulator(str(f), size_guidance={"scalars": 0})
+            acc.Reload()
+            if "time/fps" in acc.Tags()["scalars"]:
+                events += [(e.step, e.wall_time, e.value) for e in acc.Scalars("time/fps")]
+        events = sorted(e for e in events if start_steps < e[0] <= segment["env_steps"])
+        first_step, first_time, fps = events[0]
+        at = max(e for e in events if e[0] <= steps)
+        # The first logged rollout ended (first_step - start_steps) / fps seconds into the segment.
+        return round(done + at[1] - first_time + (first_step - start_steps) / max(fps, 1.0), 1)
+    return round(done, 1)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("run_dir", type=Path)
@@ -81,7 +106,7 @@ def main() -> None:
         "env_kwargs": pilot.env_kwargs,
         "train_realism": meta.get("train_realism"),
         "env_steps": meta["num_timesteps"],
-        "wall_clock_seconds": round(sum(t["wall_seconds"] for t in timing), 1),
+        "wall_clock_seconds": wall_clock_at(run, timing, meta["num_timesteps"]),
         "machine": f"{platform.machine()}, 2 CPU cores (training shared the cores with other runs)",
         "hyperparameters": yaml.safe_load((run / "config.yaml").read_text())["hyperparams"],
         "note": args.note,

@@ -245,6 +245,21 @@ def test_slalom_lookahead_observes_the_gates_after_the_next():
         make_batch("slalom", 1, lookahead=-1)
 
 
+def test_slalom_gate_normals_follow_each_observed_gate():
+    course = [{"center": [0.0, 10.0, 2.0], "yaw_deg": 30.0}, {"center": [5.0, 20.0, 3.0], "yaw_deg": -45.0}]
+    sim = make_batch("slalom", 1, course=course, lookahead=1, gate_normals=True)
+    sim.reset()
+    pos = sim.states[0, :3]
+    assert sim.obs.shape == (1, 23)
+    first, second = sim.obs[0, 13:18].copy(), sim.obs[0, 18:23].copy()
+    np.testing.assert_allclose(first, [0.0 - pos[0], 10.0 - pos[1], 2.0 - pos[2], -np.sin(np.pi / 6), np.cos(np.pi / 6)])
+    np.testing.assert_allclose(second, [5.0 - pos[0], 20.0 - pos[1], 3.0 - pos[2], np.sin(np.pi / 4), np.cos(np.pi / 4)])
+    sim.task_state[0, 0] = 1  # the last gate is next: nothing after it
+    sim.task.observe(sim.states, sim.thrusts, sim.task_state, sim.episode, sim.obs, np.array([0]))
+    np.testing.assert_allclose(sim.obs[0, 13:18], second)
+    assert (sim.obs[0, 18:] == 0).all()
+
+
 def test_dive_horizontal_progress_sums_to_the_horizontal_approach():
     sim = make_batch("dive", 1, reward_weights={"horizontal_progress": 1.0})
     sim.seed([0])

@@ -106,12 +106,15 @@ class SlalomOptions(TaskOptions):
     lookahead: int = option(
         0, "also observe the centres of this many gates after the next one (3 values each)", "gates", count
     )
+    gate_normals: bool = option(
+        False, "also observe each observed gate's unit normal (x, y), after its centre", check=boolean
+    )
     speed_limit_mps: float = option(6.0, "`overspeed` feature counts speed beyond this", "m/s", positive)
 
 
 # Packed config: the options as the kernels read them.
-K_END_ON_MISS, K_LOOKAHEAD, K_SPEED_LIMIT = range(3)
-N_CONFIG = 3
+K_END_ON_MISS, K_LOOKAHEAD, K_SPEED_LIMIT, K_NORMALS = range(4)
+N_CONFIG = 4
 # Per-drone flight box (episode data "bounds"): it follows each drone's course.
 B_MIN_X, B_MAX_X, B_MIN_Y, B_MAX_Y, B_MAX_Z, B_GROUND_Z = range(6)
 
@@ -188,28 +191,30 @@ def _distance_to(x, gate):
 
 
 @nb.njit(cache=True)
-def _observe_one(x, gates, n_gates, s, lookahead, out):
-    """State (13), then the centre of the next gate - position (3), then ``lookahead`` more gates
-    (3 each); zeros stand in for gates beyond the last."""
+def _observe_one(x, gates, n_gates, s, lookahead, normals, out):
+    """State (13), then per observed gate (the next one and ``lookahead`` more) its centre -
+    position (3) and, with ``normals``, its unit normal (x, y); zeros stand in for gates beyond
+    the last."""
     for j in range(13):
         out[j] = x[j]
     k = int(s[C_NEXT])
+    width = 5 if normals else 3
     for m in range(lookahead + 1):
-        base = 13 + 3 * m
-        if k + m < n_gates:
-            out[base] = gates[k + m, G_CX] - x[0]
-            out[base + 1] = gates[k + m, G_CY] - x[1]
-            out[base + 2] = gates[k + m, G_CZ] - x[2]
-        else:
-            out[base] = 0.0
-            out[base + 1] = 0.0
-            out[base + 2] = 0.0
+        base = 13 + width * m
+        g = k + m
+        there = g < n_gates
+        out[base] = gates[g, G_CX] - x[0] if there else 0.0
+        out[base + 1] = gates[g, G_CY] - x[1] if there else 0.0
+        out[base + 2] = gates[g, G_CZ] - x[2] if there else 0.0
+        if normals:
+            out[base + 3] = gates[g, G_NX] if there else 0.0
+            out[base + 4] = gates[g, G_NY] if there else 0.0
 
 
 @nb.njit(cache=True)
-def _observe(states, gates, n_gates, ts, lookahead, obs, idx):
+def _observe(states, gates, n_gates, ts, lookahead, normals, obs, idx):
     for i in idx:
-        _observe_one(states[i], gates[i], int(n_gates[i]), ts[i], lookahead, obs[i])
+        _observe_one(states[i], gates[i], int(n_gates[i]), ts[i], lookahead, normals, obs[i])
 
 
 def _evaluate(
@@ -218,6 +223,7 @@ def _evaluate(
 ):  # fmt: skip
     end_on_miss = cfg[K_END_ON_MISS] != 0.0
     lookahead = int(cfg[K_LOOKAHEAD])
+    normals = cfg[K_NORMALS] != 0.0
     for i in nb.prange(states.shape[0]):
         gates = all_gates[i]
         n_gates = int(all_n_gates[i])
@@ -269,7 +275,7 @@ def _evaluate(
         terminated[i] = finished or collided or oob or missed
         success[i] = completed and not (collided or oob)
         reward[i] = weighted_sum(t, weights)
-        _observe_one(x, gates, n_gates, s, lookahead, obs[i])
+        _observe_one(x, gates, n_gates, s, lookahead, normals, obs[i])
 
 
 _evaluate = BatchedKernel(_evaluate)
@@ -370,7 +376,7 @@ class SlalomTask(Task):
 
     @property
     def obs_dim(self) -> int:
-        return 16 + 3 * self.options.lookahead
+        return 13 + (5 if self.options.gate_normals else 3) * (1 + self.options.lookahead)
 
     @property
     def end_on_miss(self) -> bool:
@@ -389,6 +395,7 @@ class SlalomTask(Task):
         cfg = np.zeros(N_CONFIG)
         cfg[K_END_ON_MISS] = float(o.end_on_miss)
         cfg[K_LOOKAHEAD] = o.lookahead
+        cfg[K_NORMALS] = float(o.gate_normals)
         cfg[K_SPEED_LIMIT] = o.speed_limit_mps
         return cfg
 
@@ -419,7 +426,8 @@ class SlalomTask(Task):
         )  # fmt: skip
 
     def observe(self, states, thrusts, task_state, episode, obs, idx):
-        _observe(states, episode["gates"], episode["n_gates"], task_state, self.options.lookahead, obs, idx)
+        o = self.options
+        _observe(states, episode["gates"], episode["n_gates"], task_state, o.lookahead, o.gate_normals, obs, idx)
 
     def options_config(self):
         out = super().options_config()
