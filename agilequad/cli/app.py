@@ -25,6 +25,7 @@ from agilequad.cli.common import (
     with_course,
 )
 from agilequad.errors import UserError
+from agilequad.training.config import PROFILES
 
 # ---------------------------------------------------------------------------------------- train
 
@@ -263,9 +264,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--profile",
         default="default",
-        choices=("default", "report", "ctbr"),
-        help="hyperparameter profile: 'default' (batched, tuned), 'report' (the report's setup) or 'ctbr' "
-        "(collective thrust + body rates at 50 Hz; the dive)",
+        choices=PROFILES,
+        help="hyperparameter profile: 'default' (batched, tuned), 'report' (the report's setup), 'ctbr' "
+        "(collective thrust + body rates at 50 Hz; the dive) or 'racer' (the slalom on any course)",
     )
     p.add_argument("--timesteps", type=positive_int, help="env-steps to train (with --resume: how many more to train)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the run (default 0)")
@@ -377,7 +378,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hp", type=key_value, action="append", default=[], metavar="KEY=V1,V2",
                    help="a hyperparameter and its values, e.g. --hp learning_rate=1e-4,3e-4 (repeatable)")  # fmt: skip
     p.add_argument("--timesteps", type=positive_int, help="env-steps per trial (default: the profile's)")
-    p.add_argument("--profile", default="default", choices=("default", "report", "ctbr"), help="training profile")
+    p.add_argument("--profile", default="default", choices=PROFILES, help="training profile")
     p.add_argument("--n-envs", type=positive_int, help="batched drones per trial (default: the profile's)")
     p.add_argument("--out", type=Path, help="sweep folder (default sweeps/TASK)")
     p.add_argument("--address", help="a running Ray cluster's address (default: Ray on this machine)")
@@ -392,7 +393,8 @@ def build_parser() -> argparse.ArgumentParser:
         "A curriculum has no zoo equivalent: the last stage is written, with a comment.",
     )
     p.add_argument("tasks", nargs="*", type=task_type, help=f"tasks (default: all): {task_names()}")
-    p.add_argument("--profile", default="default", choices=("default", "ctbr"), help="profile (default 'default')")
+    p.add_argument("--profile", default="default", choices=tuple(name for name in PROFILES if name != "report"),
+                   help="profile (default 'default')")
     p.add_argument("--out", help="output .yml file (default: print it)")
     p.set_defaults(func=cmd_zoo_config)
 

@@ -14,8 +14,9 @@ from agilequad.envs.realism import Realism
 from agilequad.errors import ConfigError, OptionError
 from agilequad.tasks.registry import env_id
 
-PROFILES = ("default", "report", "ctbr")
-"""``ctbr``: collective thrust and body rates at 50 Hz, for a flight controller's rate loop."""
+PROFILES = ("default", "report", "ctbr", "racer")
+"""``ctbr``: collective thrust and body rates at 50 Hz, for a flight controller's rate loop;
+``racer``: the slalom on any course."""
 
 # Our own keys; everything else must be a PPO constructor argument.
 RUN_KEYS = {

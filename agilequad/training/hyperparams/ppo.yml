@@ -5,6 +5,7 @@
 #   default - (every task) tuned for this simulator: many batched drones, large rollouts and batches,
 #             observation/reward normalisation; what `agilequad train TASK` uses.
 #   ctbr    - (dive) the default's approach with collective thrust + body rates at 50 Hz.
+#   racer   - (slalom) any course: random courses, the next two gates and their normals observed.
 # Keys other than PPO's own: n_timesteps, n_envs, normalize, reward_variant, realism, env_kwargs,
 # eval_freq (env-steps), eval_episodes, checkpoint_freq (env-steps), curriculum (stages trained
 # before the task itself, each up to `until` env-steps with its own reward variant / env options).
@@ -160,6 +161,34 @@ agilequad/Slalom-v0:
       - {until: 9_000_000, realism: none}
       - {until: 13_000_000, realism: mild}
     eval_freq: 250_000
+    eval_episodes: 100
+    checkpoint_freq: 500_000
+
+  racer:
+    # Any course: a new random course per drone per episode (docs/conventions.md: 3-7 gates,
+    # 8-20 m apart, turns up to ±60°), the next gate and the one after it observed with their
+    # normals; otherwise the default's approach, with more steps for the larger task.
+    n_timesteps: 40_000_000
+    n_envs: 256
+    policy: agilequad.training.policy:BoundedMeanPolicy
+    learning_rate: 3.0e-4
+    n_steps: 64
+    batch_size: 4096
+    n_epochs: 5
+    gamma: 0.99
+    gae_lambda: 0.95
+    ent_coef: 0.0
+    clip_range: 0.2
+    max_grad_norm: 0.5
+    normalize: true
+    reward_variant: default
+    realism: realistic
+    policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
+    env_kwargs: {end_on_miss: true, course: random, lookahead: 1, gate_normals: true}
+    curriculum:
+      - {until: 18_000_000, realism: none}
+      - {until: 26_000_000, realism: mild}
+    eval_freq: 500_000
     eval_episodes: 100
     checkpoint_freq: 500_000
 
