@@ -1,6 +1,7 @@
 """Copy a trained run's model into the package as a bundled pilot, with its model card.
 
     python scripts/ship_pilot.py RUN_DIR [--name NAME] [--episodes 100]
+    python scripts/ship_pilot.py NAME --refresh --why "..."   # the robustness table again
 
 The card records what produced the model (the run's command lines, seed, env-steps, wall-clock
 time, package version) and a fresh evaluation on EVAL_SEED.. (seeds the training never saw),
@@ -50,33 +51,12 @@ def wall_clock_at(run: Path, timing: list[dict], steps: int) -> float:
     return round(done, 1)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("run_dir", type=Path)
-    parser.add_argument(
-        "--model", type=Path, help="model zip inside the run (default RUN_DIR/model.zip, else the latest checkpoint)"
-    )
-    parser.add_argument("--name", help="pilot name (default: the task's), e.g. dive-ctbr")
-    parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--note", help="free text for the card, e.g. how the run was stopped")
-    parser.add_argument("--robustness-episodes", type=int, default=200, help="episodes per robustness condition")
-    args = parser.parse_args()
-    run = args.run_dir
-    model = args.model or (run / "model.zip" if (run / "model.zip").exists() else run / "checkpoints" / "latest.zip")
-    meta = read_meta(model)
-    task = meta["task"]
-    pilot = Pilot.load(model)
-    result = evaluate(task, pilot, args.episodes, EVAL_SEED, pilot.env_kwargs)
-    extra = {}
-    task_obj = make_batch(task, 1, **pilot.env_kwargs).task
-    for name, changes in task_obj.presentation.also_evaluate.items():  # e.g. the flip judged both ways
-        again = evaluate(task, pilot, args.episodes, EVAL_SEED, {**pilot.env_kwargs, **changes})
-        extra[name] = again.to_dict()
-    name = args.name or task
-    rows = robustness(task, pilot, pilot.env_kwargs, args.robustness_episodes)
-    extra["robustness"] = {
-        "command": f"agilequad robustness {task} --pilot {name} --episodes {args.robustness_episodes}",
-        "episodes_per_condition": args.robustness_episodes,
+def robustness_section(task: str, name: str, pilot: Pilot, episodes: int) -> dict:
+    """The card's robustness table: every condition of `agilequad robustness`, ``episodes`` each."""
+    rows = robustness(task, pilot, pilot.env_kwargs, episodes)
+    return {
+        "command": f"agilequad robustness {task} --pilot {name} --episodes {episodes}",
+        "episodes_per_condition": episodes,
         "seed": ROBUSTNESS_SEED,
         "meets_bar": meets_bar(rows),
         "rows": [
@@ -90,6 +70,47 @@ def main() -> None:
             for r in rows
         ],  # fmt: skip
     }
+
+
+def refresh(name: str, episodes: int, why: str) -> None:
+    """Measure a bundled pilot's robustness table again (after a change to the realism physics)."""
+    card = json.loads(card_path(name).read_text())
+    pilot = Pilot.load(pilot_path(name), expect_task=card["task"])
+    card["robustness"] = robustness_section(card["task"], name, pilot, episodes)
+    card["robustness"]["measured"] = why
+    card_path(name).write_text(json.dumps(card, indent=1) + "\n")
+    print(f"{name}: robustness bar {'met' if card['robustness']['meets_bar'] else 'NOT met'}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("run_dir", type=Path)
+    parser.add_argument(
+        "--model", type=Path, help="model zip inside the run (default RUN_DIR/model.zip, else the latest checkpoint)"
+    )
+    parser.add_argument("--name", help="pilot name (default: the task's), e.g. dive-ctbr")
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--note", help="free text for the card, e.g. how the run was stopped")
+    parser.add_argument("--robustness-episodes", type=int, default=200, help="episodes per robustness condition")
+    parser.add_argument("--refresh", action="store_true",
+                        help="RUN_DIR is a bundled pilot's name: measure its card's robustness table again")  # fmt: skip
+    parser.add_argument("--why", default="", help="with --refresh: what changed, recorded in the card")
+    args = parser.parse_args()
+    if args.refresh:
+        return refresh(str(args.run_dir), args.robustness_episodes, args.why)
+    run = args.run_dir
+    model = args.model or (run / "model.zip" if (run / "model.zip").exists() else run / "checkpoints" / "latest.zip")
+    meta = read_meta(model)
+    task = meta["task"]
+    pilot = Pilot.load(model)
+    result = evaluate(task, pilot, args.episodes, EVAL_SEED, pilot.env_kwargs)
+    extra = {}
+    task_obj = make_batch(task, 1, **pilot.env_kwargs).task
+    for name, changes in task_obj.presentation.also_evaluate.items():  # e.g. the flip judged both ways
+        again = evaluate(task, pilot, args.episodes, EVAL_SEED, {**pilot.env_kwargs, **changes})
+        extra[name] = again.to_dict()
+    name = args.name or task
+    extra["robustness"] = robustness_section(task, name, pilot, args.robustness_episodes)
     timing = json.loads((run / "timing.json").read_text())
     dest = pilot_path(name)
     shutil.copyfile(model, dest)
