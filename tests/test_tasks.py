@@ -252,8 +252,12 @@ def test_slalom_gate_normals_follow_each_observed_gate():
     pos = sim.states[0, :3]
     assert sim.obs.shape == (1, 23)
     first, second = sim.obs[0, 13:18].copy(), sim.obs[0, 18:23].copy()
-    np.testing.assert_allclose(first, [0.0 - pos[0], 10.0 - pos[1], 2.0 - pos[2], -np.sin(np.pi / 6), np.cos(np.pi / 6)])
-    np.testing.assert_allclose(second, [5.0 - pos[0], 20.0 - pos[1], 3.0 - pos[2], np.sin(np.pi / 4), np.cos(np.pi / 4)])
+    np.testing.assert_allclose(
+        first, [0.0 - pos[0], 10.0 - pos[1], 2.0 - pos[2], -np.sin(np.pi / 6), np.cos(np.pi / 6)]
+    )
+    np.testing.assert_allclose(
+        second, [5.0 - pos[0], 20.0 - pos[1], 3.0 - pos[2], np.sin(np.pi / 4), np.cos(np.pi / 4)]
+    )
     sim.task_state[0, 0] = 1  # the last gate is next: nothing after it
     sim.task.observe(sim.states, sim.thrusts, sim.task_state, sim.episode, sim.obs, np.array([0]))
     np.testing.assert_allclose(sim.obs[0, 13:18], second)

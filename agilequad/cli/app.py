@@ -393,8 +393,12 @@ def build_parser() -> argparse.ArgumentParser:
         "A curriculum has no zoo equivalent: the last stage is written, with a comment.",
     )
     p.add_argument("tasks", nargs="*", type=task_type, help=f"tasks (default: all): {task_names()}")
-    p.add_argument("--profile", default="default", choices=tuple(name for name in PROFILES if name != "report"),
-                   help="profile (default 'default')")
+    p.add_argument(
+        "--profile",
+        default="default",
+        choices=tuple(name for name in PROFILES if name != "report"),
+        help="profile (default 'default')",
+    )
     p.add_argument("--out", help="output .yml file (default: print it)")
     p.set_defaults(func=cmd_zoo_config)
 
