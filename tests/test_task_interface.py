@@ -190,6 +190,7 @@ def test_hover_features_at_unit_weight():
             "tilt": 0.0,
             "in_tolerance": 0.0,
             "crash": 0.0,
+            "thrust_change": 0.0,  # the first step of the episode
         }  # fmt: skip
     )
 

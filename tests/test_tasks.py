@@ -369,3 +369,16 @@ def test_zxy_angles_invert_the_z_x_y_composition():
         x = np.zeros(13)
         x[6:10] = q
         assert zxy_angles(x) == pytest.approx((roll, pitch, yaw), abs=1e-9)
+
+
+def test_hover_thrust_change_measures_how_far_the_thrusts_moved():
+    sim = make_batch("hover", 1, reward_weights={"thrust_change": 1.0})
+    sim.seed([0])
+    sim.reset()
+    k = sim.task.term_names.index("thrust_change")
+    hover = sim.vehicle(0).hover_thrust_n
+    changes = []
+    for thrusts in ([hover] * 4, [hover + 0.3, hover, hover - 0.4, hover], [hover + 0.3, hover, hover - 0.4, hover]):
+        sim.step(np.array([thrusts]))
+        changes.append(sim.terms[0, k])
+    assert changes == pytest.approx([0.0, 0.5, 0.0])

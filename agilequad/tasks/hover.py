@@ -31,8 +31,9 @@ TERMS = (
     "tilt",  # 1 - cos(tilt)
     "in_tolerance",  # 1 while within the position, speed and tilt tolerances
     "crash",  # 1 on hitting the ground or straying beyond max_distance_m
+    "thrust_change",  # ||F - F_prev||, N: how much the four thrusts moved this step (0 on the first)
 )
-T_ALIVE, T_POS, T_VEL, T_ANG, T_TILT, T_IN_TOL, T_CRASH = range(len(TERMS))
+T_ALIVE, T_POS, T_VEL, T_ANG, T_TILT, T_IN_TOL, T_CRASH, T_DTHRUST = range(len(TERMS))
 
 COLUMNS = (
     "time_s",
@@ -43,8 +44,12 @@ COLUMNS = (
     "tilt_deg",  # current tilt
     "first_in_tolerance_s",  # time the drone was first within tolerance, NaN before
     "crashed",
+    "prev_thrust_0",  # the thrusts of the step before, N (NaN before the first step)
+    "prev_thrust_1",
+    "prev_thrust_2",
+    "prev_thrust_3",
 )
-C_TIME, C_HOLD, C_HOLD_S, C_DIST, C_SPEED, C_TILT, C_FIRST, C_CRASHED = range(len(COLUMNS))
+C_TIME, C_HOLD, C_HOLD_S, C_DIST, C_SPEED, C_TILT, C_FIRST, C_CRASHED, C_PREV_F = range(len(COLUMNS) - 3)
 
 K_TOL_POS, K_TOL_SPEED, K_TOL_TILT, K_HOLD_S, K_GROUND_Z, K_MAX_DIST = range(6)
 N_CONFIG = 6
@@ -90,7 +95,7 @@ def _observe(states, setpoints, obs, idx):
         _observe_one(states[i], setpoints[i], obs[i])
 
 
-def _evaluate(states, ts, weights, cfg, setpoints, dt, obs, reward, terms, terminated, success):
+def _evaluate(states, thrusts, ts, weights, cfg, setpoints, dt, obs, reward, terms, terminated, success):
     hold_needed = int(math.ceil(cfg[K_HOLD_S] / dt - 1e-9))
     cos_tol = math.cos(cfg[K_TOL_TILT])
     for i in nb.prange(states.shape[0]):
@@ -123,6 +128,12 @@ def _evaluate(states, ts, weights, cfg, setpoints, dt, obs, reward, terms, termi
         t[T_TILT] = 1.0 - c
         t[T_IN_TOL] = 1.0 if inside else 0.0
         t[T_CRASH] = 1.0 if crashed else 0.0
+        change = 0.0
+        for j in range(4):
+            if s[C_PREV_F + j] == s[C_PREV_F + j]:  # not NaN: a step before this one
+                change += (thrusts[i, j] - s[C_PREV_F + j]) ** 2
+            s[C_PREV_F + j] = thrusts[i, j]
+        t[T_DTHRUST] = math.sqrt(change)
         terminated[i] = crashed
         success[i] = (not crashed) and s[C_HOLD] >= hold_needed
         reward[i] = weighted_sum(t, weights)
@@ -157,6 +168,7 @@ class HoverTask(Task):
             "tilt": -1.0,
             "in_tolerance": 1.0,
             "crash": -200.0,
+            "thrust_change": 0.0,
         },
     }
 
@@ -197,11 +209,12 @@ class HoverTask(Task):
         rows = np.zeros((m, len(COLUMNS)))
         rows[:, C_DIST] = np.linalg.norm(setpoints - states[:, :3], axis=1)
         rows[:, C_FIRST] = np.nan
+        rows[:, C_PREV_F : C_PREV_F + 4] = np.nan
         return Reset(states, rows, {"setpoint": setpoints})
 
     def evaluate(self, step, out):
         _evaluate(
-            step.states.shape[0], step.states, step.task_state, self.weights, self.config_array,
+            step.states.shape[0], step.states, step.thrusts, step.task_state, self.weights, self.config_array,
             step.episode["setpoint"], step.dt, out.obs, out.reward, out.terms, out.terminated, out.success,
         )  # fmt: skip
 
