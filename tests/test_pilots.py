@@ -56,8 +56,21 @@ def test_pilot_flies_as_its_card_claims(name):
         assert [e["success"] for e in result.per_episode] == expected
 
 
-ROBUST = ("flip", "dive", "slalom", "dive-ctbr")
+ROBUST = ("flip", "dive", "slalom", "dive-ctbr", "racer")
 """Pilots trained to survive a real vehicle; the hover is not yet (docs/robustness.md)."""
+
+
+def test_racer_flies_the_report_course_and_the_hand_made_ones():
+    from pathlib import Path
+
+    card = _card("racer")
+    pilot = Pilot.load(pilot_path("racer"), expect_task="slalom")
+    root = Path(__file__).resolve().parents[1]
+    for name, claim in card["courses"].items():
+        course = None if claim["course"] is None else str(root / claim["course"])
+        result = evaluate("slalom", pilot, EPISODES, EVAL_SEED, {**pilot.env_kwargs, "course": course})
+        lo20, _ = wilson_interval(round(claim["success_ci95"][0] * EPISODES), EPISODES)
+        assert result.success_rate >= min(claim["success_rate"], lo20), (name, result.success_rate)
 
 
 @pytest.mark.parametrize("name", PILOTS)

@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from agilequad.cli.common import (
+    COURSE_HELP,
     CLIError,
     add_model_args,
     check_output_file,
@@ -325,7 +326,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="FILE", help="also write the results (with per-episode rows) to FILE")
     p.add_argument("--reward-variant", help="score returns with this reward table (default: the model's own)")
     p.add_argument("--single", action="store_true", help="use one Gymnasium env per episode instead of the batch")
-    p.add_argument("--course", metavar="FILE", help="slalom: fly this course (a YAML/JSON course file, or 'random')")
+    p.add_argument("--course", metavar="FILE", help=COURSE_HELP)
     p.set_defaults(func=cmd_eval)
 
     from agilequad.evaluation.robustness import ROBUSTNESS_SEED
@@ -343,7 +344,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=ROBUSTNESS_SEED, help=f"first episode seed (default {ROBUSTNESS_SEED})")
     p.add_argument("--json", metavar="FILE", help="also write every condition's results to FILE")
     p.add_argument("--plot", metavar="FILE", help="also draw a bar chart PNG")
-    p.add_argument("--course", metavar="FILE", help="slalom: fly this course (a YAML/JSON course file, or 'random')")
+    p.add_argument("--course", metavar="FILE", help=COURSE_HELP)
     p.set_defaults(func=cmd_robustness)
 
     p = sub.add_parser(

@@ -105,12 +105,17 @@ def check_output_folder(target, option: str) -> None:
         raise CLIError(f"{option} {path}: folder {base} is not writable")
 
 
+COURSE_HELP = "slalom: fly this course (a YAML/JSON course file, 'random', or 'report' for the report's five gates)"
+
+
 def with_course(task: str, env_kwargs: dict, course: str | None) -> dict:
-    """The env options with ``--course`` applied (a course file, or ``random``; slalom only)."""
+    """The env options with ``--course`` applied (a course file, ``random`` or ``report``; slalom only)."""
     if course is None:
         return env_kwargs
     if "course" not in getattr(TASKS[task].Options, "__dataclass_fields__", {}):
         raise CLIError(f"--course is for tasks with courses (slalom), not {task}")
+    if course == "report":  # the task's default course, whatever the model was trained on
+        return {**env_kwargs, "course": None}
     if course != "random" and not Path(course).is_file():
-        raise CLIError(f"--course {course}: no such course file (or pass 'random')")
+        raise CLIError(f"--course {course}: no such course file (or pass 'random' or 'report')")
     return {**env_kwargs, "course": course if course == "random" else str(Path(course).resolve())}

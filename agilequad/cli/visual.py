@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from agilequad.cli.common import (
+    COURSE_HELP,
     CLIError,
     add_model_args,
     check_output_file,
@@ -187,7 +188,7 @@ def add_commands(sub) -> None:
     add_model_args(p)
     p.add_argument("--out", default="plots", help="output folder (default ./plots)")
     p.add_argument("--seed", type=int, default=EVAL_SEED, help="episode seed")
-    p.add_argument("--course", metavar="FILE", help="slalom: fly this course (a YAML/JSON course file, or 'random')")
+    p.add_argument("--course", metavar="FILE", help=COURSE_HELP)
     p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("plot-training", help="learning curves of a run",
@@ -206,7 +207,7 @@ def add_commands(sub) -> None:
     p.add_argument("--size", type=_size, default=(480, 360), help="frame size WIDTHxHEIGHT (default 480x360)")
     p.add_argument("--max-steps", type=positive_int, help="cut the episode after this many steps")
     p.add_argument("--no-overlay", action="store_true", help="no time/progress/thrust overlay")
-    p.add_argument("--course", metavar="FILE", help="slalom: fly this course (a YAML/JSON course file, or 'random')")
+    p.add_argument("--course", metavar="FILE", help=COURSE_HELP)
     p.set_defaults(func=cmd_video)
 
     p = sub.add_parser(
@@ -222,7 +223,7 @@ def add_commands(sub) -> None:
     p.add_argument("--seed", type=int, default=EVAL_SEED, help="first episode seed")
     p.add_argument("--episodes", type=positive_int, default=1, help="episodes per pilot (seeds SEED, SEED+1, ...)")
     p.add_argument("--max-steps", type=positive_int, help="cut episodes after this many steps")
-    p.add_argument("--course", metavar="FILE", help="slalom: fly this course (a YAML/JSON course file, or 'random')")
+    p.add_argument("--course", metavar="FILE", help=COURSE_HELP)
     p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("demo", help="fly the bundled pilots: plots, videos, replays and a summary",
