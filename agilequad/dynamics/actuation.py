@@ -39,20 +39,26 @@ N_ACTUATION = 8
 
 
 @nb.njit(cache=True, inline="always")
-def _lag(m, target, tau_up, tau_down, t):
-    """A first-order motor from thrust ``m`` toward ``target`` for ``t`` s: (thrust after, mean thrust).
-
-    Rising it follows ``tau_up``, falling ``tau_down``; it moves monotonically, so one constant
-    holds for the whole interval. A time constant of 0 is an ideal motor.
-    """
+def _lag_factors(tau, t):
+    """(decay, mean factor) of a first-order lag with time constant ``tau`` over ``t`` s: the gap to
+    the target shrinks by ``decay``, its mean over the interval by ``mean factor`` (0, 0 for an
+    ideal motor, tau = 0; 1, 1 for t = 0)."""
     if t <= 0.0:
-        return m, m
-    tau = tau_up if target > m else tau_down
+        return 1.0, 1.0
     if tau <= 0.0:
-        return target, target
+        return 0.0, 0.0
     decay = math.exp(-t / tau)
+    return decay, (tau / t) * (1.0 - decay)
+
+
+@nb.njit(cache=True, inline="always")
+def _lag(m, target, up, down):
+    """A motor from thrust ``m`` toward ``target``: (thrust after, mean thrust), with the
+    ``(decay, mean factor)`` pairs of :func:`_lag_factors` for rising and falling. The motor moves
+    monotonically, so one time constant holds for the whole interval."""
+    decay, mean = up if target > m else down
     gap = m - target
-    return target + gap * decay, target + gap * (tau / t) * (1.0 - decay)
+    return target + gap * decay, target + gap * mean
 
 
 @nb.njit(cache=True)
@@ -119,12 +125,17 @@ def _actuated_one(i, states, motors, history, params, actuation, accel, dt, subs
     latency = act[A_LATENCY]
     tau_up, tau_down = act[A_TAU_UP], act[A_TAU_DOWN]
     drag = act[A_DRAG]
+    up_h, down_h = _lag_factors(tau_up, h), _lag_factors(tau_down, h)
     # The command sent `back` steps ago is in force from latency - back * dt on: in this step the
     # one from `late + 1` steps ago until `switch` s into it, then the one from `late` steps ago.
     late = int(math.floor(latency / dt + 1e-9))
     switch = latency - late * dt
     if switch < 1e-9 * dt:
         switch = 0.0
+    k_switch = int(switch / h)  # the substep the switch falls in (if it is inside one)
+    split = switch - k_switch * h
+    up_a, down_a = _lag_factors(tau_up, split), _lag_factors(tau_down, split)
+    up_b, down_b = _lag_factors(tau_up, h - split), _lag_factors(tau_down, h - split)
     status[i] = FLYING
     if ctbr:
         for j in range(4):
@@ -136,16 +147,16 @@ def _actuated_one(i, states, motors, history, params, actuation, accel, dt, subs
             mix_ctbr(history[i, back], x, control[i], command)
             for j in range(4):
                 applied[i, j] += command[j] / substeps
-        split = 0.0 if ctbr or not (t0 < switch - 1e-12 < t0 + h) else switch - t0
+        switching = not ctbr and k == k_switch and split > 1e-12
         for j in range(4):
             f0[j] = m[j]
-            if split > 0.0:  # the newer command takes over inside this substep
-                mid, mean_a = _lag(m[j], act[A_GAIN0 + j] * history[i, back, j], tau_up, tau_down, split)
-                end, mean_b = _lag(mid, act[A_GAIN0 + j] * history[i, late, j], tau_up, tau_down, h - split)
+            if switching:  # the newer command takes over inside this substep
+                mid, mean_a = _lag(m[j], act[A_GAIN0 + j] * history[i, back, j], up_a, down_a)
+                end, mean_b = _lag(mid, act[A_GAIN0 + j] * history[i, late, j], up_b, down_b)
                 mean = (split * mean_a + (h - split) * mean_b) / h
             else:
                 target = act[A_GAIN0 + j] * (command[j] if ctbr else history[i, back, j])
-                end, mean = _lag(m[j], target, tau_up, tau_down, h)
+                end, mean = _lag(m[j], target, up_h, down_h)
             m[j] = end
             f1[j] = end
             # Middle stages chosen so that RK4's weights (1, 4, 1) / 6 give the exact mean thrust:
