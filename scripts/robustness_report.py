@@ -36,8 +36,9 @@ def section(old_dir: Path) -> str:
     out = [
         "### Old pilots against new, 200 episodes per condition",
         "",
-        "Old: the bundled pilots of commit ec671ee, trained for the ideal vehicle; their column was measured",
-        "with the realism physics at 200 Hz and an earlier noise stream, the new one at today's 100 Hz.",
+        "Old: the bundled pilots of commit ec671ee, trained for the ideal vehicle (the hover: the pilot bundled",
+        "before 2026-12-14, also trained for the ideal vehicle). Both columns measured on the current realism",
+        "physics (motor lag and latency exact in time, one RK4 step per control step) and the same seeds.",
         "",
     ]
     for task in TASKS:

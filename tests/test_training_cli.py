@@ -348,7 +348,7 @@ def test_a_plainly_loaded_policy_warns_in_one_line_and_load_pilot_flies(recwarn)
 
     model = PPO.load(pilot_path("hover"), device="cpu")
     with pytest.warns(UserWarning, match=r"agilequad\.load_pilot\(path\)"):
-        model.predict(np.zeros((1, 16), np.float32))
+        model.predict(np.zeros((1, *model.observation_space.shape), np.float32))
     pilot = agilequad.load_pilot("hover")
     env = gym.make("agilequad/Hover-v0", **pilot.env_kwargs)
     obs, _ = env.reset(seed=1_000_000)

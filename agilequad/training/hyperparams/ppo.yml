@@ -194,7 +194,7 @@ agilequad/Slalom-v0:
 
 agilequad/Hover-v0:
   default:
-    n_timesteps: 6_000_000  # seed 0: 95 % first at 4.0 M steps (87 % at 3 M)
+    n_timesteps: 16_000_000
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 3.0e-4
@@ -208,11 +208,13 @@ agilequad/Hover-v0:
     max_grad_norm: 0.5
     normalize: true
     reward_variant: default
-    # The ideal vehicle only: under randomisation no profile tried in this version holds the
-    # setpoint within 0.1 m (a 1 m/s^2 wind pushes it 0.2 m off, even with the last commands in
-    # view and 5 for being in tolerance; docs/robustness.md), so the hover pilot is not robust yet.
-    realism: none
+    # Under randomisation from the start. A memoryless pilot trades wind against noise: stiff enough
+    # to hold 0.1 m in a 1 m/s^2 wind, its reaction to sensor noise breaks the 0.2 m/s hold; the last
+    # two commands in view (integral action, smoothing) and a charge for thrust changes get both to
+    # 77-99 % (docs/hover.md), not yet the whole robustness bar.
+    realism: realistic
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
+    env_kwargs: {action_history: 2, reward_weights: {in_tolerance: 5.0, thrust_change: -1.0}}
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000
