@@ -279,14 +279,14 @@ def test_dive_horizontal_progress_sums_to_the_horizontal_approach():
     assert paid == pytest.approx(start - np.hypot(3.0, sim.states[0, 1]))
 
 
-def _scripted_turn(axis, direction, turns, steps_per_turn=20, spin=None, flown=None):
+def _scripted_turn(axis, direction, turns, steps_per_turn=20, spin=None, flown=None, **options):
     """Drive the flip's step evaluation with a pure rotation at 1 turn/s about the flip axis, at 2 m
     (``spin`` -1 the other way round, ``flown`` turns only)."""
     spin = direction if spin is None else spin
     flown = turns if flown is None else flown
     from agilequad.envs import make_batch
 
-    sim = make_batch("flip", 1, axis=axis, direction=direction, turns=turns, max_episode_steps=10_000)
+    sim = make_batch("flip", 1, axis=axis, direction=direction, turns=turns, max_episode_steps=10_000, **options)
     sim.seed([0])
     sim.reset()
     sim.states[0] = 0.0
@@ -382,3 +382,13 @@ def test_hover_thrust_change_measures_how_far_the_thrusts_moved():
         sim.step(np.array([thrusts]))
         changes.append(sim.terms[0, k])
     assert changes == pytest.approx([0.0, 0.5, 0.0])
+
+
+def test_turn_in_band_pays_each_whole_turn_once():
+    paid = []
+    for flown in (1, 2):
+        step, sim = _scripted_turn("roll", 1, 2, flown=flown, reward_weights={"turn_in_band": 1.0})
+        paid.append(sim.terms[0, sim.task.term_names.index("turn_in_band")])
+    assert step == 40 and sim.success[0]
+    assert paid == [1.0, 1.0]  # the last step of each flight completes a turn
+    assert sim.task_state[0, sim.task.state_columns.index("turns_done")] == 2

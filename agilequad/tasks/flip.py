@@ -57,10 +57,11 @@ TERMS = (
     "hold_gain",  # increase of the longest level hold after the roll, as a fraction of 1 s (recover=True)
     "crash_before_flip",  # crash, before phi_cum reached 360°
     "crash_after_flip",  # crash, after phi_cum reached 360° (only possible with recover=True)
+    "turn_in_band",  # 1 on each step a further whole turn is completed, while 1 m <= z <= 3 m has held
 )
 (T_PROGRESS, T_GAIN, T_ALT, T_FLIP, T_FLIP_OK) = range(5)
 (T_POS, T_LOW, T_VEL, T_ANG, T_EFF, T_ORI, T_CRASH, T_RTILT, T_RRATE, T_RECOVERED) = range(5, 15)
-(T_SAFE_GAIN, T_LOW_STOP, T_HOLD_GAIN, T_CRASH_BEFORE, T_CRASH_AFTER) = range(15, len(TERMS))
+(T_SAFE_GAIN, T_LOW_STOP, T_HOLD_GAIN, T_CRASH_BEFORE, T_CRASH_AFTER, T_TURN_OK) = range(15, len(TERMS))
 
 COLUMNS = (
     "phi_cum",  # cumulative unwrapped turn angle about the flip axis, rad (signed)
@@ -77,10 +78,11 @@ COLUMNS = (
     "crashed",
     "report_flip_success",  # 1 if the roll reached 360° with 1 m <= z <= 3 m all the way
     "max_hold_steps",  # longest level hold after the roll so far
+    "turns_done",  # whole turns completed in the flip's direction so far (at most `turns`)
 )
 (C_PHI, C_PREV_ROLL, C_FLIPPED, C_HOLD, C_RECOVERED, C_ALT_OK) = range(6)
 (C_MAX_ALT, C_MAX_PITCH, C_MAX_YAW, C_FLIP_TIME, C_TIME, C_CRASHED, C_FLIP_OK) = range(6, 13)
-C_MAX_HOLD = 13
+C_MAX_HOLD, C_TURNS_DONE = 13, 14
 
 # Packed config: the options as the kernels read them.
 (K_TARGET_Z, K_MIN_Z, K_MAX_Z, K_MAX_SPEED, K_BAND_LO, K_BAND_HI, K_BONUS_BAND) = range(7)
@@ -220,6 +222,9 @@ def _evaluate(states, thrusts, ts, weights, cfg, dt, obs, reward, terms, termina
             crashed = crashed or band_stop  # success is out of reach: end the episode as a crash
         if just_flipped and s[C_ALT_OK] == 1.0 and not crashed:
             s[C_FLIP_OK] = 1.0
+        turns_now = min(cfg[K_TURNS], math.floor(max(0.0, sign * s[C_PHI]) / TWO_PI + 1e-9))
+        new_turns = turns_now - s[C_TURNS_DONE] if s[C_ALT_OK] == 1.0 and not crashed else 0.0
+        s[C_TURNS_DONE] = max(s[C_TURNS_DONE], turns_now)
         s[C_MAX_ALT] = max(s[C_MAX_ALT], alt_err)
         if axis == 0:
             off_axis = abs(pitch) + abs(yaw)
@@ -271,6 +276,7 @@ def _evaluate(states, thrusts, ts, weights, cfg, dt, obs, reward, terms, termina
         t[T_CRASH] = 1.0 if crashed else 0.0
         t[T_CRASH_BEFORE] = t[T_CRASH] * (1.0 - s[C_FLIPPED])
         t[T_CRASH_AFTER] = t[T_CRASH] * s[C_FLIPPED]
+        t[T_TURN_OK] = max(0.0, new_turns)
         t[T_RTILT] = tilt if recovering and not just_recovered else 0.0
         t[T_RRATE] = rates if recovering and not just_recovered else 0.0
         t[T_RECOVERED] = 1.0 if just_recovered and s[C_ALT_OK] == 1.0 else 0.0
