@@ -23,27 +23,21 @@ from agilequad.envs import make_batch
 from agilequad.evaluation import EVAL_SEED, Pilot, evaluate
 from agilequad.evaluation.robustness import ROBUSTNESS_SEED, meets_bar, robustness
 from agilequad.models import read_meta
+from agilequad.models.files import atomic_write_bytes
 from agilequad.pilots import card_path, pilot_path
+from agilequad.visualisation.plots import read_wall_times
 
 
 def wall_clock_at(run: Path, timing: list[dict], steps: int) -> float:
     """Training seconds up to env-step ``steps``: whole segments (one per `agilequad train` call,
     from timing.json) before it, plus TensorBoard's wall clock within the segment that holds it."""
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-
     done, start_steps = 0.0, 0
     for segment in timing:
         if steps >= segment["env_steps"]:
             done += segment["wall_seconds"]
             start_steps = segment["env_steps"]
             continue
-        events = []
-        for f in sorted(run.rglob("events.out.tfevents.*")):
-            acc = EventAccumulator(str(f), size_guidance={"scalars": 0})
-            acc.Reload()
-            if "time/fps" in acc.Tags()["scalars"]:
-                events += [(e.step, e.wall_time, e.value) for e in acc.Scalars("time/fps")]
-        events = sorted(e for e in events if start_steps < e[0] <= segment["env_steps"])
+        events = [e for e in read_wall_times(run, "time/fps") if start_steps < e[0] <= segment["env_steps"]]
         first_step, first_time, fps = events[0]
         at = max(e for e in events if e[0] <= steps)
         # The first logged rollout ended (first_step - start_steps) / fps seconds into the segment.
@@ -72,13 +66,17 @@ def robustness_section(task: str, name: str, pilot: Pilot, episodes: int) -> dic
     }
 
 
+def write_card(name: str, card: dict) -> None:
+    atomic_write_bytes(card_path(name), (json.dumps(card, indent=1) + "\n").encode())
+
+
 def refresh(name: str, episodes: int, why: str) -> None:
     """Measure a bundled pilot's robustness table again (after a change to the realism physics)."""
     card = json.loads(card_path(name).read_text())
     pilot = Pilot.load(pilot_path(name), expect_task=card["task"])
     card["robustness"] = robustness_section(card["task"], name, pilot, episodes)
     card["robustness"]["measured"] = why
-    card_path(name).write_text(json.dumps(card, indent=1) + "\n")
+    write_card(name, card)
     print(f"{name}: robustness bar {'met' if card['robustness']['meets_bar'] else 'NOT met'}")
 
 
@@ -134,7 +132,7 @@ def main() -> None:
         "evaluation": result.to_dict(per_episode=True),
         **extra,
     }
-    card_path(name).write_text(json.dumps(card, indent=1) + "\n")
+    write_card(name, card)
     lo, hi = result.success_ci95
     print(f"{name}: {dest} ({card['size_bytes'] / 1024:.0f} KiB), success {100 * result.success_rate:.0f} % "
           f"[{100 * lo:.0f}-{100 * hi:.0f} %] over {args.episodes} episodes; robustness bar "

@@ -35,9 +35,12 @@ def _opening_path(gates: np.ndarray, start: np.ndarray, iterations: int = 200) -
     offsets = np.zeros((len(gates), 2))  # lateral, vertical
     limits = gates[:, 5:7]
     step = 0.2
+
+    def points():
+        return centres + offsets[:, :1] * lateral + np.c_[np.zeros((len(gates), 2)), offsets[:, 1]]
+
     for _ in range(iterations):
-        points = centres + offsets[:, :1] * lateral + np.c_[np.zeros((len(gates), 2)), offsets[:, 1]]
-        chain = np.vstack([start, points])
+        chain = np.vstack([start, points()])
         seg = np.diff(chain, axis=0)
         unit = seg / np.maximum(np.linalg.norm(seg, axis=1, keepdims=True), 1e-9)
         grad = unit.copy()  # d|p_k - p_{k-1}| / d p_k
@@ -45,7 +48,7 @@ def _opening_path(gates: np.ndarray, start: np.ndarray, iterations: int = 200) -
         offsets[:, 0] -= step * np.einsum("ij,ij->i", grad, lateral)
         offsets[:, 1] -= step * grad[:, 2]
         offsets = np.clip(offsets, -limits, limits)
-    return centres + offsets[:, :1] * lateral + np.c_[np.zeros((len(gates), 2)), offsets[:, 1]]
+    return points()
 
 
 def path_length(gates: np.ndarray, start) -> float:
@@ -95,15 +98,17 @@ def time_optimal(gates: np.ndarray, start, thrust_to_weight: float = 3.0, nodes:
         across = -rel[:, 0] * gates[:, 4] + rel[:, 1] * gates[:, 3]
         return along, across, rel[:, 2]
 
+    def inside(z):  # half width - |across| and half height - |vertical|, one flight for both
+        _, across, vertical = gate_terms(z)
+        return np.r_[gates[:, 5] - np.abs(across), gates[:, 6] - np.abs(vertical)]
+
     constraints = [
         {"type": "eq", "fun": lambda z: gate_terms(z)[0]},
-        {"type": "ineq", "fun": lambda z: gates[:, 5] - np.abs(gate_terms(z)[1])},
-        {"type": "ineq", "fun": lambda z: gates[:, 6] - np.abs(gate_terms(z)[2])},
+        {"type": "ineq", "fun": inside},
         {"type": "ineq", "fun": lambda z: a_max**2 - (unpack(z)[1] ** 2).sum(axis=2).ravel()},
     ]
     bounds = [(0.01, None)] * n + [(-a_max, a_max)] * (3 * n * nodes)
     z0 = np.r_[durations0, thrust0.ravel()]
-    # First reach the gates at the guessed durations, then shorten them.
     result = minimize(lambda z: z[:n].sum(), z0, method="SLSQP", bounds=bounds, constraints=constraints,
                       options={"maxiter": 500, "ftol": 1e-9})  # fmt: skip
     durations, _ = unpack(result.x)

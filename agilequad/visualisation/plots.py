@@ -17,7 +17,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: F401  (register
 from agilequad.dynamics.params import MOTOR_NAMES
 from agilequad.tasks.presentation import Episode, GateShape, MarkerShape, PathPlot, TimePlot, ZoneShape
 
-__all__ = ["Episode", "plot_episode", "plot_robustness", "plot_training", "read_scalars"]
+__all__ = ["Episode", "plot_episode", "plot_robustness", "plot_training", "read_scalars", "read_wall_times"]
 
 
 def _save(fig: Figure, path: Path) -> Path:
@@ -190,24 +190,36 @@ def plot_episode(ep: Episode, folder: Path) -> list[Path]:
     return paths
 
 
-def read_scalars(run_dir: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """All TensorBoard scalars of a run folder: tag -> (steps, values)."""
+def _scalar_events(run_dir: Path):
+    """(tag, TensorBoard scalar event) of every event file under a run folder."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
     files = sorted(Path(run_dir).rglob("events.out.tfevents.*"))
     if not files:
         raise FileNotFoundError(f"no TensorBoard logs under {run_dir}; is it a run folder from `agilequad train`?")
-    series: dict[str, list[tuple[int, float]]] = {}
     for f in files:
         acc = EventAccumulator(str(f), size_guidance={"scalars": 0})
         acc.Reload()
         for tag in acc.Tags()["scalars"]:
-            series.setdefault(tag, []).extend((e.step, e.value) for e in acc.Scalars(tag))
+            for event in acc.Scalars(tag):
+                yield tag, event
+
+
+def read_scalars(run_dir: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """All TensorBoard scalars of a run folder: tag -> (steps, values)."""
+    series: dict[str, list[tuple[int, float]]] = {}
+    for tag, e in _scalar_events(run_dir):
+        series.setdefault(tag, []).append((e.step, e.value))
     out = {}
     for tag, points in series.items():
         points.sort()
         out[tag] = (np.array([p[0] for p in points]), np.array([p[1] for p in points]))
     return out
+
+
+def read_wall_times(run_dir: Path, tag: str) -> list[tuple[int, float, float]]:
+    """One scalar of a run folder with its wall-clock times: sorted (step, wall time s, value)."""
+    return sorted((e.step, e.wall_time, e.value) for t, e in _scalar_events(run_dir) if t == tag)
 
 
 def _curriculum_ends(run_dir: Path) -> list[int]:
