@@ -87,11 +87,14 @@ def _trial(config: dict[str, Any]) -> None:
     report = lambda row: tune.report({"timesteps": row["timesteps"], "success_rate": row["success_rate"]})  # noqa: E731
     command = ["agilequad", "train", plan["task"], "--profile", plan["profile"], "--seed", str(trial["seed"]),
                *[f"--hp={k}={v}" for k, v in overrides.items()], "--out", str(folder), "--threads", "1"]  # fmt: skip
+    stop = plan.get("stop_at_success")
+    if stop is not None:
+        command += ["--stop-at-success", str(stop)]
     if (folder / "config.yaml").exists():  # started before an interruption: carry on from its checkpoint
-        train(resume=folder, progress=False, torch_threads=1, command=command, on_eval=report)
+        train(resume=folder, progress=False, torch_threads=1, command=command, on_eval=report, stop_at_success=stop)
     else:
         train(plan["task"], plan["profile"], overrides, trial["seed"], folder, progress=False, torch_threads=1,
-              command=command, on_eval=report)  # fmt: skip
+              command=command, on_eval=report, stop_at_success=stop)  # fmt: skip
     final = json.loads((folder / "eval.json").read_text())
     tune.report({"timesteps": final["num_timesteps"], "success_rate": final["success_rate"], "done": True})
 
@@ -111,8 +114,14 @@ def run_sweep(
     n_envs: int | None = None,
     address: str | None = None,
     resume: Path | None = None,
+    stop_at_success: float | None = None,
 ) -> Path:
-    """Run (or, with ``resume``, finish) a sweep; returns its folder."""
+    """Run (or, with ``resume``, finish) a sweep; returns its folder.
+
+    ``stop_at_success``: each trial ends at its first in-training evaluation at or above this rate
+    (``agilequad train --stop-at-success``): a time-to-skill sweep then costs the time to skill, not
+    the whole budget; the trial's final evaluation is of the model that stopped.
+    """
     if resume is not None:
         out = Path(resume).resolve()
         if not (out / PLAN).exists():
@@ -126,11 +135,13 @@ def run_sweep(
             raise ConfigError(f"{out} already holds a sweep; continue it with --resume {out} or choose another --out")
         from agilequad.training.train import resolve_config
 
+        if stop_at_success is not None and not 0 < stop_at_success <= 1:
+            raise ConfigError(f"--stop-at-success must be a rate in (0, 1], got {stop_at_success}")
         for trial in plan_trials(seeds or [0], grid or {}):  # bad keys or values fail here, before Ray starts
             overrides = dict(trial["hp"], **({"n_timesteps": timesteps} if timesteps else {}))
             resolve_config(task, profile, overrides, trial["seed"])
         plan = {"task": task, "profile": profile, "seeds": seeds or [0], "grid": grid or {}, "timesteps": timesteps,
-                "n_envs": n_envs, "out": str(out), "trials": plan_trials(seeds or [0], grid or {})}  # fmt: skip
+                "n_envs": n_envs, "stop_at_success": stop_at_success, "out": str(out), "trials": plan_trials(seeds or [0], grid or {})}  # fmt: skip
         out.mkdir(parents=True, exist_ok=True)
         atomic_write(out / PLAN, lambda tmp: Path(tmp).write_text(json.dumps(plan, indent=1)))
     todo = [t for t in plan["trials"] if not _finished(out, t)]
