@@ -69,12 +69,60 @@ def _derivative_external(x, f, p, accel, drag, dx):
     dx[5] += accel[2] - drag * x[5]
 
 
+# Columns of the per-drone lag table (N, N_LAG): what a drone's motor time constants and latency
+# make of a control step. They are fixed over an episode, so they are worked out once at reset
+# (:func:`lag_table`) and not in every step (the exponentials cost as much as the rigid body).
+L_UP_H, L_DOWN_H = 0, 2  # (decay, mean factor) over a whole substep, rising and falling
+L_UP_A, L_DOWN_A = 4, 6  # ... from the substep's start to the command switch
+L_UP_B, L_DOWN_B = 8, 10  # ... from the switch to the substep's end
+L_LATE, L_SWITCH, L_K_SWITCH, L_SPLIT = 12, 13, 14, 15  # whole steps of latency; switch time, substep, offset
+N_LAG = 16
+
+
+def _lag_table(actuation, dt, substeps, out):
+    h = dt / substeps
+    for i in nb.prange(actuation.shape[0]):
+        act = actuation[i]
+        o = out[i]
+        latency = act[A_LATENCY]
+        tau_up, tau_down = act[A_TAU_UP], act[A_TAU_DOWN]
+        # The command sent `back` steps ago is in force from latency - back * dt on: in a step the
+        # one from `late + 1` steps ago until `switch` s into it, then the one from `late` steps ago.
+        late = int(math.floor(latency / dt + 1e-9))
+        switch = latency - late * dt
+        if switch < 1e-9 * dt:
+            switch = 0.0
+        k_switch = int(switch / h)  # the substep the switch falls in (if it is inside one)
+        split = switch - k_switch * h
+        o[L_UP_H], o[L_UP_H + 1] = _lag_factors(tau_up, h)
+        o[L_DOWN_H], o[L_DOWN_H + 1] = _lag_factors(tau_down, h)
+        o[L_UP_A], o[L_UP_A + 1] = _lag_factors(tau_up, split)
+        o[L_DOWN_A], o[L_DOWN_A + 1] = _lag_factors(tau_down, split)
+        o[L_UP_B], o[L_UP_B + 1] = _lag_factors(tau_up, h - split)
+        o[L_DOWN_B], o[L_DOWN_B + 1] = _lag_factors(tau_down, h - split)
+        o[L_LATE], o[L_SWITCH], o[L_K_SWITCH], o[L_SPLIT] = late, switch, k_switch, split
+
+
+_lag_table_kernel = BatchedKernel(_lag_table)
+
+
+def lag_table(actuation: np.ndarray, dt: float, substeps: int) -> np.ndarray:
+    """The lag table (N, N_LAG) of drones with ``actuation`` (N, N_ACTUATION) at control step
+    ``dt`` s in ``substeps`` substeps (recompute it whenever a drone's actuation changes)."""
+    out = np.empty((actuation.shape[0], N_LAG))
+    _lag_table_kernel(
+        actuation.shape[0], np.ascontiguousarray(actuation, dtype=np.float64), float(dt), int(substeps), out
+    )
+    return out
+
+
 CHUNK = 64
 """Drones per scratch allocation: allocating per drone costs more than the arithmetic at N = 4096."""
 
 
-def _integrate_actuated(states, motors, history, params, actuation, accel, dt, substeps, method, max_rate, status,
-                        ctbr, control, applied):  # fmt: skip
+def _integrate_actuated(states, motors, history, params, actuation, lags, accel, dt, substeps, method, max_rate,
+                        status, ctbr, control, applied, disturb, wind, gusts, gust_sigma, gust_tau, rng_state, noisy,
+                        sigma, sensed):  # fmt: skip
     n = states.shape[0]
     for c in nb.prange((n + CHUNK - 1) // CHUNK):
         k1 = np.empty(STATE_DIM)
@@ -87,8 +135,14 @@ def _integrate_actuated(states, motors, history, params, actuation, accel, dt, s
         f1 = np.empty(4)
         command = np.empty(4)
         for i in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
-            _actuated_one(i, states, motors, history, params, actuation, accel, dt, substeps, method, max_rate, status,
-                          ctbr, control, applied, k1, k2, k3, k4, tmp, f0, fm, f1, command)  # fmt: skip
+            if disturb:  # this step's gusts, then wind + gusts as the external acceleration
+                _gust_one(i, gusts, gust_sigma, gust_tau, dt, rng_state)
+                for j in range(3):
+                    accel[i, j] = wind[i, j] + gusts[i, j]
+            _actuated_one(i, states, motors, history, params, actuation, lags, accel, dt, substeps, method, max_rate,
+                          status, ctbr, control, applied, k1, k2, k3, k4, tmp, f0, fm, f1, command)  # fmt: skip
+            if noisy:  # what the sensors make of the new state
+                _sense_one(i, states, sigma, rng_state, sensed)
 
 
 @nb.njit(cache=True, inline="always")
@@ -115,27 +169,20 @@ def _advance(x, f0, fm, f1, p, accel, drag, h, method, k1, k2, k3, k4, tmp):
 
 
 @nb.njit(cache=True)
-def _actuated_one(i, states, motors, history, params, actuation, accel, dt, substeps, method, max_rate, status,
+def _actuated_one(i, states, motors, history, params, actuation, lags, accel, dt, substeps, method, max_rate, status,
                   ctbr, control, applied, k1, k2, k3, k4, tmp, f0, fm, f1, command):  # fmt: skip
     """One drone's control step with the realism model (see the module docstring)."""
     x = states[i]
     m = motors[i]
     act = actuation[i]
+    lag = lags[i]
     h = dt / substeps
-    latency = act[A_LATENCY]
-    tau_up, tau_down = act[A_TAU_UP], act[A_TAU_DOWN]
     drag = act[A_DRAG]
-    up_h, down_h = _lag_factors(tau_up, h), _lag_factors(tau_down, h)
-    # The command sent `back` steps ago is in force from latency - back * dt on: in this step the
-    # one from `late + 1` steps ago until `switch` s into it, then the one from `late` steps ago.
-    late = int(math.floor(latency / dt + 1e-9))
-    switch = latency - late * dt
-    if switch < 1e-9 * dt:
-        switch = 0.0
-    k_switch = int(switch / h)  # the substep the switch falls in (if it is inside one)
-    split = switch - k_switch * h
-    up_a, down_a = _lag_factors(tau_up, split), _lag_factors(tau_down, split)
-    up_b, down_b = _lag_factors(tau_up, h - split), _lag_factors(tau_down, h - split)
+    up_h, down_h = (lag[L_UP_H], lag[L_UP_H + 1]), (lag[L_DOWN_H], lag[L_DOWN_H + 1])
+    up_a, down_a = (lag[L_UP_A], lag[L_UP_A + 1]), (lag[L_DOWN_A], lag[L_DOWN_A + 1])
+    up_b, down_b = (lag[L_UP_B], lag[L_UP_B + 1]), (lag[L_DOWN_B], lag[L_DOWN_B + 1])
+    late, switch = int(lag[L_LATE]), lag[L_SWITCH]
+    k_switch, split = int(lag[L_K_SWITCH]), lag[L_SPLIT]
     status[i] = FLYING
     if ctbr:
         for j in range(4):
@@ -187,6 +234,9 @@ def integrate_actuated(
     status: np.ndarray,
     control: np.ndarray | None = None,
     applied: np.ndarray | None = None,
+    lags: np.ndarray | None = None,
+    disturbance: tuple[np.ndarray, ...] | None = None,
+    noise: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> None:
     """Advance (N, 13) ``states`` by one control step of ``dt`` s, in place.
 
@@ -198,17 +248,33 @@ def integrate_actuated(
     With ``control`` (N, N_CONTROL) the commands are ctbr commands (collective N, p, q, r rad/s)
     that the on-board rate loop of :mod:`~agilequad.dynamics.rate_control` turns into motor
     commands at every substep; their mean over the step is written to ``applied`` (N, 4).
+
+    ``lags`` (N, N_LAG): the drones' :func:`lag_table` for this ``dt`` and ``substeps``, kept
+    from reset to reset by the env; worked out here when not given. In the same pass over the
+    drones (one pass instead of three): ``disturbance = (wind, gusts, gust_sigma, gust_tau,
+    rng_state)`` first advances the gusts (an Ornstein-Uhlenbeck process, exact over ``dt``) and sets ``accel`` to wind +
+    gusts; ``noise = (sigma, rng_state, sensed)`` afterwards writes what :data:`sense` makes of
+    the new states into ``sensed``. Each drone draws from its own stream, gusts first.
     """
     ctbr = control is not None
     if not ctbr:
         control = applied = _NO_CONTROL
+    if lags is None:
+        lags = lag_table(actuation, dt, substeps)
+    wind, gusts, gust_sigma, gust_tau, streams = disturbance or (_NO_3, _NO_3, _NO_1, _NO_1, _NO_STREAM)
+    sigma, noise_streams, sensed = noise or (_NO_SIGMA, _NO_STREAM, _NO_STATES)
+    if disturbance is not None and noise is not None and noise_streams is not streams:
+        raise ValueError("the gusts and the sensor noise draw from the same per-drone streams")
     _integrate_actuated_kernel(
-        states.shape[0], states, motors, history, params, actuation, accel, dt, substeps, method, max_rate, status,
-        ctbr, control, applied,
+        states.shape[0], states, motors, history, params, actuation, lags, accel, dt, substeps, method, max_rate,
+        status, ctbr, control, applied, disturbance is not None, wind, gusts, gust_sigma, gust_tau,
+        streams if disturbance is not None else noise_streams, noise is not None, sigma, sensed,
     )  # fmt: skip
 
 
 _NO_CONTROL = np.zeros((1, N_CONTROL))
+_NO_3, _NO_1, _NO_SIGMA, _NO_STATES = np.zeros((1, 3)), np.zeros(1), np.zeros((1, 4)), np.zeros((1, STATE_DIM))
+_NO_STREAM = np.zeros(1, dtype=np.uint64)
 
 
 # ------------------------------------------------------------------ per-drone random streams
@@ -238,59 +304,62 @@ def _normal_pair(state, i):
             return u * k, v * k
 
 
-def _gust_step(gusts, sigma, tau, dt, rng_state):
-    """Ornstein-Uhlenbeck gust acceleration (N, 3), exact over dt, stationary std ``sigma[i]``."""
-    for i in nb.prange(gusts.shape[0]):
-        if sigma[i] <= 0.0:
-            continue
-        a = math.exp(-dt / tau[i])
-        b = sigma[i] * math.sqrt(1.0 - a * a)
-        n0, n1 = _normal_pair(rng_state, i)
-        n2, _ = _normal_pair(rng_state, i)
-        gusts[i, 0] = a * gusts[i, 0] + b * n0
-        gusts[i, 1] = a * gusts[i, 1] + b * n1
-        gusts[i, 2] = a * gusts[i, 2] + b * n2
+@nb.njit(cache=True, inline="always")
+def _gust_one(i, gusts, sigma, tau, dt, rng_state):
+    """Drone i's Ornstein-Uhlenbeck gust acceleration (3,), exact over dt, stationary std ``sigma[i]``."""
+    if sigma[i] <= 0.0:
+        return
+    a = math.exp(-dt / tau[i])
+    b = sigma[i] * math.sqrt(1.0 - a * a)
+    n0, n1 = _normal_pair(rng_state, i)
+    n2, _ = _normal_pair(rng_state, i)
+    gusts[i, 0] = a * gusts[i, 0] + b * n0
+    gusts[i, 1] = a * gusts[i, 1] + b * n1
+    gusts[i, 2] = a * gusts[i, 2] + b * n2
 
 
-gust_step = BatchedKernel(_gust_step)
+@nb.njit(cache=True, inline="always")
+def _sense_one(i, states, sigma, rng_state, out):
+    """Drone i's noisy state: position, velocity and body rates plus Gaussian noise of std
+    ``sigma[i, 0]``, ``[1]``, ``[3]``; attitude rotated by a small random rotation of std ``[2]`` rad
+    per body axis."""
+    x = states[i]
+    o = out[i]
+    s = sigma[i]
+    for j in range(3):
+        a, b = _normal_pair(rng_state, i)
+        o[j] = x[j] + s[0] * a
+        o[3 + j] = x[3 + j] + s[1] * b
+    a, b = _normal_pair(rng_state, i)
+    c, d = _normal_pair(rng_state, i)
+    o[10] = x[10] + s[3] * a
+    o[11] = x[11] + s[3] * b
+    o[12] = x[12] + s[3] * c
+    rx = s[2] * d
+    ry, rz = _normal_pair(rng_state, i)
+    ry *= s[2]
+    rz *= s[2]
+    angle = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if angle > 0.0:
+        c = math.cos(0.5 * angle)
+        k = math.sin(0.5 * angle) / angle
+        dw, dx, dy, dz = c, rx * k, ry * k, rz * k
+    else:
+        dw, dx, dy, dz = 1.0, 0.0, 0.0, 0.0
+    w, qx, qy, qz = x[6], x[7], x[8], x[9]  # q (x) dq: the error is a body-frame rotation
+    o[6] = w * dw - qx * dx - qy * dy - qz * dz
+    o[7] = w * dx + qx * dw + qy * dz - qz * dy
+    o[8] = w * dy - qx * dz + qy * dw + qz * dx
+    o[9] = w * dz + qx * dy - qy * dx + qz * dw
 
 
 def _sense(states, sigma, rng_state, out):
-    """Noisy copy of the states: position, velocity and body rates plus Gaussian noise of std
-    ``sigma[i, 0]``, ``[1]``, ``[3]``; attitude rotated by a small random rotation of std ``[2]`` rad
-    per body axis."""
+    """Noisy copies (N, 13) of the states (:func:`_sense_one`)."""
     for i in nb.prange(states.shape[0]):
-        x = states[i]
-        o = out[i]
-        s = sigma[i]
-        for j in range(3):
-            a, b = _normal_pair(rng_state, i)
-            o[j] = x[j] + s[0] * a
-            o[3 + j] = x[3 + j] + s[1] * b
-        a, b = _normal_pair(rng_state, i)
-        c, d = _normal_pair(rng_state, i)
-        o[10] = x[10] + s[3] * a
-        o[11] = x[11] + s[3] * b
-        o[12] = x[12] + s[3] * c
-        rx = s[2] * d
-        ry, rz = _normal_pair(rng_state, i)
-        ry *= s[2]
-        rz *= s[2]
-        angle = math.sqrt(rx * rx + ry * ry + rz * rz)
-        if angle > 0.0:
-            c = math.cos(0.5 * angle)
-            k = math.sin(0.5 * angle) / angle
-            dw, dx, dy, dz = c, rx * k, ry * k, rz * k
-        else:
-            dw, dx, dy, dz = 1.0, 0.0, 0.0, 0.0
-        w, qx, qy, qz = x[6], x[7], x[8], x[9]  # q (x) dq: the error is a body-frame rotation
-        o[6] = w * dw - qx * dx - qy * dy - qz * dz
-        o[7] = w * dx + qx * dw + qy * dz - qz * dy
-        o[8] = w * dy - qx * dz + qy * dw + qz * dx
-        o[9] = w * dz + qx * dy - qy * dx + qz * dw
+        _sense_one(i, states, sigma, rng_state, out)
 
 
 sense = BatchedKernel(_sense)
 
-__all__ = ["A_DRAG", "A_GAIN0", "A_LATENCY", "A_TAU_DOWN", "A_TAU_UP", "N_ACTUATION", "gust_step",
-           "integrate_actuated", "sense"]  # fmt: skip
+__all__ = ["A_DRAG", "A_GAIN0", "A_LATENCY", "A_TAU_DOWN", "A_TAU_UP", "N_ACTUATION", "N_LAG",
+           "integrate_actuated", "lag_table", "sense"]  # fmt: skip

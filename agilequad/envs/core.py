@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 from gymnasium.utils import seeding
 
-from agilequad.dynamics.actuation import gust_step, integrate_actuated, sense
+from agilequad.dynamics.actuation import integrate_actuated, sense
 from agilequad.dynamics.params import P_GRAVITY, P_MASS, VehicleParams
 from agilequad.dynamics.rate_control import C_GAIN_P, C_GAIN_R, N_CONTROL, pack_controller
 from agilequad.dynamics.rigid_body import DIVERGENCE_REASONS, INTEGRATORS, STATE_DIM, integrate_inplace
@@ -142,10 +142,12 @@ class QuadBatch:
             if self.realism.enabled and len({tuple(v.packed()) for v in self.vehicles}) > 1:
                 raise OptionError("realism draws each drone's vehicle itself; pass one nominal VehicleParams with it")
             loop = int(np.ceil(self.rate_loop_hz * self.dt - 1e-9)) if self.ctbr else 1
-            self._real = RealismState(self.realism, n, self.dt, self.params.packed(), min_substeps=loop)
+            self._real = RealismState(
+                self.realism, n, self.dt, self.params.packed(), min_substeps=max(loop, self.substeps)
+            )
             if not self.realism.enabled:
                 self._real.motors[:] = self.hover_thrusts[:, None]
-            self.substeps = max(self.substeps, self._real.substeps)
+            self.substeps = self._real.substeps  # the lag table is worked out for it
         self._inputs = StepInputs(self.prev_states, self.states, self.thrusts, self.task_state, self.episode, self.dt)
         self._outputs = StepOutputs(self.obs, self.reward, self.terms, self.terminated, self.success)
 
@@ -295,12 +297,12 @@ class QuadBatch:
         real = self._real
         if real is not None and self._actuated:
             real.push(commands)
-            gust_step(self.n, real.gusts, real.gust_sigma, real.gust_tau, self.dt, real.rng_state)
-            np.add(real.wind, real.gusts, out=real.accel)
             integrate_actuated(
                 self.states, real.motors, real.history, self._packed_params, real.actuation, real.accel, self.dt,
                 self.substeps, self._method, self.max_body_rate, self.status,
-                self._control if self.ctbr else None, self._applied,
+                self._control if self.ctbr else None, self._applied, real.lags,
+                (real.wind, real.gusts, real.gust_sigma, real.gust_tau, real.rng_state),
+                (real.sigma, real.rng_state, real.sensed) if self._noisy else None,
             )  # fmt: skip
             if self.ctbr:
                 self.thrusts[:] = self._applied
@@ -311,8 +313,9 @@ class QuadBatch:
             )  # fmt: skip
         self.steps += 1
         self.task.evaluate(self._inputs, self._outputs)
-        if real is not None and self._noisy:
-            self.task.observe(self._observed(), self.thrusts, self.task_state, self.episode, self.obs, self._all)
+        if real is not None and self._noisy:  # the actuated integrator has sensed the new states already
+            sensed = real.sensed if self._actuated else self._observed()
+            self.task.observe(sensed, self.thrusts, self.task_state, self.episode, self.obs, self._all)
         if self.action_history:
             self._commands[:, 1:] = self._commands[:, :-1]
             self._commands[:, 0] = commands

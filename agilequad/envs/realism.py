@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from agilequad.dynamics.actuation import A_DRAG, A_GAIN0, A_LATENCY, A_TAU_DOWN, A_TAU_UP, N_ACTUATION
+from agilequad.dynamics.actuation import A_DRAG, A_GAIN0, A_LATENCY, A_TAU_DOWN, A_TAU_UP, N_ACTUATION, lag_table
 from agilequad.dynamics.params import P_ARM, P_IXX, P_IYY, P_IZZ, P_MASS, P_TORQUE_RATIO
 from agilequad.errors import OptionError
 
@@ -202,6 +202,8 @@ class RealismState:
         self.motors = np.zeros((n, 4))  # (N, 4) N, actual motor thrusts
         self.actuation = np.zeros((n, N_ACTUATION))  # (N, A) gains, time constants, latency, drag
         self.actuation[:, A_GAIN0 : A_GAIN0 + 4] = 1.0
+        self.dt = dt
+        self.lags = lag_table(self.actuation, dt, self.substeps)  # (N, N_LAG) fixed per episode
         self.wind = np.zeros((n, 3))  # (N, 3) m/s^2 constant wind
         self.gusts = np.zeros((n, 3))  # (N, 3) m/s^2 gust state
         self.accel = np.zeros((n, 3))  # (N, 3) m/s^2 wind + gusts this step
@@ -241,6 +243,7 @@ class RealismState:
         act[:, A_LATENCY] = v["latency_s"]
         act[:, A_DRAG] = v["drag_per_s"]
         self.actuation[idx] = act
+        self.lags[idx] = lag_table(act, self.dt, self.substeps)
         heading = 2.0 * np.pi * u[:, next(col)]
         self.wind[idx] = np.c_[np.cos(heading), np.sin(heading), np.zeros(len(idx))] * v["wind_mps2"][:, None]
         self.gusts[idx] = 0.0
