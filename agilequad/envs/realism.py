@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -76,17 +77,17 @@ class Realism:
         if self.physics_hz <= 0 or self.gust_tau_s <= 0:
             raise OptionError("realism physics_hz and gust_tau_s must be positive")
 
-    @property
+    @cached_property  # frozen: worked out once (reset asks at every call)
     def enabled(self) -> bool:
         return self != Realism()
 
-    @property
+    @cached_property
     def actuated(self) -> bool:
         """Needs the actuated integrator (anything but sensor noise)."""
         sensing = {f.name: getattr(Realism(), f.name) for f in fields(self) if f.name.startswith("noise_")}
         return replace(self, **sensing) != Realism()
 
-    @property
+    @cached_property
     def noisy(self) -> bool:
         return any(getattr(self, f.name) != (0.0, 0.0) for f in fields(self) if f.name.startswith("noise_"))
 
@@ -213,38 +214,36 @@ class RealismState:
         self.rng_state = np.zeros(n, dtype=np.uint64)  # (N,) per-drone noise stream
         self.sensed = np.zeros((n, 13))  # (N, 13) the states as the sensors see them
         self._nominal = np.asarray(nominal_packed, dtype=np.float64)
+        # Columns of the reset draws: the ranged values, inertia per axis, gain per motor (then the
+        # wind's heading and the noise stream's seed).
+        bounds = [getattr(realism, name) for name in _RANGED] + [realism.inertia_scale] * 3 + [realism.motor_gain] * 4
+        self._low = np.array([lo for lo, _ in bounds])
+        self._span = np.array([hi - lo for lo, hi in bounds])
 
     def sample(self, rngs, idx: np.ndarray, packed: np.ndarray, hover: np.ndarray) -> None:
         """Draw drones ``idx``'s vehicle and disturbances; writes their rows of ``packed`` (N, P)."""
-        r = self.realism
         u = np.array([rng.random(N_DRAWS) for rng in rngs]).reshape(len(idx), N_DRAWS)
         # The last draw seeds the drone's noise stream (53 random bits; one generator call per drone).
         seeds = (u[:, -1] * 2.0**53).astype(np.uint64) + np.uint64(1)
-        col = iter(range(N_DRAWS))
-
-        def draw(bounds):
-            lo, hi = bounds
-            return lo + (hi - lo) * u[:, next(col)]
-
-        v = {name: draw(getattr(r, name)) for name in _RANGED}
+        d = self._low + self._span * u[:, : len(self._low)]  # (n, 19) every ranged value at once
+        v = {name: d[:, j] for j, name in enumerate(_RANGED)}
         p = np.tile(self._nominal, (len(idx), 1))
         p[:, P_MASS] *= v["mass_scale"]
-        for axis in (P_IXX, P_IYY, P_IZZ):
-            p[:, axis] *= draw(r.inertia_scale)
+        for k, axis in enumerate((P_IXX, P_IYY, P_IZZ)):
+            p[:, axis] *= d[:, len(_RANGED) + k]
         p[:, P_ARM] *= v["arm_scale"]
         p[:, P_TORQUE_RATIO] *= v["torque_scale"]
         packed[idx] = p
         hover[idx] = p[:, P_MASS] * p[:, 1] / 4.0
         act = np.zeros((len(idx), N_ACTUATION))
-        for j in range(4):
-            act[:, A_GAIN0 + j] = draw(r.motor_gain)
+        act[:, A_GAIN0 : A_GAIN0 + 4] = d[:, len(_RANGED) + 3 :]
         act[:, A_TAU_UP] = v["motor_tau_up_s"]
         act[:, A_TAU_DOWN] = v["motor_tau_down_s"]
         act[:, A_LATENCY] = v["latency_s"]
         act[:, A_DRAG] = v["drag_per_s"]
         self.actuation[idx] = act
         self.lags[idx] = lag_table(act, self.dt, self.substeps)
-        heading = 2.0 * np.pi * u[:, next(col)]
+        heading = 2.0 * np.pi * u[:, N_DRAWS - 2]
         self.wind[idx] = np.c_[np.cos(heading), np.sin(heading), np.zeros(len(idx))] * v["wind_mps2"][:, None]
         self.gusts[idx] = 0.0
         self.sigma[idx] = np.c_[
