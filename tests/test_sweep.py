@@ -36,6 +36,7 @@ def test_bad_sweeps_are_refused_in_one_line_before_ray_starts(tmp_path):
         (["sweep", "--resume", tmp_path], "no sweep.json"),
         (["sweep"], "name a task"),
         (["sweep", "hover", "--stop-at-success", "1.5", "--out", tmp_path / "b"], "stop-at-success"),
+        (["sweep", "hover", "--cpus-per-trial", "0", "--out", tmp_path / "c"], "cpus-per-trial"),
     ):
         proc = run_cli(*args)
         assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1 and message in proc.stderr, (
@@ -45,8 +46,9 @@ def test_bad_sweeps_are_refused_in_one_line_before_ray_starts(tmp_path):
 
 def test_a_sweep_writes_run_folders_a_summary_and_the_best_model(tmp_path):
     out = tmp_path / "sweep"
+    cpus = min(2, os.cpu_count() or 1)  # one trial at a time on 2 cores
     proc = run_cli("sweep", "hover", "--seeds", "0-1", "--timesteps", 2048, *SMALL, "--stop-at-success", "1.0",
-                   "--out", out, check=True)  # fmt: skip
+                   "--cpus-per-trial", cpus, "--out", out, check=True)  # fmt: skip
     assert "trial" in proc.stdout and "env-steps" in proc.stdout  # Tune's live table, then ours
     summary = json.loads((out / "summary.json").read_text())
     assert summary["of"] == 2 and all(r["finished"] for r in summary["trials"])
@@ -57,6 +59,7 @@ def test_a_sweep_writes_run_folders_a_summary_and_the_best_model(tmp_path):
         assert row["env_steps"] == 2048 and 0 <= row["final_success"] <= 1 and row["history"]
         command = (run / "command.txt").read_text().split("  ", 2)[-1]
         assert command.startswith("agilequad train hover") and "--stop-at-success 1.0" in command
+        assert f"--threads {cpus}" in command
     assert (out / "best_model.zip").exists() and (out / "summary.png").stat().st_size > 0
     assert "| seed0" in (out / "summary.md").read_text() and "| seed1" in (out / "summary.md").read_text()
 

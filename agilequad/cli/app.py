@@ -187,10 +187,10 @@ def cmd_export(args: argparse.Namespace) -> int:
 def cmd_sweep(args: argparse.Namespace) -> int:
     if args.resume is None and args.task is None:
         raise CLIError(f"name a task ({task_names()}), or pass --resume SWEEP_DIR")
-    if args.resume is not None and (args.task or args.hp or args.seeds or args.timesteps or args.stop_at_success):
-        raise CLIError(
-            "--resume continues a sweep as it was planned; give no task, --seeds, --hp, --timesteps or --stop-at-success"
-        )
+    planned = (args.task, args.hp, args.seeds, args.timesteps, args.stop_at_success, args.cpus_per_trial)
+    if args.resume is not None and any(planned):
+        raise CLIError("--resume continues a sweep as it was planned; give no task, --seeds, --hp, --timesteps, "
+                       "--stop-at-success or --cpus-per-trial")  # fmt: skip
     check_output_folder(args.out, "--out")
     try:
         import ray  # noqa: F401
@@ -201,7 +201,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     out = run_sweep(
         task=args.task, seeds=parse_seeds(args.seeds or "0"), grid=parse_grid(args.hp), out=args.out,
         timesteps=args.timesteps, profile=args.profile, n_envs=args.n_envs, address=args.address,
-        resume=args.resume, stop_at_success=args.stop_at_success,
+        resume=args.resume, stop_at_success=args.stop_at_success, cpus_per_trial=args.cpus_per_trial or 1,
     )  # fmt: skip
     print((out / "summary.md").read_text(), end="")
     print(f"wrote {out / 'summary.json'}, {out / 'summary.md'}, {out / 'summary.png'}"
@@ -387,6 +387,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--address", help="a running Ray cluster's address (default: Ray on this machine)")
     p.add_argument("--stop-at-success", type=float, metavar="RATE",
                    help="end each trial at its first in-training evaluation at or above RATE (e.g. 0.95)")  # fmt: skip
+    p.add_argument("--cpus-per-trial", type=positive_int, metavar="K",
+                   help="CPUs (and torch threads) per trial, default 1; e.g. 2 for one training at a time on 2 cores")  # fmt: skip
     p.add_argument("--resume", type=Path, metavar="SWEEP_DIR", help="finish the unfinished trials of a sweep")
     p.set_defaults(func=cmd_sweep)
 

@@ -2,7 +2,8 @@
 
 ``agilequad sweep TASK --seeds 0-7 --hp learning_rate=1e-4,3e-4 --out DIR`` runs the grid
 (seeds x values) with Ray Tune, locally or on a cluster (``--address``), one CPU and one torch
-thread per trial, so trials never fight over the cores. Each trial writes the usual run folder
+thread per trial by default (``--cpus-per-trial K``: K of each, so fewer trials at a time), so
+trials never fight over the cores. Each trial writes the usual run folder
 under ``DIR/trials/NAME`` (config, TensorBoard, checkpoints, model, eval), so
 ``tensorboard --logdir DIR/trials`` shows them side by side. Tune prints a live table of every
 trial's latest in-training evaluation. At the end: ``DIR/summary.json``, ``DIR/summary.md`` (seed
@@ -78,6 +79,7 @@ def _trial(config: dict[str, Any]) -> None:
     from agilequad.training.train import train
 
     plan, trial = config["plan"], config["trial"]
+    cpus = int(plan.get("cpus_per_trial") or 1)
     folder = Path(plan["out"]) / "trials" / trial["name"]
     overrides = dict(trial["hp"])
     if plan.get("timesteps"):
@@ -86,14 +88,14 @@ def _trial(config: dict[str, Any]) -> None:
         overrides["n_envs"] = int(plan["n_envs"])
     report = lambda row: tune.report({"timesteps": row["timesteps"], "success_rate": row["success_rate"]})  # noqa: E731
     command = ["agilequad", "train", plan["task"], "--profile", plan["profile"], "--seed", str(trial["seed"]),
-               *[f"--hp={k}={v}" for k, v in overrides.items()], "--out", str(folder), "--threads", "1"]  # fmt: skip
+               *[f"--hp={k}={v}" for k, v in overrides.items()], "--out", str(folder), "--threads", str(cpus)]  # fmt: skip
     stop = plan.get("stop_at_success")
     if stop is not None:
         command += ["--stop-at-success", str(stop)]
     if (folder / "config.yaml").exists():  # started before an interruption: carry on from its checkpoint
-        train(resume=folder, progress=False, torch_threads=1, command=command, on_eval=report, stop_at_success=stop)
+        train(resume=folder, progress=False, torch_threads=cpus, command=command, on_eval=report, stop_at_success=stop)
     else:
-        train(plan["task"], plan["profile"], overrides, trial["seed"], folder, progress=False, torch_threads=1,
+        train(plan["task"], plan["profile"], overrides, trial["seed"], folder, progress=False, torch_threads=cpus,
               command=command, on_eval=report, stop_at_success=stop)  # fmt: skip
     final = json.loads((folder / "eval.json").read_text())
     tune.report({"timesteps": final["num_timesteps"], "success_rate": final["success_rate"], "done": True})
@@ -115,12 +117,14 @@ def run_sweep(
     address: str | None = None,
     resume: Path | None = None,
     stop_at_success: float | None = None,
+    cpus_per_trial: int = 1,
 ) -> Path:
     """Run (or, with ``resume``, finish) a sweep; returns its folder.
 
     ``stop_at_success``: each trial ends at its first in-training evaluation at or above this rate
     (``agilequad train --stop-at-success``): a time-to-skill sweep then costs the time to skill, not
-    the whole budget; the trial's final evaluation is of the model that stopped.
+    the whole budget; the trial's final evaluation is of the model that stopped. ``cpus_per_trial``:
+    CPUs Ray reserves for each trial, and its torch threads.
     """
     if resume is not None:
         out = Path(resume).resolve()
@@ -137,11 +141,14 @@ def run_sweep(
 
         if stop_at_success is not None and not 0 < stop_at_success <= 1:
             raise ConfigError(f"--stop-at-success must be a rate in (0, 1], got {stop_at_success}")
+        if cpus_per_trial < 1:
+            raise ConfigError(f"--cpus-per-trial must be at least 1, got {cpus_per_trial}")
         for trial in plan_trials(seeds or [0], grid or {}):  # bad keys or values fail here, before Ray starts
             overrides = dict(trial["hp"], **({"n_timesteps": timesteps} if timesteps else {}))
             resolve_config(task, profile, overrides, trial["seed"])
         plan = {"task": task, "profile": profile, "seeds": seeds or [0], "grid": grid or {}, "timesteps": timesteps,
-                "n_envs": n_envs, "stop_at_success": stop_at_success, "out": str(out), "trials": plan_trials(seeds or [0], grid or {})}  # fmt: skip
+                "n_envs": n_envs, "stop_at_success": stop_at_success,
+                "cpus_per_trial": cpus_per_trial, "out": str(out), "trials": plan_trials(seeds or [0], grid or {})}  # fmt: skip
         out.mkdir(parents=True, exist_ok=True)
         atomic_write(out / PLAN, lambda tmp: Path(tmp).write_text(json.dumps(plan, indent=1)))
     todo = [t for t in plan["trials"] if not _finished(out, t)]
@@ -165,14 +172,17 @@ def _tune(plan: dict[str, Any], todo: list[dict[str, Any]], out: Path, address: 
     else:
         ray.init(address=address, log_to_driver=False, ignore_reinit_error=True, configure_logging=False)
     try:
-        slots = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        cpus, total = int(plan.get("cpus_per_trial") or 1), int(ray.cluster_resources().get("CPU", 1))
+        if cpus > total:
+            raise ConfigError(f"--cpus-per-trial {cpus} is more than the {total} CPUs Ray has: no trial could start")
+        slots = max(1, total // cpus)
         reporter = tune.CLIReporter(
             metric_columns={"timesteps": "env-steps", "success_rate": "success"},
             parameter_columns={"trial/name": "trial"},
             max_report_frequency=15,
         )
         tuner = tune.Tuner(
-            tune.with_resources(_trial, {"cpu": 1}),
+            tune.with_resources(_trial, {"cpu": cpus}),
             param_space={"plan": {k: v for k, v in plan.items() if k != "trials"}, "trial": tune.grid_search(todo)},
             tune_config=tune.TuneConfig(max_concurrent_trials=min(slots, len(todo))),
             run_config=run_config(
