@@ -392,3 +392,14 @@ def test_turn_in_band_pays_each_whole_turn_once():
     assert step == 40 and sim.success[0]
     assert paid == [1.0, 1.0]  # the last step of each flight completes a turn
     assert sim.task_state[0, sim.task.state_columns.index("turns_done")] == 2
+
+
+def test_progress_per_turn_pays_each_turn_of_a_double_flip_in_full():
+    progress = {}
+    for per_turn in (False, True):
+        for flown in (1, 2):
+            _, sim = _scripted_turn(
+                "roll", 1, 2, flown=flown, progress_per_turn=per_turn, reward_weights={"progress": 1.0}
+            )
+            progress[per_turn, flown] = sim.terms[0, sim.task.term_names.index("progress")] ** 2
+    assert progress == pytest.approx({(False, 1): 0.5, (False, 2): 1.0, (True, 1): 1.0, (True, 2): 2.0}, abs=1e-6)

@@ -88,8 +88,8 @@ C_MAX_HOLD, C_TURNS_DONE = 13, 14
 (K_TARGET_Z, K_MIN_Z, K_MAX_Z, K_MAX_SPEED, K_BAND_LO, K_BAND_HI, K_BONUS_BAND) = range(7)
 (K_RECOVER, K_BAND_STOP, K_RECOVER_TILT, K_RECOVER_RATE, K_RECOVER_ALT_BAND, K_RECOVER_HOLD_S) = range(7, 13)
 (K_STOP_DECEL, K_SAFE_STOP_Z, K_SAFE_STOP_RAMP, K_LOW_Z) = range(13, 17)
-(K_AXIS, K_DIRECTION, K_TURNS) = range(17, 20)
-N_CONFIG = 20
+(K_AXIS, K_DIRECTION, K_TURNS, K_PER_TURN) = range(17, 21)
+N_CONFIG = 21
 AXES = ("roll", "pitch")
 
 
@@ -108,6 +108,12 @@ class FlipOptions(TaskOptions):
     )
     turns: int = option(1, "full turns to fly (1 or 2); success needs direction * phi_cum >= 360° x turns",
                         check=one_of(1, 2))  # fmt: skip
+    progress_per_turn: bool = option(
+        False,
+        "progress features count turns (clip(phi_cum / 360°, 0, turns): each turn pays in full) instead of "
+        "the fraction of the goal (clip(phi_cum / (360° x turns), 0, 1))",
+        check=boolean,
+    )
     band_termination: bool | None = option(
         None,
         "end the episode (as a crash) when z leaves the success band; None: same as `recover`",
@@ -195,17 +201,19 @@ def _evaluate(states, thrusts, ts, weights, cfg, dt, obs, reward, terms, termina
     axis = int(cfg[K_AXIS])
     sign = cfg[K_DIRECTION]
     goal = TWO_PI * cfg[K_TURNS]
+    unit = TWO_PI if cfg[K_PER_TURN] != 0.0 else goal  # what one unit of progress is
+    cap = goal / unit
     for i in nb.prange(states.shape[0]):
         x = states[i]
         s = ts[i]
         t = terms[i]
         roll, pitch, yaw = zyx_angles(x)
         angle = turn_angle(x, axis)
-        gain_prev = min(1.0, max(0.0, sign * s[C_PHI] / goal))
+        gain_prev = min(cap, max(0.0, sign * s[C_PHI] / unit))
         s[C_PHI] += wrap_angle(angle - s[C_PREV_ROLL])
         s[C_PREV_ROLL] = angle
         s[C_TIME] += dt
-        progress = min(1.0, max(0.0, sign * s[C_PHI] / goal))
+        progress = min(cap, max(0.0, sign * s[C_PHI] / unit))
         z = x[2]
         alt_err = abs(z - target_z)
         speed = norm3(x[3], x[4], x[5])
@@ -376,6 +384,7 @@ class FlipTask(Task):
         cfg[K_AXIS] = float(AXES.index(o.axis))
         cfg[K_DIRECTION] = float(o.direction)
         cfg[K_TURNS] = float(o.turns)
+        cfg[K_PER_TURN] = float(o.progress_per_turn)
         return cfg
 
     @property
