@@ -190,6 +190,28 @@ def test_action_history_appends_the_last_commands_newest_first():
         make_batch("dive", 1, action_history=-1)
 
 
+def test_observation_history_appends_the_earlier_observations_as_sensed_newest_first():
+    sim = make_batch("hover", 2, action_history=1, observation_history=2, realism={"noise_position_m": [0.02, 0.02]})
+    sim.seed([0, 1])
+    sim.reset()
+    d = sim.task.obs_dim
+    assert sim.obs.shape == (2, 3 * d + 4)
+    first = sim.obs[:, :d].copy()
+    assert np.array_equal(sim.obs[:, d + 4 : 2 * d + 4], first) and np.array_equal(sim.obs[:, 2 * d + 4 :], first)
+    seen = [first, first]  # before the first step both earlier observations are the first one
+    for _ in range(3):
+        sim.step(np.tile(HOVER, (2, 4)))
+        seen.insert(0, sim.obs[:, :d].copy())
+        assert np.array_equal(sim.obs[:, d + 4 : 2 * d + 4], seen[1])  # the noisy observation last step
+        assert np.array_equal(sim.obs[:, 2 * d + 4 :], seen[2])
+    sim.reset(np.array([1]))
+    assert np.array_equal(sim.obs[1, 2 * d + 4 :], sim.obs[1, :d]) and np.array_equal(
+        sim.obs[0, 2 * d + 4 :], seen[2][0]
+    )
+    with pytest.raises(OptionError, match="observation_history must be a whole number"):
+        make_batch("hover", 1, observation_history=1.5)
+
+
 def _reference_flight(x0, commands, tau_up, tau_down, latency, dt=0.05):
     """DOP853 on the rigid body plus four first-order motors as ODE states, split where a command
     takes over (sent at k dt, in force from k dt + latency): positions at every control step."""

@@ -64,6 +64,7 @@ class QuadBatch:
         control_rate_hz: float | None = None,
         rate_loop_hz: float = RATE_LOOP_HZ,
         ctbr_max_rates_radps: Sequence[float] = CTBR_MAX_RATES_RADPS,
+        observation_history: int = 0,
     ) -> None:
         if action_mode not in ACTION_MODES:
             raise OptionError(f"unknown action_mode {action_mode!r}; choose one of {', '.join(ACTION_MODES)}")
@@ -87,6 +88,8 @@ class QuadBatch:
         self.ctbr_max_rates = tuple(float(r) for r in rates)
         if isinstance(action_history, bool) or not isinstance(action_history, int) or action_history < 0:
             raise OptionError(f"action_history must be a whole number of steps >= 0, got {action_history!r}")
+        if isinstance(observation_history, bool) or not isinstance(observation_history, int) or observation_history < 0:
+            raise OptionError(f"observation_history must be a whole number of steps >= 0, got {observation_history!r}")
         if isinstance(num_drones, bool) or int(num_drones) != num_drones or num_drones < 1:
             raise OptionError(f"num_drones must be a positive integer, got {num_drones!r}")
         if integrator not in INTEGRATORS:
@@ -115,10 +118,13 @@ class QuadBatch:
         self.episode = task.empty_episode(n)  # name -> (N, ...) episode data drawn at reset
         self.steps = np.zeros(n, dtype=np.int64)  # (N,) steps since reset
         self.action_history = action_history
-        self.obs_dim = task.obs_dim + 4 * action_history
-        """The task's observation, then the last ``action_history`` commanded thrusts (N, newest first)."""
+        self.observation_history = observation_history
+        self.obs_dim = task.obs_dim * (1 + observation_history) + 4 * action_history
+        """The task's observation, the last ``action_history`` commanded thrusts (N, newest first), then
+        the task's observations of the ``observation_history`` steps before this one (newest first)."""
         self.obs = np.zeros((n, self.obs_dim))  # (N, obs_dim)
         self._commands = np.zeros((n, action_history, 4))  # (N, K, 4) N, newest first
+        self._past = np.zeros((n, observation_history, task.obs_dim))  # (N, H, D) earlier observations, newest first
         self.reward = np.zeros(n)  # (N,)
         self.terms = np.zeros((n, len(task.term_names)))  # (N, T) weighted reward terms
         self.terminated = np.zeros(n, dtype=bool)
@@ -249,8 +255,15 @@ class QuadBatch:
         self.task.observe(self._observed(idx), self.thrusts, self.task_state, self.episode, self.obs, idx)
         if self.action_history:
             self._commands[idx] = real.history[idx, :1] if self.ctbr else self.thrusts[idx, None, :]
-            self.obs[idx, self.task.obs_dim :] = self._commands[idx].reshape(len(idx), -1)
+            self.obs[idx, self.task.obs_dim : self._past_start] = self._commands[idx].reshape(len(idx), -1)
+        if self.observation_history:  # before the first step, the earlier observations are the first one
+            self._past[idx] = self.obs[idx, None, : self.task.obs_dim]
+            self.obs[idx, self._past_start :] = self._past[idx].reshape(len(idx), -1)
         return self.obs
+
+    @property
+    def _past_start(self) -> int:
+        return self.task.obs_dim + 4 * self.action_history
 
     def _observed(self, idx: np.ndarray | None = None) -> np.ndarray:
         """The states as the sensors report them: the true ones, or with realism's noise on drones ``idx``."""
@@ -312,6 +325,9 @@ class QuadBatch:
                 self.max_body_rate, self.status,
             )  # fmt: skip
         self.steps += 1
+        if self.observation_history:  # the observation this step replaces becomes the newest earlier one
+            self._past[:, 1:] = self._past[:, :-1]
+            self._past[:, 0] = self.obs[:, : self.task.obs_dim]
         self.task.evaluate(self._inputs, self._outputs)
         if real is not None and self._noisy:  # the actuated integrator has sensed the new states already
             sensed = real.sensed if self._actuated else self._observed()
@@ -319,7 +335,9 @@ class QuadBatch:
         if self.action_history:
             self._commands[:, 1:] = self._commands[:, :-1]
             self._commands[:, 0] = commands
-            self.obs[:, self.task.obs_dim :] = self._commands.reshape(self.n, -1)
+            self.obs[:, self.task.obs_dim : self._past_start] = self._commands.reshape(self.n, -1)
+        if self.observation_history:
+            self.obs[:, self._past_start :] = self._past.reshape(self.n, -1)
         if self.status.any():
             self._end_diverged(np.flatnonzero(self.status))
         np.greater_equal(self.steps, self.max_episode_steps, out=self.truncated)
@@ -370,6 +388,7 @@ class QuadBatch:
             "max_body_rate_radps": self.max_body_rate,
             "realism": self.realism.to_dict() if self.realism.enabled else None,
             "action_history": self.action_history,
+            "observation_history": self.observation_history,
             "action_mode": self.action_mode,
             "control_rate_hz": 1.0 / self.dt,
             "rate_loop_hz": self.rate_loop_hz,

@@ -36,6 +36,7 @@ def make_batch(
     control_rate_hz: float | None = None,
     rate_loop_hz: float = RATE_LOOP_HZ,
     ctbr_max_rates_radps: Sequence[float] = CTBR_MAX_RATES_RADPS,
+    observation_history: int = 0,
     **task_options: Any,
 ) -> QuadBatch:
     """A :class:`QuadBatch` of ``num_drones`` flying ``task`` (a name from the task registry).
@@ -47,5 +48,5 @@ def make_batch(
     t = task_class(task)(reward_variant=reward_variant, reward_weights=reward_weights, **task_options)
     return QuadBatch(
         t, num_drones, params, dt, integrator, substeps, max_episode_steps, max_body_rate_radps, realism, action_history,
-        action_mode, control_rate_hz, rate_loop_hz, ctbr_max_rates_radps,
+        action_mode, control_rate_hz, rate_loop_hz, ctbr_max_rates_radps, observation_history,
     )  # fmt: skip

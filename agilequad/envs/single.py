@@ -45,6 +45,8 @@ class QuadRotor(gym.Env):
             preset (``"none"``, ``"realistic"``, ``"hard"``), a dict or a
             :class:`~agilequad.envs.realism.Realism` (docs/robustness.md).
         action_history: append the last K commanded actions (newest first) to the observation.
+        observation_history: then append the task's observations of the last K steps before this
+            one (newest first), as the sensors saw them.
         action_mode: ``"thrust"`` (four motor thrusts, the default) or ``"ctbr"`` (collective thrust
             and body rates, flown by an on-board rate loop; docs/conventions.md).
         control_rate_hz: control steps per second (20 by default; 50 and 100 are supported): episode
@@ -76,6 +78,7 @@ class QuadRotor(gym.Env):
         control_rate_hz: float | None = None,
         rate_loop_hz: float = RATE_LOOP_HZ,
         ctbr_max_rates_radps: tuple[float, float, float] = CTBR_MAX_RATES_RADPS,
+        observation_history: int = 0,
         **options: Any,
     ) -> None:
         task = task or self.task_name
@@ -88,7 +91,7 @@ class QuadRotor(gym.Env):
         self.sim = make_batch(
             task, 1, reward_variant, reward_weights, params, dt, integrator, substeps, max_episode_steps,
             max_body_rate_radps, realism, action_history, action_mode, control_rate_hz, rate_loop_hz,
-            ctbr_max_rates_radps, **options,
+            ctbr_max_rates_radps, observation_history, **options,
         )  # fmt: skip
         self.task = self.sim.task
         self.render_mode = render_mode
