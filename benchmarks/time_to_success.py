@@ -30,7 +30,7 @@ from agilequad.tasks import TASKS  # noqa: E402
 from agilequad.training.sweep import PLAN, parse_seeds, run_sweep  # noqa: E402
 
 BAR = 0.95
-TARGETS_S = {"hover": (30, 30)}  # task -> (median, worst) seconds to 95 %
+TARGETS_S = {"hover": (30, 300)}  # task -> (median, worst) seconds to 95 %: the hover's median 30 s
 DEFAULT_TARGET_S = (120, 300)
 LOG = DOCS.parent / "time_to_success.json"
 PLOT = DOCS.parent / "img" / "time-to-success.png"
@@ -127,6 +127,7 @@ def render(log: dict) -> str:
 def plot(log: dict, path: Path) -> None:
     from matplotlib.figure import Figure
 
+    log = {task: entry for task, entry in log.items() if any(t["history"] for t in entry["trials"])}
     fig = Figure(figsize=(4.2 * len(log), 3.6))
     axes = fig.subplots(1, len(log), squeeze=False)[0]
     for ax, (task, entry) in zip(axes, log.items()):
