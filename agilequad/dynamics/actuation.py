@@ -79,28 +79,32 @@ L_LATE, L_SWITCH, L_K_SWITCH, L_SPLIT = 12, 13, 14, 15  # whole steps of latency
 N_LAG = 16
 
 
-def _lag_table(actuation, dt, substeps, out):
+@nb.njit(cache=True, inline="always")
+def lag_row(act, dt, substeps, o):
+    """Write one drone's lag table row ``o`` (N_LAG,) from its actuation row ``act``."""
     h = dt / substeps
+    latency = act[A_LATENCY]
+    tau_up, tau_down = act[A_TAU_UP], act[A_TAU_DOWN]
+    # The command sent `back` steps ago is in force from latency - back * dt on: in a step the
+    # one from `late + 1` steps ago until `switch` s into it, then the one from `late` steps ago.
+    late = int(math.floor(latency / dt + 1e-9))
+    switch = latency - late * dt
+    if switch < 1e-9 * dt:
+        switch = 0.0
+    k_switch = int(switch / h)  # the substep the switch falls in (if it is inside one)
+    split = switch - k_switch * h
+    o[L_UP_H], o[L_UP_H + 1] = _lag_factors(tau_up, h)
+    o[L_DOWN_H], o[L_DOWN_H + 1] = _lag_factors(tau_down, h)
+    o[L_UP_A], o[L_UP_A + 1] = _lag_factors(tau_up, split)
+    o[L_DOWN_A], o[L_DOWN_A + 1] = _lag_factors(tau_down, split)
+    o[L_UP_B], o[L_UP_B + 1] = _lag_factors(tau_up, h - split)
+    o[L_DOWN_B], o[L_DOWN_B + 1] = _lag_factors(tau_down, h - split)
+    o[L_LATE], o[L_SWITCH], o[L_K_SWITCH], o[L_SPLIT] = late, switch, k_switch, split
+
+
+def _lag_table(actuation, dt, substeps, out):
     for i in nb.prange(actuation.shape[0]):
-        act = actuation[i]
-        o = out[i]
-        latency = act[A_LATENCY]
-        tau_up, tau_down = act[A_TAU_UP], act[A_TAU_DOWN]
-        # The command sent `back` steps ago is in force from latency - back * dt on: in a step the
-        # one from `late + 1` steps ago until `switch` s into it, then the one from `late` steps ago.
-        late = int(math.floor(latency / dt + 1e-9))
-        switch = latency - late * dt
-        if switch < 1e-9 * dt:
-            switch = 0.0
-        k_switch = int(switch / h)  # the substep the switch falls in (if it is inside one)
-        split = switch - k_switch * h
-        o[L_UP_H], o[L_UP_H + 1] = _lag_factors(tau_up, h)
-        o[L_DOWN_H], o[L_DOWN_H + 1] = _lag_factors(tau_down, h)
-        o[L_UP_A], o[L_UP_A + 1] = _lag_factors(tau_up, split)
-        o[L_DOWN_A], o[L_DOWN_A + 1] = _lag_factors(tau_down, split)
-        o[L_UP_B], o[L_UP_B + 1] = _lag_factors(tau_up, h - split)
-        o[L_DOWN_B], o[L_DOWN_B + 1] = _lag_factors(tau_down, h - split)
-        o[L_LATE], o[L_SWITCH], o[L_K_SWITCH], o[L_SPLIT] = late, switch, k_switch, split
+        lag_row(actuation[i], dt, substeps, out[i])
 
 
 _lag_table_kernel = BatchedKernel(_lag_table)
@@ -122,8 +126,10 @@ CHUNK = 64
 
 def _integrate_actuated(states, motors, history, params, actuation, lags, accel, dt, substeps, method, max_rate,
                         status, ctbr, control, applied, disturb, wind, gusts, gust_sigma, gust_tau, rng_state, noisy,
-                        sigma, sensed):  # fmt: skip
+                        sigma, sensed, sent):  # fmt: skip
     n = states.shape[0]
+    depth = history.shape[1]
+    push = sent.shape[0] == n
     for c in nb.prange((n + CHUNK - 1) // CHUNK):
         k1 = np.empty(STATE_DIM)
         k2 = np.empty(STATE_DIM)
@@ -135,6 +141,12 @@ def _integrate_actuated(states, motors, history, params, actuation, lags, accel,
         f1 = np.empty(4)
         command = np.empty(4)
         for i in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
+            if push:  # this step's commands become the newest in the history
+                for k in range(depth - 1, 0, -1):
+                    for j in range(4):
+                        history[i, k, j] = history[i, k - 1, j]
+                for j in range(4):
+                    history[i, 0, j] = sent[i, j]
             if disturb:  # this step's gusts, then wind + gusts as the external acceleration
                 _gust_one(i, gusts, gust_sigma, gust_tau, dt, rng_state)
                 for j in range(3):
@@ -237,6 +249,7 @@ def integrate_actuated(
     lags: np.ndarray | None = None,
     disturbance: tuple[np.ndarray, ...] | None = None,
     noise: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    sent: np.ndarray | None = None,
 ) -> None:
     """Advance (N, 13) ``states`` by one control step of ``dt`` s, in place.
 
@@ -254,7 +267,9 @@ def integrate_actuated(
     drones (one pass instead of three): ``disturbance = (wind, gusts, gust_sigma, gust_tau,
     rng_state)`` first advances the gusts (an Ornstein-Uhlenbeck process, exact over ``dt``) and sets ``accel`` to wind +
     gusts; ``noise = (sigma, rng_state, sensed)`` afterwards writes what :data:`sense` makes of
-    the new states into ``sensed``. Each drone draws from its own stream, gusts first.
+    the new states into ``sensed``. Each drone draws from its own stream, gusts first. ``sent``
+    (N, 4): this step's commands, pushed into ``history`` first (otherwise ``history[:, 0]`` must
+    hold them already).
     """
     ctbr = control is not None
     if not ctbr:
@@ -269,12 +284,14 @@ def integrate_actuated(
         states.shape[0], states, motors, history, params, actuation, lags, accel, dt, substeps, method, max_rate,
         status, ctbr, control, applied, disturbance is not None, wind, gusts, gust_sigma, gust_tau,
         streams if disturbance is not None else noise_streams, noise is not None, sigma, sensed,
+        _NO_SENT if sent is None else np.ascontiguousarray(sent, dtype=np.float64),
     )  # fmt: skip
 
 
 _NO_CONTROL = np.zeros((1, N_CONTROL))
 _NO_3, _NO_1, _NO_SIGMA, _NO_STATES = np.zeros((1, 3)), np.zeros(1), np.zeros((1, 4)), np.zeros((1, STATE_DIM))
 _NO_STREAM = np.zeros(1, dtype=np.uint64)
+_NO_SENT = np.zeros((0, 4))
 
 
 # ------------------------------------------------------------------ per-drone random streams
@@ -362,4 +379,4 @@ def _sense(states, sigma, rng_state, out):
 sense = BatchedKernel(_sense)
 
 __all__ = ["A_DRAG", "A_GAIN0", "A_LATENCY", "A_TAU_DOWN", "A_TAU_UP", "N_ACTUATION", "N_LAG",
-           "integrate_actuated", "lag_table", "sense"]  # fmt: skip
+           "integrate_actuated", "lag_row", "lag_table", "sense"]  # fmt: skip

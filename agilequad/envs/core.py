@@ -309,13 +309,12 @@ class QuadBatch:
         self.prev_states[:] = self.states
         real = self._real
         if real is not None and self._actuated:
-            real.push(commands)
             integrate_actuated(
                 self.states, real.motors, real.history, self._packed_params, real.actuation, real.accel, self.dt,
                 self.substeps, self._method, self.max_body_rate, self.status,
                 self._control if self.ctbr else None, self._applied, real.lags,
                 (real.wind, real.gusts, real.gust_sigma, real.gust_tau, real.rng_state),
-                (real.sigma, real.rng_state, real.sensed) if self._noisy else None,
+                (real.sigma, real.rng_state, real.sensed) if self._noisy else None, commands,
             )  # fmt: skip
             if self.ctbr:
                 self.thrusts[:] = self._applied

@@ -15,10 +15,20 @@ from dataclasses import asdict, dataclass, fields, replace
 from functools import cached_property
 from typing import Any
 
+import numba as nb
 import numpy as np
 
-from agilequad.dynamics.actuation import A_DRAG, A_GAIN0, A_LATENCY, A_TAU_DOWN, A_TAU_UP, N_ACTUATION, lag_table
-from agilequad.dynamics.params import P_ARM, P_IXX, P_IYY, P_IZZ, P_MASS, P_TORQUE_RATIO
+from agilequad.dynamics.actuation import (
+    A_DRAG,
+    A_GAIN0,
+    A_LATENCY,
+    A_TAU_DOWN,
+    A_TAU_UP,
+    N_ACTUATION,
+    lag_row,
+    lag_table,
+)
+from agilequad.dynamics.params import P_ARM, P_GRAVITY, P_IXX, P_IYY, P_IZZ, P_MASS, P_TORQUE_RATIO
 from agilequad.errors import OptionError
 
 Range = tuple[float, float]
@@ -226,35 +236,57 @@ class RealismState:
         # The last draw seeds the drone's noise stream (53 random bits; one generator call per drone).
         seeds = (u[:, -1] * 2.0**53).astype(np.uint64) + np.uint64(1)
         d = self._low + self._span * u[:, : len(self._low)]  # (n, 19) every ranged value at once
-        v = {name: d[:, j] for j, name in enumerate(_RANGED)}
-        p = np.tile(self._nominal, (len(idx), 1))
-        p[:, P_MASS] *= v["mass_scale"]
-        for k, axis in enumerate((P_IXX, P_IYY, P_IZZ)):
-            p[:, axis] *= d[:, len(_RANGED) + k]
-        p[:, P_ARM] *= v["arm_scale"]
-        p[:, P_TORQUE_RATIO] *= v["torque_scale"]
-        packed[idx] = p
-        hover[idx] = p[:, P_MASS] * p[:, 1] / 4.0
-        act = np.zeros((len(idx), N_ACTUATION))
-        act[:, A_GAIN0 : A_GAIN0 + 4] = d[:, len(_RANGED) + 3 :]
-        act[:, A_TAU_UP] = v["motor_tau_up_s"]
-        act[:, A_TAU_DOWN] = v["motor_tau_down_s"]
-        act[:, A_LATENCY] = v["latency_s"]
-        act[:, A_DRAG] = v["drag_per_s"]
-        self.actuation[idx] = act
-        self.lags[idx] = lag_table(act, self.dt, self.substeps)
         heading = 2.0 * np.pi * u[:, N_DRAWS - 2]
-        self.wind[idx] = np.c_[np.cos(heading), np.sin(heading), np.zeros(len(idx))] * v["wind_mps2"][:, None]
-        self.gusts[idx] = 0.0
-        self.sigma[idx] = np.c_[
-            v["noise_position_m"], v["noise_velocity_mps"], np.radians(v["noise_attitude_deg"]), v["noise_rate_radps"]
-        ]
-        self.rng_state[idx] = seeds
-        # Motors spin at the drone's own hover thrust, and the command history says so too.
-        self.motors[idx] = hover[idx, None]
-        self.history[idx] = (hover[idx, None] / act[:, A_GAIN0 : A_GAIN0 + 4])[:, None, :]
+        _apply_draws(
+            d, seeds, np.cos(heading), np.sin(heading), np.asarray(idx, dtype=np.int64), self._nominal, packed, hover,
+            self.actuation, self.lags, self.wind, self.gusts, self.sigma, self.rng_state, self.motors, self.history,
+            self.dt, self.substeps,
+        )  # fmt: skip
 
-    def push(self, commands: np.ndarray) -> None:
-        """Make ``commands`` (N, 4) the newest entry of the command history."""
-        self.history[:, 1:] = self.history[:, :-1]
-        self.history[:, 0] = commands
+
+# Columns of the reset draws (RealismState.sample): the ranged values in _RANGED's order, then the
+# inertia per axis and the gain per motor.
+(_MASS, _ARM, _TORQUE, _TAU_UP, _TAU_DOWN, _LATENCY, _WIND, _DRAG, _NOISE_P, _NOISE_V, _NOISE_A, _NOISE_R) = range(12)
+_INERTIA0, _GAIN0 = len(_RANGED), len(_RANGED) + 3
+
+
+@nb.njit(cache=True)
+def _apply_draws(d, seeds, cos_h, sin_h, idx, nominal, packed, hover, actuation, lags, wind, gusts, sigma, rng_state,
+                 motors, history, dt, substeps):  # fmt: skip
+    """Drones ``idx``'s vehicle, actuation, wind, noise and stream from their draws ``d`` (n, 19)."""
+    for r in range(idx.shape[0]):
+        i = idx[r]
+        v = d[r]
+        p = packed[i]
+        for j in range(nominal.shape[0]):
+            p[j] = nominal[j]
+        p[P_MASS] *= v[_MASS]
+        p[P_IXX] *= v[_INERTIA0]
+        p[P_IYY] *= v[_INERTIA0 + 1]
+        p[P_IZZ] *= v[_INERTIA0 + 2]
+        p[P_ARM] *= v[_ARM]
+        p[P_TORQUE_RATIO] *= v[_TORQUE]
+        hover[i] = p[P_MASS] * p[P_GRAVITY] / 4.0
+        act = actuation[i]
+        act[:] = 0.0
+        for j in range(4):
+            act[A_GAIN0 + j] = v[_GAIN0 + j]
+        act[A_TAU_UP] = v[_TAU_UP]
+        act[A_TAU_DOWN] = v[_TAU_DOWN]
+        act[A_LATENCY] = v[_LATENCY]
+        act[A_DRAG] = v[_DRAG]
+        lag_row(act, dt, substeps, lags[i])
+        wind[i, 0] = cos_h[r] * v[_WIND]
+        wind[i, 1] = sin_h[r] * v[_WIND]
+        wind[i, 2] = 0.0
+        gusts[i, :] = 0.0
+        sigma[i, 0] = v[_NOISE_P]
+        sigma[i, 1] = v[_NOISE_V]
+        sigma[i, 2] = v[_NOISE_A] * (math.pi / 180.0)
+        sigma[i, 3] = v[_NOISE_R]
+        rng_state[i] = seeds[r]
+        # Motors spin at the drone's own hover thrust, and the command history says so too.
+        for j in range(4):
+            motors[i, j] = hover[i]
+            for k in range(history.shape[1]):
+                history[i, k, j] = hover[i] / act[A_GAIN0 + j]
