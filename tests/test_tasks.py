@@ -176,6 +176,30 @@ def test_slalom_flying_the_course_line_completes_it():
     assert sim.terminated[0] and sim.success[0]
 
 
+def test_slalom_random_start_gate_starts_halfway_to_a_gate_and_flying_on_completes_the_course():
+    sim = make_batch("slalom", 32, reward_variant="report", start_gate="random")
+    sim.seed(list(range(32)))
+    sim.reset()
+    first = sim.task_state[:, 0].astype(int)
+    assert set(first) == {0, 1, 2, 3, 4} and np.array_equal(sim.task_state[:, 2], first)  # earlier gates: passed
+    centres = np.vstack([[0.0, 0.0, 2.0], sim.task.gates[:, :3]])  # the start, then the gates
+    halfway = 0.5 * (centres[first] + centres[first + 1])
+    expected = np.where((first > 0)[:, None], halfway, centres[0])
+    assert np.abs(sim.states[:, :3] - expected).max() < 0.2  # plus the start's hover noise
+    i = int(np.flatnonzero(first == 3)[0])  # fly drone i on through gates 4 and 5
+    waypoints = np.vstack([sim.states[i, :3], sim.task.gates[3:, :3] + [0, 0.5, 0]])
+    for a, b in zip(waypoints[:-1], waypoints[1:]):
+        for s in np.linspace(0, 1, 30)[1:]:
+            sim.prev_states[:] = sim.states
+            sim.states[i, :3] = a + s * (b - a)
+            sim.evaluate_step()
+    assert sim.terminated[i] and sim.success[i] and sim.task_state[i, 2] == 5
+    default = make_batch("slalom", 2)
+    default.seed([0, 1])
+    default.reset()
+    assert np.abs(default.states[:, :2]).max() < 0.2 and not default.task_state[:, 0].any()  # the default: the start
+
+
 def test_slalom_end_on_miss_ends_the_episode_at_a_miss():
     for end_on_miss in (False, True):
         sim = make_batch("slalom", 1, end_on_miss=end_on_miss)

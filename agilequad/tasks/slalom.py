@@ -15,7 +15,7 @@ from agilequad.kernels import BatchedKernel
 from agilequad.tasks.base import Reset, Task
 from agilequad.tasks.common import norm3, uniform_hover_start, weighted_sum
 from agilequad.tasks.courses import DEFAULT_START, RANDOM_MAX_GATES, course_bounds, random_course, read_course
-from agilequad.tasks.options import TaskOptions, boolean, count, option, positive
+from agilequad.tasks.options import TaskOptions, boolean, count, one_of, option, positive
 from agilequad.tasks.presentation import Camera, GateShape, Line, PathPlot, Presentation, Reference, TimePlot
 from agilequad.tasks.registry import register_task
 
@@ -110,6 +110,13 @@ class SlalomOptions(TaskOptions):
         False, "also observe each observed gate's unit normal (x, y), after its centre", check=boolean
     )
     speed_limit_mps: float = option(6.0, "`overspeed` feature counts speed beyond this", "m/s", positive)
+    start_gate: str = option(
+        "first",
+        "`first`: every episode starts at `start`; `random` (a training aid): in front of a gate drawn "
+        "uniformly, hovering halfway from the gate before it (gate 1: at `start`), the gates before it counted as "
+        "passed",
+        check=one_of("first", "random"),
+    )
 
 
 # Packed config: the options as the kernels read them.
@@ -414,7 +421,15 @@ class SlalomTask(Task):
             n_gates = np.full(m, float(len(self.gates)))
             bounds = np.tile(self._bounds, (m, 1))
         rows = np.zeros((m, len(COLUMNS)))
-        rows[:, C_PREV_D] = np.linalg.norm(gates[:, 0, :3] - states[:, :3], axis=1)
+        if self.options.start_gate == "random":  # drawn last: a seed gives the same course either way
+            first = np.array([rng.integers(0, int(n)) for rng, n in zip(rngs, n_gates)])
+            later = first > 0  # gate 0: the task's own start
+            drones = np.arange(m)[later]
+            halfway = 0.5 * (gates[drones, first[later] - 1, :3] + gates[drones, first[later], :3])
+            states[later, :3] += halfway - np.asarray(self.start)
+            rows[:, C_NEXT] = rows[:, C_PASSED] = first
+        next_centres = gates[np.arange(m), rows[:, C_NEXT].astype(int), :3]
+        rows[:, C_PREV_D] = np.linalg.norm(next_centres - states[:, :3], axis=1)
         rows[:, C_COURSE_TIME] = np.nan
         return Reset(states, rows, {"gates": gates, "n_gates": n_gates, "bounds": bounds})
 
