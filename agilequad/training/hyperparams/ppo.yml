@@ -156,12 +156,9 @@ agilequad/Slalom-v0:
     env_kwargs: {end_on_miss: true}
     # The course on the ideal vehicle first, then half the spread, then the real one: under
     # "realistic" from the start the pilot hovers at the start for good, and switched straight
-    # from the ideal vehicle to "realistic" it unlearns gate 1 (docs/robustness.md). On the ideal
-    # vehicle each episode starts in front of a gate drawn at random (start_gate): started only
-    # from the start, three seeds of eight hovered in front of gate 1 or 2 for 24 M steps
-    # (docs/results.md).
+    # from the ideal vehicle to "realistic" it unlearns gate 1 (docs/robustness.md).
     curriculum:
-      - {until: 9_000_000, realism: none, env_kwargs: {start_gate: random}}
+      - {until: 9_000_000, realism: none}
       - {until: 13_000_000, realism: mild}
     eval_freq: 250_000
     eval_episodes: 100
