@@ -37,7 +37,8 @@ def timed(step, seconds: float) -> float:
     return n / elapsed
 
 
-def single_env_rate(env_id: str, seconds: float, realism: str = "none") -> float:
+def single_env_stepper(env_id: str, realism: str = "none"):
+    """A function doing 256 single-env steps (resetting at episode ends); returns 256."""
     env = gym.make(env_id, realism=realism)
     env.reset(seed=0)
     actions = np.random.default_rng(0).uniform(0, env.action_space.high, (4096, 4)).astype(np.float32)
@@ -52,10 +53,11 @@ def single_env_rate(env_id: str, seconds: float, realism: str = "none") -> float
                 env.reset()
         return 256
 
-    return timed(step, seconds)
+    return step
 
 
-def batched_rate(task: str, n: int, seconds: float, realism: str = "none") -> float:
+def batched_stepper(task: str, n: int, realism: str = "none"):
+    """A function doing one step of N batched drones (masked autoreset); returns N."""
     venv = QuadRotorVectorEnv(task, n, realism=realism)
     venv.reset(seed=0)
     actions = np.random.default_rng(0).uniform(0, venv.sim.max_thrust, (8, n, 4)).astype(np.float32)
@@ -67,27 +69,42 @@ def batched_rate(task: str, n: int, seconds: float, realism: str = "none") -> fl
         k += 1
         return n
 
-    return timed(step, seconds)
+    return step
+
+
+def paired(ideal, real, seconds: float, reps: int) -> tuple[float, float, float, float]:
+    """Rates of two steppers measured in turn, ``reps`` times each for ``seconds`` (this VM's speed
+    drifts by tens of per cent within a minute): median ideal and realistic rates, and the lowest and
+    highest ratio of a pair measured back to back."""
+    pairs = [(timed(ideal, seconds), timed(real, seconds)) for _ in range(reps)]
+    a, b = (float(np.median(x)) for x in zip(*pairs))
+    ratios = [r / i for i, r in pairs]
+    return a, b, min(ratios), max(ratios)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seconds", type=float, default=2.0, help="measuring time per cell")
+    parser.add_argument("--reps", type=int, default=5, help="ideal/realistic pairs per realism cell")
     parser.add_argument("--no-write", action="store_true", help="print only; do not update docs/benchmarks.md")
     args = parser.parse_args()
 
     header = "| task | single env (gym.make) | " + " | ".join(f"batched N={n}" for n in BATCH_SIZES) + " |"
     rows = [header, "|" + " --- |" * (2 + len(BATCH_SIZES))]
-    real_rows = ["| task | single env | ratio | batched N=4096 | ratio |", "| --- | --- | --- | --- | --- |"]
+    real_rows = ["| task | single env: ideal / realistic | ratio (pairs) | batched N=4096: ideal / realistic | ratio (pairs) |",
+                 "| --- | --- | --- | --- | --- |"]  # fmt: skip
+    n = BATCH_SIZES[-1]
     for task in TASKS:
-        single = single_env_rate(env_id(task), args.seconds)
-        cells = [batched_rate(task, n, args.seconds) for n in BATCH_SIZES]
+        single = timed(single_env_stepper(env_id(task)), args.seconds)
+        cells = [timed(batched_stepper(task, n), args.seconds) for n in BATCH_SIZES]
         rows.append(f"| {task} | {single:,.0f} | " + " | ".join(f"{c:,.0f}" for c in cells) + " |")
         print(rows[-1], flush=True)
-        real_single = single_env_rate(env_id(task), args.seconds, "realistic")
-        real_batch = batched_rate(task, BATCH_SIZES[-1], args.seconds, "realistic")
-        real_rows.append(f"| {task} | {real_single:,.0f} | {real_single / single:.0%} | {real_batch:,.0f} | "
-                         f"{real_batch / cells[-1]:.0%} |")  # fmt: skip
+    for task in TASKS:
+        cells = []
+        for make in (lambda r, t=task: single_env_stepper(env_id(t), r), lambda r, t=task: batched_stepper(t, n, r)):
+            ideal, real, lo, hi = paired(make("none"), make("realistic"), args.seconds / 4, args.reps)
+            cells.append(f"{ideal:,.0f} / {real:,.0f} | {real / ideal:.0%} ({lo:.0%}-{hi:.0%})")
+        real_rows.append(f"| {task} | {cells[0]} | {cells[1]} |")
         print(real_rows[-1], flush=True)
     body = "\n".join(
         [
@@ -100,7 +117,9 @@ def main() -> None:
             *rows,
             "",
             'With `realism="realistic"` (vehicle spread, motor lag and latency solved exactly in time in one RK4',
-            "step per control step, gusts, sensor noise; target: at least 70 % of the ideal vehicle's rate; nothing else running):",
+            "step per control step, gusts, sensor noise; target: at least 70 % of the ideal vehicle's rate; nothing else running).",
+            f"Ideal and realistic measured in turn, {args.reps} pairs of {args.seconds / 4:g} s per cell: the medians, their ratio,",
+            "and in brackets the lowest and highest ratio of one pair (this VM's speed drifts by tens of per cent):",
             "",
             *real_rows,
             "",
