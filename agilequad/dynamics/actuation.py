@@ -247,8 +247,9 @@ def integrate_actuated(
     control: np.ndarray | None = None,
     applied: np.ndarray | None = None,
     lags: np.ndarray | None = None,
-    disturbance: tuple[np.ndarray, ...] | None = None,
-    noise: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    streams: np.ndarray | None = None,
+    disturbance: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
+    noise: tuple[np.ndarray, np.ndarray] | None = None,
     sent: np.ndarray | None = None,
 ) -> None:
     """Advance (N, 13) ``states`` by one control step of ``dt`` s, in place.
@@ -264,10 +265,11 @@ def integrate_actuated(
 
     ``lags`` (N, N_LAG): the drones' :func:`lag_table` for this ``dt`` and ``substeps``, kept
     from reset to reset by the env; worked out here when not given. In the same pass over the
-    drones (one pass instead of three): ``disturbance = (wind, gusts, gust_sigma, gust_tau,
-    rng_state)`` first advances the gusts (an Ornstein-Uhlenbeck process, exact over ``dt``) and sets ``accel`` to wind +
-    gusts; ``noise = (sigma, rng_state, sensed)`` afterwards writes what :data:`sense` makes of
-    the new states into ``sensed``. Each drone draws from its own stream, gusts first. ``sent``
+    drones (one pass instead of three), each drawing from its own random stream in ``streams``
+    (N,): ``disturbance = (wind, gusts, gust_sigma, gust_tau)`` first advances the gusts (an
+    Ornstein-Uhlenbeck process, exact over ``dt``) and sets ``accel`` to wind + gusts; ``noise =
+    (sigma, sensed)`` afterwards writes what :data:`sense` makes of the new states into
+    ``sensed``. ``sent``
     (N, 4): this step's commands, pushed into ``history`` first (otherwise ``history[:, 0]`` must
     hold them already).
     """
@@ -276,14 +278,14 @@ def integrate_actuated(
         control = applied = _NO_CONTROL
     if lags is None:
         lags = lag_table(actuation, dt, substeps)
-    wind, gusts, gust_sigma, gust_tau, streams = disturbance or (_NO_3, _NO_3, _NO_1, _NO_1, _NO_STREAM)
-    sigma, noise_streams, sensed = noise or (_NO_SIGMA, _NO_STREAM, _NO_STATES)
-    if disturbance is not None and noise is not None and noise_streams is not streams:
-        raise ValueError("the gusts and the sensor noise draw from the same per-drone streams")
+    if (disturbance is not None or noise is not None) and streams is None:
+        raise ValueError("gusts and sensor noise need the drones' random streams")
+    wind, gusts, gust_sigma, gust_tau = disturbance or (_NO_3, _NO_3, _NO_1, _NO_1)
+    sigma, sensed = noise or (_NO_SIGMA, _NO_STATES)
     _integrate_actuated_kernel(
         states.shape[0], states, motors, history, params, actuation, lags, accel, dt, substeps, method, max_rate,
         status, ctbr, control, applied, disturbance is not None, wind, gusts, gust_sigma, gust_tau,
-        streams if disturbance is not None else noise_streams, noise is not None, sigma, sensed,
+        _NO_STREAM if streams is None else streams, noise is not None, sigma, sensed,
         _NO_SENT if sent is None else np.ascontiguousarray(sent, dtype=np.float64),
     )  # fmt: skip
 

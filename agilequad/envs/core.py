@@ -125,6 +125,7 @@ class QuadBatch:
         self.obs = np.zeros((n, self.obs_dim))  # (N, obs_dim)
         self._commands = np.zeros((n, action_history, 4))  # (N, K, 4) N, newest first
         self._past = np.zeros((n, observation_history, task.obs_dim))  # (N, H, D) earlier observations, newest first
+        self._past_start = task.obs_dim + 4 * action_history  # where they start in the observation
         self.reward = np.zeros(n)  # (N,)
         self.terms = np.zeros((n, len(task.term_names)))  # (N, T) weighted reward terms
         self.terminated = np.zeros(n, dtype=bool)
@@ -261,10 +262,6 @@ class QuadBatch:
             self.obs[idx, self._past_start :] = self._past[idx].reshape(len(idx), -1)
         return self.obs
 
-    @property
-    def _past_start(self) -> int:
-        return self.task.obs_dim + 4 * self.action_history
-
     def _observed(self, idx: np.ndarray | None = None) -> np.ndarray:
         """The states as the sensors report them: the true ones, or with realism's noise on drones ``idx``."""
         real = self._real
@@ -312,9 +309,9 @@ class QuadBatch:
             integrate_actuated(
                 self.states, real.motors, real.history, self._packed_params, real.actuation, real.accel, self.dt,
                 self.substeps, self._method, self.max_body_rate, self.status,
-                self._control if self.ctbr else None, self._applied, real.lags,
-                (real.wind, real.gusts, real.gust_sigma, real.gust_tau, real.rng_state),
-                (real.sigma, real.rng_state, real.sensed) if self._noisy else None, commands,
+                self._control if self.ctbr else None, self._applied, real.lags, real.rng_state,
+                (real.wind, real.gusts, real.gust_sigma, real.gust_tau),
+                (real.sigma, real.sensed) if self._noisy else None, commands,
             )  # fmt: skip
             if self.ctbr:
                 self.thrusts[:] = self._applied

@@ -244,9 +244,14 @@ class RealismState:
         )  # fmt: skip
 
 
-# Columns of the reset draws (RealismState.sample): the ranged values in _RANGED's order, then the
-# inertia per axis and the gain per motor.
-(_MASS, _ARM, _TORQUE, _TAU_UP, _TAU_DOWN, _LATENCY, _WIND, _DRAG, _NOISE_P, _NOISE_V, _NOISE_A, _NOISE_R) = range(12)
+# Columns of the reset draws (RealismState.sample): the ranged values (by name), then the inertia
+# per axis and the gain per motor.
+(_MASS, _ARM, _TORQUE, _TAU_UP, _TAU_DOWN, _LATENCY, _WIND, _DRAG, _NOISE_P, _NOISE_V, _NOISE_A, _NOISE_R) = (
+    _RANGED.index(name)
+    for name in ("mass_scale", "arm_scale", "torque_scale", "motor_tau_up_s", "motor_tau_down_s", "latency_s",
+                 "wind_mps2", "drag_per_s", "noise_position_m", "noise_velocity_mps", "noise_attitude_deg",
+                 "noise_rate_radps")
+)  # fmt: skip
 _INERTIA0, _GAIN0 = len(_RANGED), len(_RANGED) + 3
 
 

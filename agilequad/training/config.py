@@ -147,6 +147,12 @@ def validate_curriculum(stages: Any) -> None:
         previous = until
 
 
+def check_stop_rate(rate: float | None) -> None:
+    """A ``--stop-at-success`` rate must be in (0, 1] (or None: no early stop)."""
+    if rate is not None and not 0 < rate <= 1:
+        raise ConfigError(f"--stop-at-success must be a rate in (0, 1], got {rate}")
+
+
 def stages(config: dict[str, Any]) -> list[dict[str, Any]]:
     """The training stages of a run: its curriculum, then the task itself up to ``n_timesteps``.
 

@@ -27,7 +27,7 @@ from typing import Any
 
 from agilequad.errors import ConfigError
 from agilequad.models.files import atomic_write
-from agilequad.training.config import parse_value
+from agilequad.training.config import check_stop_rate, parse_value
 
 PLAN = "sweep.json"
 SUCCESS_BAR = 0.95
@@ -139,8 +139,7 @@ def run_sweep(
             raise ConfigError(f"{out} already holds a sweep; continue it with --resume {out} or choose another --out")
         from agilequad.training.train import resolve_config
 
-        if stop_at_success is not None and not 0 < stop_at_success <= 1:
-            raise ConfigError(f"--stop-at-success must be a rate in (0, 1], got {stop_at_success}")
+        check_stop_rate(stop_at_success)
         if cpus_per_trial < 1:
             raise ConfigError(f"--cpus-per-trial must be at least 1, got {cpus_per_trial}")
         for trial in plan_trials(seeds or [0], grid or {}):  # bad keys or values fail here, before Ray starts

@@ -33,7 +33,15 @@ from agilequad.models.files import (
 )
 from agilequad.tasks.registry import task_class
 from agilequad.training.callbacks import Checkpoints, PeriodicEval, ProgressBar, RewardTermLogger, StopOnSignal
-from agilequad.training.config import ConfigError, apply_overrides, env_id_for, load_profile, ppo_kwargs, stages
+from agilequad.training.config import (
+    ConfigError,
+    apply_overrides,
+    check_stop_rate,
+    env_id_for,
+    load_profile,
+    ppo_kwargs,
+    stages,
+)
 from agilequad.training.run_folder import (
     DEFAULT_KEEP_CHECKPOINTS,
     RunLock,
@@ -180,8 +188,7 @@ def train(
     """
     if init_from is not None and resume is not None:
         raise ConfigError("--init-from starts a new run; it cannot be combined with --resume")
-    if stop_at_success is not None and not 0 < stop_at_success <= 1:
-        raise ConfigError(f"stop-at-success must be a rate in (0, 1], got {stop_at_success}")
+    check_stop_rate(stop_at_success)
     if isinstance(keep_checkpoints, bool) or not isinstance(keep_checkpoints, int) or keep_checkpoints < 1:
         raise ConfigError(f"keep-checkpoints must be a positive integer, got {keep_checkpoints!r}")
     overrides = dict(overrides or {})
