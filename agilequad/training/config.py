@@ -30,10 +30,31 @@ RUN_KEYS = {
     "eval_freq": "env-steps between evaluations during training",
     "eval_episodes": "episodes per evaluation",
     "checkpoint_freq": "env-steps between checkpoints",
+    "pretrain": "behaviour cloning from a scripted teacher before PPO: {teacher: NAME, steps: N, ...}",
 }
+PRETRAIN_KEYS = {
+    "teacher": "name of a scripted teacher (agilequad.training.teachers.TEACHERS)",
+    "teacher_kwargs": "its settings, e.g. {pump_g: 3.0}",
+    "steps": "env-steps of demonstrations",
+    "action_noise": "std of the Gaussian noise on executed actions (normalised units); default: the policy's initial std",
+    "epochs": "passes over the demonstrations",
+    "batch_size": "samples per gradient step",
+    "learning_rate": "Adam's step size for cloning",
+}
+PRETRAIN_DEFAULTS = {"teacher_kwargs": {}, "epochs": 20, "batch_size": 4096, "learning_rate": 1e-3}
 _EXCLUDED_PPO_ARGS = {"self", "env", "seed", "device", "tensorboard_log", "verbose", "_init_setup_model"}
 
-__all__ = ["PROFILES", "RUN_KEYS", "ConfigError", "apply_overrides", "load_profile", "ppo_keys", "stages"]
+__all__ = [
+    "PRETRAIN_KEYS",
+    "PROFILES",
+    "RUN_KEYS",
+    "check_pretrain",
+    "ConfigError",
+    "apply_overrides",
+    "load_profile",
+    "ppo_keys",
+    "stages",
+]
 
 
 def ppo_keys() -> set[str]:
@@ -117,6 +138,8 @@ def validate(config: dict[str, Any]) -> None:
     if not isinstance(config.get("env_kwargs", {}), dict):
         raise ConfigError(f"env_kwargs must be a mapping such as {{recover: true}}, got {config['env_kwargs']!r}")
     validate_curriculum(config.get("curriculum", []))
+    if "pretrain" in config:
+        check_pretrain(config["pretrain"])
     try:
         Realism.coerce(config.get("realism"))
     except OptionError as exc:
@@ -145,6 +168,35 @@ def validate_curriculum(stages: Any) -> None:
         if not isinstance(stage.get("env_kwargs", {}), dict):
             raise ConfigError(f"curriculum stage {i}: env_kwargs must be a mapping, got {stage['env_kwargs']!r}")
         previous = until
+
+
+def check_pretrain(spec: Any) -> dict[str, Any]:
+    """A profile's ``pretrain`` mapping with defaults filled in; a ConfigError naming the problem otherwise."""
+    if not isinstance(spec, dict) or "teacher" not in spec or "steps" not in spec:
+        raise ConfigError(f"pretrain must be a mapping with 'teacher' and 'steps', got {spec!r}")
+    unknown = set(spec) - set(PRETRAIN_KEYS)
+    if unknown:
+        raise ConfigError(f"unknown pretrain key(s) {', '.join(sorted(unknown))}; it takes {', '.join(PRETRAIN_KEYS)}")
+    out = {**PRETRAIN_DEFAULTS, **spec}
+    for key in ("steps", "epochs", "batch_size"):
+        if isinstance(out[key], bool) or not isinstance(out[key], int) or out[key] <= 0:
+            raise ConfigError(f"pretrain {key} must be a positive integer, got {out[key]!r}")
+    if (
+        isinstance(out["learning_rate"], bool)
+        or not isinstance(out["learning_rate"], (int, float))
+        or out["learning_rate"] <= 0
+    ):
+        raise ConfigError(f"pretrain learning_rate must be a positive number, got {out['learning_rate']!r}")
+    noise = out.get("action_noise")
+    if noise is not None and (isinstance(noise, bool) or not isinstance(noise, (int, float)) or noise < 0):
+        raise ConfigError(f"pretrain action_noise must be a number >= 0, got {noise!r}")
+    if not isinstance(out["teacher_kwargs"], dict):
+        raise ConfigError(f"pretrain teacher_kwargs must be a mapping, got {out['teacher_kwargs']!r}")
+    from agilequad.training.teachers import TEACHERS
+
+    if out["teacher"] not in TEACHERS:
+        raise ConfigError(f"unknown teacher {out['teacher']!r}; choose one of {', '.join(TEACHERS)}")
+    return out
 
 
 def check_stop_rate(rate: float | None) -> None:

@@ -42,6 +42,7 @@ from agilequad.training.config import (
     ppo_kwargs,
     stages,
 )
+from agilequad.training.pretrain import base_env, behaviour_clone
 from agilequad.training.run_folder import (
     DEFAULT_KEEP_CHECKPOINTS,
     RunLock,
@@ -127,7 +128,7 @@ def make_train_env(task: str, hp: dict[str, Any], stage: dict[str, Any], seed: i
 
 
 def model_meta(config: dict[str, Any], model: PPO, venv, run_dir: Path | None) -> dict[str, Any]:
-    base = venv.venv.venv if isinstance(venv, VecNormalize) else venv.venv
+    base = base_env(venv)
     return {
         "agilequad_version": __version__,
         "task": config["task"],
@@ -317,6 +318,8 @@ def _train_locked(
         model = PPO(env=venv, seed=seed, device="cpu", tensorboard_log=str(run_dir / "tb"), verbose=0, **ppo_kwargs(hp))
         if source is not None:
             _load_weights(model, Path(source["path"]))
+        if "pretrain" in hp:
+            _pretrain(model, venv, hp["pretrain"], seed, run_dir)
         done_steps = 0
 
     (run_dir / "checkpoints").mkdir(exist_ok=True)
@@ -412,6 +415,16 @@ def _set_learning_rate(model: PPO, stage: dict[str, Any]) -> None:
     if rate is not None and rate != model.learning_rate:
         model.learning_rate = rate
         model._setup_lr_schedule()
+
+
+def _pretrain(model: PPO, venv, spec: dict[str, Any], seed: int, run_dir: Path) -> None:
+    """Behaviour cloning from the profile's scripted teacher (agilequad.training.pretrain);
+    its summary goes to ``pretrain.json`` in the run folder."""
+    summary = behaviour_clone(model, venv, spec, seed)
+    _write_atomic(run_dir / "pretrain.json", json.dumps(summary, indent=1))
+    print(f"pretrain: {summary['env_steps']:,} env-steps of teacher {summary['teacher']!r} "
+          f"({summary['teacher_success_rate']:.0%} of its {summary['teacher_episodes']} episodes succeeded), "
+          f"cloned in {summary['fit_seconds']:.0f} s: action MSE {summary['action_mse']:.4f}", file=sys.stderr)  # fmt: skip
 
 
 def _init_source(init_from: str | Path, task: str) -> dict[str, Any]:

@@ -4,11 +4,12 @@
 #             GAE lambda 0.95, no entropy bonus, the report's step budget, reward variant "report".
 #   default - (every task) tuned for this simulator: many batched drones, large rollouts and batches,
 #             observation/reward normalisation; what `agilequad train TASK` uses.
-#   ctbr    - (dive) the default's approach with collective thrust + body rates at 50 Hz.
+#   ctbr    - (dive, flip) collective thrust + body rates at 50 Hz; the flip starts from a scripted teacher.
 #   racer   - (slalom) any course: random courses, the next two gates and their normals observed.
 # Keys other than PPO's own: n_timesteps, n_envs, normalize, reward_variant, realism, env_kwargs,
 # eval_freq (env-steps), eval_episodes, checkpoint_freq (env-steps), curriculum (stages trained
-# before the task itself, each up to `until` env-steps with its own reward variant / env options).
+# before the task itself, each up to `until` env-steps with its own reward variant / env options),
+# pretrain (behaviour cloning from a scripted teacher before PPO, agilequad/training/pretrain.py).
 
 agilequad/Flip-v0:
   report:
@@ -54,6 +55,35 @@ agilequad/Flip-v0:
     curriculum:
       - {until: 1_500_000, reward_variant: roll, env_kwargs: {recover: false}, realism: none, learning_rate: 3.0e-4}
       - {until: 8_000_000, realism: none, learning_rate: 3.0e-4}
+    eval_freq: 250_000
+    eval_episodes: 100
+    checkpoint_freq: 500_000
+
+  ctbr:
+    # The recovering flip as a flight controller flies it: collective thrust and body rates at
+    # 50 Hz into the on-board rate loop. PPO alone never found the roll in this action space
+    # (six attempts, docs/results.md); a scripted teacher's flights are cloned first
+    # (agilequad/training/pretrain.py), then PPO trains under randomisation from there.
+    n_timesteps: 12_000_000
+    n_envs: 256
+    policy: agilequad.training.policy:BoundedMeanPolicy
+    learning_rate: 1.0e-4
+    n_steps: 128
+    batch_size: 8192
+    n_epochs: 5
+    gamma: 0.996
+    gae_lambda: 0.98
+    ent_coef: 0.0
+    clip_range: 0.2
+    max_grad_norm: 0.5
+    normalize: true
+    reward_variant: default
+    realism: realistic
+    # Exploration std 0.05 of the range (0.75 rad/s): at 0.14 (2 rad/s, the dive's) even the
+    # teacher's flights never meet the recovery's 1 rad/s test.
+    policy_kwargs: {log_std_init: -3.0, net_arch: [128, 128]}
+    env_kwargs: {recover: true, action_mode: ctbr, control_rate_hz: 50}
+    pretrain: {teacher: ctbr-flip, steps: 500_000, epochs: 10}
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000

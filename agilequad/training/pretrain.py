@@ -1,0 +1,134 @@
+"""Behaviour cloning from a scripted teacher, before PPO: a profile's ``pretrain`` step.
+
+Where PPO's exploration does not find a manoeuvre (the ctbr flip: docs/results.md), a scripted
+teacher (:mod:`agilequad.training.teachers`) flies it in the training env, and the new policy
+learns first to do what the teacher does:
+
+1. **Demonstrations**: the teacher flies ``steps`` env-steps in the run's first training env
+   (its realism included). The actions executed carry Gaussian noise (``action_noise``, by
+   default the policy's own initial exploration std, in normalised units), the labels are the teacher's clean actions, so the
+   demonstrations also show how the teacher recovers from the perturbations PPO's sampling will
+   make (DART, Laskey et al. 2017). The observation and reward statistics of the run's
+   normalisation are updated on the way, as PPO's rollouts would.
+2. **Cloning**: ``epochs`` passes of Adam over the demonstrations: the policy's bounded mean
+   regressed on the teacher's normalised actions, the value head on the discounted normalised
+   return each state led to (states whose episode the demonstrations did not finish are left
+   out of the value loss). The exploration std is left where the profile sets it.
+
+PPO then trains from that policy as from any other start.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3.common.vec_env import VecNormalize
+
+from agilequad.envs.actions import action_to_normalised
+from agilequad.training.config import check_pretrain
+from agilequad.training.teachers import make_teacher
+
+
+def base_env(venv):
+    """The agilequad SB3 env under the VecNormalize and VecMonitor wrappers."""
+    return venv.venv.venv if isinstance(venv, VecNormalize) else venv.venv
+
+
+def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, Any]:
+    """Collect the teacher's demonstrations in ``venv`` and fit ``model.policy`` to them; returns
+    a summary (steps, seconds, the teacher's success rate, losses)."""
+    spec = check_pretrain(spec)
+    t0 = time.perf_counter()
+    sim = base_env(venv).sim
+    teacher = make_teacher(spec["teacher"], sim, **spec["teacher_kwargs"])
+    obs, labels, returns, valid, successes, episodes = _demonstrations(
+        venv, sim, teacher, spec["steps"], spec.get("action_noise"), model, seed
+    )
+    collect_s = time.perf_counter() - t0
+    norm_obs = venv.normalize_obs(obs) if isinstance(venv, VecNormalize) else obs
+    losses = _fit(model, norm_obs, labels, returns, valid, spec, seed)
+    return {
+        "teacher": spec["teacher"],
+        "teacher_kwargs": spec["teacher_kwargs"],
+        "env_steps": int(len(obs)),
+        "action_noise": spec.get("action_noise"),
+        "teacher_episodes": int(episodes),
+        "teacher_success_rate": successes / max(episodes, 1),
+        "collect_seconds": round(collect_s, 2),
+        "fit_seconds": round(time.perf_counter() - t0 - collect_s, 2),
+        **losses,
+    }
+
+
+def _demonstrations(venv, sim, teacher, steps, noise, model, seed):
+    n = venv.num_envs
+    rounds = -(-steps // n)
+    rng = np.random.default_rng(seed)
+    std = noise if noise is not None else float(np.exp(model.policy.log_std.detach().cpu().numpy()).mean())
+    low, high = sim.action_low, sim.action_high
+    gamma = model.gamma
+    obs = np.empty((rounds, n, sim.obs_dim), np.float32)
+    labels = np.empty((rounds, n, 4), np.float32)
+    rewards = np.empty((rounds, n))
+    dones = np.empty((rounds, n), bool)
+    venv.reset()
+    successes = episodes = 0
+    for k in range(rounds):
+        raw = venv.get_original_obs() if isinstance(venv, VecNormalize) else sim.obs
+        obs[k] = raw
+        labels[k] = np.clip(action_to_normalised(teacher(np.asarray(raw, np.float64)), low, high), -1.0, 1.0)
+        executed = np.clip(labels[k] + std * rng.standard_normal((n, 4)), -1.0, 1.0)
+        _, rewards[k], dones[k], infos = venv.step(executed.astype(np.float32))
+        for i in np.flatnonzero(dones[k]):
+            episodes += 1
+            successes += bool(infos[i].get("is_success", False))
+    # Discounted returns backwards; a state counts for the value head once its episode ended.
+    returns = np.zeros((rounds, n))
+    valid = np.zeros((rounds, n), bool)
+    running, ended = np.zeros(n), np.zeros(n, bool)
+    for k in range(rounds - 1, -1, -1):
+        running = np.where(dones[k], 0.0, running) * gamma + rewards[k]
+        ended |= dones[k]
+        returns[k], valid[k] = running, ended
+    obs, labels, returns, valid = (a.reshape(rounds * n, *a.shape[2:]) for a in (obs, labels, returns, valid))
+    return obs, labels, returns.astype(np.float32), valid, successes, episodes
+
+
+def _fit(model, obs, labels, returns, valid, spec, seed) -> dict[str, float]:
+    policy = model.policy
+    params = [p for name, p in policy.named_parameters() if name != "log_std"]
+    optimizer = torch.optim.Adam(params, lr=spec["learning_rate"])
+    gen = torch.Generator().manual_seed(seed)
+    x, y = torch.as_tensor(obs, dtype=torch.float32), torch.as_tensor(labels)
+    ret, mask = torch.as_tensor(returns), torch.as_tensor(valid, dtype=torch.float32)
+    bs, n = spec["batch_size"], len(x)
+    with torch.no_grad():
+        before = float(_losses(policy, x, y, ret, mask)[0])
+    policy.set_training_mode(True)
+    for _ in range(spec["epochs"]):
+        order = torch.randperm(n, generator=gen)
+        for start in range(0, n, bs):
+            b = order[start : start + bs]
+            action_loss, value_loss = _losses(policy, x[b], y[b], ret[b], mask[b])
+            optimizer.zero_grad()
+            (action_loss + 0.5 * value_loss).backward()
+            torch.nn.utils.clip_grad_norm_(params, 0.5)
+            optimizer.step()
+    policy.set_training_mode(False)
+    with torch.no_grad():
+        action_loss, value_loss = _losses(policy, x, y, ret, mask)
+    return {"action_mse_before": before, "action_mse": float(action_loss), "value_mse": float(value_loss)}
+
+
+def _losses(policy, x, y, ret, mask):
+    mean = policy.get_distribution(x).distribution.mean
+    value = policy.predict_values(x).squeeze(-1)
+    action_loss = ((mean - y) ** 2).mean()
+    value_loss = (mask * (value - ret) ** 2).sum() / mask.sum().clamp(min=1.0)
+    return action_loss, value_loss
+
+
+__all__ = ["base_env", "behaviour_clone"]

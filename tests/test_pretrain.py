@@ -1,0 +1,71 @@
+"""Scripted teachers and behaviour cloning before PPO (a profile's ``pretrain``)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from agilequad.envs.factory import make_batch
+from agilequad.errors import ConfigError
+from agilequad.training.config import check_pretrain
+from agilequad.training.teachers import make_teacher
+from tests.helpers import TINY, run_cli
+
+CTBR = {"action_mode": "ctbr", "control_rate_hz": 50, "recover": True}
+
+
+def _teacher_success(n=32, **options) -> float:
+    sim = make_batch("flip", n, **CTBR, **options)
+    teacher = make_teacher("ctbr-flip", sim)
+    sim.seed(list(range(n)))
+    sim.reset()
+    done, success = np.zeros(n, bool), np.zeros(n, bool)
+    for _ in range(sim.max_episode_steps):
+        sim.step(teacher(sim.obs))
+        ended = (sim.terminated | sim.truncated) & ~done
+        success |= ended & sim.success
+        done |= ended
+        if done.all():
+            break
+    return success.mean()
+
+
+@pytest.mark.parametrize("options", [{}, {"axis": "pitch", "direction": -1}, {"turns": 2}])
+def test_the_ctbr_teacher_flies_the_flip_variants_on_the_nominal_vehicle(options):
+    assert _teacher_success(**options) >= 0.95
+
+
+def test_the_ctbr_teacher_refuses_the_thrust_mode():
+    with pytest.raises(ConfigError, match="ctbr action mode"):
+        make_teacher("ctbr-flip", make_batch("flip", 1))
+
+
+def test_pretrain_settings_are_checked():
+    assert check_pretrain({"teacher": "ctbr-flip", "steps": 10})["epochs"] > 0
+    for bad, message in [
+        ({"steps": 10}, "'teacher' and 'steps'"),
+        ({"teacher": "nobody", "steps": 10}, "unknown teacher 'nobody'"),
+        ({"teacher": "ctbr-flip", "steps": 0}, "steps must be a positive integer"),
+        ({"teacher": "ctbr-flip", "steps": 10, "epoch": 3}, "unknown pretrain key(s) epoch"),
+        ({"teacher": "ctbr-flip", "steps": 10, "action_noise": -1}, "action_noise must be a number >= 0"),
+    ]:
+        with pytest.raises(ConfigError, match=message.replace("(", r"\(").replace(")", r"\)")):
+            check_pretrain(bad)
+
+
+def test_train_clones_the_teacher_before_ppo(tmp_path):
+    run = tmp_path / "run"
+    pretrain = "pretrain={teacher: ctbr-flip, steps: 16384, epochs: 8, batch_size: 512}"
+    proc = run_cli("train", "flip", "--profile", "ctbr", "--timesteps", 256, "--out", run, *TINY, "--hp", pretrain,
+                   "--hp", "realism=none", check=True)  # fmt: skip
+    summary = json.loads((run / "pretrain.json").read_text())
+    assert summary["env_steps"] >= 16384 and summary["teacher_episodes"] > 0
+    assert summary["action_mse"] < 0.3 * summary["action_mse_before"], summary
+    assert "pretrain: 16,384 env-steps of teacher 'ctbr-flip'" in proc.stderr
+    assert (run / "model.zip").exists()
+
+
+def test_a_bad_teacher_is_one_line_before_any_run(tmp_path):
+    proc = run_cli("train", "flip", "--out", tmp_path / "run", "--hp", "pretrain={teacher: nobody, steps: 5}")
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode != 0 and len(lines) == 1 and "unknown teacher 'nobody'" in lines[0], proc.stderr
