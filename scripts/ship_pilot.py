@@ -110,6 +110,10 @@ def main() -> None:
     name = args.name or task
     extra["robustness"] = robustness_section(task, name, pilot, args.robustness_episodes)
     timing = json.loads((run / "timing.json").read_text())
+    pretrain = json.loads((run / "pretrain.json").read_text()) if (run / "pretrain.json").exists() else None
+    if pretrain is not None:  # behaviour cloning before PPO: its env-steps and seconds count too
+        extra["pretrain"] = pretrain
+    pretrain_s = pretrain["collect_seconds"] + pretrain["fit_seconds"] if pretrain else 0.0
     dest = pilot_path(name)
     shutil.copyfile(model, dest)
     card = {
@@ -125,7 +129,7 @@ def main() -> None:
         "env_kwargs": pilot.env_kwargs,
         "train_realism": meta.get("train_realism"),
         "env_steps": meta["num_timesteps"],
-        "wall_clock_seconds": wall_clock_at(run, timing, meta["num_timesteps"]),
+        "wall_clock_seconds": round(wall_clock_at(run, timing, meta["num_timesteps"]) + pretrain_s, 1),
         "machine": f"{platform.machine()}, 2 CPU cores (training shared the cores with other runs)",
         "hyperparameters": yaml.safe_load((run / "config.yaml").read_text())["hyperparams"],
         "note": args.note,
