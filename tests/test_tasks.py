@@ -408,6 +408,21 @@ def test_hover_thrust_change_measures_how_far_the_thrusts_moved():
     assert changes == pytest.approx([0.0, 0.5, 0.0])
 
 
+def test_hover_error_integral_sums_the_setpoint_error_and_is_clamped():
+    limit = 0.05
+    sim = make_batch("hover", 2, error_integral=True, error_integral_limit_ms=limit)
+    assert sim.obs_dim == 19 and make_batch("hover", 1).obs_dim == 16
+    sim.seed([0, 1])
+    sim.reset()
+    assert np.array_equal(sim.obs[:, 16:19], np.zeros((2, 3)))
+    total = np.zeros((2, 3))
+    for _ in range(6):
+        sim.step(np.full((2, 4), sim.params.hover_thrust_n))
+        total = np.clip(total + (sim.episode["setpoint"] - sim.states[:, :3]) * sim.dt, -limit, limit)
+        assert sim.obs[:, 16:19] == pytest.approx(total, abs=1e-12)
+    assert np.abs(total).max() == pytest.approx(limit)  # the start is up to 1 m away: it reaches the clamp
+
+
 def test_turn_in_band_pays_each_whole_turn_once():
     paid = []
     for flown in (1, 2):

@@ -19,7 +19,7 @@ from agilequad.dynamics.rotations import euler_to_quaternion
 from agilequad.kernels import BatchedKernel
 from agilequad.tasks.base import Reset, Task
 from agilequad.tasks.common import cos_tilt, norm3, weighted_sum
-from agilequad.tasks.options import TaskOptions, option, positive
+from agilequad.tasks.options import TaskOptions, boolean, option, positive
 from agilequad.tasks.presentation import Camera, Line, MarkerShape, PathPlot, Presentation, Reference, TimePlot
 from agilequad.tasks.registry import register_task
 
@@ -48,11 +48,15 @@ COLUMNS = (
     "prev_thrust_1",
     "prev_thrust_2",
     "prev_thrust_3",
+    "error_integral_x",  # integral of setpoint - position over the episode, m s (clamped; option error_integral)
+    "error_integral_y",
+    "error_integral_z",
 )
-C_TIME, C_HOLD, C_HOLD_S, C_DIST, C_SPEED, C_TILT, C_FIRST, C_CRASHED, C_PREV_F = range(len(COLUMNS) - 3)
+C_TIME, C_HOLD, C_HOLD_S, C_DIST, C_SPEED, C_TILT, C_FIRST, C_CRASHED, C_PREV_F = range(9)
+C_INT = C_PREV_F + 4
 
-K_TOL_POS, K_TOL_SPEED, K_TOL_TILT, K_HOLD_S, K_GROUND_Z, K_MAX_DIST = range(6)
-N_CONFIG = 6
+K_TOL_POS, K_TOL_SPEED, K_TOL_TILT, K_HOLD_S, K_GROUND_Z, K_MAX_DIST, K_INT_ON, K_INT_LIMIT = range(8)
+N_CONFIG = 8
 
 
 @dataclass(frozen=True)
@@ -78,32 +82,45 @@ class HoverOptions(TaskOptions):
     max_distance_m: float = option(
         5.0, "beyond this distance from the setpoint the episode ends as a crash", "m", positive
     )
+    error_integral: bool = option(
+        False,
+        "append the integral of setpoint - position since the episode began (3 values, m s, each clamped to "
+        "±`error_integral_limit_ms`) to the observation: a PID's integral, for holding against wind",
+        check=boolean,
+    )
+    error_integral_limit_ms: float = option(0.5, "clamp of each error integral", "m s", positive)
 
 
 @nb.njit(cache=True)
-def _observe_one(x, sp, out):
+def _observe_one(x, sp, s, integral, out):
     for j in range(13):
         out[j] = x[j]
     out[13] = sp[0] - x[0]
     out[14] = sp[1] - x[1]
     out[15] = sp[2] - x[2]
+    if integral:
+        for j in range(3):
+            out[16 + j] = s[C_INT + j]
 
 
 @nb.njit(cache=True)
-def _observe(states, setpoints, obs, idx):
+def _observe(states, setpoints, ts, integral, obs, idx):
     for i in idx:
-        _observe_one(states[i], setpoints[i], obs[i])
+        _observe_one(states[i], setpoints[i], ts[i], integral, obs[i])
 
 
 def _evaluate(states, thrusts, ts, weights, cfg, setpoints, dt, obs, reward, terms, terminated, success):
     hold_needed = int(math.ceil(cfg[K_HOLD_S] / dt - 1e-9))
     cos_tol = math.cos(cfg[K_TOL_TILT])
+    integral, limit = cfg[K_INT_ON] != 0.0, cfg[K_INT_LIMIT]
     for i in nb.prange(states.shape[0]):
         x = states[i]
         s = ts[i]
         t = terms[i]
         sp = setpoints[i]
         s[C_TIME] += dt
+        for j in range(3):  # of the true state, as the flip's phi_cum is (docs/conventions.md)
+            s[C_INT + j] = min(limit, max(-limit, s[C_INT + j] + (sp[j] - x[j]) * dt))
         dist = norm3(sp[0] - x[0], sp[1] - x[1], sp[2] - x[2])
         speed = norm3(x[3], x[4], x[5])
         c = cos_tilt(x)
@@ -137,7 +154,7 @@ def _evaluate(states, thrusts, ts, weights, cfg, setpoints, dt, obs, reward, ter
         terminated[i] = crashed
         success[i] = (not crashed) and s[C_HOLD] >= hold_needed
         reward[i] = weighted_sum(t, weights)
-        _observe_one(x, sp, obs[i])
+        _observe_one(x, sp, s, integral, obs[i])
 
 
 _evaluate = BatchedKernel(_evaluate)
@@ -151,7 +168,6 @@ class HoverTask(Task):
     env_name = "Hover"
     summary = "recover to a random setpoint 1.5-3 m high and hold it within 0.1 m for the last 2 s of 5 s"
     Options = HoverOptions
-    obs_dim = 16
     episode_s = 5.0
     term_names = TERMS
     failure_term = "crash"
@@ -173,6 +189,10 @@ class HoverTask(Task):
     }
 
     @property
+    def obs_dim(self) -> int:
+        return 19 if self.options.error_integral else 16
+
+    @property
     def episode_fields(self):
         return {"setpoint": (3,)}
 
@@ -185,6 +205,8 @@ class HoverTask(Task):
         cfg[K_HOLD_S] = o.hold_s
         cfg[K_GROUND_Z] = o.ground_altitude_m
         cfg[K_MAX_DIST] = o.max_distance_m
+        cfg[K_INT_ON] = 1.0 if o.error_integral else 0.0
+        cfg[K_INT_LIMIT] = o.error_integral_limit_ms
         return cfg
 
     def sample(self, rngs):
@@ -219,7 +241,7 @@ class HoverTask(Task):
         )  # fmt: skip
 
     def observe(self, states, thrusts, task_state, episode, obs, idx):
-        _observe(states, episode["setpoint"], obs, idx)
+        _observe(states, episode["setpoint"], task_state, self.options.error_integral, obs, idx)
 
     def scenery(self, data):
         return [MarkerShape(tuple(data["setpoint"]), "setpoint", 0.05)]

@@ -25,8 +25,10 @@ class CtbrFlip:
 
     1. **Climb** level at ``climb_g`` x weight until the drone rises at ``climb_mps``.
     2. **Spin** at the full rate setpoint about the flip axis, in the flip's direction, with a
-       collective of (``spin_g`` + ``pump_g`` max(0, cos angle)) x weight: thrust while the
-       thrust axis points up, little while it points down. The rate loop keeps its attitude
+       collective of (``spin_g`` + k ``pump_g`` max(0, cos angle)) x weight: thrust while the
+       thrust axis points up, little while it points down (over a turn, max(0, cos) cos averages
+       1/4, so ``pump_g`` 4 holds the weight). k = clip(1 + ``spin_kz`` (z_target - z) -
+       ``spin_kv`` v_z, 0, 2) is the spin's altitude feedback. The rate loop keeps its attitude
        torque first, so while the spin is still speeding up the collective is what is left.
     3. **Recover** ``lead_rad`` before the goal: a proportional attitude loop to level
        (``attitude_gain`` 1/s on roll and pitch, 2 1/s on yaw) and a PD altitude loop to the
@@ -37,19 +39,21 @@ class CtbrFlip:
     the three angles [6:9], and φ_cum [16].
     """
 
-    # climb_mps, lead_rad, pump_g by number of turns: two turns need more height and more thrust
-    # while upright (tuned on the nominal vehicle, mass +15 %, 30 ms lag and the combined test).
-    PER_TURNS = {1: (1.0, 1.0, 1.0), 2: (1.25, 1.6, 4.0)}
+    # climb_mps, lead_rad, pump_g, spin_kz, spin_kv by number of turns: two turns need more height,
+    # more thrust while upright and the spin's altitude feedback (tuned on the nominal vehicle, mass
+    # ±15 %, 30 ms lag, 20 ms latency, wind and the combined test).
+    PER_TURNS = {1: (1.0, 1.0, 1.0, 0.0, 0.0), 2: (1.25, 1.6, 4.0, 1.0, 0.5)}
 
     def __init__(self, sim, climb_mps: float | None = None, lead_rad: float | None = None, pump_g: float | None = None,
-                 climb_g: float = 2.8, spin_g: float = 0.3, attitude_gain: float = 8.0) -> None:  # fmt: skip
+                 climb_g: float = 2.8, spin_g: float = 0.3, attitude_gain: float = 8.0,
+                 spin_kz: float | None = None, spin_kv: float | None = None) -> None:  # fmt: skip
         if not sim.ctbr:
             raise ConfigError("the ctbr flip teacher flies the ctbr action mode; set env_kwargs action_mode: ctbr")
         opts = sim.task.options
-        climb, lead, pump = self.PER_TURNS[opts.turns]
-        climb_mps = climb if climb_mps is None else climb_mps
-        lead_rad = lead if lead_rad is None else lead_rad
-        pump_g = pump if pump_g is None else pump_g
+        given = (climb_mps, lead_rad, pump_g, spin_kz, spin_kv)
+        climb_mps, lead_rad, pump_g, spin_kz, spin_kv = (
+            default if value is None else value for value, default in zip(given, self.PER_TURNS[opts.turns])
+        )
         self.spin = 0 if opts.axis == "roll" else 1  # which observed angle (and rate) turns
         self.sign = float(opts.direction)
         self.goal = 2.0 * math.pi * opts.turns
@@ -59,6 +63,7 @@ class CtbrFlip:
         self.max_collective = 4.0 * sim.max_thrust
         self.climb_mps, self.lead, self.pump = climb_mps, lead_rad, pump_g
         self.climb_g, self.spin_g, self.k_att = climb_g, spin_g, attitude_gain
+        self.spin_kz, self.spin_kv = spin_kz, spin_kv
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         z, vz = obs[:, 2], obs[:, 5]
@@ -78,7 +83,8 @@ class CtbrFlip:
 
         tilt_cos = np.cos(angles[:, 0]) * np.cos(angles[:, 1])
         hold = self.mass * (self.g + 6.0 * (self.target_z - z) - 4.0 * vz) / np.maximum(tilt_cos, 0.3)
-        spin_collective = weight * (self.spin_g + self.pump * np.maximum(np.cos(spin_angle), 0.0))
+        pump = self.pump * np.clip(1.0 + self.spin_kz * (self.target_z - z) - self.spin_kv * vz, 0.0, 2.0)
+        spin_collective = weight * (self.spin_g + pump * np.maximum(np.cos(spin_angle), 0.0))
         collective = np.where(climbing, self.climb_g * weight, np.where(spinning, spin_collective, hold))
         out = np.empty((len(obs), 4))
         out[:, 0] = np.clip(collective, 0.0, self.max_collective)
