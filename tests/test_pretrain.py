@@ -48,6 +48,7 @@ def test_pretrain_settings_are_checked():
         ({"teacher": "ctbr-flip", "steps": 0}, "steps must be a positive integer"),
         ({"teacher": "ctbr-flip", "steps": 10, "epoch": 3}, "unknown pretrain key(s) epoch"),
         ({"teacher": "ctbr-flip", "steps": 10, "action_noise": -1}, "action_noise must be a number >= 0"),
+        ({"teacher": "ctbr-flip", "steps": 10, "dagger_rounds": -1}, "dagger_rounds must be a whole number >= 0"),
     ]:
         with pytest.raises(ConfigError, match=message.replace("(", r"\(").replace(")", r"\)")):
             check_pretrain(bad)
@@ -55,13 +56,16 @@ def test_pretrain_settings_are_checked():
 
 def test_train_clones_the_teacher_before_ppo(tmp_path):
     run = tmp_path / "run"
-    pretrain = "pretrain={teacher: ctbr-flip, steps: 16384, epochs: 8, batch_size: 512}"
+    pretrain = (
+        "pretrain={teacher: ctbr-flip, steps: 16384, epochs: 8, batch_size: 512, dagger_rounds: 1, dagger_epochs: 2}"
+    )
     proc = run_cli("train", "flip", "--profile", "ctbr", "--timesteps", 256, "--out", run, *TINY, "--hp", pretrain,
                    "--hp", "realism=none", check=True)  # fmt: skip
     summary = json.loads((run / "pretrain.json").read_text())
-    assert summary["env_steps"] >= 16384 and summary["teacher_episodes"] > 0
+    assert summary["env_steps"] == 2 * 16384 and summary["teacher_episodes"] > 0
+    assert [r["flown_by"] for r in summary["rounds"]] == ["teacher", "policy"]
     assert summary["action_mse"] < 0.3 * summary["action_mse_before"], summary
-    assert "pretrain: 16,384 env-steps of teacher 'ctbr-flip'" in proc.stderr
+    assert "pretrain: 32,768 env-steps (teacher 'ctbr-flip': " in proc.stderr and "DAgger round 1" in proc.stderr
     assert (run / "model.zip").exists()
 
 

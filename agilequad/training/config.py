@@ -40,8 +40,11 @@ PRETRAIN_KEYS = {
     "epochs": "passes over the demonstrations",
     "batch_size": "samples per gradient step",
     "learning_rate": "Adam's step size for cloning",
+    "dagger_rounds": "rounds of DAgger after the first fit: the policy flies, the teacher labels (0: none)",
+    "dagger_epochs": "passes over all samples after each DAgger round",
 }
-PRETRAIN_DEFAULTS = {"teacher_kwargs": {}, "epochs": 20, "batch_size": 4096, "learning_rate": 1e-3}
+PRETRAIN_DEFAULTS = {"teacher_kwargs": {}, "epochs": 20, "batch_size": 4096, "learning_rate": 1e-3,
+                     "dagger_rounds": 0, "dagger_epochs": 5}  # fmt: skip
 _EXCLUDED_PPO_ARGS = {"self", "env", "seed", "device", "tensorboard_log", "verbose", "_init_setup_model"}
 
 __all__ = [
@@ -178,9 +181,12 @@ def check_pretrain(spec: Any) -> dict[str, Any]:
     if unknown:
         raise ConfigError(f"unknown pretrain key(s) {', '.join(sorted(unknown))}; it takes {', '.join(PRETRAIN_KEYS)}")
     out = {**PRETRAIN_DEFAULTS, **spec}
-    for key in ("steps", "epochs", "batch_size"):
+    for key in ("steps", "epochs", "batch_size", "dagger_epochs"):
         if isinstance(out[key], bool) or not isinstance(out[key], int) or out[key] <= 0:
             raise ConfigError(f"pretrain {key} must be a positive integer, got {out[key]!r}")
+    rounds = out["dagger_rounds"]
+    if isinstance(rounds, bool) or not isinstance(rounds, int) or rounds < 0:
+        raise ConfigError(f"pretrain dagger_rounds must be a whole number >= 0, got {rounds!r}")
     if (
         isinstance(out["learning_rate"], bool)
         or not isinstance(out["learning_rate"], (int, float))

@@ -14,6 +14,10 @@ learns first to do what the teacher does:
    regressed on the teacher's normalised actions, the value head on the discounted normalised
    return each state led to (states whose episode the demonstrations did not finish are left
    out of the value loss). The exploration std is left where the profile sets it.
+3. **DAgger** (Ross et al. 2011), ``dagger_rounds`` times: the policy flies (its mean plus the
+   same noise), the teacher labels the states the policy reached, the new samples join the
+   others and the policy is fitted again (``dagger_epochs`` passes), so it learns what to do
+   where its own small errors take it, which a clone of the teacher's flights alone never shows.
 
 PPO then trains from that policy as from any other start.
 """
@@ -38,50 +42,65 @@ def base_env(venv):
 
 
 def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, Any]:
-    """Collect the teacher's demonstrations in ``venv`` and fit ``model.policy`` to them; returns
-    a summary (steps, seconds, the teacher's success rate, losses)."""
+    """Collect the teacher's demonstrations in ``venv`` and fit ``model.policy`` to them (then
+    ``dagger_rounds`` of DAgger); returns a summary (env-steps, seconds, success rates, losses)."""
     spec = check_pretrain(spec)
-    t0 = time.perf_counter()
     sim = base_env(venv).sim
     teacher = make_teacher(spec["teacher"], sim, **spec["teacher_kwargs"])
-    obs, labels, returns, valid, successes, episodes = _demonstrations(
-        venv, sim, teacher, spec["steps"], spec.get("action_noise"), model, seed
-    )
-    collect_s = time.perf_counter() - t0
-    norm_obs = venv.normalize_obs(obs) if isinstance(venv, VecNormalize) else obs
-    losses = _fit(model, norm_obs, labels, returns, valid, spec, seed)
+    noise = spec.get("action_noise")
+    if noise is None:
+        noise = float(np.exp(model.policy.log_std.detach().cpu().numpy()).mean())
+    rng = np.random.default_rng(seed)
+    data: list[tuple] = []
+    rounds: list[dict[str, Any]] = []
+    collect_s = fit_s = 0.0
+    losses: dict[str, float] = {}
+    for k in range(1 + spec["dagger_rounds"]):
+        t0 = time.perf_counter()
+        # Round 0: the teacher flies; DAgger rounds: the policy flies, the teacher labels.
+        *batch, successes, episodes = _demonstrations(venv, sim, teacher, spec["steps"], noise, model, rng, k > 0)
+        data.append(tuple(batch))
+        t1 = time.perf_counter()
+        obs, labels, returns, valid = (np.concatenate(parts) for parts in zip(*data))
+        norm_obs = venv.normalize_obs(obs) if isinstance(venv, VecNormalize) else obs
+        losses = _fit(
+            model, norm_obs, labels, returns, valid, spec, seed + k, spec["epochs"] if k == 0 else spec["dagger_epochs"]
+        )
+        collect_s, fit_s = collect_s + t1 - t0, fit_s + time.perf_counter() - t1
+        rounds.append({"flown_by": "policy" if k else "teacher", "episodes": int(episodes),
+                       "success_rate": successes / max(episodes, 1), **losses})  # fmt: skip
     return {
         "teacher": spec["teacher"],
         "teacher_kwargs": spec["teacher_kwargs"],
-        "env_steps": int(len(obs)),
-        "action_noise": spec.get("action_noise"),
-        "teacher_episodes": int(episodes),
-        "teacher_success_rate": successes / max(episodes, 1),
+        "env_steps": int(sum(len(part[0]) for part in data)),
+        "action_noise": noise,
+        "teacher_episodes": rounds[0]["episodes"],
+        "teacher_success_rate": rounds[0]["success_rate"],
+        "rounds": rounds,
         "collect_seconds": round(collect_s, 2),
-        "fit_seconds": round(time.perf_counter() - t0 - collect_s, 2),
+        "fit_seconds": round(fit_s, 2),
         **losses,
     }
 
 
-def _demonstrations(venv, sim, teacher, steps, noise, model, seed):
+def _demonstrations(venv, sim, teacher, steps, std, model, rng, policy_flies):
     n = venv.num_envs
     rounds = -(-steps // n)
-    rng = np.random.default_rng(seed)
-    std = noise if noise is not None else float(np.exp(model.policy.log_std.detach().cpu().numpy()).mean())
     low, high = sim.action_low, sim.action_high
     gamma = model.gamma
     obs = np.empty((rounds, n, sim.obs_dim), np.float32)
     labels = np.empty((rounds, n, 4), np.float32)
     rewards = np.empty((rounds, n))
     dones = np.empty((rounds, n), bool)
-    venv.reset()
+    seen = venv.reset()
     successes = episodes = 0
     for k in range(rounds):
         raw = venv.get_original_obs() if isinstance(venv, VecNormalize) else sim.obs
         obs[k] = raw
         labels[k] = np.clip(action_to_normalised(teacher(np.asarray(raw, np.float64)), low, high), -1.0, 1.0)
-        executed = np.clip(labels[k] + std * rng.standard_normal((n, 4)), -1.0, 1.0)
-        _, rewards[k], dones[k], infos = venv.step(executed.astype(np.float32))
+        flown = _policy_mean(model, seen) if policy_flies else labels[k]
+        executed = np.clip(flown + std * rng.standard_normal((n, 4)), -1.0, 1.0)
+        seen, rewards[k], dones[k], infos = venv.step(executed.astype(np.float32))
         for i in np.flatnonzero(dones[k]):
             episodes += 1
             successes += bool(infos[i].get("is_success", False))
@@ -97,7 +116,14 @@ def _demonstrations(venv, sim, teacher, steps, noise, model, seed):
     return obs, labels, returns.astype(np.float32), valid, successes, episodes
 
 
-def _fit(model, obs, labels, returns, valid, spec, seed) -> dict[str, float]:
+def _policy_mean(model, obs) -> np.ndarray:
+    """The policy's bounded mean action (N, 4) for normalised observations ``obs``."""
+    with torch.no_grad():
+        x = torch.as_tensor(np.asarray(obs), dtype=torch.float32)
+        return model.policy.get_distribution(x).distribution.mean.numpy()
+
+
+def _fit(model, obs, labels, returns, valid, spec, seed, epochs) -> dict[str, float]:
     policy = model.policy
     params = [p for name, p in policy.named_parameters() if name != "log_std"]
     optimizer = torch.optim.Adam(params, lr=spec["learning_rate"])
@@ -108,7 +134,7 @@ def _fit(model, obs, labels, returns, valid, spec, seed) -> dict[str, float]:
     with torch.no_grad():
         before = float(_losses(policy, x, y, ret, mask)[0])
     policy.set_training_mode(True)
-    for _ in range(spec["epochs"]):
+    for _ in range(epochs):
         order = torch.randperm(n, generator=gen)
         for start in range(0, n, bs):
             b = order[start : start + bs]
