@@ -409,18 +409,21 @@ def test_hover_thrust_change_measures_how_far_the_thrusts_moved():
 
 
 def test_hover_error_integral_sums_the_setpoint_error_and_is_clamped():
-    limit = 0.05
-    sim = make_batch("hover", 2, error_integral=True, error_integral_limit_ms=limit)
+    limit, radius = 0.02, 0.6
+    sim = make_batch("hover", 2, error_integral=True, error_integral_limit_ms=limit, error_integral_radius_m=radius)
     assert sim.obs_dim == 19 and make_batch("hover", 1).obs_dim == 16
     sim.seed([0, 1])
     sim.reset()
     assert np.array_equal(sim.obs[:, 16:19], np.zeros((2, 3)))
     total = np.zeros((2, 3))
-    for _ in range(6):
+    for _ in range(8):
         sim.step(np.full((2, 4), sim.params.hover_thrust_n))
-        total = np.clip(total + (sim.episode["setpoint"] - sim.states[:, :3]) * sim.dt, -limit, limit)
+        error = sim.episode["setpoint"] - sim.states[:, :3]
+        near = np.linalg.norm(error, axis=1, keepdims=True) < radius
+        total = np.where(near, np.clip(total + error * sim.dt, -limit, limit), total)
         assert sim.obs[:, 16:19] == pytest.approx(total, abs=1e-12)
-    assert np.abs(total).max() == pytest.approx(limit)  # the start is up to 1 m away: it reaches the clamp
+    assert np.abs(total).max() == pytest.approx(limit)  # it reaches the clamp
+    assert np.array_equal(total[0], np.zeros(3)) != np.array_equal(total[1], np.zeros(3)), total  # one is far
 
 
 def test_turn_in_band_pays_each_whole_turn_once():

@@ -55,8 +55,8 @@ COLUMNS = (
 C_TIME, C_HOLD, C_HOLD_S, C_DIST, C_SPEED, C_TILT, C_FIRST, C_CRASHED, C_PREV_F = range(9)
 C_INT = C_PREV_F + 4
 
-K_TOL_POS, K_TOL_SPEED, K_TOL_TILT, K_HOLD_S, K_GROUND_Z, K_MAX_DIST, K_INT_ON, K_INT_LIMIT = range(8)
-N_CONFIG = 8
+K_TOL_POS, K_TOL_SPEED, K_TOL_TILT, K_HOLD_S, K_GROUND_Z, K_MAX_DIST, K_INT_ON, K_INT_LIMIT, K_INT_RADIUS = range(9)
+N_CONFIG = 9
 
 
 @dataclass(frozen=True)
@@ -84,11 +84,15 @@ class HoverOptions(TaskOptions):
     )
     error_integral: bool = option(
         False,
-        "append the integral of setpoint - position since the episode began (3 values, m s, each clamped to "
-        "±`error_integral_limit_ms`) to the observation: a PID's integral, for holding against wind",
+        "append the integral of setpoint - position (3 values, m s) to the observation: a PID's integral, "
+        "for holding against wind; it sums only within `error_integral_radius_m` of the setpoint (no wind-up "
+        "on the way there), each axis clamped to ±`error_integral_limit_ms`",
         check=boolean,
     )
-    error_integral_limit_ms: float = option(0.5, "clamp of each error integral", "m s", positive)
+    error_integral_limit_ms: float = option(1.0, "clamp of each error integral", "m s", positive)
+    error_integral_radius_m: float = option(
+        0.3, "the error integral sums only while the distance to the setpoint is below this", "m", positive
+    )
 
 
 @nb.njit(cache=True)
@@ -112,16 +116,17 @@ def _observe(states, setpoints, ts, integral, obs, idx):
 def _evaluate(states, thrusts, ts, weights, cfg, setpoints, dt, obs, reward, terms, terminated, success):
     hold_needed = int(math.ceil(cfg[K_HOLD_S] / dt - 1e-9))
     cos_tol = math.cos(cfg[K_TOL_TILT])
-    integral, limit = cfg[K_INT_ON] != 0.0, cfg[K_INT_LIMIT]
+    integral, limit, radius = cfg[K_INT_ON] != 0.0, cfg[K_INT_LIMIT], cfg[K_INT_RADIUS]
     for i in nb.prange(states.shape[0]):
         x = states[i]
         s = ts[i]
         t = terms[i]
         sp = setpoints[i]
         s[C_TIME] += dt
-        for j in range(3):  # of the true state, as the flip's phi_cum is (docs/conventions.md)
-            s[C_INT + j] = min(limit, max(-limit, s[C_INT + j] + (sp[j] - x[j]) * dt))
         dist = norm3(sp[0] - x[0], sp[1] - x[1], sp[2] - x[2])
+        if dist < radius:  # of the true state, as the flip's phi_cum is (docs/conventions.md)
+            for j in range(3):
+                s[C_INT + j] = min(limit, max(-limit, s[C_INT + j] + (sp[j] - x[j]) * dt))
         speed = norm3(x[3], x[4], x[5])
         c = cos_tilt(x)
         inside = dist < cfg[K_TOL_POS] and speed < cfg[K_TOL_SPEED] and c > cos_tol
@@ -207,6 +212,7 @@ class HoverTask(Task):
         cfg[K_MAX_DIST] = o.max_distance_m
         cfg[K_INT_ON] = 1.0 if o.error_integral else 0.0
         cfg[K_INT_LIMIT] = o.error_integral_limit_ms
+        cfg[K_INT_RADIUS] = o.error_integral_radius_m
         return cfg
 
     def sample(self, rngs):
