@@ -56,7 +56,7 @@ def test_pilot_flies_as_its_card_claims(name):
         assert [e["success"] for e in result.per_episode] == expected
 
 
-ROBUST = ("flip", "dive", "slalom", "dive-ctbr", "flip-ctbr", "racer")
+ROBUST = ("flip", "dive", "slalom", "dive-ctbr", "flip-ctbr", "double-flip", "racer")
 """Pilots trained to survive a real vehicle; the hover is not yet (docs/robustness.md)."""
 
 

@@ -21,21 +21,22 @@ __all__ = ["NumpyPilot"]
 
 
 class NumpyPilot:
-    """Deterministic policy from exported weights; float32 throughout, as on a flight computer."""
+    """Deterministic policy from exported weights, computed in float64 as the package pilot is
+    (the raw observation taken as float32, the result returned as float32)."""
 
     def __init__(self, arrays: dict[str, np.ndarray]) -> None:
-        self.obs_mean = np.asarray(arrays["obs_mean"], np.float32)
-        self.obs_std = np.asarray(arrays["obs_std"], np.float32)
-        self.clip_obs = np.float32(arrays["clip_obs"])
+        self.obs_mean = np.asarray(arrays["obs_mean"], np.float64)
+        self.obs_std = np.asarray(arrays["obs_std"], np.float64)
+        self.clip_obs = np.float64(arrays["clip_obs"])
         if "action_low" in arrays:
-            self.action_low = np.asarray(arrays["action_low"], np.float32)
-            self.action_scale = np.asarray(arrays["action_scale"], np.float32)
+            self.action_low = np.asarray(arrays["action_low"], np.float64)
+            self.action_scale = np.asarray(arrays["action_scale"], np.float64)
         else:  # files of the first export version: per-motor thrusts in [0, max_thrust_n]
-            self.action_low = np.zeros(4, np.float32)
-            self.action_scale = np.full(4, 0.5 * np.float32(arrays["max_thrust_n"]), np.float32)
+            self.action_low = np.zeros(4)
+            self.action_scale = np.full(4, 0.5 * float(arrays["max_thrust_n"]))
         n_layers = int(arrays["n_layers"])
-        self.weights = [np.asarray(arrays[f"w{k}"], np.float32) for k in range(n_layers)]
-        self.biases = [np.asarray(arrays[f"b{k}"], np.float32) for k in range(n_layers)]
+        self.weights = [np.asarray(arrays[f"w{k}"], np.float64) for k in range(n_layers)]
+        self.biases = [np.asarray(arrays[f"b{k}"], np.float64) for k in range(n_layers)]
         self.meta = json.loads(str(arrays["meta"])) if "meta" in arrays else {}
         self.obs_dim = self.obs_mean.shape[0]
 
@@ -53,4 +54,4 @@ class NumpyPilot:
         x = np.clip((x - self.obs_mean) / self.obs_std, -self.clip_obs, self.clip_obs)
         for w, b in zip(self.weights, self.biases):
             x = np.tanh(x @ w.T + b)  # hidden layers and the bounded mean all end in tanh
-        return (np.clip(x, -1.0, 1.0) + 1.0) * self.action_scale + self.action_low
+        return ((np.clip(x, -1.0, 1.0) + 1.0) * self.action_scale + self.action_low).astype(np.float32)

@@ -3,10 +3,12 @@ newtons, or collective thrust and body rates in the ctbr action mode)."""
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 
 from agilequad.dynamics.params import VehicleParams
 from agilequad.envs.actions import ACTION_MAPPING, normalised_to_action
@@ -34,6 +36,11 @@ class Pilot:
     ``pilot(obs)`` takes raw observations (N, obs_dim) as the env gives them and returns the env's
     actions (N, 4): thrusts in newtons, or in the ctbr action mode collective thrust (N) and body
     rates (rad/s); ``pilot.env_kwargs`` are the env options it was trained with.
+
+    The raw observation is taken as float32 (what the policy saw in training); normalisation and
+    network run in float64 on a copy of the trained float32 weights, so the result is the
+    network's exact value, the reference every export is checked against (a steep network turns
+    float32 rounding alone into tens of micronewtons).
     """
 
     def __init__(self, policy, meta: dict[str, Any], obs_norm: dict[str, Any] | None = None) -> None:
@@ -45,6 +52,7 @@ class Pilot:
         self.action_low, self.action_high = action_bounds(meta)
         self.action_mode = self.env_kwargs.get("action_mode", "thrust")
         policy.agilequad_managed = True  # normalisation and action mapping are added here
+        self._net = None  # float64 copy of the policy, made on first use
         self._norm = None
         if obs_norm is not None and obs_norm.get("norm_obs", True):
             mean = np.asarray(obs_norm["obs_rms"]["mean"], np.float64)
@@ -67,15 +75,23 @@ class Pilot:
         return cls(model.policy, meta, meta.get("normalisation"))
 
     def normalise(self, obs: np.ndarray) -> np.ndarray:
+        """The network's input (N, obs_dim), float64, from raw observations."""
+        obs = np.asarray(obs, np.float64)
         if self._norm is None:
-            return obs.astype(np.float32)
+            return obs
         mean, std, clip = self._norm
-        return np.clip((obs - mean) / std, -clip, clip).astype(np.float32)
+        return np.clip((obs - mean) / std, -clip, clip)
 
     def actions(self, obs: np.ndarray) -> np.ndarray:
-        """The policy's normalised actions (N, 4) in [-1, 1]."""
-        actions, _ = self.policy.predict(self.normalise(np.asarray(obs, np.float32)), deterministic=True)
-        return np.clip(actions, -1.0, 1.0)
+        """The policy's deterministic normalised actions (N, 4) in [-1, 1]."""
+        if self._net is None:
+            self._net = copy.deepcopy(self.policy).double()
+            self._net.set_training_mode(False)
+        net = self._net
+        x = torch.as_tensor(self.normalise(np.asarray(obs, np.float32)))
+        with torch.no_grad():  # the Gaussian's mean: what SB3's deterministic predict returns
+            mean = net.action_net(net.mlp_extractor.forward_actor(net.pi_features_extractor(x)))
+        return np.clip(mean.numpy().reshape(-1, 4), -1.0, 1.0)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """The env's actions (N, 4) for raw observations (N, obs_dim)."""

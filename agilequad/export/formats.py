@@ -27,8 +27,11 @@ def output_of(arrays: dict[str, Any]) -> tuple[str, str]:
 
 
 def policy_arrays(pilot: Pilot) -> dict[str, Any]:
-    """The pilot as float32 arrays: normalisation, layers (weight (out, in), bias), action map
-    ``low + (a + 1) * action_scale``."""
+    """The pilot as arrays: the normalisation statistics in float64, the layers (weight (out, in),
+    bias; the trained float32 values) and the action map ``low + (a + 1) * action_scale``. The npz
+    and ONNX pilots compute in float64 as the package pilot does; the C header's network runs in
+    float32, its normalisation in double (a steep network turns float32 rounding of its input
+    into tens of micronewtons)."""
     state = {k: v.detach().cpu().numpy() for k, v in pilot.policy.state_dict().items()}
     linear = sorted(k for k in state if k.startswith("mlp_extractor.policy_net.") and k.endswith(".weight"))
     names = [k[: -len(".weight")] for k in linear] + ["action_net.0"]
@@ -39,11 +42,11 @@ def policy_arrays(pilot: Pilot) -> dict[str, Any]:
     else:
         mean, std, clip = pilot._norm
     out: dict[str, Any] = {
-        "obs_mean": np.asarray(mean, np.float32),
-        "obs_std": np.asarray(std, np.float32),
-        "clip_obs": np.float32(clip),
-        "action_low": np.asarray(pilot.action_low, np.float32),
-        "action_scale": np.asarray(0.5 * (pilot.action_high - pilot.action_low), np.float32),
+        "obs_mean": np.asarray(mean, np.float64),
+        "obs_std": np.asarray(std, np.float64),
+        "clip_obs": np.float64(clip),
+        "action_low": np.asarray(pilot.action_low, np.float64),
+        "action_scale": np.asarray(0.5 * (pilot.action_high - pilot.action_low), np.float64),
         "n_layers": np.int64(len(names)),
     }
     for k, name in enumerate(names):
@@ -63,9 +66,11 @@ def _npz(arrays: dict[str, Any]) -> bytes:
     return buf.getvalue()
 
 
-def _floats(values: np.ndarray) -> str:
-    flat = np.asarray(values, np.float32).ravel()
-    return ",\n    ".join(", ".join(f"{v!r}f" for v in flat[i : i + 6].tolist()) for i in range(0, flat.size, 6))
+def _floats(values: np.ndarray, dtype=np.float32) -> str:
+    """C literals of ``values``: float (``f`` suffix) or double, each exactly the stored value."""
+    flat = np.asarray(values, dtype).ravel()
+    suffix = "f" if dtype == np.float32 else ""
+    return ",\n    ".join(", ".join(f"{v!r}{suffix}" for v in flat[i : i + 6].tolist()) for i in range(0, flat.size, 6))
 
 
 def _c_header(arrays: dict[str, Any]) -> bytes:
@@ -85,9 +90,10 @@ def _c_header(arrays: dict[str, Any]) -> bytes:
         " * no allocation; static scratch buffers (not re-entrant); uses tanhf from <math.h> only */",
         "#ifndef AGILEQUAD_POLICY_H", "#define AGILEQUAD_POLICY_H", "#include <math.h>", "",
         f"#define AGILEQUAD_OBS_DIM {widths[0]}", "#define AGILEQUAD_ACT_DIM 4", "",
-        f"static const float agilequad_obs_mean[{widths[0]}] = {{\n    {_floats(arrays['obs_mean'])}}};",
-        f"static const float agilequad_obs_std[{widths[0]}] = {{\n    {_floats(arrays['obs_std'])}}};",
-        f"static const float agilequad_clip_obs = {float(arrays['clip_obs'])!r}f;",
+        "/* the observation is normalised in double, then rounded once to float for the network */",
+        f"static const double agilequad_obs_mean[{widths[0]}] = {{\n    {_floats(arrays['obs_mean'], np.float64)}}};",
+        f"static const double agilequad_obs_std[{widths[0]}] = {{\n    {_floats(arrays['obs_std'], np.float64)}}};",
+        f"static const double agilequad_clip_obs = {float(arrays['clip_obs'])!r};",
         f"static const float agilequad_action_low[4] = {{{_floats(arrays['action_low'])}}};",
         f"static const float agilequad_action_scale[4] = {{{_floats(arrays['action_scale'])}}};",
     ]  # fmt: skip
@@ -110,8 +116,8 @@ def _c_header(arrays: dict[str, Any]) -> bytes:
         f"static void agilequad_policy(const float *obs, float *{out_name}) {{",
         f"    static float a[{width}], b[{width}];",
         "    for (int j = 0; j < AGILEQUAD_OBS_DIM; ++j) {",
-        "        float v = (obs[j] - agilequad_obs_mean[j]) / agilequad_obs_std[j];",
-        "        a[j] = v > agilequad_clip_obs ? agilequad_clip_obs : (v < -agilequad_clip_obs ? -agilequad_clip_obs : v);",
+        "        double v = ((double)obs[j] - agilequad_obs_mean[j]) / agilequad_obs_std[j];",
+        "        a[j] = (float)(v > agilequad_clip_obs ? agilequad_clip_obs : (v < -agilequad_clip_obs ? -agilequad_clip_obs : v));",
         "    }",
     ]  # fmt: skip
     src, dst = "a", "b"
@@ -140,24 +146,29 @@ def _onnx(arrays: dict[str, Any]) -> bytes:
     n = int(arrays["n_layers"])
     obs_dim = arrays["w0"].shape[1]
     out_name, out_text = output_of(arrays)
+    # Computed in double inside (float32 in and out), as the package pilot computes: onnxruntime's
+    # float32 Gemm and Tanh differ from the exact network by ~1e-5 N on a pilot with steep inputs.
+    double = np.float64
     inits = [
-        numpy_helper.from_array(arrays["obs_mean"], "obs_mean"),
-        numpy_helper.from_array(arrays["obs_std"], "obs_std"),
-        numpy_helper.from_array(np.float32(-arrays["clip_obs"]), "clip_lo"),
-        numpy_helper.from_array(np.float32(arrays["clip_obs"]), "clip_hi"),
-        numpy_helper.from_array(np.float32(-1.0), "one_lo"),
-        numpy_helper.from_array(np.float32(1.0), "one_hi"),
-        numpy_helper.from_array(np.asarray(arrays["action_scale"], np.float32), "action_scale"),
-        numpy_helper.from_array(np.asarray(arrays["action_low"], np.float32), "action_low"),
+        numpy_helper.from_array(np.asarray(arrays["obs_mean"], double), "obs_mean"),
+        numpy_helper.from_array(np.asarray(arrays["obs_std"], double), "obs_std"),
+        numpy_helper.from_array(double(-arrays["clip_obs"]), "clip_lo"),
+        numpy_helper.from_array(double(arrays["clip_obs"]), "clip_hi"),
+        numpy_helper.from_array(double(-1.0), "one_lo"),
+        numpy_helper.from_array(double(1.0), "one_hi"),
+        numpy_helper.from_array(np.asarray(arrays["action_scale"], double), "action_scale"),
+        numpy_helper.from_array(np.asarray(arrays["action_low"], double), "action_low"),
     ]
     nodes = [
-        helper.make_node("Sub", ["observation", "obs_mean"], ["centred"]),
+        helper.make_node("Cast", ["observation"], ["observation_d"], to=TensorProto.DOUBLE),
+        helper.make_node("Sub", ["observation_d", "obs_mean"], ["centred"]),
         helper.make_node("Div", ["centred", "obs_std"], ["scaled"]),
         helper.make_node("Clip", ["scaled", "clip_lo", "clip_hi"], ["h_in"]),
     ]
     x = "h_in"
     for k in range(n):
-        inits += [numpy_helper.from_array(arrays[f"w{k}"], f"w{k}"), numpy_helper.from_array(arrays[f"b{k}"], f"b{k}")]
+        w, b = (np.asarray(arrays[f"{p}{k}"], double) for p in ("w", "b"))
+        inits += [numpy_helper.from_array(w, f"w{k}"), numpy_helper.from_array(b, f"b{k}")]
         nodes += [helper.make_node("Gemm", [x, f"w{k}", f"b{k}"], [f"z{k}"], transB=1),
                   helper.make_node("Tanh", [f"z{k}"], [f"h{k}"])]  # fmt: skip
         x = f"h{k}"
@@ -165,7 +176,8 @@ def _onnx(arrays: dict[str, Any]) -> bytes:
         helper.make_node("Clip", [x, "one_lo", "one_hi"], ["action"]),
         helper.make_node("Add", ["action", "one_hi"], ["shifted"]),
         helper.make_node("Mul", ["shifted", "action_scale"], ["scaled_action"]),
-        helper.make_node("Add", ["scaled_action", "action_low"], [out_name]),
+        helper.make_node("Add", ["scaled_action", "action_low"], ["action_d"]),
+        helper.make_node("Cast", ["action_d"], [out_name], to=TensorProto.FLOAT),
     ]
     graph = helper.make_graph(
         nodes, "agilequad_pilot",
