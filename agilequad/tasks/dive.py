@@ -78,10 +78,13 @@ def _observe_one(x, tx, ty, tz, out):
     out[15] = tz - x[2]
 
 
-@nb.njit(cache=True)
 def _observe(states, targets, obs, idx):
-    for i in idx:
+    for k in nb.prange(idx.shape[0]):  # resets, and the sensed states under noise: threaded for large batches
+        i = idx[k]
         _observe_one(states[i], targets[i, 0], targets[i, 1], targets[i, 2], obs[i])
+
+
+_observe = BatchedKernel(_observe)
 
 
 def _evaluate(states, ts, weights, cfg, targets, dt, obs, reward, terms, terminated, success):
@@ -212,7 +215,7 @@ class DiveTask(Task):
         )  # fmt: skip
 
     def observe(self, states, thrusts, task_state, episode, obs, idx):
-        _observe(states, episode["target"], obs, idx)
+        _observe(len(idx), states, episode["target"], obs, idx)
 
     def scenery(self, data):
         o = self.options

@@ -187,10 +187,13 @@ def _observe_one(x, f, ts, axis, out):
     out[17] = ts[C_PHI] / TWO_PI
 
 
-@nb.njit(cache=True)
 def _observe(states, thrusts, ts, axis, obs, idx):
-    for i in idx:
+    for k in nb.prange(idx.shape[0]):  # resets, and the sensed states under noise: threaded for large batches
+        i = idx[k]
         _observe_one(states[i], thrusts[i], ts[i], axis, obs[i])
+
+
+_observe = BatchedKernel(_observe)
 
 
 def _evaluate(states, thrusts, ts, weights, cfg, dt, obs, reward, terms, terminated, success):
@@ -417,7 +420,7 @@ class FlipTask(Task):
         )  # fmt: skip
 
     def observe(self, states, thrusts, task_state, episode, obs, idx):
-        _observe(states, thrusts, task_state, int(self.config_array[K_AXIS]), obs, idx)
+        _observe(len(idx), states, thrusts, task_state, int(self.config_array[K_AXIS]), obs, idx)
 
     def scenery(self, data):
         return [MarkerShape((0.0, 1.0, self.options.target_altitude_m), "target altitude", 0.02)]

@@ -107,10 +107,13 @@ def _observe_one(x, sp, s, integral, out):
             out[16 + j] = s[C_INT + j]
 
 
-@nb.njit(cache=True)
 def _observe(states, setpoints, ts, integral, obs, idx):
-    for i in idx:
+    for k in nb.prange(idx.shape[0]):  # resets, and the sensed states under noise: threaded for large batches
+        i = idx[k]
         _observe_one(states[i], setpoints[i], ts[i], integral, obs[i])
+
+
+_observe = BatchedKernel(_observe)
 
 
 def _evaluate(states, thrusts, ts, weights, cfg, setpoints, dt, obs, reward, terms, terminated, success):
@@ -247,7 +250,7 @@ class HoverTask(Task):
         )  # fmt: skip
 
     def observe(self, states, thrusts, task_state, episode, obs, idx):
-        _observe(states, episode["setpoint"], task_state, self.options.error_integral, obs, idx)
+        _observe(len(idx), states, episode["setpoint"], task_state, self.options.error_integral, obs, idx)
 
     def scenery(self, data):
         return [MarkerShape(tuple(data["setpoint"]), "setpoint", 0.05)]

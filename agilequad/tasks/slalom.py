@@ -218,10 +218,13 @@ def _observe_one(x, gates, n_gates, s, lookahead, normals, out):
             out[base + 4] = gates[g, G_NY] if there else 0.0
 
 
-@nb.njit(cache=True)
 def _observe(states, gates, n_gates, ts, lookahead, normals, obs, idx):
-    for i in idx:
+    for k in nb.prange(idx.shape[0]):  # resets, and the sensed states under noise: threaded for large batches
+        i = idx[k]
         _observe_one(states[i], gates[i], int(n_gates[i]), ts[i], lookahead, normals, obs[i])
+
+
+_observe = BatchedKernel(_observe)
 
 
 def _evaluate(
@@ -442,7 +445,7 @@ class SlalomTask(Task):
 
     def observe(self, states, thrusts, task_state, episode, obs, idx):
         o = self.options
-        _observe(states, episode["gates"], episode["n_gates"], task_state, o.lookahead, o.gate_normals, obs, idx)
+        _observe(len(idx), states, episode["gates"], episode["n_gates"], task_state, o.lookahead, o.gate_normals, obs, idx)
 
     def options_config(self):
         out = super().options_config()
