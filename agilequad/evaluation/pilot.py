@@ -8,7 +8,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 
 from agilequad.dynamics.params import VehicleParams
 from agilequad.envs.actions import ACTION_MAPPING, normalised_to_action
@@ -84,6 +83,8 @@ class Pilot:
 
     def actions(self, obs: np.ndarray) -> np.ndarray:
         """The policy's deterministic normalised actions (N, 4) in [-1, 1]."""
+        import torch  # a Pilot holds a torch policy already; `agilequad --help` must not import torch
+
         if self._net is None:
             self._net = copy.deepcopy(self.policy).double()
             self._net.set_training_mode(False)
