@@ -56,8 +56,8 @@ def test_pilot_flies_as_its_card_claims(name):
         assert [e["success"] for e in result.per_episode] == expected
 
 
-ROBUST = ("flip", "dive", "slalom", "dive-ctbr", "flip-ctbr", "double-flip", "racer")
-"""Pilots trained to survive a real vehicle; the hover is not yet (docs/robustness.md)."""
+ROBUST = ("flip", "dive", "slalom", "hover", "dive-ctbr", "flip-ctbr", "double-flip", "racer")
+"""Pilots trained to survive a real vehicle (the pitch flip: nominal and combined only, docs/flip.md)."""
 
 
 def test_racer_flies_the_report_course_and_the_hand_made_ones():

@@ -224,7 +224,7 @@ agilequad/Slalom-v0:
 
 agilequad/Hover-v0:
   default:
-    n_timesteps: 16_000_000
+    n_timesteps: 48_000_000
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 3.0e-4
@@ -239,12 +239,14 @@ agilequad/Hover-v0:
     normalize: true
     reward_variant: default
     # Under randomisation from the start. A memoryless pilot trades wind against noise: stiff enough
-    # to hold 0.1 m in a 1 m/s^2 wind, its reaction to sensor noise breaks the 0.2 m/s hold; the last
-    # two commands in view (integral action, smoothing) and a charge for thrust changes get both to
-    # 77-99 % (docs/hover.md), not yet the whole robustness bar.
+    # to hold 0.1 m in a 1 m/s^2 wind, its reaction to sensor noise breaks the 0.2 m/s hold. The
+    # error integral in the observation (integral action, as a PID has), the last two commands and
+    # a charge for thrust changes pass the robustness bar, but slowly: 95 % nominal first at 23 M
+    # env-steps, the bar from 40 M (seed 0, docs/hover.md); without the integral 95 % came at 4.5-6 M
+    # on every seed and the wind and noise stayed at 77-91 %.
     realism: realistic
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
-    env_kwargs: {action_history: 2, reward_weights: {in_tolerance: 5.0, thrust_change: -1.0}}
+    env_kwargs: {action_history: 2, error_integral: true, reward_weights: {in_tolerance: 5.0, thrust_change: -1.0}}
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000
