@@ -101,6 +101,27 @@ def test_sensor_noise_has_the_stated_spread():
     assert np.array_equal(sim.obs[:, 13:16] + sim.obs[:, 0:3], sim.obs[:, 13:16] + sim.obs[:, 0:3])
 
 
+def test_the_streams_draw_standard_normals():
+    """The per-drone streams' normals (ziggurat): moments, tails and the whole CDF of 300,000 draws."""
+    from scipy import stats
+
+    from agilequad.dynamics.actuation import sense
+
+    n = 100_000
+    states = hover_state(n, (0, 0, 0))
+    sigma = np.zeros((n, 4))
+    sigma[:, 0] = 1.0  # unit position noise: the draws themselves
+    out = np.empty_like(states)
+    rng = np.arange(1, n + 1, dtype=np.uint64) * np.uint64(0x9E3779B97F4A7C15)
+    sense(n, states, sigma, rng, out)
+    z = (out[:, :3] - states[:, :3]).ravel()
+    assert abs(z.mean()) < 0.01 and z.std() == pytest.approx(1.0, rel=0.01)
+    assert abs(stats.skew(z)) < 0.02 and abs(stats.kurtosis(z)) < 0.05
+    for t, tail in ((1.0, 0.3173), (2.0, 0.0455), (3.0, 0.0027)):
+        assert np.mean(np.abs(z) > t) == pytest.approx(tail, rel=0.12)
+    assert stats.kstest(z, "norm").statistic < 0.004
+
+
 def test_mass_draws_keep_the_motors():
     sim = make_batch("hover", 500, realism=Realism(mass_scale=(0.8, 1.2)))
     sim.seed(range(500))

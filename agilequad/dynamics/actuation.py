@@ -300,27 +300,70 @@ _NO_SENT = np.zeros((0, 4))
 
 
 @nb.njit(cache=True, inline="always")
-def _next(state, i):
-    """splitmix64 step of drone i's stream; a uniform in [0, 1)."""
+def _bits(state, i):
+    """splitmix64 step of drone i's stream: 64 random bits."""
     state[i] += np.uint64(0x9E3779B97F4A7C15)
     z = state[i]
     z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
     z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    z = z ^ (z >> np.uint64(31))
-    return float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+    return z ^ (z >> np.uint64(31))
+
+
+@nb.njit(cache=True, inline="always")
+def _next(state, i):
+    """A uniform in [0, 1) from drone i's stream."""
+    return float(_bits(state, i) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+def _ziggurat_tables(layers: int = 128, r: float = 3.442619855899, area: float = 9.91256303526217e-3):
+    """Marsaglia and Tsang's ziggurat for the standard normal's right half, f(x) = exp(-x^2 / 2):
+    ``layers`` regions of equal ``area``. Region 0 is the strip under f(r) out to r plus the tail
+    beyond r, sampled as a rectangle of width area / f(r); region k >= 1 is the rectangle
+    [0, x_k] x [f(x_k), f(x_(k+1))], with x_1 = r and x_layers = 0. Returns (width, inner, f_edge):
+    a point u * width[k] below inner[k] lies under the curve; f_edge[k] = f(x_k)."""
+    x = np.empty(layers + 1)
+    x[1] = r
+    for k in range(1, layers):
+        x[k + 1] = math.sqrt(max(0.0, -2.0 * math.log(min(1.0, math.exp(-0.5 * x[k] ** 2) + area / x[k]))))
+    x[layers] = 0.0
+    x[0] = area / math.exp(-0.5 * r * r)
+    inner = np.empty(layers)
+    inner[0] = r
+    inner[1:] = x[2:]
+    return x[:layers].copy(), inner, np.exp(-0.5 * x * x)
+
+
+_ZIG_WIDTH, _ZIG_INNER, _ZIG_F = _ziggurat_tables()
+_ZIG_R = 3.442619855899
+
+
+@nb.njit(cache=True, inline="always")
+def _normal(state, i):
+    """A standard normal from drone i's stream by the ziggurat (Marsaglia and Tsang 2000): one
+    64-bit draw, a multiply and a compare for 99 % of draws (the 7 low bits pick the layer, the
+    next the sign, the top 53 the position); a log only in the tail beyond r and an exp in the wedges."""
+    while True:
+        z = _bits(state, i)
+        k = int(z & np.uint64(127))
+        sign = 1.0 if (z >> np.uint64(7)) & np.uint64(1) else -1.0
+        x = float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0) * _ZIG_WIDTH[k]
+        if x < _ZIG_INNER[k]:
+            return sign * x
+        if k == 0:  # the tail beyond r (Marsaglia 1964)
+            while True:
+                a = -math.log(1.0 - _next(state, i)) / _ZIG_R
+                b = -math.log(1.0 - _next(state, i))
+                if 2.0 * b > a * a:
+                    return sign * (_ZIG_R + a)
+        # the wedge between the rectangle's inner edge and the curve
+        if _ZIG_F[k] + _next(state, i) * (_ZIG_F[k + 1] - _ZIG_F[k]) < math.exp(-0.5 * x * x):
+            return sign * x
 
 
 @nb.njit(cache=True, inline="always")
 def _normal_pair(state, i):
-    """Two independent standard normals from drone i's stream (Marsaglia's polar method: one log
-    and one square root per pair, no sine or cosine)."""
-    while True:
-        u = 2.0 * _next(state, i) - 1.0
-        v = 2.0 * _next(state, i) - 1.0
-        r2 = u * u + v * v
-        if 0.0 < r2 < 1.0:
-            k = math.sqrt(-2.0 * math.log(r2) / r2)
-            return u * k, v * k
+    """Two independent standard normals from drone i's stream."""
+    return _normal(state, i), _normal(state, i)
 
 
 @nb.njit(cache=True, inline="always")
@@ -331,7 +374,7 @@ def _gust_one(i, gusts, sigma, tau, dt, rng_state):
     a = math.exp(-dt / tau[i])
     b = sigma[i] * math.sqrt(1.0 - a * a)
     n0, n1 = _normal_pair(rng_state, i)
-    n2, _ = _normal_pair(rng_state, i)
+    n2 = _normal(rng_state, i)
     gusts[i, 0] = a * gusts[i, 0] + b * n0
     gusts[i, 1] = a * gusts[i, 1] + b * n1
     gusts[i, 2] = a * gusts[i, 2] + b * n2
