@@ -200,6 +200,25 @@ def test_slalom_random_start_gate_starts_halfway_to_a_gate_and_flying_on_complet
     assert np.abs(default.states[:, :2]).max() < 0.2 and not default.task_state[:, 0].any()  # the default: the start
 
 
+def test_slalom_through_start_gate_starts_at_the_gate_before_flying_the_leg_into_it():
+    sim = make_batch("slalom", 64, reward_variant="report", start_gate="through")
+    sim.seed(list(range(64)))
+    sim.reset()
+    first = sim.task_state[:, 0].astype(int)
+    assert set(first) == {0, 1, 2, 3, 4} and np.array_equal(sim.task_state[:, 2], first)
+    centres = np.vstack([[0.0, 0.0, 2.0], sim.task.gates[:, :3]])  # the start, then the gates
+    later = first > 0
+    assert np.abs(sim.states[:, :3] - centres[first]).max() < 0.2  # at the gate passed last (or the start)
+    leg = centres[first[later]] - centres[np.maximum(first[later] - 1, 0)]
+    v = sim.states[later, 3:6]
+    speed = np.linalg.norm(v, axis=1)
+    cos = np.einsum("ij,ij->i", v, leg) / (speed * np.linalg.norm(leg, axis=1))
+    assert speed.max() < 6.0 + 0.2 and speed.max() > 3.0 and np.all(cos[speed > 1.0] > 0.99)  # along the leg
+    assert np.abs(sim.states[~later, 3:6]).max() <= 0.1  # gate 1: hovering at the start
+    sim.step(np.tile(sim.hover_thrusts[:, None], (1, 4)))
+    assert not sim.task_state[:, 3].any()  # no gate plane crossed by starting there
+
+
 def test_slalom_end_on_miss_ends_the_episode_at_a_miss():
     for end_on_miss in (False, True):
         sim = make_batch("slalom", 1, end_on_miss=end_on_miss)

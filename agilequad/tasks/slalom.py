@@ -114,8 +114,9 @@ class SlalomOptions(TaskOptions):
         "first",
         "`first`: every episode starts at `start`; `random` (a training aid): in front of a gate drawn "
         "uniformly, hovering halfway from the gate before it (gate 1: at `start`), the gates before it counted as "
-        "passed",
-        check=one_of("first", "random"),
+        "passed; `through` (a training aid): as `random`, but as if just through the gate before it: at its centre, "
+        "flying along the leg into it (from the gate before that, or `start`) at U(0, `speed_limit_mps`)",
+        check=one_of("first", "random", "through"),
     )
 
 
@@ -424,12 +425,21 @@ class SlalomTask(Task):
             n_gates = np.full(m, float(len(self.gates)))
             bounds = np.tile(self._bounds, (m, 1))
         rows = np.zeros((m, len(COLUMNS)))
-        if self.options.start_gate == "random":  # drawn last: a seed gives the same course either way
+        if self.options.start_gate != "first":  # drawn last: a seed gives the same course either way
             first = np.array([rng.integers(0, int(n)) for rng, n in zip(rngs, n_gates)])
             later = first > 0  # gate 0: the task's own start
             drones = np.arange(m)[later]
-            halfway = 0.5 * (gates[drones, first[later] - 1, :3] + gates[drones, first[later], :3])
-            states[later, :3] += halfway - np.asarray(self.start)
+            passed = gates[drones, first[later] - 1, :3]
+            if self.options.start_gate == "random":
+                states[later, :3] += 0.5 * (passed + gates[drones, first[later], :3]) - np.asarray(self.start)
+            else:  # through the gate before, along the leg into it, at a random speed
+                before = np.where(
+                    (first[later] > 1)[:, None], gates[drones, np.maximum(first[later] - 2, 0), :3], self.start
+                )
+                leg = passed - before
+                speed = np.array([rng.uniform(0.0, self.options.speed_limit_mps) for rng in np.asarray(rngs)[later]])
+                states[later, :3] += passed - np.asarray(self.start)
+                states[later, 3:6] += leg / np.linalg.norm(leg, axis=1, keepdims=True) * speed[:, None]
             rows[:, C_NEXT] = rows[:, C_PASSED] = first
         next_centres = gates[np.arange(m), rows[:, C_NEXT].astype(int), :3]
         rows[:, C_PREV_D] = np.linalg.norm(next_centres - states[:, :3], axis=1)
@@ -445,7 +455,9 @@ class SlalomTask(Task):
 
     def observe(self, states, thrusts, task_state, episode, obs, idx):
         o = self.options
-        _observe(len(idx), states, episode["gates"], episode["n_gates"], task_state, o.lookahead, o.gate_normals, obs, idx)
+        _observe(
+            len(idx), states, episode["gates"], episode["n_gates"], task_state, o.lookahead, o.gate_normals, obs, idx
+        )
 
     def options_config(self):
         out = super().options_config()
