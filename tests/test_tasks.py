@@ -200,7 +200,7 @@ def test_slalom_random_start_gate_starts_halfway_to_a_gate_and_flying_on_complet
     assert np.abs(default.states[:, :2]).max() < 0.2 and not default.task_state[:, 0].any()  # the default: the start
 
 
-def test_slalom_through_start_gate_starts_at_the_gate_before_flying_the_leg_into_it():
+def test_slalom_through_start_gate_starts_on_the_way_from_the_gate_before_flying_on():
     sim = make_batch("slalom", 64, reward_variant="report", start_gate="through")
     sim.seed(list(range(64)))
     sim.reset()
@@ -208,13 +208,23 @@ def test_slalom_through_start_gate_starts_at_the_gate_before_flying_the_leg_into
     assert set(first) == {0, 1, 2, 3, 4} and np.array_equal(sim.task_state[:, 2], first)
     centres = np.vstack([[0.0, 0.0, 2.0], sim.task.gates[:, :3]])  # the start, then the gates
     later = first > 0
-    assert np.abs(sim.states[:, :3] - centres[first]).max() < 0.2  # at the gate passed last (or the start)
-    leg = centres[first[later]] - centres[np.maximum(first[later] - 1, 0)]
+    passed, target = centres[first[later]], centres[first[later] + 1]
+    before = centres[np.maximum(first[later] - 1, 0)]
+    leg = target - passed
+    p = sim.states[later, :3]
+    frac = np.einsum("ij,ij->i", p - passed, leg) / np.einsum("ij,ij->i", leg, leg)
+    assert frac.min() > -0.02 and frac.max() < 0.52 and frac.max() > 0.3  # from the gate before to halfway
+    off_leg = p - passed - frac[:, None] * leg
+    assert np.abs(off_leg).max() < 0.2  # on the straight line, plus the start's hover noise
     v = sim.states[later, 3:6]
     speed = np.linalg.norm(v, axis=1)
-    cos = np.einsum("ij,ij->i", v, leg) / (speed * np.linalg.norm(leg, axis=1))
-    assert speed.max() < 6.0 + 0.2 and speed.max() > 3.0 and np.all(cos[speed > 1.0] > 0.99)  # along the leg
-    assert np.abs(sim.states[~later, 3:6]).max() <= 0.1  # gate 1: hovering at the start
+    assert speed.max() < 6.0 + 0.2 and speed.max() > 3.0
+    unit = lambda a: a / np.linalg.norm(a, axis=1, keepdims=True)  # noqa: E731
+    heading = unit((1 - 2 * frac)[:, None] * unit(passed - before) + (2 * frac)[:, None] * unit(leg))
+    fast = speed > 1.0
+    assert np.all(np.einsum("ij,ij->i", unit(v[fast]), heading[fast]) > 0.99)  # turned from one leg to the next
+    assert np.abs(sim.states[~later, :3] - centres[0]).max() < 0.2  # gate 1: hovering at the start
+    assert np.abs(sim.states[~later, 3:6]).max() <= 0.1
     sim.step(np.tile(sim.hover_thrusts[:, None], (1, 4)))
     assert not sim.task_state[:, 3].any()  # no gate plane crossed by starting there
 

@@ -114,8 +114,9 @@ class SlalomOptions(TaskOptions):
         "first",
         "`first`: every episode starts at `start`; `random` (a training aid): in front of a gate drawn "
         "uniformly, hovering halfway from the gate before it (gate 1: at `start`), the gates before it counted as "
-        "passed; `through` (a training aid): as `random`, but as if just through the gate before it: at its centre, "
-        "flying along the leg into it (from the gate before that, or `start`) at U(0, `speed_limit_mps`)",
+        "passed; `through` (a training aid): as `random`, but anywhere from the gate before it to halfway, a fraction "
+        "s ~ U(0, 0.5) of the way, flying at U(0, `speed_limit_mps`) in a direction turned from the leg into the gate "
+        "before (from the one before that, or `start`; at s = 0) to the leg towards the gate (at s = 0.5)",
         check=one_of("first", "random", "through"),
     )
 
@@ -432,14 +433,16 @@ class SlalomTask(Task):
             passed = gates[drones, first[later] - 1, :3]
             if self.options.start_gate == "random":
                 states[later, :3] += 0.5 * (passed + gates[drones, first[later], :3]) - np.asarray(self.start)
-            else:  # through the gate before, along the leg into it, at a random speed
+            else:  # between the gate before and halfway, flying on at a random speed
+                target = gates[drones, first[later], :3]
                 before = np.where(
                     (first[later] > 1)[:, None], gates[drones, np.maximum(first[later] - 2, 0), :3], self.start
                 )
-                leg = passed - before
-                speed = np.array([rng.uniform(0.0, self.options.speed_limit_mps) for rng in np.asarray(rngs)[later]])
-                states[later, :3] += passed - np.asarray(self.start)
-                states[later, 3:6] += leg / np.linalg.norm(leg, axis=1, keepdims=True) * speed[:, None]
+                draws = np.array([rng.uniform(0.0, 1.0, 2) for rng in np.asarray(rngs)[later]]).reshape(-1, 2)
+                frac, speed = 0.5 * draws[:, :1], self.options.speed_limit_mps * draws[:, 1:]
+                leg_in, leg_out = _unit(passed - before), _unit(target - passed)
+                states[later, :3] += passed + frac * (target - passed) - np.asarray(self.start)
+                states[later, 3:6] += _unit((1.0 - 2.0 * frac) * leg_in + 2.0 * frac * leg_out) * speed
             rows[:, C_NEXT] = rows[:, C_PASSED] = first
         next_centres = gates[np.arange(m), rows[:, C_NEXT].astype(int), :3]
         rows[:, C_PREV_D] = np.linalg.norm(next_centres - states[:, :3], axis=1)
@@ -503,6 +506,12 @@ class SlalomTask(Task):
                 f"gates {int(ep.column('gates_passed')[k])}/{int(ep.data['n_gates'])}  speed {ep.speed[k]:4.1f} m/s"
             ),  # fmt: skip
         )
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    """Rows of ``v`` (M, 3) scaled to length 1 (zero rows stay zero)."""
+    n = np.linalg.norm(v, axis=1, keepdims=True)
+    return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
 
 
 def _gate_dict(g: Gate) -> dict:

@@ -187,9 +187,10 @@ agilequad/Slalom-v0:
     # The course on the ideal vehicle first, then half the spread, then the real one: under
     # "realistic" from the start the pilot hovers at the start for good, and switched straight
     # from the ideal vehicle to "realistic" it unlearns gate 1 (docs/robustness.md). On the ideal
-    # vehicle each episode starts as if just through a random gate (`start_gate: through`), so
-    # that every gate, and the turn out of the gate before it, is practised from the first
-    # rollout: from the start only, half the seeds stopped in front of gate 1 or 2 (results.md).
+    # vehicle each episode starts on the way to a random gate, at rest or flying on from the gate
+    # before (`start_gate: through`), so that every gate, and the turn out of the gate before it,
+    # is practised from the first rollout: from the start only, half the seeds stopped in front of
+    # gate 1 or 2; hovering halfway only, two of eight waited at gate 2 (results.md).
     curriculum:
       - {until: 9_000_000, realism: none, env_kwargs: {start_gate: through}}
       - {until: 13_000_000, realism: mild}
