@@ -4,7 +4,8 @@
     python benchmarks/time_to_success.py --rewrite
 
 Runs ``agilequad sweep TASK --seeds 0-7 --stop-at-success 0.95`` (Ray Tune, one CPU and one torch
-thread per trial, so two trials at a time on 2 cores): every seed trains from scratch with the
+thread per trial, so two trials at a time on 2 cores; a sweep folder run with ``--cpus-per-trial 2``,
+one trial at a time, is read the same way): every seed trains from scratch with the
 default profile until an evaluation during training (100 episodes of the ideal vehicle, every
 ``eval_freq`` env-steps, seeds disjoint from training and from the final evaluation) first reaches
 95 %, or the profile's budget runs out. Wall-clock counts from the start of the trial, evaluations
@@ -79,18 +80,19 @@ def render(log: dict) -> str:
         trials = sorted(entry["trials"], key=lambda t: t["seed"])
         hits = [t for t in trials if t["reached"]]
         med_target, worst_target = TARGETS_S.get(task, DEFAULT_TARGET_S)
+        name = f"{task} ({entry['label']})" if entry.get("label") else task  # e.g. a profile since replaced
         if hits:
             steps = [t["steps_to_95"] for t in hits]
             secs = [t["seconds_to_95"] for t in hits]
             met = len(hits) == len(trials) and statistics.median(secs) <= med_target and max(secs) <= worst_target
             summary.append(
-                f"| {task} | {len(hits)} of {len(trials)} | {statistics.median(steps) / 1e6:.2f} M / {max(steps) / 1e6:.2f} M | "
+                f"| {name} | {len(hits)} of {len(trials)} | {statistics.median(steps) / 1e6:.2f} M / {max(steps) / 1e6:.2f} M | "
                 f"{_minutes(statistics.median(secs))} / {_minutes(max(secs))} | {_minutes(med_target)} / "
                 f"{_minutes(worst_target)} | {'yes' if met else 'no'} |"
             )  # fmt: skip
         else:
             summary.append(
-                f"| {task} | 0 of {len(trials)} | - | - | {_minutes(med_target)} / {_minutes(worst_target)} | no |"
+                f"| {name} | 0 of {len(trials)} | - | - | {_minutes(med_target)} / {_minutes(worst_target)} | no |"
             )
         for t in trials:
             lo, hi = t["final_success_ci95"]
@@ -106,7 +108,8 @@ def render(log: dict) -> str:
         "",
         "Every seed of each task's default profile (the profile that trains the bundled pilot) from scratch,",
         "with `agilequad sweep` on Ray Tune: one CPU and one torch thread per trial, two trials at a time on",
-        "the 2 cores. A trial stops at its first evaluation during training (100 episodes of the ideal",
+        "the 2 cores, or with `--cpus-per-trial 2` one trial at a time with both (as the targets are meant;",
+        "each task's command below says which). A trial stops at its first evaluation during training (100 episodes of the ideal",
         "vehicle) at or above 95 %, or at the end of the profile's budget; wall-clock counts from the start",
         "of the trial, evaluations included. The final success is that model's on 100 fresh seeds.",
         "",
