@@ -229,6 +229,31 @@ def test_slalom_through_start_gate_starts_on_the_way_from_the_gate_before_flying
     assert not sim.task_state[:, 3].any()  # no gate plane crossed by starting there
 
 
+@pytest.mark.parametrize("axis, turns, direction", [("roll", 1, 1), ("pitch", 1, 1), ("roll", 2, -1)])
+def test_flip_start_rolled_starts_part_way_through_the_turn_and_counts_it(axis, turns, direction):
+    kw = dict(recover=True, axis=axis, turns=turns, direction=direction)
+    sim = make_batch("flip", 200, start_rolled=0.5, **kw)
+    sim.seed(list(range(200)))
+    sim.reset()
+    phi = direction * sim.task_state[:, 0]
+    rolled = phi > 0.25 * 2 * math.pi  # hover starts are within a few degrees of level
+    assert 70 < rolled.sum() < 130  # about half
+    goal = 2 * math.pi * turns
+    assert phi[rolled].min() >= 0.5 * goal - 0.1 and phi[rolled].max() < goal + 0.1
+    rate = sim.states[:, 10 if axis == "roll" else 11] * direction
+    assert rate[rolled].min() > 3.8 and rate[rolled].max() < 16.2 and np.abs(rate[~rolled]).max() <= 0.1
+    assert np.all((sim.states[rolled, 2] >= 1.5) & (sim.states[rolled, 2] <= 2.5))
+    assert np.array_equal(sim.task_state[:, 14], np.floor(np.maximum(phi, 0) / (2 * math.pi) + 1e-9))
+    plain = make_batch("flip", 200, **kw)
+    plain.seed(list(range(200)))
+    plain.reset()
+    assert np.array_equal(sim.states[~rolled], plain.states[~rolled])  # the same hover starts
+    before = sim.task_state[:, 0].copy()
+    sim.step(np.tile(sim.hover_thrusts[:, None], (1, 4)))
+    turned = direction * (sim.task_state[:, 0] - before)  # one step of the turn, no 360° jump
+    assert np.all(np.abs(turned[rolled] - sim.dt * rate[rolled]) < 0.1) and not sim.success.any()
+
+
 def test_slalom_end_on_miss_ends_the_episode_at_a_miss():
     for end_on_miss in (False, True):
         sim = make_batch("slalom", 1, end_on_miss=end_on_miss)

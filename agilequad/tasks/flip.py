@@ -17,7 +17,7 @@ from functools import cached_property
 import numba as nb
 import numpy as np
 
-from agilequad.dynamics.rotations import quaternion_to_euler
+from agilequad.dynamics.rotations import quaternion_multiply, quaternion_to_euler
 from agilequad.errors import OptionError
 from agilequad.kernels import BatchedKernel
 from agilequad.tasks.base import Reset, Task
@@ -30,7 +30,16 @@ from agilequad.tasks.common import (
     zxy_angles,
     zyx_angles,
 )
-from agilequad.tasks.options import TaskOptions, boolean, finite, one_of, option, optional_boolean, positive
+from agilequad.tasks.options import (
+    TaskOptions,
+    boolean,
+    finite,
+    fraction,
+    one_of,
+    option,
+    optional_boolean,
+    positive,
+)
 from agilequad.tasks.presentation import Camera, Line, MarkerShape, Presentation, Reference, TimePlot
 from agilequad.tasks.registry import register_task
 
@@ -140,6 +149,13 @@ class FlipOptions(TaskOptions):
     )
     safe_stop_ramp_m: float = option(0.5, "... and in full from this much higher", "m", positive)
     low_altitude_m: float = option(1.5, "`low_altitude` and `low_stop_altitude` count below this height", "m", finite)
+    start_rolled: float = option(
+        0.0,
+        "fraction of episodes that start part-way through the turn, to practise its end and the recovery: "
+        "turned U(0.5, 1) x 360° x `turns` about the flip axis, turning on at U(4, 16) rad/s, z ~ U(1.5, 2.5) m, "
+        "v_z ~ U(-2, 1) m/s, horizontal speed up to 1 m/s per axis; the others start from hover",
+        check=fraction,
+    )
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -403,15 +419,36 @@ class FlipTask(Task):
     def sample(self, rngs):
         states = uniform_hover_start(rngs, (0.0, 0.0, self.options.target_altitude_m))
         rows = np.zeros((len(rngs), len(COLUMNS)))
+        turned = self._start_rolled(rngs, states) if self.options.start_rolled > 0.0 else np.zeros(len(rngs))
         if self.options.axis == "roll":
             angle = quaternion_to_euler(states[:, 6:10])[:, 0]
         else:
             angle = 2.0 * np.arctan2(states[:, 8], states[:, 6])
-        rows[:, C_PHI] = angle
+        rows[:, C_PHI] = angle + TWO_PI * np.round((turned - angle) / TWO_PI)  # the angle, unwrapped to the turn
         rows[:, C_PREV_ROLL] = angle
+        rows[:, C_TURNS_DONE] = np.floor(np.maximum(0.0, self.options.direction * rows[:, C_PHI]) / TWO_PI + 1e-9)
         rows[:, C_ALT_OK] = 1.0
         rows[:, C_FLIP_TIME] = np.nan
         return Reset(states, rows, {})
+
+    def _start_rolled(self, rngs, states) -> np.ndarray:
+        """Turn a `start_rolled` share of the hover starts part-way through the flip (in place); returns
+        each drone's signed turn so far (0 for those left at hover). Drawn after the hover start, seven
+        numbers per drone whether it is turned or not: a seed gives the same hover starts either way."""
+        o = self.options
+        u = np.array([rng.uniform(0.0, 1.0, 7) for rng in rngs]).reshape(len(rngs), 7)
+        on = u[:, 0] < o.start_rolled
+        turned = np.where(on, o.direction * TWO_PI * o.turns * (0.5 + 0.5 * u[:, 1]), 0.0)
+        half = 0.5 * turned[on]
+        about = np.zeros((half.size, 4))
+        about[:, 0] = np.cos(half)
+        about[:, 1 if o.axis == "roll" else 2] = np.sin(half)
+        states[on, 6:10] = quaternion_multiply(states[on, 6:10], about)  # the hover attitude, then the turn in the body
+        states[on, 10 if o.axis == "roll" else 11] += o.direction * (4.0 + 12.0 * u[on, 2])
+        states[on, 2] = 1.5 + u[on, 3]
+        states[on, 5] = -2.0 + 3.0 * u[on, 4]
+        states[on, 3:5] += -1.0 + 2.0 * u[on, 5:7]
+        return turned
 
     def evaluate(self, step, out):
         _evaluate(

@@ -38,6 +38,11 @@ def finite(value) -> str | None:
     return None if ok else "must be a finite number"
 
 
+def fraction(value) -> str | None:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and 0.0 <= value <= 1.0
+    return None if ok else "must be a number from 0 to 1"
+
+
 def boolean(value) -> str | None:
     return None if isinstance(value, bool) else "must be true or false"
 
