@@ -190,9 +190,11 @@ agilequad/Slalom-v0:
     # vehicle each episode starts on the way to a random gate, at rest or flying on from the gate
     # before (`start_gate: through`), so that every gate, and the turn out of the gate before it,
     # is practised from the first rollout: from the start only, half the seeds stopped in front of
-    # gate 1 or 2; hovering halfway only, two of eight waited at gate 2 (results.md).
+    # gate 1 or 2; hovering halfway only, two of eight waited at gate 2 (results.md). The ideal-vehicle
+    # stage trains at lr 1e-3 (95 % at 2.25 and 3.75 M env-steps on seeds 0 and 1, against 7.25 and
+    # 7.0 M at 3e-4); the randomised stages at 3e-4.
     curriculum:
-      - {until: 9_000_000, realism: none, env_kwargs: {start_gate: through}}
+      - {until: 9_000_000, realism: none, env_kwargs: {start_gate: through}, learning_rate: 1.0e-3}
       - {until: 13_000_000, realism: mild}
     eval_freq: 250_000
     eval_episodes: 100
