@@ -233,9 +233,9 @@ agilequad/Hover-v0:
     n_timesteps: 48_000_000
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
-    learning_rate: 3.0e-4
+    learning_rate: 3.0e-4  # the randomised stage; the ideal-vehicle stage trains at 1e-3
     n_steps: 64
-    batch_size: 4096
+    batch_size: 2048
     n_epochs: 5
     gamma: 0.99
     gae_lambda: 0.95
@@ -244,15 +244,20 @@ agilequad/Hover-v0:
     max_grad_norm: 0.5
     normalize: true
     reward_variant: default
-    # Under randomisation from the start. A memoryless pilot trades wind against noise: stiff enough
-    # to hold 0.1 m in a 1 m/s^2 wind, its reaction to sensor noise breaks the 0.2 m/s hold. The
-    # error integral in the observation (integral action, as a PID has), the last two commands and
-    # a charge for thrust changes pass the robustness bar, but slowly: 95 % nominal first at 23 M
-    # env-steps, the bar from 40 M (seed 0, docs/hover.md); without the integral 95 % came at 4.5-6 M
-    # on every seed and the wind and noise stayed at 77-91 %.
+    # A memoryless pilot trades wind against noise: stiff enough to hold 0.1 m in a 1 m/s^2 wind,
+    # its reaction to sensor noise breaks the 0.2 m/s hold. The error integral in the observation
+    # (integral action, as a PID has), the last two commands and a charge for thrust changes pass
+    # the robustness bar (docs/hover.md). The integral sums only within 0.3 m of the setpoint (no
+    # wind-up on the way there; summing within 1 m throughout, the bar's wind stayed at 75-79 % to
+    # 65 M env-steps). Under randomisation from the start that took 7-33 M env-steps to 95 % nominal
+    # and one seed in eight never got there (on the ideal vehicle too: 0 % at 5 M). So the hover is
+    # learnt first on the ideal vehicle with the integral summing within 1 m, at lr 1e-3 (95 % at
+    # 2 M), then under randomisation with the 0.3 m integral at 3e-4.
     realism: realistic
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
     env_kwargs: {action_history: 2, error_integral: true, reward_weights: {in_tolerance: 5.0, thrust_change: -1.0}}
+    curriculum:
+      - {until: 4_000_000, realism: none, learning_rate: 1.0e-3, env_kwargs: {error_integral_radius_m: 1.0}}
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000
