@@ -17,7 +17,7 @@ from functools import cached_property
 import numba as nb
 import numpy as np
 
-from agilequad.dynamics.rotations import quaternion_multiply, quaternion_to_euler
+from agilequad.dynamics.rotations import euler_to_quaternion, quaternion_multiply, quaternion_to_euler
 from agilequad.errors import OptionError
 from agilequad.kernels import BatchedKernel
 from agilequad.tasks.base import Reset, Task
@@ -436,15 +436,14 @@ class FlipTask(Task):
         each drone's signed turn so far (0 for those left at hover). Drawn after the hover start, seven
         numbers per drone whether it is turned or not: a seed gives the same hover starts either way."""
         o = self.options
+        axis = AXES.index(o.axis)  # body x or y: the Euler column, and the body-rate index 10 + axis
         u = np.array([rng.uniform(0.0, 1.0, 7) for rng in rngs]).reshape(len(rngs), 7)
         on = u[:, 0] < o.start_rolled
         turned = np.where(on, o.direction * TWO_PI * o.turns * (0.5 + 0.5 * u[:, 1]), 0.0)
-        half = 0.5 * turned[on]
-        about = np.zeros((half.size, 4))
-        about[:, 0] = np.cos(half)
-        about[:, 1 if o.axis == "roll" else 2] = np.sin(half)
-        states[on, 6:10] = quaternion_multiply(states[on, 6:10], about)  # the hover attitude, then the turn in the body
-        states[on, 10 if o.axis == "roll" else 11] += o.direction * (4.0 + 12.0 * u[on, 2])
+        about = np.zeros((int(on.sum()), 3))
+        about[:, axis] = turned[on]  # one rotation about the body axis, after the hover attitude
+        states[on, 6:10] = quaternion_multiply(states[on, 6:10], euler_to_quaternion(about))
+        states[on, 10 + axis] += o.direction * (4.0 + 12.0 * u[on, 2])
         states[on, 2] = 1.5 + u[on, 3]
         states[on, 5] = -2.0 + 3.0 * u[on, 4]
         states[on, 3:5] += -1.0 + 2.0 * u[on, 5:7]
