@@ -379,3 +379,29 @@ def test_init_from_starts_a_run_from_another_pilots_weights(tmp_path):
     bad = run_cli("train", "flip", "--init-from", "hover", "--timesteps", 256, "--out", tmp_path / "bad", *TINY)
     lines = bad.stderr.strip().splitlines()
     assert bad.returncode == 2 and len(lines) == 1 and "does not fit this run's" in lines[0]
+
+
+def test_mean_grad_floor_keeps_tanh_forward_and_survives_save_and_load(tmp_path):
+    import torch
+    from stable_baselines3 import PPO
+
+    from agilequad.envs.sb3 import QuadRotorSB3VecEnv
+    from agilequad.training.policy import BoundedMean, BoundedMeanPolicy
+
+    u = torch.tensor([0.0, 1.0, 5.0, -6.0], requires_grad=True)
+    floored = BoundedMean(0.1)(u)
+    floored.sum().backward()
+    assert torch.equal(floored.detach(), torch.tanh(u.detach()))  # the forward pass is tanh exactly
+    slope = 1.0 - torch.tanh(u.detach()) ** 2
+    assert torch.allclose(u.grad, torch.clamp(slope, min=0.1))  # saturated: 0.1, not ~1e-4
+    u.grad = None
+    BoundedMean(0.0)(u).sum().backward()
+    assert torch.allclose(u.grad, slope)  # no floor: the plain tanh gradient
+    with pytest.raises(ValueError, match="mean_grad_floor"):
+        BoundedMean(2.0)
+
+    model = PPO(BoundedMeanPolicy, QuadRotorSB3VecEnv("hover", 2), n_steps=8, batch_size=16,
+                policy_kwargs={"mean_grad_floor": 0.2}, device="cpu")  # fmt: skip
+    model.save(tmp_path / "m.zip")
+    loaded = PPO.load(tmp_path / "m.zip", device="cpu")
+    assert loaded.policy.action_net[1].grad_floor == 0.2

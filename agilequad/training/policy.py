@@ -5,12 +5,20 @@ clipped to the same thrust, the outcome no longer depends on the sample, the adv
 and the policy is stuck there for good. Our flips fell into exactly that: full roll thrust,
 saturated, even after the roll. A tanh on the mean keeps it inside the box, so exploration
 around it always changes what the motors do.
+
+A tanh has its own trap: a mean held at the bound (full thrust on one side, bang-bang, as a
+fast roll wants) sits where tanh' = 1 - tanh^2 is ~1e-4, so no advantage can move it back, and
+with the exploration std collapsed the pilot keeps it for good (the flip that spins on into the
+gyro limit, docs/results.md). ``mean_grad_floor`` keeps the forward pass (and so every model
+file and export) exactly tanh, but back-propagates at least that slope: a saturated mean still
+learns which way to go.
 """
 
 from __future__ import annotations
 
 import warnings
 
+import torch
 from stable_baselines3.common.policies import ActorCriticPolicy
 from torch import nn
 
@@ -20,8 +28,41 @@ PLAIN_LOAD_WARNING = (
 )
 
 
+class _TanhGradFloor(torch.autograd.Function):
+    """tanh forward; backward with slope max(1 - tanh^2, floor)."""
+
+    @staticmethod
+    def forward(ctx, u, floor):
+        y = torch.tanh(u)
+        ctx.save_for_backward(y)
+        ctx.floor = floor
+        return y
+
+    @staticmethod
+    def backward(ctx, grad):
+        (y,) = ctx.saved_tensors
+        return grad * torch.clamp(1.0 - y * y, min=ctx.floor), None
+
+
+class BoundedMean(nn.Module):
+    """tanh, whose gradient is at least ``grad_floor`` (0: plain tanh, the gradient too)."""
+
+    def __init__(self, grad_floor: float = 0.0) -> None:
+        super().__init__()
+        if not 0.0 <= grad_floor <= 1.0:
+            raise ValueError(f"mean_grad_floor must be in [0, 1], got {grad_floor!r}")
+        self.grad_floor = float(grad_floor)
+
+    def forward(self, u: torch.Tensor) -> torch.Tensor:
+        if self.grad_floor > 0.0 and torch.is_grad_enabled():
+            return _TanhGradFloor.apply(u, self.grad_floor)
+        return torch.tanh(u)
+
+
 class BoundedMeanPolicy(ActorCriticPolicy):
     """ActorCriticPolicy with ``action_net = tanh(Linear)`` (actions still Gaussian, clipped).
+
+    ``mean_grad_floor`` (policy_kwargs, default 0): the least slope the tanh back-propagates.
 
     Loaded plainly (``PPO.load(path).predict(obs)``) it warns once, in one line, that it needs
     the normalisation and action mapping :func:`agilequad.load_pilot` adds.
@@ -29,10 +70,17 @@ class BoundedMeanPolicy(ActorCriticPolicy):
 
     agilequad_managed = False
 
+    def __init__(self, *args, mean_grad_floor: float = 0.0, **kwargs) -> None:
+        self.mean_grad_floor = mean_grad_floor  # read by _build, which the base __init__ calls
+        super().__init__(*args, **kwargs)
+
+    def _get_constructor_parameters(self) -> dict:
+        return {**super()._get_constructor_parameters(), "mean_grad_floor": self.mean_grad_floor}
+
     def _build(self, lr_schedule) -> None:
         super()._build(lr_schedule)
-        # The optimizer already holds the Linear's parameters; Tanh adds none.
-        self.action_net = nn.Sequential(self.action_net, nn.Tanh())
+        # The optimizer already holds the Linear's parameters; the bound adds none.
+        self.action_net = nn.Sequential(self.action_net, BoundedMean(self.mean_grad_floor))
 
     def predict(self, observation, state=None, episode_start=None, deterministic=False):
         if not self.agilequad_managed and not getattr(self, "_warned", False):
