@@ -490,6 +490,22 @@ def test_turn_in_band_pays_each_whole_turn_once():
     assert sim.task_state[0, sim.task.state_columns.index("turns_done")] == 2
 
 
+def test_recovery_rate_change_sums_to_the_rate_at_the_end():
+    # Potential-based: 0 before the flip, the rate on the step it completes, then each change.
+    step, sim = _scripted_turn("roll", 1, 1, recover=True, reward_weights={"recovery_rate_change": 1.0})
+    assert step is None  # the recovering flip goes on after the roll
+    column = sim.task.term_names.index("recovery_rate_change")
+    total = sim.terms[0, column]
+    assert total == pytest.approx(2 * np.pi)  # the 20th step completes the turn, at 1 turn/s
+    for rate in (9.0, 3.0, 0.5):
+        sim.prev_states[:] = sim.states
+        sim.states[0, 10:13] = (rate, 0.0, 0.0)
+        sim.evaluate_step()
+        total += sim.terms[0, column]
+    assert total == pytest.approx(0.5)
+    assert sim.task_state[0, sim.task.state_columns.index("rate_after_flip")] == pytest.approx(0.5)
+
+
 def test_progress_per_turn_pays_each_turn_of_a_double_flip_in_full():
     progress = {}
     for per_turn in (False, True):

@@ -67,10 +67,11 @@ TERMS = (
     "crash_before_flip",  # crash, before phi_cum reached 360°
     "crash_after_flip",  # crash, after phi_cum reached 360° (only possible with recover=True)
     "turn_in_band",  # 1 on each step a further whole turn is completed, while 1 m <= z <= 3 m has held
+    "recovery_rate_change",  # change of ||omega|| since the step before, from the step phi_cum reached 360° on
 )
 (T_PROGRESS, T_GAIN, T_ALT, T_FLIP, T_FLIP_OK) = range(5)
 (T_POS, T_LOW, T_VEL, T_ANG, T_EFF, T_ORI, T_CRASH, T_RTILT, T_RRATE, T_RECOVERED) = range(5, 15)
-(T_SAFE_GAIN, T_LOW_STOP, T_HOLD_GAIN, T_CRASH_BEFORE, T_CRASH_AFTER, T_TURN_OK) = range(15, len(TERMS))
+(T_SAFE_GAIN, T_LOW_STOP, T_HOLD_GAIN, T_CRASH_BEFORE, T_CRASH_AFTER, T_TURN_OK, T_RRATE_CHANGE) = range(15, len(TERMS))
 
 COLUMNS = (
     "phi_cum",  # cumulative unwrapped turn angle about the flip axis, rad (signed)
@@ -88,10 +89,11 @@ COLUMNS = (
     "report_flip_success",  # 1 if the roll reached 360° with 1 m <= z <= 3 m all the way
     "max_hold_steps",  # longest level hold after the roll so far
     "turns_done",  # whole turns completed in the flip's direction so far (at most `turns`)
+    "rate_after_flip",  # ||omega|| at the last step once phi_cum has reached 360°, 0 before
 )
 (C_PHI, C_PREV_ROLL, C_FLIPPED, C_HOLD, C_RECOVERED, C_ALT_OK) = range(6)
 (C_MAX_ALT, C_MAX_PITCH, C_MAX_YAW, C_FLIP_TIME, C_TIME, C_CRASHED, C_FLIP_OK) = range(6, 13)
-C_MAX_HOLD, C_TURNS_DONE = 13, 14
+C_MAX_HOLD, C_TURNS_DONE, C_RATE_AFTER = 13, 14, 15
 
 # Packed config: the options as the kernels read them.
 (K_TARGET_Z, K_MIN_Z, K_MAX_Z, K_MAX_SPEED, K_BAND_LO, K_BAND_HI, K_BONUS_BAND) = range(7)
@@ -307,6 +309,11 @@ def _evaluate(states, thrusts, ts, weights, cfg, dt, obs, reward, terms, termina
         t[T_RTILT] = tilt if recovering and not just_recovered else 0.0
         t[T_RRATE] = rates if recovering and not just_recovered else 0.0
         t[T_RECOVERED] = 1.0 if just_recovered and s[C_ALT_OK] == 1.0 else 0.0
+        # Potential-based: summed over an episode it is the rate at its end, so a fast spin
+        # that ends in a crash is charged as much as braking first would be, no more.
+        rate_after = rates if s[C_FLIPPED] == 1.0 else 0.0
+        t[T_RRATE_CHANGE] = rate_after - s[C_RATE_AFTER]
+        s[C_RATE_AFTER] = rate_after
         reward[i] = weighted_sum(t, weights)
         _observe_one(x, thrusts[i], s, axis, obs[i])
 
