@@ -252,17 +252,12 @@ agilequad/Hover-v0:
     # 65 M env-steps). Under randomisation from the start that took 7-33 M env-steps to 95 % nominal
     # and one seed in eight never got there (on the ideal vehicle too: 0 % at 5 M). So the hover is
     # learnt first on the ideal vehicle with the integral summing within 1 m, at lr 1e-3 (95 % at
-    # 2 M), then under randomisation with the 0.3 m integral at 3e-4. Thrust changes are charged
-    # only under randomisation: on the ideal vehicle the charge is mostly a charge on exploration
-    # itself (i.i.d. action noise moves the thrusts every step, ~55 of an episode's ~60 cost), it
-    # shrank the exploration before every seed had found the setpoint, and seed 5 crept towards
-    # it too slowly to ever enter the tolerance (docs/results.md).
+    # 2 M), then under randomisation with the 0.3 m integral at 3e-4.
     realism: realistic
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
     env_kwargs: {action_history: 2, error_integral: true, reward_weights: {in_tolerance: 5.0, thrust_change: -1.0}}
     curriculum:
-      - {until: 4_000_000, realism: none, learning_rate: 1.0e-3,
-         env_kwargs: {error_integral_radius_m: 1.0, reward_weights: {in_tolerance: 5.0}}}
+      - {until: 4_000_000, realism: none, learning_rate: 1.0e-3, env_kwargs: {error_integral_radius_m: 1.0}}
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000
