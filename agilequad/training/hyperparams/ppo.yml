@@ -51,12 +51,9 @@ agilequad/Flip-v0:
     # on hovering, and under randomisation from the start it rolls and sinks out of the band
     # (docs/results.md, docs/robustness.md). At 3e-4 the randomised stage reached the robustness
     # bar's neighbourhood by 12.5 M steps and then collapsed again and again (14.5 M: 35 %,
-    # 17.75 M: 50 % nominal); it trains at 1e-4. The roll stage is short (0.5 M env-steps, the
-    # roll is flown from 0.25 M): the plain flip's episode ends at 360°, so the longer it trains the
-    # faster its roll and the harder its outputs sit at the bound; after 1.5 M, seed 4 spun on into
-    # the gyro limit right after the roll and never learnt to brake (docs/results.md).
+    # 17.75 M: 50 % nominal); it trains at 1e-4.
     curriculum:
-      - {until: 500_000, reward_variant: roll, env_kwargs: {recover: false}, realism: none, learning_rate: 3.0e-4}
+      - {until: 1_500_000, reward_variant: roll, env_kwargs: {recover: false}, realism: none, learning_rate: 3.0e-4}
       - {until: 8_000_000, realism: none, learning_rate: 3.0e-4}
     eval_freq: 250_000
     eval_episodes: 100
