@@ -45,7 +45,11 @@ agilequad/Flip-v0:
     reward_variant: default
     realism: realistic  # vehicle spread, motor lag, latency, noise, wind (docs/robustness.md)
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
-    env_kwargs: {recover: true}
+    # The spin after the roll is charged by its change (`recovery_rate_change`, potential-based:
+    # the episode's sum is the rate at its end) and only lightly per step: at 10 per rad/s per
+    # step, braking from a fast roll cost more than the crash it avoids, and seed 4 spun on into
+    # the gyro limit for the whole budget (docs/results.md).
+    env_kwargs: {recover: true, reward_weights: {recovery_rate: -1.0, recovery_rate_change: -10.0}}
     # Learn the roll first (plain flip, reward "roll"), then the recovering flip on the ideal
     # vehicle, then under randomisation: from scratch the recovering flip's reward alone settles
     # on hovering, and under randomisation from the start it rolls and sinks out of the band
