@@ -7,11 +7,11 @@ saturated, even after the roll. A tanh on the mean keeps it inside the box, so e
 around it always changes what the motors do.
 
 A tanh has its own trap: a mean held at the bound (full thrust on one side, bang-bang, as a
-fast roll wants) sits where tanh' = 1 - tanh^2 is ~1e-4, so no advantage can move it back, and
-with the exploration std collapsed the pilot keeps it for good (the flip that spins on into the
-gyro limit, docs/results.md). ``mean_grad_floor`` keeps the forward pass (and so every model
-file and export) exactly tanh, but back-propagates at least that slope: a saturated mean still
-learns which way to go.
+fast roll wants) sits where tanh' = 1 - tanh^2 is ~1e-4, so an advantage barely moves it.
+``mean_grad_floor`` (an option, off by default) keeps the forward pass, and so every model file
+and export, exactly tanh, but back-propagates at least that slope. Tried on the flip that spun
+on into the gyro limit (docs/results.md) it kept the exploration wider but did not free it; what
+did was the reward (`recovery_rate_change`).
 """
 
 from __future__ import annotations
