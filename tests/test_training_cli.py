@@ -215,7 +215,8 @@ def test_stage_at_picks_the_stage_by_env_steps():
 
     hp = load_profile("flip")
     first, main = stage_at(hp, 0), stage_at(hp, hp["n_timesteps"] - 1)
-    assert first["reward_variant"] == "roll" and first["env_kwargs"] == {**hp["env_kwargs"], "recover": False}  # the run's, updated
+    assert first["reward_variant"] == "roll"
+    assert first["env_kwargs"] == {**hp["env_kwargs"], "recover": False}  # the run's options, updated with its own
     assert first["realism"] == "none" and first["learning_rate"] == 3e-4
     assert main["reward_variant"] == "default" and main["env_kwargs"]["recover"] is True
     assert main["realism"] == "realistic" and main["learning_rate"] == 1e-4
