@@ -256,12 +256,18 @@ agilequad/Hover-v0:
     # 65 M env-steps). Under randomisation from the start that took 7-33 M env-steps to 95 % nominal
     # and one seed in eight never got there (on the ideal vehicle too: 0 % at 5 M). So the hover is
     # learnt first on the ideal vehicle with the integral summing within 1 m, at lr 1e-3 (95 % at
-    # 2 M), then under randomisation with the 0.3 m integral at 3e-4.
+    # 2 M), then under randomisation with the 0.3 m integral at 3e-4. On the ideal vehicle thrust
+    # changes are not charged: there the charge falls mostly on the exploration's own noise and
+    # shrank it before seed 5 had found the setpoint (37.75 M to 95 %; without it 1.5 M). A pilot
+    # learnt without the charge is too stiff for `realistic` (0 % from 0.5 M after the switch, with
+    # the full charge or a quarter of it), so `mild` comes first, with the charge (docs/results.md).
     realism: realistic
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
     env_kwargs: {action_history: 2, error_integral: true, reward_weights: {in_tolerance: 5.0, thrust_change: -1.0}}
     curriculum:
-      - {until: 4_000_000, realism: none, learning_rate: 1.0e-3, env_kwargs: {error_integral_radius_m: 1.0}}
+      - {until: 4_000_000, realism: none, learning_rate: 1.0e-3,
+         env_kwargs: {error_integral_radius_m: 1.0, reward_weights: {in_tolerance: 5.0}}}
+      - {until: 8_000_000, realism: mild}
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000
