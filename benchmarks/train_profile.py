@@ -1,8 +1,9 @@
 """Where PPO training time goes: rollout (simulator vs policy), advantages, update, evaluation.
 
-    python benchmarks/train_profile.py [--task dive] [--steps 1000000] [--threads 2]
+    python benchmarks/train_profile.py [--task dive] [--steps 1000000] [--threads 2] [--stage last]
 
-Trains the default profile (with its realism) through the code behind ``agilequad train`` and
+Trains a stage of the default profile (its last, randomised one by default; ``--stage first`` is
+the one a time-to-skill trial spends its time in) through the code behind ``agilequad train`` and
 times SB3's phases by wrapping them; prints a markdown table.
 """
 
@@ -41,15 +42,21 @@ def main() -> None:
     parser.add_argument("--task", default="dive")
     parser.add_argument("--steps", type=int, default=1_000_000)
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument(
+        "--stage",
+        choices=["first", "last"],
+        default="last",
+        help="the profile's first stage (what time to skill measures) or its last (most of a run)",
+    )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     hp = load_profile(args.task)
     config = resolve_config(args.task, "default", {}, 0)
-    stage = stage_at(hp, hp["n_timesteps"] - 1)  # the randomised stage: what most of a run trains
+    stage = stage_at(hp, 0 if args.stage == "first" else hp["n_timesteps"] - 1)
     venv = make_train_env(args.task, hp, stage, 0)
     QuadRotorSB3VecEnv.step_wait = timed("simulator (env step, autoreset, infos)", QuadRotorSB3VecEnv.step_wait)
     RolloutBuffer.compute_returns_and_advantage = timed("advantages (GAE)", RolloutBuffer.compute_returns_and_advantage)
-    model = PPO(env=venv, seed=0, device="cpu", verbose=0, **ppo_kwargs(hp))
+    model = PPO(env=venv, seed=0, device="cpu", verbose=0, **ppo_kwargs({**hp, **stage}))
     model.collect_rollouts = timed("rollout, in all", model.collect_rollouts)
     model.train = timed("update (5 epochs of minibatch SGD)", model.train)
     t0 = time.perf_counter()

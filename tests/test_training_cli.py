@@ -406,3 +406,17 @@ def test_mean_grad_floor_keeps_tanh_forward_and_survives_save_and_load(tmp_path)
     model.save(tmp_path / "m.zip")
     loaded = PPO.load(tmp_path / "m.zip", device="cpu")
     assert loaded.policy.action_net[1].grad_floor == 0.2
+
+
+def test_a_pilot_flies_a_policy_straight_after_an_update():
+    from stable_baselines3 import PPO
+
+    venv = QuadRotorSB3VecEnv("hover", 2)
+    model = PPO("MlpPolicy", venv, n_steps=8, batch_size=16, n_epochs=1, seed=0, device="cpu")
+    model.learn(16)  # the policy now holds the last minibatch's distribution, inside a graph
+    pilot = Pilot(model.policy, {"task": "hover", "obs_dim": venv.task.obs_dim, "env_kwargs": {}})
+    obs = venv.reset()
+    actions = pilot(obs)  # before predict, which would replace that distribution
+    expected, _ = model.predict(obs, deterministic=True)
+    low, high = pilot.action_low, pilot.action_high
+    assert np.allclose(actions, low + (np.clip(expected, -1, 1) + 1) / 2 * (high - low), atol=1e-4)

@@ -86,7 +86,10 @@ class Pilot:
         import torch  # a Pilot holds a torch policy already; `agilequad --help` must not import torch
 
         if self._net is None:
-            self._net = copy.deepcopy(self.policy).double()
+            # Right after an update, SB3 keeps the last minibatch's action distribution, whose
+            # tensors are in a graph and cannot be deep-copied; the copy does not need it.
+            skip = {id(getattr(getattr(self.policy, "action_dist", None), "distribution", None)): None}
+            self._net = copy.deepcopy(self.policy, memo=skip).double()
             self._net.set_training_mode(False)
         net = self._net
         x = torch.as_tensor(self.normalise(np.asarray(obs, np.float32)))
