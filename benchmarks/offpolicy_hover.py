@@ -19,13 +19,11 @@ import time
 
 import numpy as np
 import torch
-from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-from agilequad.envs.actions import normalised_to_action
-from agilequad.envs.sb3 import QuadRotorSB3VecEnv
 from agilequad.evaluation import evaluate
 from agilequad.training.config import load_profile
-from agilequad.training.train import TRAIN_EVAL_SEED, stage_at
+from agilequad.training.pretrain import base_env
+from agilequad.training.train import TRAIN_EVAL_SEED, env_kwargs_of, make_train_env, stage_at
 
 
 def main() -> None:
@@ -48,19 +46,16 @@ def main() -> None:
         from stable_baselines3 import SAC, TD3
     hp = load_profile("hover")
     stage = stage_at(hp, 0)
-    venv = QuadRotorSB3VecEnv("hover", args.n_envs, reward_variant=stage["reward_variant"], **stage["env_kwargs"])
-    venv.seed(args.seed)
-    venv = VecNormalize(VecMonitor(venv), gamma=hp["gamma"])
+    venv = make_train_env("hover", {**hp, "n_envs": args.n_envs}, stage, args.seed)
     algo = {"sac": SAC, "td3": TD3}[args.algo]
     model = algo("MlpPolicy", venv, batch_size=args.batch_size, learning_starts=args.learning_starts,
                  gradient_steps=args.gradient_steps, train_freq=1, gamma=hp["gamma"], seed=args.seed, verbose=0)  # fmt: skip
-    sim = venv.venv.venv.sim
-    low, high = sim.action_low, sim.action_high
-    eval_kwargs = {"reward_variant": hp["reward_variant"], **hp["env_kwargs"]}
+    to_thrusts = base_env(venv).to_thrusts
+    eval_kwargs = env_kwargs_of({"hyperparams": hp})
 
     def pilot(obs: np.ndarray) -> np.ndarray:
         action, _ = model.predict(venv.normalize_obs(obs), deterministic=True)
-        return normalised_to_action(action, low, high)
+        return to_thrusts(action)
 
     print(f"{args.lib} {args.algo.upper()}, hover (first stage of the default profile), {args.n_envs} drones, "
           f"{args.gradient_steps} gradient step(s) of {args.batch_size} per batch step, seed {args.seed}")  # fmt: skip

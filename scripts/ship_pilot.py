@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import os
 import platform
 import shutil
 from pathlib import Path
@@ -88,7 +89,7 @@ def main() -> None:
     )
     parser.add_argument("--name", help="pilot name (default: the task's), e.g. dive-ctbr")
     parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--note", help="free text for the card, e.g. how the run was stopped")
+    parser.add_argument("--note", help="free text for the card: how the run went and what else ran on the cores")
     parser.add_argument("--robustness-episodes", type=int, default=200, help="episodes per robustness condition")
     parser.add_argument("--refresh", action="store_true",
                         help="RUN_DIR is a bundled pilot's name: measure its card's robustness table again")  # fmt: skip
@@ -130,7 +131,7 @@ def main() -> None:
         "train_realism": meta.get("train_realism"),
         "env_steps": meta["num_timesteps"],
         "wall_clock_seconds": round(wall_clock_at(run, timing, meta["num_timesteps"]) + pretrain_s, 1),
-        "machine": f"{platform.machine()}, 2 CPU cores (training shared the cores with other runs)",
+        "machine": f"{platform.machine()}, {os.cpu_count()} CPU cores",  # what else ran: the note says
         "hyperparameters": yaml.safe_load((run / "config.yaml").read_text())["hyperparams"],
         "note": args.note,
         "evaluation": result.to_dict(per_episode=True),
