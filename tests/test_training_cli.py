@@ -408,11 +408,12 @@ def test_mean_grad_floor_keeps_tanh_forward_and_survives_save_and_load(tmp_path)
     assert loaded.policy.action_net[1].grad_floor == 0.2
 
 
-def test_a_pilot_flies_a_policy_straight_after_an_update():
+@pytest.mark.parametrize("use_sde", [False, True], ids=["gaussian", "gsde"])
+def test_a_pilot_flies_a_policy_straight_after_an_update(use_sde):
     from stable_baselines3 import PPO
 
     venv = QuadRotorSB3VecEnv("hover", 2)
-    model = PPO("MlpPolicy", venv, n_steps=8, batch_size=16, n_epochs=1, seed=0, device="cpu")
+    model = PPO("MlpPolicy", venv, n_steps=8, batch_size=16, n_epochs=1, seed=0, device="cpu", use_sde=use_sde)
     model.learn(16)  # the policy now holds the last minibatch's distribution, inside a graph
     pilot = Pilot(model.policy, {"task": "hover", "obs_dim": venv.task.obs_dim, "env_kwargs": {}})
     obs = venv.reset()

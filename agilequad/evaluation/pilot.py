@@ -86,9 +86,15 @@ class Pilot:
         import torch  # a Pilot holds a torch policy already; `agilequad --help` must not import torch
 
         if self._net is None:
-            # Right after an update, SB3 keeps the last minibatch's action distribution, whose
-            # tensors are in a graph and cannot be deep-copied; the copy does not need it.
-            skip = {id(getattr(getattr(self.policy, "action_dist", None), "distribution", None)): None}
+            # Right after an update, SB3 keeps the last minibatch's action distribution (and with
+            # gSDE its exploration matrices), whose tensors are in a graph and cannot be
+            # deep-copied; the deterministic copy needs none of them.
+            dist = vars(getattr(self.policy, "action_dist", None) or object())
+            skip = {
+                id(v): None
+                for v in dist.values()
+                if isinstance(v, torch.distributions.Distribution) or (torch.is_tensor(v) and not v.is_leaf)
+            }
             self._net = copy.deepcopy(self.policy, memo=skip).double()
             self._net.set_training_mode(False)
         net = self._net
