@@ -1,0 +1,205 @@
+"""What PPO's update costs, and what would make it cheaper, on one stored rollout.
+
+    python benchmarks/update_cost.py [--task hover] [--reps 8] [--threads 2]
+
+Builds the first stage of a task's default profile (where a time-to-skill trial spends its
+time), collects rollouts, stores one, then times ``PPO.train`` on that same rollout, the variants
+taking turns so that the VM's drift falls on all of them alike:
+
+- ``sb3``: SB3's update as the profile runs it;
+- ``lean``: the same arithmetic in fewer tensor operations (the flat buffer gathered once, the
+  Gaussian's log-probability and entropy in closed form); its parameters are checked against
+  SB3's after a whole update first;
+- ``fused-adam``: SB3's update with ``torch.optim.Adam(fused=True)``;
+- ``bf16``: SB3's update under bfloat16 autocast (the CPU's AMX units);
+- ``relu``: ReLU hidden layers instead of tanh (a network of its own, its own rollout);
+- ``overlapped``: a rollout and the update at once, in two threads (the rollout flown by a copy
+  of the policy), against the two one after the other.
+
+Prints medians in milliseconds; says nothing else ran only if nothing else did (check ``top``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import math
+import statistics
+import threading
+import time
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from stable_baselines3 import PPO
+from stable_baselines3.common.buffers import RolloutBuffer
+
+from agilequad.training.config import load_profile, ppo_kwargs
+from agilequad.training.train import make_train_env, stage_at
+
+BUFFER_FIELDS = ("observations", "actions", "values", "log_probs", "advantages", "returns")
+HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
+
+
+def lean_train(model: PPO) -> None:
+    """SB3's PPO update (diagonal Gaussian, no target_kl, no value clipping) in fewer operations."""
+    policy, buf = model.policy, model.rollout_buffer
+    policy.set_training_mode(True)
+    model._update_learning_rate(policy.optimizer)
+    clip = model.clip_range(model._current_progress_remaining)
+    if not buf.generator_ready:
+        for name in BUFFER_FIELDS:
+            setattr(buf, name, buf.swap_and_flatten(getattr(buf, name)))
+        buf.generator_ready = True
+    obs, actions, _, old_log_prob, advantages, returns = (torch.from_numpy(getattr(buf, k)) for k in BUFFER_FIELDS)
+    old_log_prob, advantages, returns = old_log_prob.flatten(), advantages.flatten(), returns.flatten()
+    params = list(policy.parameters())
+    n = len(obs)
+    for _ in range(model.n_epochs):
+        order = torch.from_numpy(np.random.permutation(n))  # the same draws as SB3's buffer.get
+        for start in range(0, n, model.batch_size):
+            idx = order[start : start + model.batch_size]
+            latent_pi = policy.mlp_extractor.forward_actor(obs[idx])
+            latent_vf = policy.mlp_extractor.forward_critic(obs[idx])
+            mean, log_std = policy.action_net(latent_pi), policy.log_std
+            z = (actions[idx] - mean) * torch.exp(-log_std)
+            log_prob = -0.5 * (z * z).sum(dim=1) - (log_std.sum() + HALF_LOG_2PI * mean.shape[1])
+            adv = advantages[idx]
+            if model.normalize_advantage:
+                adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+            ratio = torch.exp(log_prob - old_log_prob[idx])
+            policy_loss = -torch.min(adv * ratio, adv * torch.clamp(ratio, 1 - clip, 1 + clip)).mean()
+            value_loss = F.mse_loss(returns[idx], policy.value_net(latent_vf).flatten())
+            entropy_loss = -(log_std.sum() + (0.5 + HALF_LOG_2PI) * mean.shape[1])
+            loss = policy_loss + model.ent_coef * entropy_loss + model.vf_coef * value_loss
+            policy.optimizer.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(params, model.max_grad_norm)
+            policy.optimizer.step()
+
+
+class StoredRollout:
+    """A model with one rollout collected; ``restore()`` puts weights, optimizer and data back."""
+
+    def __init__(self, task: str, policy_kwargs: dict | None = None) -> None:
+        hp = load_profile(task)
+        stage = stage_at(hp, 0)
+        kwargs = ppo_kwargs({**hp, **stage})
+        kwargs["policy_kwargs"] = {**kwargs.get("policy_kwargs", {}), **(policy_kwargs or {})}
+        self.model = PPO(env=make_train_env(task, hp, stage, 0), seed=0, device="cpu", verbose=0, **kwargs)
+        self.model.learn(total_timesteps=2 * self.model.n_steps * self.model.n_envs)  # past the first updates
+        self.callback = self.model._init_callback(None)
+        self.collect(self.model.rollout_buffer)
+        self.weights = copy.deepcopy(self.model.policy.state_dict())
+        self.optimizer = copy.deepcopy(self.model.policy.optimizer.state_dict())
+        buf = self.model.rollout_buffer
+        self.data = {k: getattr(buf, k).copy() for k in BUFFER_FIELDS}
+        self.ready = buf.generator_ready
+
+    def collect(self, buffer) -> None:
+        self.model.collect_rollouts(self.model.env, self.callback, buffer, self.model.n_steps)
+
+    def restore(self, optimizer=None) -> None:
+        policy, buf = self.model.policy, self.model.rollout_buffer
+        if optimizer is not None:
+            policy.optimizer = optimizer
+        policy.load_state_dict(self.weights)
+        policy.optimizer.load_state_dict(copy.deepcopy(self.optimizer))  # loading aliases the saved tensors
+        for group in policy.optimizer.param_groups:  # loading also brings back the saved fused/foreach flags
+            group.update({k: policy.optimizer.defaults[k] for k in ("fused", "foreach")})
+        for k, v in self.data.items():
+            setattr(buf, k, v.copy())
+        buf.generator_ready = self.ready
+        np.random.seed(0)
+
+
+def timed(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--task", default="hover")
+    parser.add_argument("--reps", type=int, default=8)
+    parser.add_argument("--threads", type=int, default=2)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    run = StoredRollout(args.task)
+    model = run.model
+
+    run.restore()
+    PPO.train(model)
+    reference = {k: v.clone() for k, v in model.policy.state_dict().items()}
+    run.restore()
+    lean_train(model)
+    gap = max((reference[k] - v).abs().max().item() for k, v in model.policy.state_dict().items())
+    print(f"lean vs SB3 after one update: parameters differ by at most {gap:.1e}")
+
+    plain = model.policy.optimizer
+    fused = torch.optim.Adam(model.policy.parameters(), **{**plain.defaults, "fused": True, "foreach": None})
+    relu = StoredRollout(args.task, {"activation_fn": torch.nn.ReLU})
+
+    def bf16() -> None:
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            PPO.train(model)
+
+    variants = {
+        "sb3": (lambda: run.restore(plain), lambda: PPO.train(model)),
+        "lean": (lambda: run.restore(plain), lambda: lean_train(model)),
+        "fused-adam": (lambda: run.restore(fused), lambda: PPO.train(model)),
+        "bf16": (lambda: run.restore(plain), bf16),
+        "relu": (relu.restore, lambda: PPO.train(relu.model)),
+    }
+    times: dict[str, list[float]] = {name: [] for name in variants}
+    for _ in range(args.reps):
+        for name, (prepare, update) in variants.items():
+            prepare()
+            times[name].append(timed(update))
+    run.restore(plain)
+
+    # A rollout while the update runs: the rollout needs a policy of its own.
+    learner = model.policy
+    learner.action_dist.distribution = None  # the last minibatch's, in a graph: not copyable
+    behaviour = copy.deepcopy(learner)
+    spare = RolloutBuffer(
+        model.n_steps, model.observation_space, model.action_space, device="cpu",
+        gamma=model.gamma, gae_lambda=model.gae_lambda, n_envs=model.n_envs,
+    )  # fmt: skip
+
+    def rollout() -> None:
+        model.policy = behaviour
+        run.collect(spare)
+        model.policy = learner
+
+    def update() -> None:
+        trainer = copy.copy(model)  # its own policy attribute, whatever the rollout sets on the model
+        trainer.policy = learner
+        PPO.train(trainer)
+
+    def both() -> None:
+        worker = threading.Thread(target=update)
+        worker.start()
+        rollout()
+        worker.join()
+
+    serial, overlapped = [], []
+    for _ in range(args.reps):
+        run.restore(plain)
+        serial.append(timed(rollout) + timed(update))
+        run.restore(plain)
+        overlapped.append(timed(both))
+
+    print(f"{args.task}, first stage, one rollout of {model.n_steps * model.n_envs:,} env-steps, "
+          f"torch threads {args.threads}, medians of {args.reps}:")  # fmt: skip
+    print("| update | ms |")
+    print("| --- | --- |")
+    for name, values in times.items():
+        print(f"| {name} | {1e3 * statistics.median(values):.0f} |")
+    print(f"| rollout then update | {1e3 * statistics.median(serial):.0f} |")
+    print(f"| rollout and update overlapped | {1e3 * statistics.median(overlapped):.0f} |")
+
+
+if __name__ == "__main__":
+    main()
