@@ -89,7 +89,7 @@ class Pilot:
             # Right after an update, SB3 keeps the last minibatch's action distribution (and with
             # gSDE its exploration matrices), whose tensors are in a graph and cannot be
             # deep-copied; the deterministic copy needs none of them.
-            dist = vars(getattr(self.policy, "action_dist", None) or object())
+            dist = getattr(getattr(self.policy, "action_dist", None), "__dict__", {})
             skip = {
                 id(v): None
                 for v in dist.values()
