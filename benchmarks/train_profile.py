@@ -21,7 +21,7 @@ from agilequad.envs.sb3 import QuadRotorSB3VecEnv
 from agilequad.evaluation import EVAL_SEED, Pilot, evaluate
 from agilequad.models import normalisation_state
 from agilequad.training.config import load_profile, ppo_kwargs
-from agilequad.training.train import make_train_env, model_meta, resolve_config, stage_at
+from agilequad.training.train import make_train_env, model_meta, resolve_config, stage_at, use_fused_adam
 
 TIMES: dict[str, float] = defaultdict(float)
 
@@ -57,6 +57,7 @@ def main() -> None:
     QuadRotorSB3VecEnv.step_wait = timed("simulator (env step, autoreset, infos)", QuadRotorSB3VecEnv.step_wait)
     RolloutBuffer.compute_returns_and_advantage = timed("advantages (GAE)", RolloutBuffer.compute_returns_and_advantage)
     model = PPO(env=venv, seed=0, device="cpu", verbose=0, **ppo_kwargs({**hp, **stage}))
+    use_fused_adam(model)  # as agilequad train does
     model.collect_rollouts = timed("rollout, in all", model.collect_rollouts)
     model.train = timed("update (5 epochs of minibatch SGD)", model.train)
     t0 = time.perf_counter()

@@ -6,11 +6,12 @@ Builds the first stage of a task's default profile (where a time-to-skill trial 
 time), collects rollouts, stores one, then times ``PPO.train`` on that same rollout, the variants
 taking turns so that the VM's drift falls on all of them alike:
 
-- ``sb3``: SB3's update as the profile runs it;
+- ``sb3``: SB3's update with SB3's default Adam (before ``agilequad train`` stepped it fused);
 - ``lean``: the same arithmetic in fewer tensor operations (the flat buffer gathered once, the
   Gaussian's log-probability and entropy in closed form); its parameters are checked against
   SB3's after a whole update first;
-- ``fused-adam``: SB3's update with ``torch.optim.Adam(fused=True)``;
+- ``fused-adam``: SB3's update with ``torch.optim.Adam(fused=True)``, as ``agilequad train`` runs it;
+- ``lean+fused``: both;
 - ``bf16``: SB3's update under bfloat16 autocast (the CPU's AMX units);
 - ``relu``: ReLU hidden layers instead of tanh (a network of its own, its own rollout);
 - ``overlapped``: a rollout and the update at once, in two threads (the rollout flown by a copy
@@ -149,12 +150,15 @@ def main() -> None:
         "sb3": (lambda: run.restore(plain), lambda: PPO.train(model)),
         "lean": (lambda: run.restore(plain), lambda: lean_train(model)),
         "fused-adam": (lambda: run.restore(fused), lambda: PPO.train(model)),
+        "lean+fused": (lambda: run.restore(fused), lambda: lean_train(model)),
         "bf16": (lambda: run.restore(plain), bf16),
         "relu": (relu.restore, lambda: PPO.train(relu.model)),
     }
     times: dict[str, list[float]] = {name: [] for name in variants}
-    for _ in range(args.reps):
-        for name, (prepare, update) in variants.items():
+    order = list(variants)
+    for rep in range(args.reps):
+        for name in order[rep % len(order) :] + order[: rep % len(order)]:  # each variant leads in turn
+            prepare, update = variants[name]
             prepare()
             times[name].append(timed(update))
     run.restore(plain)

@@ -421,3 +421,36 @@ def test_a_pilot_flies_a_policy_straight_after_an_update(use_sde):
     expected, _ = model.predict(obs, deterministic=True)
     low, high = pilot.action_low, pilot.action_high
     assert np.allclose(actions, low + (np.clip(expected, -1, 1) + 1) / 2 * (high - low), atol=1e-4)
+
+
+def test_trained_models_step_adam_fused(flip_run):
+    from agilequad.models import load_model
+
+    model, _ = load_model(flip_run / "model.zip")
+    assert all(group["fused"] for group in model.policy.optimizer.param_groups)
+
+
+def test_fused_adam_takes_the_same_steps_as_the_plain_one():
+    import torch
+    from stable_baselines3 import PPO
+
+    from agilequad.training.train import use_fused_adam
+
+    venv = QuadRotorSB3VecEnv("hover", 2)
+    plain, fused = (PPO("MlpPolicy", venv, n_steps=8, batch_size=16, seed=0, device="cpu") for _ in range(2))
+    use_fused_adam(fused)
+    assert not plain.policy.optimizer.param_groups[0]["fused"]
+    rng = torch.Generator().manual_seed(0)
+    for _ in range(5):
+        grads = [torch.randn(p.shape, generator=rng) for p in plain.policy.parameters()]
+        for model in (plain, fused):
+            for p, g in zip(model.policy.parameters(), grads):
+                p.grad = g.clone()
+            model.policy.optimizer.step()
+    for a, b in zip(plain.policy.parameters(), fused.policy.parameters()):
+        assert torch.allclose(a, b, atol=1e-6)
+    moved = max(
+        (a - b).abs().max().item()
+        for a, b in zip(plain.policy.parameters(), PPO("MlpPolicy", venv, seed=0, device="cpu").policy.parameters())
+    )
+    assert moved > 1e-3  # the steps did move the parameters

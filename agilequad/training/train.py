@@ -322,6 +322,7 @@ def _train_locked(
             _pretrain(model, venv, hp["pretrain"], seed, run_dir)
         done_steps = 0
 
+    use_fused_adam(model)
     (run_dir / "checkpoints").mkdir(exist_ok=True)
     eval_kwargs = env_kwargs_of(config)
     end = effective_end(hp, done_steps)
@@ -407,6 +408,17 @@ def env_kwargs_of(config: dict[str, Any]) -> dict[str, Any]:
     """The env options a run trains (and is evaluated) with."""
     hp = config["hyperparams"]
     return {"reward_variant": hp.get("reward_variant", "default"), **hp.get("env_kwargs", {})}
+
+
+def use_fused_adam(model: PPO) -> None:
+    """Step the policy's Adam with PyTorch's fused kernel: the same update, in one pass over all
+    parameters instead of a dozen small operations per tensor (the hover's update about a tenth
+    faster: docs/benchmarks.md). Set on the optimizer, not in ``policy_kwargs``, so that zips
+    saved without it load and resume as they are."""
+    optimizer = model.policy.optimizer
+    if isinstance(optimizer, torch.optim.Adam):
+        for group in optimizer.param_groups:
+            group.update(fused=True, foreach=None)
 
 
 def _set_learning_rate(model: PPO, stage: dict[str, Any]) -> None:
