@@ -36,7 +36,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.buffers import RolloutBuffer
 
 from agilequad.training.config import load_profile, ppo_kwargs
-from agilequad.training.train import make_train_env, stage_at
+from agilequad.training.train import make_train_env, stage_at, use_fused_adam
 
 BUFFER_FIELDS = ("observations", "actions", "values", "log_probs", "advantages", "returns")
 HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
@@ -100,14 +100,13 @@ class StoredRollout:
     def collect(self, buffer) -> None:
         self.model.collect_rollouts(self.model.env, self.callback, buffer, self.model.n_steps)
 
-    def restore(self, optimizer=None) -> None:
+    def restore(self, fused: bool = False) -> None:
+        """Back to the stored state, Adam plain (as saved) or stepped fused as ``agilequad train`` does."""
         policy, buf = self.model.policy, self.model.rollout_buffer
-        if optimizer is not None:
-            policy.optimizer = optimizer
         policy.load_state_dict(self.weights)
         policy.optimizer.load_state_dict(copy.deepcopy(self.optimizer))  # loading aliases the saved tensors
-        for group in policy.optimizer.param_groups:  # loading also brings back the saved fused/foreach flags
-            group.update({k: policy.optimizer.defaults[k] for k in ("fused", "foreach")})
+        if fused:
+            use_fused_adam(self.model)
         for k, v in self.data.items():
             setattr(buf, k, v.copy())
         buf.generator_ready = self.ready
@@ -138,8 +137,6 @@ def main() -> None:
     gap = max((reference[k] - v).abs().max().item() for k, v in model.policy.state_dict().items())
     print(f"lean vs SB3 after one update: parameters differ by at most {gap:.1e}")
 
-    plain = model.policy.optimizer
-    fused = torch.optim.Adam(model.policy.parameters(), **{**plain.defaults, "fused": True, "foreach": None})
     relu = StoredRollout(args.task, {"activation_fn": torch.nn.ReLU})
 
     def bf16() -> None:
@@ -147,11 +144,11 @@ def main() -> None:
             PPO.train(model)
 
     variants = {
-        "sb3": (lambda: run.restore(plain), lambda: PPO.train(model)),
-        "lean": (lambda: run.restore(plain), lambda: lean_train(model)),
-        "fused-adam": (lambda: run.restore(fused), lambda: PPO.train(model)),
-        "lean+fused": (lambda: run.restore(fused), lambda: lean_train(model)),
-        "bf16": (lambda: run.restore(plain), bf16),
+        "sb3": (run.restore, lambda: PPO.train(model)),
+        "lean": (run.restore, lambda: lean_train(model)),
+        "fused-adam": (lambda: run.restore(fused=True), lambda: PPO.train(model)),
+        "lean+fused": (lambda: run.restore(fused=True), lambda: lean_train(model)),
+        "bf16": (run.restore, bf16),
         "relu": (relu.restore, lambda: PPO.train(relu.model)),
     }
     times: dict[str, list[float]] = {name: [] for name in variants}
@@ -161,7 +158,7 @@ def main() -> None:
             prepare, update = variants[name]
             prepare()
             times[name].append(timed(update))
-    run.restore(plain)
+    run.restore()
 
     # A rollout while the update runs: the rollout needs a policy of its own.
     learner = model.policy
@@ -190,9 +187,9 @@ def main() -> None:
 
     serial, overlapped = [], []
     for _ in range(args.reps):
-        run.restore(plain)
+        run.restore()
         serial.append(timed(rollout) + timed(update))
-        run.restore(plain)
+        run.restore()
         overlapped.append(timed(both))
 
     print(f"{args.task}, first stage, one rollout of {model.n_steps * model.n_envs:,} env-steps, "
