@@ -21,7 +21,14 @@ from agilequad.envs.sb3 import QuadRotorSB3VecEnv
 from agilequad.evaluation import EVAL_SEED, Pilot, evaluate
 from agilequad.models import normalisation_state
 from agilequad.training.config import load_profile, ppo_kwargs
-from agilequad.training.train import make_train_env, model_meta, resolve_config, stage_at, use_fused_adam
+from agilequad.training.train import (
+    keep_freed_memory,
+    make_train_env,
+    model_meta,
+    resolve_config,
+    stage_at,
+    use_fused_adam,
+)
 
 TIMES: dict[str, float] = defaultdict(float)
 
@@ -49,6 +56,7 @@ def main() -> None:
         help="the profile's first stage (what time to skill measures) or its last (most of a run)",
     )
     args = parser.parse_args()
+    keep_freed_memory()  # as agilequad train does
     torch.set_num_threads(args.threads)
     hp = load_profile(args.task)
     config = resolve_config(args.task, "default", {}, 0)

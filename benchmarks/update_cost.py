@@ -36,7 +36,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.buffers import RolloutBuffer
 
 from agilequad.training.config import load_profile, ppo_kwargs
-from agilequad.training.train import make_train_env, stage_at, use_fused_adam
+from agilequad.training.train import keep_freed_memory, make_train_env, stage_at, use_fused_adam
 
 BUFFER_FIELDS = ("observations", "actions", "values", "log_probs", "advantages", "returns")
 HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
@@ -125,6 +125,7 @@ def main() -> None:
     parser.add_argument("--reps", type=int, default=8)
     parser.add_argument("--threads", type=int, default=2)
     args = parser.parse_args()
+    keep_freed_memory()  # as agilequad train does
     torch.set_num_threads(args.threads)
     run = StoredRollout(args.task)
     model = run.model

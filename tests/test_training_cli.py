@@ -454,3 +454,71 @@ def test_fused_adam_takes_the_same_steps_as_the_plain_one():
         for a, b in zip(plain.policy.parameters(), PPO("MlpPolicy", venv, seed=0, device="cpu").policy.parameters())
     )
     assert moved > 1e-3  # the steps did move the parameters
+
+
+def test_fast_tanh_is_tanh_forward_and_backward():
+    import torch
+
+    from agilequad.training.policy import FastTanh
+
+    u = torch.cat([torch.linspace(-30.0, 30.0, 20001), torch.tensor([0.0, 1e-30, -1e-6, float("inf"), -float("inf")])])
+    u.requires_grad_(True)
+    fast = FastTanh()(u)
+    (fast * torch.cos(u.detach())).sum().backward()  # an upstream gradient that varies
+    fast_grad, u.grad = u.grad.clone(), None
+    exact = torch.tanh(u)
+    (exact * torch.cos(u.detach())).sum().backward()
+    finite = torch.isfinite(u.detach())
+    assert torch.allclose(fast.detach(), exact.detach(), rtol=0.0, atol=3e-7)
+    assert torch.allclose(fast_grad[finite], u.grad[finite], rtol=0.0, atol=1e-6)
+
+
+def test_policies_fly_their_hidden_layers_with_fast_tanh_and_agree_with_tanh():
+    import torch
+    from torch import nn
+
+    from agilequad.models import load_model
+    from agilequad.pilots import pilot_path
+    from agilequad.training.policy import FastTanh
+
+    model, _ = load_model(pilot_path("hover"))
+    extractor = model.policy.mlp_extractor
+    layers = [*extractor.policy_net, *extractor.value_net]
+    assert sum(type(layer) is FastTanh for layer in layers) == 4 and not any(type(m) is nn.Tanh for m in layers)
+    obs = torch.randn(512, model.observation_space.shape[0], generator=torch.Generator().manual_seed(0))
+
+    def exact(net):  # the same Linear layers with torch.tanh between them
+        x = obs
+        for layer in net:
+            x = torch.tanh(x) if isinstance(layer, nn.Tanh) else layer(x)
+        return x
+
+    with torch.no_grad():
+        for net in (extractor.policy_net, extractor.value_net):
+            assert torch.allclose(net(obs), exact(net), rtol=0.0, atol=1e-6)
+
+
+def test_keep_freed_memory_stops_the_page_faults_of_ppo_updates():
+    code = (
+        "import resource, sys, torch\n"
+        "from stable_baselines3 import PPO\n"
+        "from agilequad.envs.sb3 import QuadRotorSB3VecEnv\n"
+        "from agilequad.training.train import keep_freed_memory\n"
+        "if sys.argv[1] == 'keep':\n"
+        "    keep_freed_memory()\n"
+        "torch.set_num_threads(2)\n"
+        "model = PPO('MlpPolicy', QuadRotorSB3VecEnv('hover', 64), n_steps=32, batch_size=2048, n_epochs=5, seed=0,\n"
+        "            device='cpu', policy_kwargs={'net_arch': [128, 128]})\n"
+        "model.learn(2048)\n"
+        "f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt\n"
+        "model.learn(4 * 2048, reset_num_timesteps=False)\n"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)\n"
+    )
+    import sys
+
+    faults = {
+        mode: int(subprocess.run([sys.executable, "-c", code, mode], capture_output=True, text=True, check=True).stdout)
+        for mode in ("default", "keep")
+    }
+    # Measured: 9,000-12,000 page faults in four rollouts and their updates with glibc's default, 800-900 kept.
+    assert faults["keep"] * 4 < faults["default"], faults

@@ -44,6 +44,33 @@ class _TanhGradFloor(torch.autograd.Function):
         return grad * torch.clamp(1.0 - y * y, min=ctx.floor), None
 
 
+class _Tanh(torch.autograd.Function):
+    """tanh as 2 sigmoid(2u) - 1: within 2e-7 of ``torch.tanh``, in half the time of its
+    vectorised kernel on an AVX2 CPU (docs/benchmarks.md); backward 1 - tanh^2, as PyTorch's."""
+
+    @staticmethod
+    def forward(ctx, u):
+        y = torch.mul(u, 2.0).sigmoid_().mul_(2.0).sub_(1.0)
+        ctx.save_for_backward(y)
+        return y
+
+    @staticmethod
+    def backward(ctx, grad):
+        (y,) = ctx.saved_tensors
+        return torch.ops.aten.tanh_backward(grad, y)
+
+
+class FastTanh(nn.Tanh):
+    """The hidden layers' tanh, computed by :class:`_Tanh`; plain ``torch.tanh`` when traced or
+    exported, so an exported network still reads as tanh. No parameters: a zip saved with
+    ``nn.Tanh`` loads into it unchanged."""
+
+    def forward(self, u: torch.Tensor) -> torch.Tensor:
+        if torch.jit.is_tracing() or torch.compiler.is_compiling() or torch.onnx.is_in_onnx_export():
+            return torch.tanh(u)
+        return _Tanh.apply(u)
+
+
 class BoundedMean(nn.Module):
     """tanh, whose gradient is at least ``grad_floor`` (0: plain tanh, the gradient too)."""
 
@@ -79,6 +106,10 @@ class BoundedMeanPolicy(ActorCriticPolicy):
 
     def _build(self, lr_schedule) -> None:
         super()._build(lr_schedule)
+        for net in (self.mlp_extractor.policy_net, self.mlp_extractor.value_net):
+            for k, layer in enumerate(net):
+                if type(layer) is nn.Tanh:
+                    net[k] = FastTanh()
         # The optimizer already holds the Linear's parameters; the bound adds none.
         self.action_net = nn.Sequential(self.action_net, BoundedMean(self.mean_grad_floor))
 

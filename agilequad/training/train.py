@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ctypes
 import datetime as dt
 import inspect
 import json
@@ -260,6 +261,7 @@ def _train_locked(
     init_from=None,
     on_eval=None,
 ) -> Path:
+    keep_freed_memory()
     history: list[dict[str, Any]] = []
     zip_path = None
     if resume is not None:
@@ -419,6 +421,25 @@ def use_fused_adam(model: PPO) -> None:
     if isinstance(optimizer, torch.optim.Adam):
         for group in optimizer.param_groups:
             group.update(fused=True, foreach=None)
+
+
+def keep_freed_memory() -> None:
+    """Have glibc's malloc keep freed memory for the next allocation instead of unmapping it.
+
+    By default every freed block of over 128 KB (a 2,048 x 128 activation is 1 MB) goes back to
+    the kernel and the next one page-faults in afresh: some 20-35 thousand page faults per PPO
+    update of the hover, about a hundred with this (docs/benchmarks.md). The process keeps the
+    memory a minibatch needs, a few tens of MB. A no-op where the C library is not glibc."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return
+    m_trim_threshold, m_mmap_threshold = -1, -3  # <malloc.h>
+    mallopt(m_mmap_threshold, 32 << 20)  # glibc's largest
+    mallopt(m_trim_threshold, 1 << 30)
 
 
 def _set_learning_rate(model: PPO, stage: dict[str, Any]) -> None:
