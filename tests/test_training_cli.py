@@ -498,20 +498,22 @@ def test_policies_fly_their_hidden_layers_with_fast_tanh_and_agree_with_tanh():
             assert torch.allclose(net(obs), exact(net), rtol=0.0, atol=1e-6)
 
 
-def test_keep_freed_memory_stops_the_page_faults_of_ppo_updates():
+def test_keep_freed_memory_stops_the_page_faults_of_fresh_activations():
+    # A minibatch's worth of fresh 1 MB activations, all freed at its end, 50 times over: with
+    # glibc's default the freed heap top is trimmed and every new block page-faults in again.
     code = (
-        "import resource, sys, torch\n"
-        "from stable_baselines3 import PPO\n"
-        "from agilequad.envs.sb3 import QuadRotorSB3VecEnv\n"
+        "import resource, sys\n"
+        "import numpy as np\n"
         "from agilequad.training.train import keep_freed_memory\n"
         "if sys.argv[1] == 'keep':\n"
         "    keep_freed_memory()\n"
-        "torch.set_num_threads(2)\n"
-        "model = PPO('MlpPolicy', QuadRotorSB3VecEnv('hover', 64), n_steps=32, batch_size=2048, n_epochs=5, seed=0,\n"
-        "            device='cpu', policy_kwargs={'net_arch': [128, 128]})\n"
-        "model.learn(2048)\n"
+        "def minibatch():\n"
+        "    blocks = [np.ones(1 << 18, dtype=np.float32) for _ in range(8)]\n"
+        "    del blocks\n"
+        "minibatch()\n"
         "f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt\n"
-        "model.learn(4 * 2048, reset_num_timesteps=False)\n"
+        "for _ in range(50):\n"
+        "    minibatch()\n"
         "print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)\n"
     )
     import sys
@@ -520,5 +522,5 @@ def test_keep_freed_memory_stops_the_page_faults_of_ppo_updates():
         mode: int(subprocess.run([sys.executable, "-c", code, mode], capture_output=True, text=True, check=True).stdout)
         for mode in ("default", "keep")
     }
-    # Measured: 9,000-12,000 page faults in four rollouts and their updates with glibc's default, 800-900 kept.
+    # Measured: 100,816 page faults with glibc's default (50 x 8 MB of 4 KB pages), 0 kept.
     assert faults["keep"] * 4 < faults["default"], faults

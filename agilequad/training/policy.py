@@ -61,13 +61,10 @@ class _Tanh(torch.autograd.Function):
 
 
 class FastTanh(nn.Tanh):
-    """The hidden layers' tanh, computed by :class:`_Tanh`; plain ``torch.tanh`` when traced or
-    exported, so an exported network still reads as tanh. No parameters: a zip saved with
-    ``nn.Tanh`` loads into it unchanged."""
+    """The hidden layers' tanh, computed by :class:`_Tanh`. No parameters: a zip saved with
+    ``nn.Tanh`` loads into it unchanged (``agilequad export`` writes the weights, not this graph)."""
 
     def forward(self, u: torch.Tensor) -> torch.Tensor:
-        if torch.jit.is_tracing() or torch.compiler.is_compiling() or torch.onnx.is_in_onnx_export():
-            return torch.tanh(u)
         return _Tanh.apply(u)
 
 
