@@ -498,6 +498,59 @@ def test_policies_fly_their_hidden_layers_with_fast_tanh_and_agree_with_tanh():
             assert torch.allclose(net(obs), exact(net), rtol=0.0, atol=1e-6)
 
 
+@pytest.mark.parametrize("net_arch", [[128, 128], {"pi": [128, 128], "vf": [64, 64]}, [32]])
+def test_the_rollout_forward_samples_what_sb3s_would(net_arch):
+    import torch
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    from agilequad.training.policy import BoundedMeanPolicy
+
+    env = QuadRotorSB3VecEnv("flip", 4)
+    policy = BoundedMeanPolicy(env.observation_space, env.action_space, lambda _: 1e-3, net_arch=net_arch, log_std_init=-0.7)
+    assert policy._rollout_layers() is not None
+    obs = torch.randn(300, env.observation_space.shape[0], generator=torch.Generator().manual_seed(1))
+    with torch.no_grad():
+        for deterministic in (False, True):
+            torch.manual_seed(7)
+            fused = policy(obs, deterministic)
+            torch.manual_seed(7)
+            reference = ActorCriticPolicy.forward(policy, obs, deterministic)  # SB3's, through the modules
+            for got, want in zip(fused, reference):
+                assert got.shape == want.shape
+                assert torch.allclose(got, want, rtol=0.0, atol=2e-6)
+            assert not torch.equal(fused[0], policy(obs, deterministic)[0]) or deterministic  # a fresh draw each call
+    with torch.enable_grad():  # inside autograd (an update), SB3's path, with a graph to the weights
+        actions, values, log_prob = policy(obs)
+        assert values.requires_grad and log_prob.requires_grad
+
+
+def test_the_closed_form_log_probability_and_entropy_are_sb3s_and_so_are_their_gradients():
+    import torch
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    from agilequad.training.policy import BoundedMeanPolicy
+
+    env = QuadRotorSB3VecEnv("hover", 4, action_history=2, error_integral=True)
+    policy = BoundedMeanPolicy(env.observation_space, env.action_space, lambda _: 1e-3, log_std_init=-1.3)
+    generator = torch.Generator().manual_seed(2)
+    obs = torch.randn(500, env.observation_space.shape[0], generator=generator)
+    actions = torch.rand(500, 4, generator=generator) * 2.2 - 1.1  # some outside the box, as clipped samples are not
+
+    def loss_and_grads(evaluate):
+        values, log_prob, entropy = evaluate(policy, obs, actions)
+        loss = (values.flatten() * torch.cos(log_prob)).mean() - 0.01 * entropy.mean() + log_prob.mean()
+        grads = torch.autograd.grad(loss, list(policy.parameters()))
+        return (values, log_prob, entropy), grads
+
+    (ours, our_grads), (theirs, their_grads) = (
+        loss_and_grads(f) for f in (BoundedMeanPolicy.evaluate_actions, ActorCriticPolicy.evaluate_actions)
+    )
+    for got, want in zip(ours, theirs):
+        assert got.shape == want.shape and torch.allclose(got, want, rtol=1e-6, atol=1e-5)
+    for got, want in zip(our_grads, their_grads):
+        assert torch.allclose(got, want, rtol=1e-5, atol=1e-6)
+
+
 def test_keep_freed_memory_stops_the_page_faults_of_fresh_activations():
     # A minibatch's worth of fresh 1 MB activations, all freed at its end, 50 times over: with
     # glibc's default the freed heap top is trimmed and every new block page-faults in again.

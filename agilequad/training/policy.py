@@ -16,16 +16,20 @@ did was the reward (`recovery_rate_change`).
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import torch
+from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.torch_layers import FlattenExtractor
 from torch import nn
 
 PLAIN_LOAD_WARNING = (
     "agilequad: this policy expects observations normalised with the statistics stored in its zip and returns "
     "actions in [-1, 1], not newtons; fly it with agilequad.load_pilot(path), which adds both"
 )
+HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
 
 
 class _TanhGradFloor(torch.autograd.Function):
@@ -109,6 +113,75 @@ class BoundedMeanPolicy(ActorCriticPolicy):
                     net[k] = FastTanh()
         # The optimizer already holds the Linear's parameters; the bound adds none.
         self.action_net = nn.Sequential(self.action_net, BoundedMean(self.mean_grad_floor))
+
+    def forward(self, obs: torch.Tensor, deterministic: bool = False):
+        """Actions, values and log-probabilities, as SB3's. Outside autograd (a rollout) the actor's
+        and critic's first layers run as one matrix product and the Gaussian is sampled and scored
+        in closed form: the same draws from torch's generator, in about two thirds of the time
+        (docs/benchmarks.md). Inside autograd, or for a network this does not cover, SB3's own."""
+        layers = None if torch.is_grad_enabled() else self._rollout_layers()
+        if layers is None:
+            return super().forward(obs, deterministic)
+        pi_layers, vf_layers = layers
+        x = self.extract_features(obs)
+        width = pi_layers[0].out_features
+        first = _Tanh.apply(
+            torch.addmm(
+                torch.cat([pi_layers[0].bias, vf_layers[0].bias]),
+                x,
+                torch.cat([pi_layers[0].weight, vf_layers[0].weight]).t(),
+            )
+        )
+        latent_pi, latent_vf = first[:, :width], first[:, width:]
+        for layer in pi_layers[1:]:
+            latent_pi = _Tanh.apply(torch.addmm(layer.bias, latent_pi, layer.weight.t()))
+        for layer in vf_layers[1:]:
+            latent_vf = _Tanh.apply(torch.addmm(layer.bias, latent_vf, layer.weight.t()))
+        values = self.value_net(latent_vf)
+        mean = self.action_net(latent_pi)
+        log_std = self.log_std
+        constant = log_std.sum() + HALF_LOG_2PI * mean.shape[1]
+        if deterministic:
+            return mean, values, (-constant).expand(mean.shape[0])
+        noise = torch.empty_like(mean).normal_()  # as torch.distributions.Normal.rsample draws it
+        actions = mean + noise * log_std.exp()
+        return actions, values, -0.5 * (noise * noise).sum(dim=1) - constant
+
+    def evaluate_actions(self, obs: torch.Tensor, actions: torch.Tensor):
+        """Values, log-probabilities and entropy for PPO's loss, as SB3's; for the diagonal Gaussian
+        the last two in closed form, without building a ``torch.distributions.Normal`` (and checking
+        its arguments) for every minibatch."""
+        if self._rollout_layers() is None:
+            return super().evaluate_actions(obs, actions)
+        latent_pi, latent_vf = self.mlp_extractor(self.extract_features(obs))
+        mean = self.action_net(latent_pi)
+        log_std = self.log_std
+        z = (actions - mean) * torch.exp(-log_std)
+        log_prob = -0.5 * (z * z).sum(dim=1) - (log_std.sum() + HALF_LOG_2PI * mean.shape[1])
+        entropy = (log_std.sum() + (0.5 + HALF_LOG_2PI) * mean.shape[1]).expand(mean.shape[0])
+        return self.value_net(latent_vf), log_prob, entropy
+
+    def _rollout_layers(self) -> tuple[list[nn.Linear], list[nn.Linear]] | None:
+        """The Linear layers of the actor's and critic's hidden nets, when :meth:`forward` can fuse
+        them: a diagonal Gaussian (no gSDE), one shared flattening extractor, every hidden layer a
+        Linear followed by a :class:`FastTanh`."""
+        if (
+            self.use_sde
+            or not self.share_features_extractor
+            or type(self.features_extractor) is not FlattenExtractor
+            or type(self.action_dist) is not DiagGaussianDistribution
+        ):
+            return None
+        out = []
+        for net in (self.mlp_extractor.policy_net, self.mlp_extractor.value_net):
+            layers = list(net)
+            if not layers or len(layers) % 2:
+                return None
+            linears = layers[0::2]
+            if not all(type(a) is nn.Linear and type(t) is FastTanh for a, t in zip(linears, layers[1::2])):
+                return None
+            out.append(linears)
+        return out[0], out[1]
 
     def predict(self, observation, state=None, episode_start=None, deterministic=False):
         if not self.agilequad_managed and not getattr(self, "_warned", False):
