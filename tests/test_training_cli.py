@@ -506,7 +506,9 @@ def test_the_rollout_forward_samples_what_sb3s_would(net_arch):
     from agilequad.training.policy import BoundedMeanPolicy
 
     env = QuadRotorSB3VecEnv("flip", 4)
-    policy = BoundedMeanPolicy(env.observation_space, env.action_space, lambda _: 1e-3, net_arch=net_arch, log_std_init=-0.7)
+    policy = BoundedMeanPolicy(
+        env.observation_space, env.action_space, lambda _: 1e-3, net_arch=net_arch, log_std_init=-0.7
+    )
     assert policy._rollout_layers() is not None
     obs = torch.randn(300, env.observation_space.shape[0], generator=torch.Generator().manual_seed(1))
     with torch.no_grad():
