@@ -55,9 +55,11 @@ agilequad/Flip-v0:
     # on hovering, and under randomisation from the start it rolls and sinks out of the band
     # (docs/results.md, docs/robustness.md). At 3e-4 the randomised stage reached the robustness
     # bar's neighbourhood by 12.5 M steps and then collapsed again and again (14.5 M: 35 %,
-    # 17.75 M: 50 % nominal); it trains at 1e-4.
+    # 17.75 M: 50 % nominal); it trains at 1e-4. The roll stage ends at 1 M env-steps: the roll is
+    # flown by 0.25 M; at 1.5 M it was so entrenched that the recovery took 2.75-5 M more steps
+    # (2-2.75 M from 1 M), and at 0.5 M a roll barely learnt settled on hovering (docs/results.md).
     curriculum:
-      - {until: 1_500_000, reward_variant: roll, env_kwargs: {recover: false}, realism: none, learning_rate: 3.0e-4}
+      - {until: 1_000_000, reward_variant: roll, env_kwargs: {recover: false}, realism: none, learning_rate: 3.0e-4}
       - {until: 8_000_000, realism: none, learning_rate: 3.0e-4}
     eval_freq: 250_000
     eval_episodes: 100
