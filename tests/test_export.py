@@ -35,11 +35,17 @@ OUTPUT = {"thrust": "thrusts", "ctbr": "ctbr"}
 
 @pytest.fixture(scope="module", params=bundled_names())
 def exported(request, tmp_path_factory):
+    from agilequad.export import export_pilot
+
     name = request.param
     folder = tmp_path_factory.mktemp(name)
-    for fmt, suffix in (("onnx", "onnx"), ("npz", "npz"), ("c", "h")):
-        run_cli("export", "--pilot", name, "--format", fmt, "--out", folder / f"{name}.{suffix}", check=True)
     pilot = agilequad.load_pilot(name)
+    for fmt, suffix in (("onnx", "onnx"), ("npz", "npz"), ("c", "h")):
+        out = folder / f"{name}.{suffix}"
+        if name == bundled_names()[0]:  # the first pilot through `agilequad export` (4 s a call), the rest in-process
+            run_cli("export", "--pilot", name, "--format", fmt, "--out", out, check=True)
+        else:
+            export_pilot(pilot, fmt, out)
     obs = real_observations(pilot)
     return name, folder, obs, pilot(obs), OUTPUT[pilot.action_mode]
 

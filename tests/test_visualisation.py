@@ -129,7 +129,7 @@ def test_plot_training_marks_the_curriculum_stage_ends(tmp_path):
 
     hp = load_profile("flip")
     (tmp_path / "config.yaml").write_text(yaml.safe_dump({"hyperparams": hp}))
-    assert _curriculum_ends(tmp_path) == [stage["until"] for stage in hp["curriculum"]] == [1_500_000, 8_000_000]
+    assert _curriculum_ends(tmp_path) == [stage["until"] for stage in hp["curriculum"]] == [1_000_000, 8_000_000]
     (tmp_path / "config.yaml").write_text(yaml.safe_dump({"hyperparams": {**hp, "n_timesteps": 1000}}))
     assert _curriculum_ends(tmp_path) == []  # a run shorter than its curriculum never left stage 1
 
