@@ -151,7 +151,7 @@ class BoundedMeanPolicy(ActorCriticPolicy):
         """Values, log-probabilities and entropy for PPO's loss, as SB3's; for the diagonal Gaussian
         the last two in closed form, without building a ``torch.distributions.Normal`` (and checking
         its arguments) for every minibatch."""
-        if self._rollout_layers() is None:
+        if not self._closed_form():
             return super().evaluate_actions(obs, actions)
         latent_pi, latent_vf = self.mlp_extractor(self.extract_features(obs))
         mean = self.action_net(latent_pi)
@@ -161,16 +161,15 @@ class BoundedMeanPolicy(ActorCriticPolicy):
         entropy = (log_std.sum() + (0.5 + HALF_LOG_2PI) * mean.shape[1]).expand(mean.shape[0])
         return self.value_net(latent_vf), log_prob, entropy
 
+    def _closed_form(self) -> bool:
+        """A diagonal Gaussian (no gSDE) over one shared features extractor: what the closed forms cover."""
+        return not self.use_sde and self.share_features_extractor and type(self.action_dist) is DiagGaussianDistribution
+
     def _rollout_layers(self) -> tuple[list[nn.Linear], list[nn.Linear]] | None:
         """The Linear layers of the actor's and critic's hidden nets, when :meth:`forward` can fuse
-        them: a diagonal Gaussian (no gSDE), one shared flattening extractor, every hidden layer a
-        Linear followed by a :class:`FastTanh`."""
-        if (
-            self.use_sde
-            or not self.share_features_extractor
-            or type(self.features_extractor) is not FlattenExtractor
-            or type(self.action_dist) is not DiagGaussianDistribution
-        ):
+        them: :meth:`_closed_form`, a flattening extractor, every hidden layer a Linear followed by a
+        :class:`FastTanh`."""
+        if not self._closed_form() or type(self.features_extractor) is not FlattenExtractor:
             return None
         out = []
         for net in (self.mlp_extractor.policy_net, self.mlp_extractor.value_net):
