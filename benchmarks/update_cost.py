@@ -7,8 +7,9 @@ time), collects rollouts, stores one, then times ``PPO.train`` on that same roll
 taking turns so that the VM's drift falls on all of them alike:
 
 - ``sb3``: SB3's update with SB3's default Adam (before ``agilequad train`` stepped it fused);
-- ``lean``: the same arithmetic in fewer tensor operations (the flat buffer gathered once, the
-  Gaussian's log-probability and entropy in closed form); its parameters are checked against
+- ``lean``: the same arithmetic in fewer tensor operations (the flat buffer gathered once, and
+  the loss in a few lines; since commit 8393843 ``BoundedMeanPolicy.evaluate_actions`` scores the
+  Gaussian in closed form for SB3's update too, so that part no longer differs); its parameters are checked against
   SB3's after a whole update first;
 - ``fused-adam``: SB3's update with ``torch.optim.Adam(fused=True)``, as ``agilequad train`` runs it;
 - ``lean+fused``: both;
@@ -24,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import copy
-import math
 import statistics
 import threading
 import time
@@ -39,7 +39,6 @@ from agilequad.training.config import load_profile, ppo_kwargs
 from agilequad.training.train import keep_freed_memory, make_train_env, stage_at, use_fused_adam
 
 BUFFER_FIELDS = ("observations", "actions", "values", "log_probs", "advantages", "returns")
-HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
 
 
 def lean_train(model: PPO) -> None:
@@ -60,18 +59,14 @@ def lean_train(model: PPO) -> None:
         order = torch.from_numpy(np.random.permutation(n))  # the same draws as SB3's buffer.get
         for start in range(0, n, model.batch_size):
             idx = order[start : start + model.batch_size]
-            latent_pi = policy.mlp_extractor.forward_actor(obs[idx])
-            latent_vf = policy.mlp_extractor.forward_critic(obs[idx])
-            mean, log_std = policy.action_net(latent_pi), policy.log_std
-            z = (actions[idx] - mean) * torch.exp(-log_std)
-            log_prob = -0.5 * (z * z).sum(dim=1) - (log_std.sum() + HALF_LOG_2PI * mean.shape[1])
+            values, log_prob, entropy = policy.evaluate_actions(obs[idx], actions[idx])
             adv = advantages[idx]
             if model.normalize_advantage:
                 adv = (adv - adv.mean()) / (adv.std() + 1e-8)
             ratio = torch.exp(log_prob - old_log_prob[idx])
             policy_loss = -torch.min(adv * ratio, adv * torch.clamp(ratio, 1 - clip, 1 + clip)).mean()
-            value_loss = F.mse_loss(returns[idx], policy.value_net(latent_vf).flatten())
-            entropy_loss = -(log_std.sum() + (0.5 + HALF_LOG_2PI) * mean.shape[1])
+            value_loss = F.mse_loss(returns[idx], values.flatten())
+            entropy_loss = -entropy.mean()
             loss = policy_loss + model.ent_coef * entropy_loss + model.vf_coef * value_loss
             policy.optimizer.zero_grad()
             loss.backward()

@@ -87,6 +87,11 @@ class BoundedMean(nn.Module):
         return torch.tanh(u)
 
 
+def _log_prob_offset(log_std: torch.Tensor) -> torch.Tensor:
+    """A diagonal Gaussian's log-density at its mean, negated: sum(log std) + d log sqrt(2 pi)."""
+    return log_std.sum() + HALF_LOG_2PI * log_std.shape[0]
+
+
 class BoundedMeanPolicy(ActorCriticPolicy):
     """ActorCriticPolicy with ``action_net = tanh(Linear)`` (actions still Gaussian, clipped).
 
@@ -113,16 +118,16 @@ class BoundedMeanPolicy(ActorCriticPolicy):
                     net[k] = FastTanh()
         # The optimizer already holds the Linear's parameters; the bound adds none.
         self.action_net = nn.Sequential(self.action_net, BoundedMean(self.mean_grad_floor))
+        self._fused_layers = self._rollout_layers()  # the network's shape is fixed from here on
 
     def forward(self, obs: torch.Tensor, deterministic: bool = False):
         """Actions, values and log-probabilities, as SB3's. Outside autograd (a rollout) the actor's
         and critic's first layers run as one matrix product and the Gaussian is sampled and scored
         in closed form: the same draws from torch's generator, in about two thirds of the time
         (docs/benchmarks.md). Inside autograd, or for a network this does not cover, SB3's own."""
-        layers = None if torch.is_grad_enabled() else self._rollout_layers()
-        if layers is None:
+        if torch.is_grad_enabled() or self._fused_layers is None:
             return super().forward(obs, deterministic)
-        pi_layers, vf_layers = layers
+        pi_layers, vf_layers = self._fused_layers
         x = self.extract_features(obs)
         width = pi_layers[0].out_features
         first = _Tanh.apply(
@@ -140,7 +145,7 @@ class BoundedMeanPolicy(ActorCriticPolicy):
         values = self.value_net(latent_vf)
         mean = self.action_net(latent_pi)
         log_std = self.log_std
-        constant = log_std.sum() + HALF_LOG_2PI * mean.shape[1]
+        constant = _log_prob_offset(log_std)
         if deterministic:
             return mean, values, (-constant).expand(mean.shape[0])
         noise = torch.empty_like(mean).normal_()  # as torch.distributions.Normal.rsample draws it
@@ -157,8 +162,9 @@ class BoundedMeanPolicy(ActorCriticPolicy):
         mean = self.action_net(latent_pi)
         log_std = self.log_std
         z = (actions - mean) * torch.exp(-log_std)
-        log_prob = -0.5 * (z * z).sum(dim=1) - (log_std.sum() + HALF_LOG_2PI * mean.shape[1])
-        entropy = (log_std.sum() + (0.5 + HALF_LOG_2PI) * mean.shape[1]).expand(mean.shape[0])
+        offset = _log_prob_offset(log_std)
+        log_prob = -0.5 * (z * z).sum(dim=1) - offset
+        entropy = (offset + 0.5 * mean.shape[1]).expand(mean.shape[0])
         return self.value_net(latent_vf), log_prob, entropy
 
     def _closed_form(self) -> bool:
