@@ -1,10 +1,12 @@
 """Where PPO training time goes: rollout (simulator vs policy), advantages, update, evaluation.
 
     python benchmarks/train_profile.py [--task dive] [--steps 1000000] [--threads 2] [--stage last]
+        [--learner fast|sb3]
 
 Trains a stage of the default profile (its last, randomised one by default; ``--stage first`` is
 the one a time-to-skill trial spends its time in) through the code behind ``agilequad train`` and
-times SB3's phases by wrapping them; prints a markdown table.
+times SB3's phases by wrapping them; prints a markdown table. ``--learner sb3`` trains with SB3's
+own ``PPO`` class instead of ``agilequad train``'s :class:`~agilequad.training.learner.FastPPO`.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from agilequad.envs.sb3 import QuadRotorSB3VecEnv
 from agilequad.evaluation import EVAL_SEED, Pilot, evaluate
 from agilequad.models import normalisation_state
 from agilequad.training.config import load_profile, ppo_kwargs
+from agilequad.training.learner import FastPPO
 from agilequad.training.train import (
     keep_freed_memory,
     make_train_env,
@@ -55,6 +58,9 @@ def main() -> None:
         default="last",
         help="the profile's first stage (what time to skill measures) or its last (most of a run)",
     )
+    parser.add_argument(
+        "--learner", choices=["fast", "sb3"], default="fast", help="FastPPO (agilequad train's) or SB3's PPO"
+    )
     args = parser.parse_args()
     keep_freed_memory()  # as agilequad train does
     torch.set_num_threads(args.threads)
@@ -64,7 +70,8 @@ def main() -> None:
     venv = make_train_env(args.task, hp, stage, 0)
     QuadRotorSB3VecEnv.step_wait = timed("simulator (env step, autoreset, infos)", QuadRotorSB3VecEnv.step_wait)
     RolloutBuffer.compute_returns_and_advantage = timed("advantages (GAE)", RolloutBuffer.compute_returns_and_advantage)
-    model = PPO(env=venv, seed=0, device="cpu", verbose=0, **ppo_kwargs({**hp, **stage}))
+    algorithm = FastPPO if args.learner == "fast" else PPO
+    model = algorithm(env=venv, seed=0, device="cpu", verbose=0, **ppo_kwargs({**hp, **stage}))
     use_fused_adam(model)  # as agilequad train does
     model.collect_rollouts = timed("rollout, in all", model.collect_rollouts)
     model.train = timed("update (5 epochs of minibatch SGD)", model.train)
@@ -77,7 +84,7 @@ def main() -> None:
     eval_s = time.perf_counter() - t1
     sim = TIMES["simulator (env step, autoreset, infos)"]
     rollout = TIMES["rollout, in all"]
-    print(f"{args.task}, {model.num_timesteps:,} env-steps, realism {stage.get('realism')}, torch threads {args.threads}: "
+    print(f"{args.task}, {args.learner} learner, {model.num_timesteps:,} env-steps, realism {stage.get('realism')}, torch threads {args.threads}: "
           f"{total:.1f} s ({model.num_timesteps / total:,.0f} env-steps/s); nothing else running")  # fmt: skip
     print("| phase | seconds | share |")
     print("| --- | --- | --- |")

@@ -7,12 +7,11 @@ time), collects rollouts, stores one, then times ``PPO.train`` on that same roll
 taking turns so that the VM's drift falls on all of them alike:
 
 - ``sb3``: SB3's update with SB3's default Adam (before ``agilequad train`` stepped it fused);
-- ``lean``: the same arithmetic in fewer tensor operations (the flat buffer gathered once, and
-  the loss in a few lines; since commit 8393843 ``BoundedMeanPolicy.evaluate_actions`` scores the
-  Gaussian in closed form for SB3's update too, so that part no longer differs); its parameters are checked against
-  SB3's after a whole update first;
-- ``fused-adam``: SB3's update with ``torch.optim.Adam(fused=True)``, as ``agilequad train`` runs it;
-- ``lean+fused``: both;
+- ``fused-adam``: SB3's update with ``torch.optim.Adam(fused=True)`` (``agilequad train`` before
+  ``FastPPO``);
+- ``fast``: :class:`agilequad.training.learner.FastPPO`'s update (PPO's gradients in closed form,
+  no autograd graph) with the fused Adam, as ``agilequad train`` runs it; its parameters are
+  checked against SB3's after a whole update first;
 - ``bf16``: SB3's update under bfloat16 autocast (the CPU's AMX units);
 - ``relu``: ReLU hidden layers instead of tanh (a network of its own, its own rollout);
 - ``overlapped``: a rollout and the update at once, in two threads (the rollout flown by a copy
@@ -31,47 +30,14 @@ import time
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from stable_baselines3 import PPO
 from stable_baselines3.common.buffers import RolloutBuffer
 
 from agilequad.training.config import load_profile, ppo_kwargs
+from agilequad.training.learner import FastPPO
 from agilequad.training.train import keep_freed_memory, make_train_env, stage_at, use_fused_adam
 
 BUFFER_FIELDS = ("observations", "actions", "values", "log_probs", "advantages", "returns")
-
-
-def lean_train(model: PPO) -> None:
-    """SB3's PPO update (diagonal Gaussian, no target_kl, no value clipping) in fewer operations."""
-    policy, buf = model.policy, model.rollout_buffer
-    policy.set_training_mode(True)
-    model._update_learning_rate(policy.optimizer)
-    clip = model.clip_range(model._current_progress_remaining)
-    if not buf.generator_ready:
-        for name in BUFFER_FIELDS:
-            setattr(buf, name, buf.swap_and_flatten(getattr(buf, name)))
-        buf.generator_ready = True
-    obs, actions, _, old_log_prob, advantages, returns = (torch.from_numpy(getattr(buf, k)) for k in BUFFER_FIELDS)
-    old_log_prob, advantages, returns = old_log_prob.flatten(), advantages.flatten(), returns.flatten()
-    params = list(policy.parameters())
-    n = len(obs)
-    for _ in range(model.n_epochs):
-        order = torch.from_numpy(np.random.permutation(n))  # the same draws as SB3's buffer.get
-        for start in range(0, n, model.batch_size):
-            idx = order[start : start + model.batch_size]
-            values, log_prob, entropy = policy.evaluate_actions(obs[idx], actions[idx])
-            adv = advantages[idx]
-            if model.normalize_advantage:
-                adv = (adv - adv.mean()) / (adv.std() + 1e-8)
-            ratio = torch.exp(log_prob - old_log_prob[idx])
-            policy_loss = -torch.min(adv * ratio, adv * torch.clamp(ratio, 1 - clip, 1 + clip)).mean()
-            value_loss = F.mse_loss(returns[idx], values.flatten())
-            entropy_loss = -entropy.mean()
-            loss = policy_loss + model.ent_coef * entropy_loss + model.vf_coef * value_loss
-            policy.optimizer.zero_grad()
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(params, model.max_grad_norm)
-            policy.optimizer.step()
 
 
 class StoredRollout:
@@ -82,7 +48,7 @@ class StoredRollout:
         stage = stage_at(hp, 0)
         kwargs = ppo_kwargs({**hp, **stage})
         kwargs["policy_kwargs"] = {**kwargs.get("policy_kwargs", {}), **(policy_kwargs or {})}
-        self.model = PPO(env=make_train_env(task, hp, stage, 0), seed=0, device="cpu", verbose=0, **kwargs)
+        self.model = FastPPO(env=make_train_env(task, hp, stage, 0), seed=0, device="cpu", verbose=0, **kwargs)
         self.model.learn(total_timesteps=2 * self.model.n_steps * self.model.n_envs)  # past the first updates
         self.callback = self.model._init_callback(None)
         self.collect(self.model.rollout_buffer)
@@ -129,9 +95,9 @@ def main() -> None:
     PPO.train(model)
     reference = {k: v.clone() for k, v in model.policy.state_dict().items()}
     run.restore()
-    lean_train(model)
+    FastPPO.train(model)
     gap = max((reference[k] - v).abs().max().item() for k, v in model.policy.state_dict().items())
-    print(f"lean vs SB3 after one update: parameters differ by at most {gap:.1e}")
+    print(f"FastPPO vs SB3 after one update: parameters differ by at most {gap:.1e}")
 
     relu = StoredRollout(args.task, {"activation_fn": torch.nn.ReLU})
 
@@ -141,9 +107,8 @@ def main() -> None:
 
     variants = {
         "sb3": (run.restore, lambda: PPO.train(model)),
-        "lean": (run.restore, lambda: lean_train(model)),
         "fused-adam": (lambda: run.restore(fused=True), lambda: PPO.train(model)),
-        "lean+fused": (lambda: run.restore(fused=True), lambda: lean_train(model)),
+        "fast": (lambda: run.restore(fused=True), lambda: FastPPO.train(model)),
         "bf16": (run.restore, bf16),
         "relu": (relu.restore, lambda: PPO.train(relu.model)),
     }

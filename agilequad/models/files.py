@@ -124,14 +124,15 @@ def read_meta(path: str | Path) -> dict[str, Any]:
         raise ModelFileError(f"cannot read model {path}: file is corrupt or not a model zip ({exc})") from None
 
 
-def load_model(path: str | Path, env=None, device: str = "cpu", **changes: Any):
+def load_model(path: str | Path, env=None, device: str = "cpu", algorithm=None, **changes: Any):
     """Load a model zip as (PPO model, metadata); ``changes`` replace saved PPO settings (e.g.
-    ``n_epochs``) before set-up."""
+    ``n_epochs``) before set-up. ``algorithm``: the class to load it as (SB3's ``PPO`` or a
+    subclass, such as the trainer's ``FastPPO``); SB3's ``PPO`` by default."""
     from stable_baselines3 import PPO
 
     meta = read_meta(path)
     try:
-        model = PPO.load(str(path), env=env, device=device, **changes)
+        model = (algorithm or PPO).load(str(path), env=env, device=device, **changes)
     except Exception as exc:  # SB3 raises many kinds for corrupt payloads
         raise ModelFileError(f"cannot load model {path}: {type(exc).__name__}: {exc}") from None
     return model, meta

@@ -48,13 +48,23 @@ class _TanhGradFloor(torch.autograd.Function):
         return grad * torch.clamp(1.0 - y * y, min=ctx.floor), None
 
 
+def _tanh_of_doubled(doubled: torch.Tensor) -> torch.Tensor:
+    """tanh(u) as 2 sigmoid(2u) - 1, from 2u, in place: within 2e-7 of ``torch.tanh``, in half the
+    time of its vectorised kernel on an AVX2 CPU (docs/benchmarks.md)."""
+    return doubled.sigmoid_().mul_(2.0).sub_(1.0)
+
+
+def tanh_(u: torch.Tensor) -> torch.Tensor:
+    """The hidden layers' tanh (:class:`FastTanh`'s arithmetic) in place, outside autograd."""
+    return _tanh_of_doubled(u.mul_(2.0))
+
+
 class _Tanh(torch.autograd.Function):
-    """tanh as 2 sigmoid(2u) - 1: within 2e-7 of ``torch.tanh``, in half the time of its
-    vectorised kernel on an AVX2 CPU (docs/benchmarks.md); backward 1 - tanh^2, as PyTorch's."""
+    """:func:`tanh_`'s arithmetic; backward 1 - tanh^2, as PyTorch's."""
 
     @staticmethod
     def forward(ctx, u):
-        y = torch.mul(u, 2.0).sigmoid_().mul_(2.0).sub_(1.0)
+        y = _tanh_of_doubled(torch.mul(u, 2.0))
         ctx.save_for_backward(y)
         return y
 
@@ -87,7 +97,7 @@ class BoundedMean(nn.Module):
         return torch.tanh(u)
 
 
-def _log_prob_offset(log_std: torch.Tensor) -> torch.Tensor:
+def log_prob_offset(log_std: torch.Tensor) -> torch.Tensor:
     """A diagonal Gaussian's log-density at its mean, negated: sum(log std) + d log sqrt(2 pi)."""
     return log_std.sum() + HALF_LOG_2PI * log_std.shape[0]
 
@@ -130,7 +140,7 @@ class BoundedMeanPolicy(ActorCriticPolicy):
         pi_layers, vf_layers = self._fused_layers
         x = self.extract_features(obs)
         width = pi_layers[0].out_features
-        first = _Tanh.apply(
+        first = tanh_(
             torch.addmm(
                 torch.cat([pi_layers[0].bias, vf_layers[0].bias]),
                 x,
@@ -139,13 +149,13 @@ class BoundedMeanPolicy(ActorCriticPolicy):
         )
         latent_pi, latent_vf = first[:, :width], first[:, width:]
         for layer in pi_layers[1:]:
-            latent_pi = _Tanh.apply(torch.addmm(layer.bias, latent_pi, layer.weight.t()))
+            latent_pi = tanh_(torch.addmm(layer.bias, latent_pi, layer.weight.t()))
         for layer in vf_layers[1:]:
-            latent_vf = _Tanh.apply(torch.addmm(layer.bias, latent_vf, layer.weight.t()))
+            latent_vf = tanh_(torch.addmm(layer.bias, latent_vf, layer.weight.t()))
         values = self.value_net(latent_vf)
         mean = self.action_net(latent_pi)
         log_std = self.log_std
-        constant = _log_prob_offset(log_std)
+        constant = log_prob_offset(log_std)
         if deterministic:
             return mean, values, (-constant).expand(mean.shape[0])
         noise = torch.empty_like(mean).normal_()  # as torch.distributions.Normal.rsample draws it
@@ -162,7 +172,7 @@ class BoundedMeanPolicy(ActorCriticPolicy):
         mean = self.action_net(latent_pi)
         log_std = self.log_std
         z = (actions - mean) * torch.exp(-log_std)
-        offset = _log_prob_offset(log_std)
+        offset = log_prob_offset(log_std)
         log_prob = -0.5 * (z * z).sum(dim=1) - offset
         entropy = (offset + 0.5 * mean.shape[1]).expand(mean.shape[0])
         return self.value_net(latent_vf), log_prob, entropy

@@ -43,6 +43,7 @@ from agilequad.training.config import (
     ppo_kwargs,
     stages,
 )
+from agilequad.training.learner import FastPPO
 from agilequad.training.pretrain import base_env, behaviour_clone
 from agilequad.training.run_folder import (
     DEFAULT_KEEP_CHECKPOINTS,
@@ -298,7 +299,7 @@ def _train_locked(
         # A fresh seed stream for the resumed episodes, still reproducible from the run.
         stage = stage_at(hp, done_steps)
         venv = make_train_env(task, hp, stage, config["seed"] + done_steps, meta["normalisation"])
-        model, _ = load_model(zip_path, env=venv, **ppo_kwargs(overrides))
+        model, _ = load_model(zip_path, env=venv, algorithm=FastPPO, **ppo_kwargs(overrides))
         model.tensorboard_log = str(run_dir / "tb")
         history = _read_history(run_dir)
         _append_command(run_dir, command)
@@ -317,7 +318,9 @@ def _train_locked(
         stage = stage_at(hp, 0)
         init_norm = read_meta(source["path"])["normalisation"] if source is not None else None
         venv = make_train_env(task, hp, stage, seed, init_norm)
-        model = PPO(env=venv, seed=seed, device="cpu", tensorboard_log=str(run_dir / "tb"), verbose=0, **ppo_kwargs(hp))
+        model = FastPPO(
+            env=venv, seed=seed, device="cpu", tensorboard_log=str(run_dir / "tb"), verbose=0, **ppo_kwargs(hp)
+        )
         if source is not None:
             _load_weights(model, Path(source["path"]))
         if "pretrain" in hp:

@@ -1,0 +1,199 @@
+"""PPO with the update's gradients written out: SB3's algorithm, its arithmetic in fewer operations.
+
+SB3's ``PPO.train`` builds an autograd graph for every minibatch of the two tanh networks and
+back-propagates through it. For :class:`~agilequad.training.policy.BoundedMeanPolicy` (two
+tanh MLPs, a tanh-bounded Gaussian mean, a state-independent log-std) the gradients of PPO's
+loss have a short closed form, and :class:`FastPPO` computes them directly: per minibatch the
+same matrix products autograd would run and a handful of element-wise operations, no graph, and
+the rollout buffer shuffled once per epoch rather than gathered field by field for every
+minibatch. The loss, its gradients, the gradient clipping, the Adam step and every logged value
+are SB3's (tested equal to SB3's update to float rounding, tests/test_learner.py); what changes is
+the time (docs/benchmarks.md).
+
+For anything the closed form does not cover (gSDE, a clipped value function, another policy or
+action space) :meth:`FastPPO.train` is SB3's own. A model trained by it saves and loads as an
+ordinary SB3 ``PPO`` zip.
+
+The gradients, for a minibatch of ``m`` samples with normalised advantages ``A``, ratio
+``r = exp(log_prob - old_log_prob)``, ``z = (action - mean) / std``:
+
+- policy loss ``-mean(min(A r, A clip(r)))``: ``dL/dr = -A/m`` where the unclipped term is the
+  smaller (or the two are equal, as inside the clip range; PyTorch's ``min`` then splits the
+  gradient in halves that add up to the same), else 0; ``dL/dlog_prob = dL/dr * r``;
+- ``log_prob = -sum(z^2)/2 - sum(log_std) - d log(2 pi)/2``: ``d/dmean = z / std``,
+  ``d/dlog_std = z^2 - 1``; the entropy loss adds ``-ent_coef`` to each log-std;
+- ``mean = tanh(u)``: ``du = dmean (1 - mean^2)`` (at least ``mean_grad_floor``, as the policy's
+  backward has it); the hidden layers' tanh likewise, then the Linear layers' usual products;
+- value loss ``vf_coef mean((returns - v)^2)``: ``dv = 2 vf_coef (v - returns) / m``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from gymnasium import spaces
+from stable_baselines3 import PPO
+from stable_baselines3.common.utils import explained_variance
+from torch import nn
+
+from agilequad.training.policy import BoundedMeanPolicy, log_prob_offset, tanh_
+
+_FIELDS = ("observations", "actions", "values", "log_probs", "advantages", "returns")
+
+
+class FastPPO(PPO):
+    """SB3's PPO whose update computes PPO's gradients in closed form (module docstring)."""
+
+    def train(self) -> None:
+        layers = self._closed_form_layers()
+        if layers is None:
+            return super().train()
+        policy, buf = self.policy, self.rollout_buffer
+        policy.set_training_mode(True)
+        self._update_learning_rate(policy.optimizer)
+        clip = float(self.clip_range(self._current_progress_remaining))
+        if not buf.generator_ready:  # as RolloutBuffer.get: flatten (n_steps, n_envs) once
+            for name in _FIELDS:
+                setattr(buf, name, buf.swap_and_flatten(getattr(buf, name)))
+            buf.generator_ready = True
+        data = [torch.from_numpy(getattr(buf, name)) for name in _FIELDS]
+        n = len(data[0])
+        stats = []  # per minibatch: policy loss, value loss, entropy loss, clip fraction, approx kl
+        continue_training = True
+        for _epoch in range(self.n_epochs):
+            order = torch.from_numpy(np.random.permutation(n))  # the draws RolloutBuffer.get makes
+            obs, actions, _, old_log_prob, advantages, returns = (x.index_select(0, order) for x in data)
+            old_log_prob, advantages, returns = old_log_prob.flatten(), advantages.flatten(), returns.flatten()
+            epoch_stats = []
+            for start in range(0, n, self.batch_size):
+                part = slice(start, start + self.batch_size)
+                grads, row = self._gradients(
+                    layers, obs[part], actions[part], old_log_prob[part], advantages[part], returns[part], clip
+                )
+                epoch_stats.append(row)
+                if self.target_kl is not None and row[4].item() > 1.5 * self.target_kl:
+                    continue_training = False
+                    if self.verbose >= 1:
+                        print(f"Early stopping at step {_epoch} due to reaching max kl: {row[4].item():.2f}")
+                    break
+                self._step(grads)
+            stats.append(torch.stack(epoch_stats))
+            self._n_updates += 1
+            if not continue_training:
+                break
+        self._log(torch.cat(stats).tolist(), stats[-1][:, 4].tolist(), clip)
+
+    def _closed_form_layers(self):
+        """(actor Linears, critic Linears, mean Linear, value Linear, mean's gradient floor) when
+        the closed form covers this model, else None."""
+        policy = self.policy
+        if (
+            not isinstance(policy, BoundedMeanPolicy)
+            or policy._fused_layers is None
+            or self.clip_range_vf is not None
+            or not isinstance(self.action_space, spaces.Box)
+        ):
+            return None
+        pi_layers, vf_layers = policy._fused_layers
+        mean_layer, bound = policy.action_net
+        covered = {
+            id(p) for layer in (*pi_layers, *vf_layers, mean_layer, policy.value_net) for p in layer.parameters()
+        }
+        if {id(p) for p in policy.parameters()} != covered | {id(policy.log_std)}:
+            return None
+        return pi_layers, vf_layers, mean_layer, policy.value_net, bound.grad_floor
+
+    @torch.no_grad()
+    def _gradients(self, layers, obs, actions, old_log_prob, advantages, returns, clip):
+        """PPO's loss gradients for one minibatch, as [(parameter, gradient)], and its logged values."""
+        pi_layers, vf_layers, mean_layer, value_layer, floor = layers
+        log_std = self.policy.log_std
+        m = len(obs)
+        # The actor and its loss.
+        hidden_pi = _forward(obs, pi_layers)
+        mean = torch.tanh(torch.addmm(mean_layer.bias, hidden_pi[-1], mean_layer.weight.t()))
+        inv_std = torch.exp(-log_std)
+        z = (actions - mean) * inv_std
+        offset = log_prob_offset(log_std)
+        log_ratio = -0.5 * (z * z).sum(dim=1) - offset - old_log_prob
+        ratio = torch.exp(log_ratio)
+        if self.normalize_advantage and m > 1:
+            advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+        unclipped, clipped = advantages * ratio, advantages * torch.clamp(ratio, 1 - clip, 1 + clip)
+        policy_loss = -torch.minimum(unclipped, clipped).mean()
+        d_log_prob = torch.where(unclipped <= clipped, unclipped, 0.0) * (-1.0 / m)
+        d_mean = d_log_prob[:, None] * z * inv_std
+        d_u = (
+            d_mean * torch.clamp(1.0 - mean * mean, min=floor)
+            if floor > 0
+            else torch.ops.aten.tanh_backward(d_mean, mean)
+        )
+        d_log_std = (d_log_prob[:, None] * (z * z - 1.0)).sum(dim=0) - self.ent_coef
+        grads = [
+            (mean_layer.weight, d_u.t().mm(hidden_pi[-1])),
+            (mean_layer.bias, d_u.sum(dim=0)),
+            (log_std, d_log_std),
+        ]
+        _backward(d_u.mm(mean_layer.weight), hidden_pi, pi_layers, grads)
+        # The critic and its loss.
+        hidden_vf = _forward(obs, vf_layers)
+        values = torch.addmm(value_layer.bias, hidden_vf[-1], value_layer.weight.t()).flatten()
+        error = values - returns
+        value_loss = (error * error).mean()
+        d_v = error * (2.0 * self.vf_coef / m)
+        grads += [(value_layer.weight, d_v[None, :].mm(hidden_vf[-1])), (value_layer.bias, d_v.sum().reshape(1))]
+        _backward(d_v[:, None] * value_layer.weight, hidden_vf, vf_layers, grads)
+        entropy_loss = -(offset + 0.5 * mean.shape[1])
+        row = torch.stack(
+            [
+                policy_loss,
+                value_loss,
+                entropy_loss,
+                ((ratio - 1).abs() > clip).float().mean(),
+                ((ratio - 1) - log_ratio).mean(),
+            ]
+        )
+        return grads, row
+
+    @torch.no_grad()
+    def _step(self, grads) -> None:
+        """Clip the gradients' global norm to ``max_grad_norm`` (as ``clip_grad_norm_``) and step Adam."""
+        norm = torch.linalg.vector_norm(torch.stack([torch.linalg.vector_norm(g) for _, g in grads]))
+        scale = torch.clamp(self.max_grad_norm / (norm + 1e-6), max=1.0)
+        for param, grad in grads:
+            param.grad = grad.mul_(scale)
+        self.policy.optimizer.step()
+
+    def _log(self, rows: list[list[float]], last_kl: list[float], clip: float) -> None:
+        """What SB3's train() records, under the same names."""
+        policy_loss, value_loss, entropy_loss, clip_fraction, _ = np.mean(rows, axis=0)
+        last = rows[-1]
+        self.logger.record("train/entropy_loss", entropy_loss)
+        self.logger.record("train/policy_gradient_loss", policy_loss)
+        self.logger.record("train/value_loss", value_loss)
+        self.logger.record("train/approx_kl", np.mean(last_kl))
+        self.logger.record("train/clip_fraction", clip_fraction)
+        self.logger.record("train/loss", last[0] + self.ent_coef * last[2] + self.vf_coef * last[1])
+        buf = self.rollout_buffer
+        self.logger.record("train/explained_variance", explained_variance(buf.values.flatten(), buf.returns.flatten()))
+        self.logger.record("train/std", torch.exp(self.policy.log_std).mean().item())
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/clip_range", clip)
+
+
+def _forward(x: torch.Tensor, layers: list[nn.Linear]) -> list[torch.Tensor]:
+    """The input and each hidden layer's output, ``tanh(x W^T + b)``, as the policy computes them."""
+    out = [x]
+    for layer in layers:
+        out.append(tanh_(torch.addmm(layer.bias, out[-1], layer.weight.t())))
+    return out
+
+
+def _backward(grad: torch.Tensor, outputs: list[torch.Tensor], layers: list[nn.Linear], grads: list) -> None:
+    """Back-propagate ``grad`` (w.r.t. the last output) through the tanh layers into ``grads``."""
+    for k in range(len(layers) - 1, -1, -1):
+        layer = layers[k]
+        d_u = torch.ops.aten.tanh_backward(grad, outputs[k + 1])
+        grads += [(layer.weight, d_u.t().mm(outputs[k])), (layer.bias, d_u.sum(dim=0))]
+        if k:
+            grad = d_u.mm(layer.weight)

@@ -1,0 +1,86 @@
+"""FastPPO's update is SB3's PPO update, computed without autograd."""
+
+import copy
+
+import numpy as np
+import pytest
+import torch
+from stable_baselines3 import PPO
+
+from agilequad.envs.sb3 import QuadRotorSB3VecEnv
+from agilequad.training.learner import FastPPO
+from agilequad.training.policy import BoundedMeanPolicy
+from agilequad.training.train import use_fused_adam
+
+FIELDS = ("observations", "actions", "values", "log_probs", "advantages", "returns")
+LOGGED = ("policy_gradient_loss", "value_loss", "entropy_loss", "clip_fraction", "approx_kl", "loss", "std")
+
+
+def _model(**kwargs):
+    env = QuadRotorSB3VecEnv("hover", 16, action_history=2, error_integral=True)
+    env.seed(3)
+    settings = {"n_steps": 32, "batch_size": 128, "n_epochs": 3, "learning_rate": 1e-3, "seed": 0}
+    settings.update(kwargs)
+    policy_kwargs = settings.pop("policy_kwargs", {"log_std_init": -1.0})
+    model = FastPPO(BoundedMeanPolicy, env, device="cpu", policy_kwargs=policy_kwargs, **settings)
+    model.learn(2 * 32 * 16)  # two updates in, so that Adam has moments and the ratios are not all 1
+    use_fused_adam(model)
+    return model
+
+
+def _update(model, update):
+    """One update from the model's present state and rollout, which it then gets back; the
+    parameters and the logged values after the update."""
+    buf = model.rollout_buffer
+    saved = (
+        copy.deepcopy(model.policy.state_dict()),
+        copy.deepcopy(model.policy.optimizer.state_dict()),
+        {name: getattr(buf, name).copy() for name in FIELDS},
+        buf.generator_ready,
+        model._n_updates,
+    )
+    np.random.seed(11)  # the minibatch order
+    update(model)
+    logged = {k.split("/")[1]: v for k, v in model.logger.name_to_value.items() if k.startswith("train/")}
+    after = [p.detach().clone() for p in model.policy.parameters()]
+    weights, optimizer, data, buf.generator_ready, model._n_updates = saved
+    model.policy.load_state_dict(weights)
+    model.policy.optimizer.load_state_dict(optimizer)
+    for name, value in data.items():
+        setattr(buf, name, value)
+    return after, logged
+
+
+@pytest.mark.parametrize(
+    "settings",
+    [
+        {},
+        {"ent_coef": 0.01, "normalize_advantage": False, "clip_range": 0.05, "max_grad_norm": 0.05},
+        {"policy_kwargs": {"log_std_init": -0.5, "mean_grad_floor": 0.2, "net_arch": {"pi": [64, 32], "vf": [48]}}},
+        {"target_kl": 3e-3},  # stops early, after a few steps of the first epoch
+    ],
+)
+def test_the_closed_form_update_is_sb3s(settings):
+    model = _model(**settings)
+    assert model._closed_form_layers() is not None
+    theirs, their_log = _update(model, PPO.train)
+    ours, our_log = _update(model, FastPPO.train)
+    before = list(model.policy.parameters())
+    moved = max((a - b).abs().max().item() for a, b in zip(theirs, before))
+    assert moved > 1e-4  # the update did something to compare
+    for got, want in zip(ours, theirs):
+        assert torch.allclose(got, want, rtol=1e-5, atol=1e-6), (got - want).abs().max()
+    for key in LOGGED:
+        assert our_log[key] == pytest.approx(float(their_log[key]), rel=1e-4, abs=1e-7), key
+    assert our_log["n_updates"] == their_log["n_updates"]
+    if "target_kl" in settings:
+        assert our_log["n_updates"] == model._n_updates + 1  # stopped in the first epoch, as SB3 did
+
+
+def test_what_the_closed_form_does_not_cover_trains_with_sb3s_update():
+    for model in (_model(clip_range_vf=0.2), _model(use_sde=True, policy_kwargs={"log_std_init": -2.0})):
+        assert model._closed_form_layers() is None
+        theirs, _ = _update(model, PPO.train)
+        ours, _ = _update(model, FastPPO.train)
+        for got, want in zip(ours, theirs):
+            assert torch.equal(got, want)
