@@ -1,4 +1,4 @@
-"""FastPPO's update is SB3's PPO update, computed without autograd."""
+"""FastPPO's update is SB3's PPO update, computed without autograd, and its rollouts are SB3's."""
 
 import copy
 
@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 import torch
 from stable_baselines3 import PPO
+from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-from agilequad.envs.sb3 import QuadRotorSB3VecEnv
+from agilequad.envs.sb3 import BatchVecNormalize, QuadRotorSB3VecEnv
 from agilequad.training.learner import FastPPO
 from agilequad.training.policy import BoundedMeanPolicy
 from agilequad.training.train import use_fused_adam
@@ -84,3 +86,34 @@ def test_what_the_closed_form_does_not_cover_trains_with_sb3s_update():
         ours, _ = _update(model, FastPPO.train)
         for got, want in zip(ours, theirs):
             assert torch.equal(got, want)
+
+
+def _rollout(collect, normaliser):
+    env = VecMonitor(QuadRotorSB3VecEnv("hover", 16, max_episode_steps=20))  # time-outs inside a rollout
+    env.seed(5)
+    model = FastPPO(BoundedMeanPolicy, normaliser(env), n_steps=48, batch_size=96, seed=0, device="cpu")
+    model.learn(1)  # set up, one rollout and update in
+    callback = model._init_callback(None)
+    torch.manual_seed(9)
+    for _ in range(3):
+        collect(model, model.env, callback, model.rollout_buffer, model.n_steps)
+    return model
+
+
+def test_the_rollout_is_sb3s():
+    ours = _rollout(FastPPO.collect_rollouts, BatchVecNormalize)
+    for theirs in (
+        _rollout(OnPolicyAlgorithm.collect_rollouts, BatchVecNormalize),
+        _rollout(OnPolicyAlgorithm.collect_rollouts, VecNormalize),  # SB3's normaliser, one drone at a time
+    ):
+        assert ours.num_timesteps == theirs.num_timesteps
+        for name in (*FIELDS, "rewards", "episode_starts"):
+            ours_, theirs_ = getattr(ours.rollout_buffer, name), getattr(theirs.rollout_buffer, name)
+            assert np.allclose(ours_, theirs_, atol=1e-6), name
+        assert np.allclose(_episodes(ours), _episodes(theirs), atol=1e-4)
+        assert list(ours.ep_success_buffer) == list(theirs.ep_success_buffer)
+    assert sum(length == 20 for _, length in _episodes(ours)) >= 16  # time-outs, which bootstrap
+
+
+def _episodes(model):
+    return [(info["r"], info["l"]) for info in model.ep_info_buffer]  # not "t", the wall-clock

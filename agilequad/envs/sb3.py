@@ -13,6 +13,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from stable_baselines3.common.vec_env import VecNormalize
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from agilequad.envs.actions import normalised_to_action
@@ -121,3 +122,27 @@ class QuadRotorSB3VecEnv(VecEnv):
                 f"{what} with indices {indices!r}: the {self.num_envs} drones share one simulation, "
                 "so this applies to all of them (pass indices=None)"
             )
+
+
+class BatchVecNormalize(VecNormalize):
+    """SB3's ``VecNormalize`` (array observations) with the terminal observations of the episodes
+    that ended in a step normalised as one array, not one ``deepcopy`` and clip per drone: the same
+    numbers, and a few hundred microseconds less per step when hundreds of drones end episodes
+    every few steps (docs/benchmarks.md)."""
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        self.old_obs, self.old_reward = obs, rewards
+        if self.training and self.norm_obs:
+            self.obs_rms.update(obs)
+        obs = self.normalize_obs(obs)
+        if self.training:
+            self._update_reward(rewards)
+        rewards = self.normalize_reward(rewards)
+        ended = [i for i in np.flatnonzero(dones) if "terminal_observation" in infos[i]]
+        if ended:
+            terminal = self.normalize_obs(np.stack([infos[i]["terminal_observation"] for i in ended]))
+            for i, row in zip(ended, terminal):
+                infos[i]["terminal_observation"] = row
+        self.returns[dones] = 0
+        return obs, rewards, dones, infos

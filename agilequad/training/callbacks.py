@@ -8,6 +8,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 from tqdm import tqdm
 
@@ -49,8 +50,9 @@ class RewardTermLogger(BaseCallback):
         self._episodes = 0
 
     def _on_step(self) -> bool:
-        for info in self.locals.get("infos", ()):
-            terms = info.get("episode_reward_terms")
+        infos, dones = self.locals.get("infos", ()), self.locals.get("dones")
+        for i in range(len(infos)) if dones is None else np.flatnonzero(dones):  # only ended episodes have terms
+            terms = infos[i].get("episode_reward_terms")
             if terms:
                 self._episodes += 1
                 for name, value in terms.items():

@@ -33,7 +33,7 @@ import numpy as np
 import torch
 from gymnasium import spaces
 from stable_baselines3 import PPO
-from stable_baselines3.common.utils import explained_variance
+from stable_baselines3.common.utils import explained_variance, obs_as_tensor
 from torch import nn
 
 from agilequad.training.policy import BoundedMeanPolicy, log_prob_offset, tanh_
@@ -42,7 +42,59 @@ _FIELDS = ("observations", "actions", "values", "log_probs", "advantages", "retu
 
 
 class FastPPO(PPO):
-    """SB3's PPO whose update computes PPO's gradients in closed form (module docstring)."""
+    """SB3's PPO whose update computes PPO's gradients in closed form (module docstring), and
+    whose rollouts handle the few drones whose episodes ended as arrays: their time-out
+    bootstraps in one pass of the critic, their episode records without visiting every drone."""
+
+    def collect_rollouts(self, env, callback, rollout_buffer, n_rollout_steps: int) -> bool:
+        """SB3's ``OnPolicyAlgorithm.collect_rollouts`` (the same steps, callbacks and buffer
+        contents) with the values of time-out episodes' terminal observations computed together."""
+        if self.use_sde or not isinstance(self.action_space, spaces.Box) or self.policy.squash_output:
+            return super().collect_rollouts(env, callback, rollout_buffer, n_rollout_steps)
+        policy = self.policy
+        policy.set_training_mode(False)
+        rollout_buffer.reset()
+        callback.on_rollout_start()
+        low, high = self.action_space.low, self.action_space.high
+        for _ in range(n_rollout_steps):
+            with torch.no_grad():
+                actions, values, log_probs = policy(obs_as_tensor(self._last_obs, self.device))
+            actions = actions.numpy()
+            new_obs, rewards, dones, infos = env.step(np.clip(actions, low, high))
+            self.num_timesteps += env.num_envs
+            callback.update_locals(locals())  # what callbacks read of SB3's loop: infos, dones, rewards, ...
+            if not callback.on_step():
+                return False
+            self._update_info_buffer(infos, dones)
+            timed_out = [
+                i
+                for i in np.flatnonzero(dones)
+                if infos[i].get("terminal_observation") is not None and infos[i].get("TimeLimit.truncated", False)
+            ]
+            if timed_out:  # bootstrap from the value of where the time limit cut the episode off
+                terminal = np.stack([infos[i]["terminal_observation"] for i in timed_out])
+                with torch.no_grad():
+                    terminal_values = policy.predict_values(obs_as_tensor(terminal, self.device)).flatten()
+                rewards[timed_out] += self.gamma * terminal_values.numpy()
+            rollout_buffer.add(self._last_obs, actions, rewards, self._last_episode_starts, values, log_probs)
+            self._last_obs, self._last_episode_starts = new_obs, dones
+        with torch.no_grad():
+            values = policy.predict_values(obs_as_tensor(new_obs, self.device))
+        rollout_buffer.compute_returns_and_advantage(last_values=values, dones=dones)
+        callback.update_locals(locals())
+        callback.on_rollout_end()
+        return True
+
+    def _update_info_buffer(self, infos, dones=None) -> None:
+        """SB3's, visiting only the drones whose episodes ended (the only infos with records)."""
+        if dones is None:
+            return super()._update_info_buffer(infos, dones)
+        for i in np.flatnonzero(dones):
+            episode, success = infos[i].get("episode"), infos[i].get("is_success")
+            if episode is not None:
+                self.ep_info_buffer.append(episode)
+            if success is not None:
+                self.ep_success_buffer.append(success)
 
     def train(self) -> None:
         layers = self._closed_form_layers()

@@ -16,11 +16,11 @@ from typing import Any
 import torch
 import yaml
 from stable_baselines3 import PPO
-from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+from stable_baselines3.common.vec_env import VecMonitor
 
 from agilequad.envs.actions import ACTION_MAPPING
 from agilequad.envs.factory import make_batch
-from agilequad.envs.sb3 import QuadRotorSB3VecEnv
+from agilequad.envs.sb3 import BatchVecNormalize, QuadRotorSB3VecEnv
 from agilequad.evaluation.evaluate import EVAL_SEED, evaluate
 from agilequad.evaluation.pilot import Pilot
 from agilequad.models.files import (
@@ -123,7 +123,7 @@ def make_train_env(task: str, hp: dict[str, Any], stage: dict[str, Any], seed: i
     venv.seed(seed)
     venv = VecMonitor(venv)
     if hp.get("normalize", False):
-        venv = VecNormalize(venv, gamma=hp.get("gamma", 0.99))
+        venv = BatchVecNormalize(venv, gamma=hp.get("gamma", 0.99))
         if normalisation is not None:
             restore_normalisation(venv, normalisation)
     return venv
