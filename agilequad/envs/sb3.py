@@ -127,8 +127,7 @@ class QuadRotorSB3VecEnv(VecEnv):
 class BatchVecNormalize(VecNormalize):
     """SB3's ``VecNormalize`` (array observations) with the terminal observations of the episodes
     that ended in a step normalised as one array, not one ``deepcopy`` and clip per drone: the same
-    numbers, and a few hundred microseconds less per step when hundreds of drones end episodes
-    every few steps (docs/benchmarks.md)."""
+    numbers (tests/test_learner.py), what ``agilequad train`` wraps its drones in."""
 
     def step_wait(self):
         obs, rewards, dones, infos = self.venv.step_wait()

@@ -112,7 +112,7 @@ class FastPPO(PPO):
         n = len(data[0])
         stats = []  # per minibatch: policy loss, value loss, entropy loss, clip fraction, approx kl
         continue_training = True
-        for _epoch in range(self.n_epochs):
+        for epoch in range(self.n_epochs):
             order = torch.from_numpy(np.random.permutation(n))  # the draws RolloutBuffer.get makes
             obs, actions, _, old_log_prob, advantages, returns = (x.index_select(0, order) for x in data)
             old_log_prob, advantages, returns = old_log_prob.flatten(), advantages.flatten(), returns.flatten()
@@ -126,7 +126,7 @@ class FastPPO(PPO):
                 if self.target_kl is not None and row[4].item() > 1.5 * self.target_kl:
                     continue_training = False
                     if self.verbose >= 1:
-                        print(f"Early stopping at step {_epoch} due to reaching max kl: {row[4].item():.2f}")
+                        print(f"Early stopping at step {epoch} due to reaching max kl: {row[4].item():.2f}")
                     break
                 self._step(grads)
             stats.append(torch.stack(epoch_stats))
