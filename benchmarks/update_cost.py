@@ -34,10 +34,8 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.buffers import RolloutBuffer
 
 from agilequad.training.config import load_profile, ppo_kwargs
-from agilequad.training.learner import FastPPO
+from agilequad.training.learner import BUFFER_FIELDS, FastPPO
 from agilequad.training.train import keep_freed_memory, make_train_env, stage_at, use_fused_adam
-
-BUFFER_FIELDS = ("observations", "actions", "values", "log_probs", "advantages", "returns")
 
 
 class StoredRollout:

@@ -10,11 +10,11 @@ from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
 from agilequad.envs.sb3 import BatchVecNormalize, QuadRotorSB3VecEnv
+from agilequad.training.learner import BUFFER_FIELDS as FIELDS
 from agilequad.training.learner import FastPPO
 from agilequad.training.policy import BoundedMeanPolicy
 from agilequad.training.train import use_fused_adam
 
-FIELDS = ("observations", "actions", "values", "log_probs", "advantages", "returns")
 LOGGED = ("policy_gradient_loss", "value_loss", "entropy_loss", "clip_fraction", "approx_kl", "loss", "std")
 
 

@@ -36,9 +36,9 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.utils import explained_variance, obs_as_tensor
 from torch import nn
 
-from agilequad.training.policy import BoundedMeanPolicy, log_prob_offset, tanh_
+from agilequad.training.policy import BoundedMeanPolicy, log_prob_offset, tanh_layers
 
-_FIELDS = ("observations", "actions", "values", "log_probs", "advantages", "returns")
+BUFFER_FIELDS = ("observations", "actions", "values", "log_probs", "advantages", "returns")
 
 
 class FastPPO(PPO):
@@ -105,10 +105,10 @@ class FastPPO(PPO):
         self._update_learning_rate(policy.optimizer)
         clip = float(self.clip_range(self._current_progress_remaining))
         if not buf.generator_ready:  # as RolloutBuffer.get: flatten (n_steps, n_envs) once
-            for name in _FIELDS:
+            for name in BUFFER_FIELDS:
                 setattr(buf, name, buf.swap_and_flatten(getattr(buf, name)))
             buf.generator_ready = True
-        data = [torch.from_numpy(getattr(buf, name)) for name in _FIELDS]
+        data = [torch.from_numpy(getattr(buf, name)) for name in BUFFER_FIELDS]
         n = len(data[0])
         stats = []  # per minibatch: policy loss, value loss, entropy loss, clip fraction, approx kl
         continue_training = True
@@ -162,7 +162,7 @@ class FastPPO(PPO):
         log_std = self.policy.log_std
         m = len(obs)
         # The actor and its loss.
-        hidden_pi = _forward(obs, pi_layers)
+        hidden_pi = tanh_layers(obs, pi_layers)
         mean = torch.tanh(torch.addmm(mean_layer.bias, hidden_pi[-1], mean_layer.weight.t()))
         inv_std = torch.exp(-log_std)
         z = (actions - mean) * inv_std
@@ -188,7 +188,7 @@ class FastPPO(PPO):
         ]
         _backward(d_u.mm(mean_layer.weight), hidden_pi, pi_layers, grads)
         # The critic and its loss.
-        hidden_vf = _forward(obs, vf_layers)
+        hidden_vf = tanh_layers(obs, vf_layers)
         values = torch.addmm(value_layer.bias, hidden_vf[-1], value_layer.weight.t()).flatten()
         error = values - returns
         value_loss = (error * error).mean()
@@ -231,14 +231,6 @@ class FastPPO(PPO):
         self.logger.record("train/std", torch.exp(self.policy.log_std).mean().item())
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/clip_range", clip)
-
-
-def _forward(x: torch.Tensor, layers: list[nn.Linear]) -> list[torch.Tensor]:
-    """The input and each hidden layer's output, ``tanh(x W^T + b)``, as the policy computes them."""
-    out = [x]
-    for layer in layers:
-        out.append(tanh_(torch.addmm(layer.bias, out[-1], layer.weight.t())))
-    return out
 
 
 def _backward(grad: torch.Tensor, outputs: list[torch.Tensor], layers: list[nn.Linear], grads: list) -> None:

@@ -59,6 +59,14 @@ def tanh_(u: torch.Tensor) -> torch.Tensor:
     return _tanh_of_doubled(u.mul_(2.0))
 
 
+def tanh_layers(x: torch.Tensor, layers) -> list[torch.Tensor]:
+    """``x`` and each layer's output ``tanh(x W^T + b)`` (:func:`tanh_`), outside autograd."""
+    out = [x]
+    for layer in layers:
+        out.append(tanh_(torch.addmm(layer.bias, out[-1], layer.weight.t())))
+    return out
+
+
 class _Tanh(torch.autograd.Function):
     """:func:`tanh_`'s arithmetic; backward 1 - tanh^2, as PyTorch's."""
 
@@ -147,11 +155,8 @@ class BoundedMeanPolicy(ActorCriticPolicy):
                 torch.cat([pi_layers[0].weight, vf_layers[0].weight]).t(),
             )
         )
-        latent_pi, latent_vf = first[:, :width], first[:, width:]
-        for layer in pi_layers[1:]:
-            latent_pi = tanh_(torch.addmm(layer.bias, latent_pi, layer.weight.t()))
-        for layer in vf_layers[1:]:
-            latent_vf = tanh_(torch.addmm(layer.bias, latent_vf, layer.weight.t()))
+        latent_pi = tanh_layers(first[:, :width], pi_layers[1:])[-1]
+        latent_vf = tanh_layers(first[:, width:], vf_layers[1:])[-1]
         values = self.value_net(latent_vf)
         mean = self.action_net(latent_pi)
         log_std = self.log_std
