@@ -128,8 +128,8 @@ def test_gate_crossing_is_interpolated_along_the_step():
     assert gate_plane_crossing(p0 + [2.5, 0, 0], p1 + [2.5, 0, 0], GATE) == MISSED
 
 
-def _slalom_step(p0, p1, variant="report"):
-    sim = make_batch("slalom", 1, reward_variant=variant)
+def _slalom_step(p0, p1, variant="report", **options):
+    sim = make_batch("slalom", 1, reward_variant=variant, **options)
     sim.reset()
     task = sim.task
     prev, cur = np.zeros((1, 13)), np.zeros((1, 13))
@@ -149,6 +149,17 @@ def test_slalom_pass_frame_and_miss_terms():
     assert terms["collision"] == -100.0 and terms["crash"] == -50.0 and sim.terminated[0]
     terms, sim = _slalom_step([7.0, 14.8, 2.0], [7.0, 15.2, 2.0])
     assert terms["gate_missed"] == -50.0 and not sim.terminated[0] and sim.task_state[0, 0] == 1
+
+
+def test_slalom_height_approach_pays_the_change_of_height_error_to_the_targeted_gate():
+    weights = {"reward_weights": {"height_approach": 1.0}}
+    terms, _ = _slalom_step([0.0, 0.0, 1.0], [0.0, 0.5, 1.5], **weights)  # gate 1's centre: z = 2 m
+    assert terms["height_approach"] == pytest.approx(0.5)
+    terms, _ = _slalom_step([0.0, 0.0, 2.5], [0.0, 0.5, 1.0], **weights)  # through the gate's height
+    assert terms["height_approach"] == pytest.approx(-0.5)
+    terms, sim = _slalom_step([5.0, 14.8, 1.5], [5.0, 15.2, 1.9], **weights)  # passing gate 1: scored on it
+    assert sim.task_state[0, 0] == 1 and terms["height_approach"] == pytest.approx(0.4)
+    assert make_batch("slalom", 1).task.weights[sim.task.term_names.index("height_approach")] == 0.0
 
 
 @pytest.mark.parametrize("p1", [[0.0, 0.0, 0.1], [10.5, 0.0, 2.0], [0.0, -5.5, 2.0], [0.0, 0.0, 10.5]])
@@ -227,6 +238,22 @@ def test_slalom_through_start_gate_starts_on_the_way_from_the_gate_before_flying
     assert np.abs(sim.states[~later, 3:6]).max() <= 0.1
     sim.step(np.tile(sim.hover_thrusts[:, None], (1, 4)))
     assert not sim.task_state[:, 3].any()  # no gate plane crossed by starting there
+
+
+@pytest.mark.parametrize("start_gate", ["random", "through"])
+def test_slalom_start_height_spread_raises_and_lowers_only_the_later_starts(start_gate):
+    def start(**spread):
+        sim = make_batch("slalom", 200, start_gate=start_gate, **spread)
+        sim.seed(list(range(200)))
+        sim.reset()
+        return sim.states.copy(), sim.task_state[:, 0] > 0
+
+    level, later = start()
+    spread, _ = start(start_height_spread_m=1.0)
+    assert np.array_equal(spread[:, [0, 1, 3, 4, 5]], level[:, [0, 1, 3, 4, 5]])  # only the heights move
+    dz = spread[:, 2] - level[:, 2]
+    assert not dz[~later].any()  # gate 1: the start itself
+    assert np.abs(dz[later]).max() <= 1.0 and dz[later].min() < -0.8 and dz[later].max() > 0.8
 
 
 @pytest.mark.parametrize("axis, turns, direction", [("roll", 1, 1), ("pitch", 1, 1), ("roll", 2, -1)])

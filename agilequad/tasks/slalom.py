@@ -15,7 +15,7 @@ from agilequad.kernels import BatchedKernel
 from agilequad.tasks.base import Reset, Task
 from agilequad.tasks.common import norm3, uniform_hover_start, weighted_sum
 from agilequad.tasks.courses import DEFAULT_START, RANDOM_MAX_GATES, course_bounds, random_course, read_course
-from agilequad.tasks.options import TaskOptions, boolean, count, one_of, option, positive
+from agilequad.tasks.options import TaskOptions, boolean, count, non_negative, one_of, option, positive
 from agilequad.tasks.presentation import Camera, GateShape, Line, PathPlot, Presentation, Reference, TimePlot
 from agilequad.tasks.registry import register_task
 
@@ -119,6 +119,13 @@ class SlalomOptions(TaskOptions):
         "before (from the one before that, or `start`; at s = 0) to the leg towards the gate (at s = 0.5)",
         check=one_of("first", "random", "through"),
     )
+    start_height_spread_m: float = option(
+        0.0,
+        "with `start_gate` `random` or `through`: the starts before gates after the first are raised or lowered by "
+        "U(-h, h), so that gates are also practised from above and below their centre",
+        "m",
+        non_negative,
+    )
 
 
 # Packed config: the options as the kernels read them.
@@ -154,8 +161,11 @@ TERMS = (
     "out_of_bounds",  # 1 on leaving the flight box
     "crash",  # 1 on any terminating collision or out-of-bounds event
     "overspeed",  # max(0, ||v|| - 6 m/s): speed beyond what the turns between gates allow
+    "height_approach",  # |z_c - z_prev| - |z_c - z| to the gate targeted at the start of the step, m
 )
-T_APPROACH, T_DIST, T_PASSED, T_COMPLETED, T_MISSED, T_COLLISION, T_OOB, T_CRASH, T_OVERSPEED = range(len(TERMS))
+T_APPROACH, T_DIST, T_PASSED, T_COMPLETED, T_MISSED, T_COLLISION, T_OOB, T_CRASH, T_OVERSPEED, T_HEIGHT = range(
+    len(TERMS)
+)
 
 COLUMNS = (
     "next_gate",
@@ -251,6 +261,7 @@ def _evaluate(
         if k < n_gates:
             outcome = gate_plane_crossing(prev_states[i], x, gates[k])
             t[T_APPROACH] = s[C_PREV_D] - _distance_to(x, gates[k])
+            t[T_HEIGHT] = abs(gates[k, G_CZ] - prev_states[i, 2]) - abs(gates[k, G_CZ] - x[2])
             if outcome == PASSED:
                 s[C_PASSED] += 1.0
                 t[T_PASSED] = 1.0
@@ -443,6 +454,9 @@ class SlalomTask(Task):
                 leg_in, leg_out = _unit(passed - before), _unit(target - passed)
                 states[later, :3] += passed + frac * (target - passed) - np.asarray(self.start)
                 states[later, 3:6] += _unit((1.0 - 2.0 * frac) * leg_in + 2.0 * frac * leg_out) * speed
+            spread = self.options.start_height_spread_m
+            if spread > 0.0:  # drawn after the rest: the positions and speeds stay those without it
+                states[later, 2] += np.array([rng.uniform(-spread, spread) for rng in np.asarray(rngs)[later]])
             rows[:, C_NEXT] = rows[:, C_PASSED] = first
         next_centres = gates[np.arange(m), rows[:, C_NEXT].astype(int), :3]
         rows[:, C_PREV_D] = np.linalg.norm(next_centres - states[:, :3], axis=1)
