@@ -246,14 +246,23 @@ def test_slalom_start_height_spread_raises_and_lowers_only_the_later_starts(star
         sim = make_batch("slalom", 200, start_gate=start_gate, **spread)
         sim.seed(list(range(200)))
         sim.reset()
-        return sim.states.copy(), sim.task_state[:, 0] > 0
+        return sim.states.copy(), sim.task_state[:, 0].astype(int)
 
-    level, later = start()
+    level, first = start()
+    later = first > 0
     spread, _ = start(start_height_spread_m=1.0)
     assert np.array_equal(spread[:, [0, 1, 3, 4, 5]], level[:, [0, 1, 3, 4, 5]])  # only the heights move
     dz = spread[:, 2] - level[:, 2]
     assert not dz[~later].any()  # gate 1: the start itself
     assert np.abs(dz[later]).max() <= 1.0 and dz[later].min() < -0.8 and dz[later].max() > 0.8
+    across, _ = start(start_lateral_spread_m=2.0)
+    shift = across[:, :3] - level[:, :3]
+    assert not shift[~later].any() and not shift[:, 2].any() and np.array_equal(across[:, 3:], level[:, 3:])
+    centres = np.vstack([[0.0, 0.0, 2.0], make_batch("slalom", 1).task.gates[:, :3]])  # the start, then the gates
+    leg = centres[first[later] + 1] - centres[first[later]]
+    assert np.abs(np.einsum("ij,ij->i", shift[later], leg)).max() < 1e-9  # across the leg towards the gate
+    size = np.linalg.norm(shift[later], axis=1)
+    assert size.max() <= 2.0 and size.max() > 1.6
 
 
 @pytest.mark.parametrize("axis, turns, direction", [("roll", 1, 1), ("pitch", 1, 1), ("roll", 2, -1)])

@@ -126,6 +126,12 @@ class SlalomOptions(TaskOptions):
         "m",
         non_negative,
     )
+    start_lateral_spread_m: float = option(
+        0.0,
+        "as `start_height_spread_m`, but moved by U(-h, h) horizontally across the leg towards the gate",
+        "m",
+        non_negative,
+    )
 
 
 # Packed config: the options as the kernels read them.
@@ -454,9 +460,15 @@ class SlalomTask(Task):
                 leg_in, leg_out = _unit(passed - before), _unit(target - passed)
                 states[later, :3] += passed + frac * (target - passed) - np.asarray(self.start)
                 states[later, 3:6] += _unit((1.0 - 2.0 * frac) * leg_in + 2.0 * frac * leg_out) * speed
-            spread = self.options.start_height_spread_m
-            if spread > 0.0:  # drawn after the rest: the positions and speeds stay those without it
-                states[later, 2] += np.array([rng.uniform(-spread, spread) for rng in np.asarray(rngs)[later]])
+            o = self.options
+            if o.start_height_spread_m > 0.0 or o.start_lateral_spread_m > 0.0:
+                # drawn after the rest: the positions and speeds stay those without it
+                h = np.array([o.start_lateral_spread_m, o.start_height_spread_m])
+                u = np.array([rng.uniform(-1.0, 1.0, 2) for rng in np.asarray(rngs)[later]]).reshape(-1, 2) * h
+                leg = gates[drones, first[later], :2] - passed[:, :2]
+                side = _unit(np.column_stack([-leg[:, 1], leg[:, 0], np.zeros(len(leg))]))
+                states[later, :3] += u[:, :1] * side
+                states[later, 2] += u[:, 1]
             rows[:, C_NEXT] = rows[:, C_PASSED] = first
         next_centres = gates[np.arange(m), rows[:, C_NEXT].astype(int), :3]
         rows[:, C_PREV_D] = np.linalg.norm(next_centres - states[:, :3], axis=1)
