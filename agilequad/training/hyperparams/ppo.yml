@@ -189,11 +189,15 @@ agilequad/Slalom-v0:
     reward_variant: default
     realism: realistic  # vehicle spread, motor lag, latency, noise, wind (docs/robustness.md)
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
-    # Gates are also practised from above and below their centre (`start_height_spread_m`), and
-    # height towards the next gate's centre is paid as it is made (`height_approach`,
-    # potential-based): without them some seeds sank in the turns, arrived under the opening and
-    # hovered in front of the gate for good (results.md).
-    env_kwargs: {end_on_miss: true, start_height_spread_m: 1.0, reward_weights: {height_approach: 10.0}}
+    # Gates are also practised from above, below and beside their centre (`start_height_spread_m`,
+    # `start_lateral_spread_m`), and height towards the next gate's centre is paid as it is made
+    # (`height_approach`, potential-based): without them some seeds sank in the turns, arrived
+    # under or beside the opening and hovered in front of the gate for good (results.md).
+    env_kwargs:
+      end_on_miss: true
+      start_height_spread_m: 1.0
+      start_lateral_spread_m: 1.0
+      reward_weights: {height_approach: 10.0}
     # The course on the ideal vehicle first, then half the spread, then the real one: under
     # "realistic" from the start the pilot hovers at the start for good, and switched straight
     # from the ideal vehicle to "realistic" it unlearns gate 1 (docs/robustness.md). On the ideal
