@@ -263,6 +263,11 @@ def test_slalom_start_height_spread_raises_and_lowers_only_the_later_starts(star
     assert np.abs(np.einsum("ij,ij->i", shift[later], leg)).max() < 1e-9  # across the leg towards the gate
     size = np.linalg.norm(shift[later], axis=1)
     assert size.max() <= 2.0 and size.max() > 1.6
+    low = make_batch("slalom", 200, start_gate=start_gate, course=[{"center": [0, 10 * k, 1.0]} for k in (1, 2, 3)],
+                     start_height_spread_m=3.0)  # fmt: skip
+    low.seed(list(range(200)))
+    low.reset()
+    assert low.states[:, 2].min() >= 0.2 + 0.5 - 1e-9  # never started in (or just above) the ground
 
 
 @pytest.mark.parametrize("axis, turns, direction", [("roll", 1, 1), ("pitch", 1, 1), ("roll", 2, -1)])

@@ -122,7 +122,8 @@ class SlalomOptions(TaskOptions):
     start_height_spread_m: float = option(
         0.0,
         "with `start_gate` `random` or `through`: the starts before gates after the first are raised or lowered by "
-        "U(-h, h), so that gates are also practised from above and below their centre",
+        "U(-h, h), so that gates are also practised from above and below their centre (never lower than 0.5 m above "
+        "the box's ground)",
         "m",
         non_negative,
     )
@@ -139,6 +140,9 @@ K_END_ON_MISS, K_LOOKAHEAD, K_SPEED_LIMIT, K_NORMALS = range(4)
 N_CONFIG = 4
 # Per-drone flight box (episode data "bounds"): it follows each drone's course.
 B_MIN_X, B_MAX_X, B_MIN_Y, B_MAX_Y, B_MAX_Z, B_GROUND_Z = range(6)
+
+# A spread start is at least this far above the flight box's ground.
+START_CLEARANCE_M = 0.5
 
 # Packed gate row: centre xyz, unit normal (x, y), half width, half height, frame.
 G_CX, G_CY, G_CZ, G_NX, G_NY, G_HW, G_HH, G_FRAME = range(8)
@@ -468,7 +472,8 @@ class SlalomTask(Task):
                 leg = gates[drones, first[later], :2] - passed[:, :2]
                 side = _unit(np.column_stack([-leg[:, 1], leg[:, 0], np.zeros(len(leg))]))
                 states[later, :3] += u[:, :1] * side
-                states[later, 2] += u[:, 1]
+                floor = bounds[later, B_GROUND_Z] + START_CLEARANCE_M  # never a start in the ground
+                states[later, 2] = np.maximum(states[later, 2] + u[:, 1], floor)
             rows[:, C_NEXT] = rows[:, C_PASSED] = first
         next_centres = gates[np.arange(m), rows[:, C_NEXT].astype(int), :3]
         rows[:, C_PREV_D] = np.linalg.norm(next_centres - states[:, :3], axis=1)
