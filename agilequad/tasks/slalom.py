@@ -451,15 +451,15 @@ class SlalomTask(Task):
             first = np.array([rng.integers(0, int(n)) for rng, n in zip(rngs, n_gates)])
             later = first > 0  # gate 0: the task's own start
             drones = np.arange(m)[later]
-            passed = gates[drones, first[later] - 1, :3]
+            passed, target = gates[drones, first[later] - 1, :3], gates[drones, first[later], :3]
+            later_rngs = np.asarray(rngs)[later]
             if self.options.start_gate == "random":
-                states[later, :3] += 0.5 * (passed + gates[drones, first[later], :3]) - np.asarray(self.start)
+                states[later, :3] += 0.5 * (passed + target) - np.asarray(self.start)
             else:  # between the gate before and halfway, flying on at a random speed
-                target = gates[drones, first[later], :3]
                 before = np.where(
                     (first[later] > 1)[:, None], gates[drones, np.maximum(first[later] - 2, 0), :3], self.start
                 )
-                draws = np.array([rng.uniform(0.0, 1.0, 2) for rng in np.asarray(rngs)[later]]).reshape(-1, 2)
+                draws = np.array([rng.uniform(0.0, 1.0, 2) for rng in later_rngs]).reshape(-1, 2)
                 frac, speed = 0.5 * draws[:, :1], self.options.speed_limit_mps * draws[:, 1:]
                 leg_in, leg_out = _unit(passed - before), _unit(target - passed)
                 states[later, :3] += passed + frac * (target - passed) - np.asarray(self.start)
@@ -468,8 +468,8 @@ class SlalomTask(Task):
             if o.start_height_spread_m > 0.0 or o.start_lateral_spread_m > 0.0:
                 # drawn after the rest: the positions and speeds stay those without it
                 h = np.array([o.start_lateral_spread_m, o.start_height_spread_m])
-                u = np.array([rng.uniform(-1.0, 1.0, 2) for rng in np.asarray(rngs)[later]]).reshape(-1, 2) * h
-                leg = gates[drones, first[later], :2] - passed[:, :2]
+                u = np.array([rng.uniform(-1.0, 1.0, 2) for rng in later_rngs]).reshape(-1, 2) * h
+                leg = target - passed
                 side = _unit(np.column_stack([-leg[:, 1], leg[:, 0], np.zeros(len(leg))]))
                 states[later, :3] += u[:, :1] * side
                 floor = bounds[later, B_GROUND_Z] + START_CLEARANCE_M  # never a start in the ground
