@@ -18,6 +18,10 @@ import statistics
 import subprocess
 import sys
 import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import machine  # noqa: E402
 
 ROWS, WIDTH = 2048, 128
 
@@ -32,20 +36,12 @@ def _child(library: str, threads: int, reps: int) -> None:
     a = rng.standard_normal((ROWS, WIDTH), dtype=np.float32)
     b = rng.standard_normal((WIDTH, WIDTH), dtype=np.float32)
     if library == "torch":
-        ta, tb = torch.from_numpy(a), torch.from_numpy(b)
-
-        def product():
-            return ta @ tb
-    else:
-
-        def product():
-            return a @ b
-
+        a, b = torch.from_numpy(a), torch.from_numpy(b)
     for _ in range(50):
-        product()
+        a @ b
     start = time.perf_counter()
     for _ in range(reps):
-        product()
+        a @ b
     seconds = time.perf_counter() - start
     print(2.0 * ROWS * WIDTH * WIDTH * reps / seconds / 1e9)
 
@@ -75,9 +71,6 @@ def main() -> None:
         return
     if args.reps < 1 or args.rounds < 1:
         parser.error("--reps and --rounds must be at least 1")
-    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-    from _common import machine
-
     variants = [("torch", 2), ("torch", 1), ("numpy", 2)]
     readings: dict[tuple[str, int], list[float]] = {v: [] for v in variants}
     for _ in range(args.rounds):
