@@ -104,3 +104,56 @@ def test_the_hand_made_courses_load(path):
     sim = make_batch("slalom", 1, course=str(path))
     sim.reset()
     assert sim.episode["n_gates"][0] == 5
+
+
+BAD_COURSES = {
+    "a word in center": ("gates:\n  - center: [2.0, twelve, 2.0]\n", "gate 1 center[1] must be a number, got 'twelve'"),
+    "a word as yaw": ("gates:\n  - center: [2, 12, 2]\n    yaw_deg: thirty\n", "gate 1 yaw_deg must be a number"),
+    "two numbers in center": ("gates:\n  - center: [2.0, 12.0]\n", "gate 1 center must be a list of 3 numbers"),
+    "nan in center": ("gates:\n  - center: [2, 12, .nan]\n", "gate 1 center[2] must be finite"),
+    "a gate below ground": (
+        "gates:\n  - center: [0, 24, -1]\n",
+        "gate 1: its opening reaches z = -2 m, below the ground",
+    ),
+    "a start below ground": ("gates:\n  - center: [0, 24, 2]\nstart: [0, 0, -3]\n", "start z = -3 m is below 0.5 m"),
+    "a misspelt yaw": ("gates:\n  - centre: [0, 24, 2]\n    yaw: 30\n", "unknown key 'yaw' (did you mean 'yaw_deg'?)"),
+    "a misspelt top key": ("gate:\n  - center: [0, 24, 2]\n", "unknown key 'gate' (did you mean 'gates'?)"),
+    "a negative size": (
+        "gates:\n  - center: [0, 24, 2]\n    size: [-1, 2]\n",
+        "gate 1 width_m must be in [0.001, 100] m",
+    ),
+    "crossing gates": (
+        "gates:\n  - center: [0, 24, 2]\n  - center: [0, 24, 2]\n    yaw_deg: 90\n",
+        "gates 1 and 2 intersect",
+    ),
+    "the start in a frame": ("gates:\n  - center: [1.05, 0, 2]\nstart: [0, 0, 2]\n", "inside gate 1's frame"),
+    "a boolean": ("gates:\n  - center: [0, true, 2]\n", "gate 1 center[1] must be a number, got True"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_COURSES))
+def test_each_bad_course_field_is_named_in_one_line(tmp_path, case):
+    text, message = BAD_COURSES[case]
+    path = tmp_path / "c.yaml"
+    path.write_text(text)
+    with pytest.raises(OptionError) as err:
+        make_batch("slalom", 1, course=str(path))
+    assert message in str(err.value) and "\n" not in str(err.value), str(err.value)
+
+
+def test_misspelt_course_names_are_suggested(tmp_path):
+    with pytest.raises(OptionError, match="did you mean 'random'"):
+        gym.make("agilequad/Slalom-v0", course="randm")
+    with pytest.raises(OptionError, match="did you mean 'report'"):
+        make_batch("slalom", 1, course="reprot")
+    assert make_batch("slalom", 1, course="report").task.gates.tolist() == make_batch("slalom", 1).task.gates.tolist()
+    proc = run_cli("eval", "slalom", "--course", "randm", "--episodes", 1)
+    assert proc.returncode == 2 and "did you mean 'random'" in proc.stderr, proc.stderr
+
+
+def test_the_cli_names_a_bad_field_without_a_traceback(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text(BAD_COURSES["a word in center"][0])
+    proc = run_cli("eval", "slalom", "--course", path, "--episodes", 1)
+    assert proc.returncode != 0 and "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    assert "center[1] must be a number" in proc.stderr

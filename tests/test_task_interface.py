@@ -41,7 +41,7 @@ def test_every_task_declares_documented_options_and_a_default_variant():
         ("flip", {"band_low_m": 2.5}, "crash_altitude_m < band_low_m < target_altitude_m"),
         ("dive", {"target": (0, 0)}, "option target must be three finite numbers"),
         ("slalom", {"lookahead": 1.5}, "option lookahead must be a whole number"),
-        ("slalom", {"course": [{"centr": [0, 5, 2]}]}, "a gate needs 'center'"),
+        ("slalom", {"course": [{"centr": [0, 5, 2]}]}, "gate 1: unknown key 'centr' (did you mean 'centre'?)"),
         ("hover", {"tolerance_m": 0.0}, "option tolerance_m must be a positive"),
     ],
 )

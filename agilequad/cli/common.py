@@ -117,5 +117,8 @@ def with_course(task: str, env_kwargs: dict, course: str | None) -> dict:
     if course == "report":  # the task's default course, whatever the model was trained on
         return {**env_kwargs, "course": None}
     if course != "random" and not Path(course).is_file():
-        raise CLIError(f"--course {course}: no such course file (or pass 'random' or 'report')")
+        from agilequad.tasks.courses import COURSE_NAMES, nearest
+
+        hint = nearest(course, COURSE_NAMES) if Path(course).suffix == "" and len(Path(course).parts) == 1 else ""
+        raise CLIError(f"--course {course}: no such course file{hint} (or pass 'random' or 'report')")
     return {**env_kwargs, "course": course if course == "random" else str(Path(course).resolve())}

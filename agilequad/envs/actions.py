@@ -37,3 +37,27 @@ def normalised_to_newtons(actions, max_thrust_n) -> np.ndarray:
 def newtons_to_normalised(thrusts, max_thrust_n) -> np.ndarray:
     """The inverse of :func:`normalised_to_newtons`."""
     return action_to_normalised(thrusts, 0.0, max_thrust_n)
+
+
+def check_flag(value, name: str) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        from agilequad.errors import OptionError
+
+        raise OptionError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def action_space(sim, normalize_actions: bool):
+    """One drone's action space: [-1, 1]^4 with ``normalize_actions``, else the sim's own bounds."""
+    import gymnasium as gym
+
+    if normalize_actions:
+        return gym.spaces.Box(-1.0, 1.0, (4,), np.float32)
+    return gym.spaces.Box(sim.action_low.astype(np.float32), sim.action_high.astype(np.float32), (4,), np.float32)
+
+
+def to_sim_actions(sim, actions, normalize_actions: bool) -> np.ndarray:
+    """The simulator's actions (N, 4) from an env's (normalised ones mapped, others as given)."""
+    if normalize_actions:
+        return normalised_to_action(actions, sim.action_low, sim.action_high)
+    return np.asarray(actions, dtype=np.float64)

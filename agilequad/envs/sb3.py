@@ -16,7 +16,7 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecNormalize
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from agilequad.envs.actions import normalised_to_action
+from agilequad.envs.actions import action_space, to_sim_actions
 from agilequad.envs.core import OBS_BOUND
 from agilequad.envs.factory import make_batch
 
@@ -37,21 +37,13 @@ class QuadRotorSB3VecEnv(VecEnv):
         self.render_mode = None
         self.normalize_actions = normalize_actions
         obs_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (self.sim.obs_dim,), np.float32)
-        if normalize_actions:
-            act_space = gym.spaces.Box(-1.0, 1.0, (4,), np.float32)
-        else:
-            act_space = gym.spaces.Box(
-                self.sim.action_low.astype(np.float32), self.sim.action_high.astype(np.float32), (4,), np.float32
-            )
-        super().__init__(self.sim.n, obs_space, act_space)
+        super().__init__(self.sim.n, obs_space, action_space(self.sim, normalize_actions))
         self._actions = None
         self._term_sums = np.zeros((self.sim.n, len(self.task.active_columns)))
 
     def to_thrusts(self, actions: np.ndarray) -> np.ndarray:
         """The simulator's actions (N, 4) (newtons, or ctbr) from this env's action units."""
-        if self.normalize_actions:
-            return normalised_to_action(actions, self.sim.action_low, self.sim.action_high)
-        return np.asarray(actions, dtype=np.float64)
+        return to_sim_actions(self.sim, actions, self.normalize_actions)
 
     def reset(self):
         self.sim.seed(self._seeds)

@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 
 from agilequad.dynamics.params import VehicleParams
+from agilequad.envs.actions import action_space, check_flag, to_sim_actions
 from agilequad.envs.core import (
     CTBR_MAX_RATES_RADPS,
     DEFAULT_INTEGRATOR,
@@ -47,6 +48,9 @@ class QuadRotor(gym.Env):
         action_history: append the last K commanded actions (newest first) to the observation.
         observation_history: then append the task's observations of the last K steps before this
             one (newest first), as the sensors saw them.
+        normalize_actions: take actions in [-1, 1]^4, mapped affinely to the action mode's bounds
+            (a = -1 is the lower bound, a = +1 the upper; docs/conventions.md), as SB3's
+            ``MlpPolicy`` expects; False (default): the env's own units.
         action_mode: ``"thrust"`` (four motor thrusts, the default) or ``"ctbr"`` (collective thrust
             and body rates, flown by an on-board rate loop; docs/conventions.md).
         control_rate_hz: control steps per second (20 by default; 50 and 100 are supported): episode
@@ -79,6 +83,7 @@ class QuadRotor(gym.Env):
         rate_loop_hz: float = RATE_LOOP_HZ,
         ctbr_max_rates_radps: tuple[float, float, float] = CTBR_MAX_RATES_RADPS,
         observation_history: int = 0,
+        normalize_actions: bool = False,
         **options: Any,
     ) -> None:
         task = task or self.task_name
@@ -96,9 +101,8 @@ class QuadRotor(gym.Env):
         self.task = self.sim.task
         self.render_mode = render_mode
         self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (self.sim.obs_dim,), np.float32)
-        self.action_space = gym.spaces.Box(
-            self.sim.action_low.astype(np.float32), self.sim.action_high.astype(np.float32), (4,), np.float32
-        )
+        self.normalize_actions = check_flag(normalize_actions, "normalize_actions")
+        self.action_space = action_space(self.sim, self.normalize_actions)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.sim.dt)}
         self._renderer = None
         self._ended: tuple | None = None  # the last step's result once an episode has ended
@@ -124,7 +128,7 @@ class QuadRotor(gym.Env):
         if a.shape != (4,):
             what = "collective thrust N, body rates rad/s" if sim.ctbr else "thrusts in newtons"
             raise ValueError(f"action must have shape (4,) ({what}), got {a.shape}")
-        sim.step(a.reshape(1, 4))
+        sim.step(to_sim_actions(sim, a.reshape(1, 4), self.normalize_actions))
         terminated = bool(sim.terminated[0])
         truncated = bool(sim.truncated[0])
         info = {"reward_terms": self.task.named_terms(sim.terms[0]), "is_success": bool(sim.success[0])}

@@ -9,12 +9,14 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from agilequad.envs.actions import action_space, check_flag, to_sim_actions
 from agilequad.envs.core import OBS_BOUND
 from agilequad.envs.factory import make_batch
 
 
 class QuadRotorVectorEnv(VectorEnv):
-    """N drones as one Gymnasium vector env; actions (N, 4) are thrusts in newtons.
+    """N drones as one Gymnasium vector env; actions (N, 4) are thrusts in newtons (in [-1, 1]
+    with ``normalize_actions=True``, as for :class:`~agilequad.envs.QuadRotor`).
 
     Autoreset is *same-step* (Gymnasium's ``AutoresetMode.SAME_STEP``): a drone that ends an
     episode is reset within the same ``step``, whose observation is already the new episode's
@@ -28,14 +30,13 @@ class QuadRotorVectorEnv(VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
 
-    def __init__(self, task: str, num_envs: int = 1, **kwargs: Any) -> None:
+    def __init__(self, task: str, num_envs: int = 1, normalize_actions: bool = False, **kwargs: Any) -> None:
         self.sim = make_batch(task, num_envs, **kwargs)
         self.task = self.sim.task
         self.num_envs = self.sim.n
+        self.normalize_actions = check_flag(normalize_actions, "normalize_actions")
         self.single_observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (self.sim.obs_dim,), np.float32)
-        self.single_action_space = gym.spaces.Box(
-            self.sim.action_low.astype(np.float32), self.sim.action_high.astype(np.float32), (4,), np.float32
-        )
+        self.single_action_space = action_space(self.sim, self.normalize_actions)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
 
@@ -53,7 +54,7 @@ class QuadRotorVectorEnv(VectorEnv):
 
     def step(self, actions):
         sim = self.sim
-        sim.step(actions)
+        sim.step(to_sim_actions(sim, actions, self.normalize_actions))
         terminated = sim.terminated.copy()
         truncated = sim.truncated.copy()
         task = self.task

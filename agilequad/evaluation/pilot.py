@@ -10,16 +10,22 @@ from typing import Any
 import numpy as np
 
 from agilequad.dynamics.params import VehicleParams
-from agilequad.envs.actions import ACTION_MAPPING, normalised_to_action
-from agilequad.models.files import ModelFileError, load_model
+from agilequad.envs.actions import ACTION_MAPPING, action_to_normalised, normalised_to_action
+from agilequad.models.files import ModelFileError, build_policy, open_archive, read_box
 from agilequad.pilots import bundled_names, pilot_path
+
+CLIP_MAPPING = "clip"
+"""Name recorded in model files whose policy acts in the env's own units (a model trained by plain
+SB3 on the env's action box): the env's action is the policy's, clipped to ``low``..``high``, as
+SB3's ``predict`` does."""
 
 
 def action_bounds(meta: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
-    """The (low, high) bounds (4,) a model's normalised actions are mapped to (a = -1, a = +1)."""
+    """The (low, high) bounds (4,) of a model's actions: what its normalised actions are mapped
+    to (a = -1, a = +1), or for the ``clip`` mapping the box its actions are clipped to."""
     mapping = meta.get("action_mapping")
     if mapping is not None:
-        if mapping.get("kind") != ACTION_MAPPING:
+        if mapping.get("kind") not in (ACTION_MAPPING, CLIP_MAPPING):
             raise ModelFileError(f"unknown action mapping {mapping!r} in model file")
         if "low" in mapping:
             return np.asarray(mapping["low"], np.float64), np.asarray(mapping["high"], np.float64)
@@ -49,6 +55,8 @@ class Pilot:
         self.env_kwargs = dict(meta.get("env_kwargs", {}))
         self.obs_dim = int(meta["obs_dim"])
         self.action_low, self.action_high = action_bounds(meta)
+        self.clips = (meta.get("action_mapping") or {}).get("kind") == CLIP_MAPPING
+        """True for a policy that acts in the env's units (its actions are clipped, not mapped)."""
         self.action_mode = self.env_kwargs.get("action_mode", "thrust")
         policy.agilequad_managed = True  # normalisation and action mapping are added here
         self._net = None  # float64 copy of the policy, made on first use
@@ -60,18 +68,27 @@ class Pilot:
 
     @classmethod
     def load(cls, path: str | Path, expect_task: str | None = None) -> Pilot:
-        model, meta = load_model(path)
+        """The pilot of a model zip, read without unpickling anything (docs/reliability.md#security)."""
+        from gymnasium import spaces
+
+        archive = open_archive(path)
+        meta = archive.meta
         if expect_task is not None and meta.get("task") != expect_task:
             raise ModelFileError(
                 f"{path} was trained for task {meta.get('task')!r}, not {expect_task!r}; pass a {expect_task} model"
             )
-        space = model.observation_space
-        if space.shape != (int(meta["obs_dim"]),) or model.action_space.shape != (4,):
+        obs_dim = int(meta["obs_dim"])
+        saved_obs, saved_act = read_box(archive, "observation_space"), read_box(archive, "action_space")
+        obs_shape = saved_obs["shape"] if saved_obs else (obs_dim,)
+        act_shape = saved_act["shape"] if saved_act else (4,)
+        if obs_shape != (obs_dim,) or act_shape != (4,):
             raise ModelFileError(
-                f"{path} has observation shape {space.shape} and action shape {model.action_space.shape}, "
+                f"{path} has observation shape {obs_shape} and action shape {act_shape}, "
                 f"which do not match the {meta['task']} env"
             )
-        return cls(model.policy, meta, meta.get("normalisation"))
+        observation_space = spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
+        policy = build_policy(archive, observation_space, spaces.Box(-1.0, 1.0, (4,), np.float32))
+        return cls(policy, meta, meta.get("normalisation"))
 
     def normalise(self, obs: np.ndarray) -> np.ndarray:
         """The network's input (N, obs_dim), float64, from raw observations."""
@@ -83,6 +100,12 @@ class Pilot:
 
     def actions(self, obs: np.ndarray) -> np.ndarray:
         """The policy's deterministic normalised actions (N, 4) in [-1, 1]."""
+        if self.clips:
+            return action_to_normalised(self(obs), self.action_low, self.action_high)
+        return np.clip(self._mean(obs), -1.0, 1.0)
+
+    def _mean(self, obs: np.ndarray) -> np.ndarray:
+        """The policy's Gaussian mean (N, 4): what SB3's deterministic predict returns, unclipped."""
         import torch  # a Pilot holds a torch policy already; `agilequad --help` must not import torch
 
         if self._net is None:
@@ -101,10 +124,12 @@ class Pilot:
         x = torch.as_tensor(self.normalise(np.asarray(obs, np.float32)))
         with torch.no_grad():  # the Gaussian's mean: what SB3's deterministic predict returns
             mean = net.action_net(net.mlp_extractor.forward_actor(net.pi_features_extractor(x)))
-        return np.clip(mean.numpy().reshape(-1, 4), -1.0, 1.0)
+        return mean.numpy().reshape(-1, 4)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """The env's actions (N, 4) for raw observations (N, obs_dim)."""
+        if self.clips:
+            return np.clip(self._mean(obs), self.action_low, self.action_high)
         return normalised_to_action(self.actions(obs), self.action_low, self.action_high)
 
 

@@ -35,6 +35,9 @@ def policy_arrays(pilot: Pilot) -> dict[str, Any]:
     state = {k: v.detach().cpu().numpy() for k, v in pilot.policy.state_dict().items()}
     linear = sorted(k for k in state if k.startswith("mlp_extractor.policy_net.") and k.endswith(".weight"))
     names = [k[: -len(".weight")] for k in linear] + ["action_net.0"]
+    if pilot.clips:
+        raise UserError("this pilot acts in the env's units (an imported plain-SB3 model); only pilots that act "
+                        "in [-1, 1] can be exported")  # fmt: skip
     if "action_net.0.weight" not in state:
         raise UserError("only BoundedMeanPolicy pilots (agilequad's default profile) can be exported")
     if pilot._norm is None:

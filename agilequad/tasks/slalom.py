@@ -14,7 +14,16 @@ from agilequad.errors import OptionError
 from agilequad.kernels import BatchedKernel
 from agilequad.tasks.base import Reset, Task
 from agilequad.tasks.common import norm3, uniform_hover_start, weighted_sum
-from agilequad.tasks.courses import DEFAULT_START, RANDOM_MAX_GATES, course_bounds, random_course, read_course
+from agilequad.tasks.courses import (
+    DEFAULT_START,
+    RANDOM_MAX_GATES,
+    check_gate,
+    check_layout,
+    check_start,
+    course_bounds,
+    random_course,
+    read_course,
+)
 from agilequad.tasks.options import TaskOptions, boolean, count, non_negative, one_of, option, positive
 from agilequad.tasks.presentation import Camera, GateShape, Line, PathPlot, Presentation, Reference, TimePlot
 from agilequad.tasks.registry import register_task
@@ -40,28 +49,14 @@ class Gate:
         return cls(tuple(float(c) for c in centre), (-math.sin(yaw), math.cos(yaw)), width_m, height_m, frame_m)
 
     @classmethod
-    def from_dict(cls, d: dict) -> Gate:
-        """A gate from plain data: ``centre`` (or ``center``) and optional ``normal`` or
-        ``yaw_deg``, ``size`` [width, height] or ``width_m``/``height_m``, ``frame_m``."""
-        d = dict(d)
-        if "center" in d and "centre" not in d:
-            d["centre"] = d.pop("center")
-        if "size" in d:
-            size = d.pop("size")
-            if not isinstance(size, (list, tuple)) or len(size) != 2:
-                raise OptionError(f"a gate's size is [width, height] in metres, got {size!r}")
-            d["width_m"], d["height_m"] = float(size[0]), float(size[1])
-        known = {f.name for f in fields(cls)} | {"yaw_deg"}
-        unknown = set(d) - known
-        if unknown or "centre" not in d:
-            raise OptionError(f"a gate needs 'center' and may have yaw_deg, size, normal, frame_m; got {d!r}")
+    def from_dict(cls, d: dict, where: str = "gate") -> Gate:
+        """A gate from plain data, checked (tasks/courses.py, :func:`check_gate`): ``center`` (or
+        ``centre``) and optional ``normal`` or ``yaw_deg``, ``size`` [width, height] or
+        ``width_m``/``height_m``, ``frame_m``."""
+        d = check_gate(d, where)
         if "yaw_deg" in d:
-            if "normal" in d:
-                raise OptionError(f"give a gate 'normal' or 'yaw_deg', not both; got {d!r}")
             return cls.facing(d.pop("centre"), d.pop("yaw_deg"), **d)
-        if "normal" in d:
-            d["normal"] = tuple(d["normal"])
-        return cls(**{**d, "centre": tuple(d["centre"])})
+        return cls(**d)
 
 
 def report_course() -> tuple[Gate, ...]:
@@ -90,8 +85,8 @@ class SlalomOptions(TaskOptions):
 
     course: tuple[Gate, ...] | str | None = option(
         None,
-        "gates flown in order: Gates, dicts, a YAML/JSON course file, or 'random' (a new course per "
-        "drone per episode); None: the report's five gates",
+        "gates flown in order: Gates, dicts, a YAML/JSON course file, 'random' (a new course per "
+        "drone per episode) or 'report'; None: the report's five gates",
     )
     bounds: Bounds | None = option(
         None,
@@ -384,20 +379,26 @@ class SlalomTask(Task):
     def coerce_options(cls, values):
         values = dict(values)
         course = values.get("course")
+        if course == "report":  # the report's five gates, by name
+            values["course"] = course = None
         if course is not None and course != "random":
             if isinstance(course, Path):
                 course = str(course)
             if isinstance(course, bytes) or not (isinstance(course, str) or hasattr(course, "__iter__")):
-                raise OptionError(f"course must be a list of gates, a course file or 'random', got {course!r}")
+                raise OptionError(
+                    f"course must be a list of gates, a course file, 'random' or 'report', got {course!r}"
+                )
             if isinstance(course, (str, dict)):
                 gates, start = read_course(course)
                 if start is not None and values.get("start") is None:
                     values["start"] = start
             else:
                 gates = list(course)
-            values["course"] = tuple(g if isinstance(g, Gate) else Gate.from_dict(g) for g in gates)
+            values["course"] = tuple(g if isinstance(g, Gate) else Gate.from_dict(g, f"gate {k}") for k, g in enumerate(gates, 1))  # fmt: skip
         if values.get("start") is not None:
-            values["start"] = tuple(float(v) for v in values["start"])
+            values["start"] = check_start(values["start"], "start")
+        if values.get("course") not in (None, "random"):
+            check_layout(pack_course(values["course"]), values.get("start") or DEFAULT_START)
         if isinstance(values.get("bounds"), dict):
             try:
                 values["bounds"] = Bounds(**values["bounds"])

@@ -12,6 +12,7 @@ import yaml
 
 from agilequad.envs.realism import Realism
 from agilequad.errors import ConfigError, OptionError
+from agilequad.models.archive import POLICY_CLASSES
 from agilequad.tasks.registry import env_id
 
 PROFILES = ("default", "report", "ctbr", "racer")
@@ -235,11 +236,18 @@ def stages(config: dict[str, Any]) -> list[dict[str, Any]]:
     return out
 
 
-def ppo_kwargs(config: dict[str, Any]) -> dict[str, Any]:
+def ppo_kwargs(config: dict[str, Any], from_model_file: bool = False) -> dict[str, Any]:
+    """PPO's keyword arguments from a configuration's hyperparameters. A ``policy`` written
+    ``"module:Class"`` (as in Gymnasium entry points) is imported; when the configuration was
+    read from a model file (``from_model_file``) only the policies a model file may name are, so
+    that a shared file cannot make ``--resume`` import a module of its choosing."""
     ppo = ppo_keys()
     out = {k: v for k, v in config.items() if k in ppo}
     policy = out.get("policy")
-    if isinstance(policy, str) and ":" in policy:  # "module:Class", as in Gymnasium entry points
+    if from_model_file and isinstance(policy, str) and policy != "MlpPolicy" and policy not in POLICY_CLASSES.values():
+        raise ConfigError(f"the model file names policy {policy!r}, which is not one agilequad builds from a file "
+                          f"(MlpPolicy, {', '.join(sorted(POLICY_CLASSES.values()))})")  # fmt: skip
+    if isinstance(policy, str) and ":" in policy:
         module, name = policy.split(":", 1)
         try:
             out["policy"] = getattr(importlib.import_module(module), name)

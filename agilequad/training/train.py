@@ -28,6 +28,7 @@ from agilequad.models.files import (
     atomic_write_bytes,
     load_model,
     normalisation_state,
+    open_archive,
     read_meta,
     restore_normalisation,
     save_model,
@@ -482,13 +483,13 @@ def _init_source(init_from: str | Path, task: str) -> dict[str, Any]:
 
 
 def _load_weights(model: PPO, path: Path) -> None:
-    source, _ = load_model(path)
+    archive = open_archive(path)
     try:
-        model.policy.load_state_dict(source.policy.state_dict())
-    except RuntimeError:
+        model.policy.load_state_dict(archive.tensors["policy"])
+    except (KeyError, RuntimeError):
         raise ConfigError(
             f"--init-from {path}: its network does not fit this run's (observation size "
-            f"{source.observation_space.shape} vs {model.observation_space.shape}, or another net_arch)"
+            f"({archive.meta['obs_dim']},) vs {model.observation_space.shape}, or another net_arch)"
         ) from None
 
 
