@@ -1,5 +1,6 @@
 """rl-baselines3-zoo trains and replays our envs with our settings (``agilequad zoo-config``)."""
 
+import json
 import subprocess
 import sys
 
@@ -57,3 +58,15 @@ def test_rl_zoo3_trains_and_enjoys_the_dive_with_our_settings(tmp_path):
     )  # fmt: skip
     assert enjoy.returncode == 0, enjoy.stderr[-2000:]
     assert "Success rate:" in enjoy.stdout and "Mean reward:" in enjoy.stdout
+    for words in ("agilequad: this policy expects", "precision lowered"):  # no warning of ours, none from our config
+        assert words not in enjoy.stdout + enjoy.stderr + train.stderr, words
+    # The zoo route ends in agilequad's own tools: import the model, then eval it.
+    model, stats = run / "agilequad-Dive-v0.zip", run / "agilequad-Dive-v0" / "vecnormalize.pkl"
+    env_kwargs = json.dumps({k: v for k, v in saved["env_kwargs"].items() if k != "normalize_actions"})
+    refused = run_cli("import", model, "--task", "dive", "--out", tmp_path / "pilot.zip")
+    assert refused.returncode == 2 and "--trust-pickle" in refused.stderr and str(stats) in refused.stderr
+    done = run_cli("import", model, "--task", "dive", "--vecnormalize", stats, "--trust-pickle",
+                   "--env-kwargs", env_kwargs, "--out", tmp_path / "pilot.zip", check=True)  # fmt: skip
+    assert "actions in [-1, 1] (normalised), mapped affinely to thrusts (N)" in done.stdout
+    evaluated = run_cli("eval", "dive", "--model", tmp_path / "pilot.zip", "--episodes", 8, check=True)
+    assert "success rate" in evaluated.stdout

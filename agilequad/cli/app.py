@@ -122,8 +122,13 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     rows = robustness(args.task, pilot, env_kwargs, args.episodes, args.seed, progress=progress)
     print()
     print(table(rows))
-    print(f"\nbar (>= 95 % nominal, >= 90 % under each perturbation alone and combined): "
-          f"{'met' if meets_bar(rows) else 'not met'}")  # fmt: skip
+    bar = "bar (>= 95 % nominal, >= 90 % under each perturbation alone and combined)"
+    if args.episodes >= VERDICT_EPISODES:
+        print(f"\n{bar}: {'met' if meets_bar(rows) else 'not met'}")
+    else:
+        print(f"\n{bar}: no verdict from {args.episodes} episodes per condition, too small a sample "
+              f"(a 95 % confidence interval spans up to ±{100 * _half_width(args.episodes):.0f} points); "
+              f"pass --episodes {VERDICT_EPISODES} or more")  # fmt: skip
     data = [r.to_dict() for r in rows]
     if args.json:
         Path(args.json).write_text(json.dumps({"model": str(path), "task": args.task, "rows": data}, indent=1))
@@ -133,6 +138,18 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 
         print(f"wrote {plot_robustness(data, Path(args.plot), f'{args.task}: success under perturbations')}")
     return 0
+
+
+VERDICT_EPISODES = 200
+"""The fewest episodes per condition from which ``agilequad robustness`` says whether the bar is met
+(the bundled pilots' cards use 200; at 20 a 95 % interval around 90 % spans about 28 points)."""
+
+
+def _half_width(episodes: int) -> float:
+    from agilequad.evaluation.stats import wilson_interval
+
+    lo, hi = wilson_interval(round(0.9 * episodes), episodes)
+    return (hi - lo) / 2
 
 
 # --------------------------------------------------------------------------------------- pilots
@@ -148,14 +165,18 @@ def cmd_pilots(args: argparse.Namespace) -> int:
         options = ", ".join(f"{k}={v}" for k, v in card["env_kwargs"].items() if k != "reward_variant") or "-"
         worst = min((v for k, v in rob.items() if k not in ("nominal", "realistic", "hard")), default=float("nan"))
         rows.append((name, card["task"], options, card["evaluation"]["success_rate"], worst,
-                     rob.get("combined", float("nan")), card.get("robustness", {}).get("meets_bar")))  # fmt: skip
-    print(f"{'pilot':<10} {'task':<7} {'success':>7} {'worst perturbed':>15} {'combined':>8}  robust  options")
-    for name, task, options, nominal, worst, combined, robust in rows:
-        print(f"{name:<10} {task:<7} {100 * nominal:>6.0f}% {100 * worst:>14.0f}% {100 * combined:>7.0f}%  "
-              f"{'yes' if robust else 'no':<6}  {options}")  # fmt: skip
+                     rob.get("combined", float("nan")), rob.get("realistic", float("nan")),
+                     card.get("robustness", {}).get("meets_bar")))  # fmt: skip
+    print(f"{'pilot':<11} {'task':<7} {'success':>7} {'worst perturbed':>15} {'combined':>8} {'realistic':>9}  robust  "
+          "options")  # fmt: skip
+    for name, task, options, nominal, worst, combined, realistic, robust in rows:
+        print(f"{name:<11} {task:<7} {100 * nominal:>6.0f}% {100 * worst:>14.0f}% {100 * combined:>7.0f}% "
+              f"{100 * realistic:>8.0f}%  {'yes' if robust else 'no':<6}  {options}")  # fmt: skip
     print(
         "\nsuccess: 100 fresh episodes of the ideal vehicle; perturbed: 200 episodes per condition "
-        "(`agilequad robustness TASK`); cards in agilequad/pilots/*.json"
+        "(`agilequad robustness TASK`); robust: >= 95 % nominal and >= 90 % under each perturbation alone and "
+        "combined (the bar; the realistic and hard presets are reported, not part of it); cards in "
+        "agilequad/pilots/*.json"
     )
     return 0
 
@@ -214,6 +235,32 @@ def cmd_sweep(args: argparse.Namespace) -> int:
               f"folders keep their checkpoints); continue with: agilequad sweep --resume {out}", file=sys.stderr)  # fmt: skip
         return 1
     return 0
+
+
+# --------------------------------------------------------------------------------------- import
+
+
+def cmd_import(args: argparse.Namespace) -> int:
+    check_output_file(args.out, "--out", (".zip",))
+    from agilequad.training.imported import import_model
+
+    env_kwargs = _json_object(args.env_kwargs, "--env-kwargs") if args.env_kwargs else None
+    out, lines = import_model(args.model, args.task, args.out, args.vecnormalize, args.trust_pickle, env_kwargs)
+    print(f"wrote {out}: a {args.task} pilot from {args.model}")
+    for line in lines:
+        print(f"  {line}")
+    print(f"fly it: agilequad eval {args.task} --model {out}")
+    return 0
+
+
+def _json_object(text: str, option: str) -> dict:
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise CLIError(f"{option} must be a JSON object, e.g. '{{\"action_history\": 2}}' ({exc})") from None
+    if not isinstance(value, dict):
+        raise CLIError(f"{option} must be a JSON object, got {text!r}")
+    return value
 
 
 # ----------------------------------------------------------------------------------- zoo-config
@@ -391,6 +438,27 @@ def build_parser() -> argparse.ArgumentParser:
                    help="CPUs (and torch threads) per trial, default 1; e.g. 2 for one training at a time on 2 cores")  # fmt: skip
     p.add_argument("--resume", type=Path, metavar="SWEEP_DIR", help="finish the unfinished trials of a sweep")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser(
+        "import",
+        help="make an agilequad model file of a plain SB3 or rl-zoo3 model",
+        description="Turn a model zip saved by plain Stable-Baselines3 or rl-baselines3-zoo into an agilequad model "
+        "file that eval, robustness, plot, video, replay and export take. Nothing in the model is unpickled; its "
+        "spaces are checked against the task's env and the action mapping is inferred from its action space. "
+        "Metadata schema: docs/model-files.md.",
+    )
+    p.add_argument("model", type=Path, help="the SB3 model .zip (zoo: logs/ppo/ENV_1/ENV.zip)")
+    p.add_argument("--task", required=True, type=task_type, help=f"the task it was trained on: {task_names()}")
+    p.add_argument("--vecnormalize", metavar="FILE", help="the VecNormalize statistics it was trained with (zoo: "
+                   "logs/ppo/ENV_1/ENV/vecnormalize.pkl; a pickle, read only with --trust-pickle), or 'none'")  # fmt: skip
+    p.add_argument(
+        "--trust-pickle", action="store_true", help="read the --vecnormalize pickle (only for a file you made)"
+    )
+    p.add_argument(
+        "--env-kwargs", metavar="JSON", help="the env options it was trained with, e.g. '{\"action_history\": 2}'"
+    )
+    p.add_argument("--out", required=True, help="the agilequad model file to write (.zip)")
+    p.set_defaults(func=cmd_import)
 
     p = sub.add_parser(
         "zoo-config",

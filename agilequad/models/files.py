@@ -147,7 +147,7 @@ _OPTIMIZERS = {
 }
 _POLICY_KWARGS = {"net_arch", "activation_fn", "ortho_init", "log_std_init", "full_std", "use_expln", "squash_output",
                   "share_features_extractor", "normalize_images", "optimizer_class", "optimizer_kwargs",
-                  "mean_grad_floor", "features_extractor_class"}  # fmt: skip
+                  "mean_grad_floor", "plain_load_warning", "features_extractor_class"}  # fmt: skip
 
 
 def _class_name(text: str) -> str:

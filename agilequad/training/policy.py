@@ -114,6 +114,8 @@ class BoundedMeanPolicy(ActorCriticPolicy):
     """ActorCriticPolicy with ``action_net = tanh(Linear)`` (actions still Gaussian, clipped).
 
     ``mean_grad_floor`` (policy_kwargs, default 0): the least slope the tanh back-propagates.
+    ``plain_load_warning`` (default True): False for a policy that runs inside its own normalised
+    env, as rl-zoo3's does (``agilequad zoo-config`` sets it).
 
     Loaded plainly (``PPO.load(path).predict(obs)``) it warns once, in one line, that it needs
     the normalisation and action mapping :func:`agilequad.load_pilot` adds.
@@ -121,12 +123,14 @@ class BoundedMeanPolicy(ActorCriticPolicy):
 
     agilequad_managed = False
 
-    def __init__(self, *args, mean_grad_floor: float = 0.0, **kwargs) -> None:
+    def __init__(self, *args, mean_grad_floor: float = 0.0, plain_load_warning: bool = True, **kwargs) -> None:
         self.mean_grad_floor = mean_grad_floor  # read by _build, which the base __init__ calls
+        self.plain_load_warning = plain_load_warning
         super().__init__(*args, **kwargs)
 
     def _get_constructor_parameters(self) -> dict:
-        return {**super()._get_constructor_parameters(), "mean_grad_floor": self.mean_grad_floor}
+        return {**super()._get_constructor_parameters(), "mean_grad_floor": self.mean_grad_floor,
+                "plain_load_warning": self.plain_load_warning}  # fmt: skip
 
     def _build(self, lr_schedule) -> None:
         super()._build(lr_schedule)
@@ -204,7 +208,7 @@ class BoundedMeanPolicy(ActorCriticPolicy):
         return out[0], out[1]
 
     def predict(self, observation, state=None, episode_start=None, deterministic=False):
-        if not self.agilequad_managed and not getattr(self, "_warned", False):
+        if self.plain_load_warning and not self.agilequad_managed and not getattr(self, "_warned", False):
             self._warned = True
             warnings.warn(PLAIN_LOAD_WARNING, UserWarning, stacklevel=3)  # at the caller of model.predict
         return super().predict(observation, state, episode_start, deterministic)

@@ -279,6 +279,9 @@ def _train_locked(
                 _clear(run_dir / stale)
     if zip_path is not None:
         meta = read_meta(zip_path)
+        if "config" not in meta:
+            raise ConfigError(f"{zip_path} was imported (agilequad import), not trained here: it has no training "
+                              f"configuration to resume; start a run from its weights with --init-from {zip_path}")  # fmt: skip
         config = meta["config"]
         if not (run_dir / "config.yaml").exists():
             (run_dir / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))

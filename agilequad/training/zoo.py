@@ -5,8 +5,11 @@ then trains with our settings. Zoo builds its envs one Gymnasium env per drone, 
 
 - the batched drones become zoo's ``n_envs`` separate envs (same numbers, slower than our
   batch: zoo steps them one by one in a DummyVecEnv);
-- actions are rescaled to [-1, 1] by Gymnasium's ``RescaleAction`` (the map
+- the envs take actions in [-1, 1] (``normalize_actions: true`` in ``env_kwargs``: the map
   ``agilequad.envs.normalised_to_action`` of docs/conventions.md), which the bounded-mean policy needs;
+- the policy is told it runs inside zoo's normalised env (``policy_kwargs: {plain_load_warning:
+  false}``), so that ``rl_zoo3.enjoy`` prints no warning meant for a model loaded without its
+  normalisation;
 - the realism, reward variant and task options of the profile's *last* stage go to ``env_kwargs``.
   A curriculum (the flip's roll stage, the slalom's ideal-vehicle stages) has no zoo equivalent and
   is dropped, with a comment saying so: from scratch such a task's last stage alone may not learn
@@ -22,8 +25,6 @@ import yaml
 from agilequad.errors import ConfigError
 from agilequad.tasks.registry import env_id
 from agilequad.training.config import load_profile, ppo_keys, stages
-
-RESCALE = {"gymnasium.wrappers.RescaleAction": {"min_action": -1.0, "max_action": 1.0}}
 
 
 def zoo_entry(task: str, profile: str = "default") -> tuple[dict[str, Any], list[str]]:
@@ -45,7 +46,8 @@ def zoo_entry(task: str, profile: str = "default") -> tuple[dict[str, Any], list
         env_kwargs["realism"] = last["realism"]
     entry["env_kwargs"] = env_kwargs
     if policy != "MlpPolicy":  # our policies bound their mean to [-1, 1]: the env must take that box
-        entry["env_wrapper"] = [RESCALE]
+        env_kwargs["normalize_actions"] = True
+        entry["policy_kwargs"] = {**entry.get("policy_kwargs", {}), "plain_load_warning": False}
     notes = []
     if hp.get("curriculum"):
         dropped = ", ".join(f"until {s['until']:,}" for s in hp["curriculum"])
