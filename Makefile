@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test demo bench bench-docs lint clean
+.PHONY: install test test-all demo bench bench-docs lint clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -12,11 +12,17 @@ $(STAMP): pyproject.toml
 	# Pinned: an unpinned torch pulls a multi-GB CUDA build; 2.13.0 is the CPU wheel.
 	$(BIN)/pip install --quiet torch==2.13.0
 	$(BIN)/pip install --quiet -e '.[test]'
+	# Compile the simulator's numba kernels once, so that the first gym.make is fast.
+	$(BIN)/python -c 'import agilequad.envs.warmup as w; w.main()'
 	touch $(STAMP)
 
 install: $(STAMP)
 
+# The tests CI runs; `make test-all` adds the slow tier (minutes-long trainings, a Ray cluster).
 test: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow"
+
+test-all: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 demo: $(STAMP)

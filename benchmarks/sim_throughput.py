@@ -82,6 +82,43 @@ def paired(ideal, real, seconds: float, reps: int) -> tuple[float, float, float,
     return a, b, min(ratios), max(ratios)
 
 
+def busy_core():
+    """Another process that keeps one core busy (a spinning Python loop); kill it when done."""
+    import subprocess
+
+    return subprocess.Popen([sys.executable, "-c", "while True: pass"])
+
+
+THREAD_MODES = (("1 thread", "serial"), ("2 threads", "threaded"), ("as shipped (timed choice)", None))
+
+
+def thread_rows(seconds: float) -> list[str]:
+    """N = 4096 per task: always one thread, always two, and the shipped timed choice, on a quiet
+    machine and with one core busy."""
+    from agilequad import kernels
+
+    n = BATCH_SIZES[-1]
+    head = [f"{label}, {state}" for state in ("quiet", "one core busy") for label, _ in THREAD_MODES]
+    rows = ["| task | " + " | ".join(head) + " |", "|" + " --- |" * (1 + len(head))]
+    for task in TASKS:
+        cells = []
+        for busy in (False, True):
+            other = busy_core() if busy else None
+            try:
+                time.sleep(0.5 if busy else 0.0)
+                for _, mode in THREAD_MODES:
+                    kernels.force(mode)
+                    cells.append(timed(batched_stepper(task, n), seconds))
+            finally:
+                kernels.force(None)
+                if other is not None:
+                    other.kill()
+                    other.wait()
+        rows.append(f"| {task} | " + " | ".join(f"{c:,.0f}" for c in cells) + " |")
+        print(rows[-1], flush=True)
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seconds", type=float, default=2.0, help="measuring time per cell")
@@ -106,6 +143,7 @@ def main() -> None:
             cells.append(f"{ideal:,.0f} / {real:,.0f} | {real / ideal:.0%} ({lo:.0%}-{hi:.0%})")
         real_rows.append(f"| {task} | {cells[0]} | {cells[1]} |")
         print(real_rows[-1], flush=True)
+    busy_rows = thread_rows(args.seconds)
     body = "\n".join(
         [
             "## Simulator throughput (env-steps/s)",
@@ -122,6 +160,13 @@ def main() -> None:
             "and in brackets the lowest and highest ratio of one pair (this VM's speed drifts by tens of per cent):",
             "",
             *real_rows,
+            "",
+            "Threads at N = 4096 (env-steps/s): the threaded kernels forced to one thread, forced to two, and as shipped",
+            "(each kernel times both copies and runs the faster, agilequad/kernels.py), on a quiet machine and with one",
+            "of the two cores kept busy by another process (a spinning Python loop). Target: with one core busy, as",
+            "shipped never below one thread.",
+            "",
+            *busy_rows,
             "",
             f"Machine: {machine()}. Commit {git_rev()}.",
             "Reproduce: `.venv/bin/python benchmarks/sim_throughput.py`",

@@ -9,10 +9,13 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+SLOW_MARK = "tests/test_hello_world.py runs this block"
+"""A snippet that trains for minutes says so on its first line, and runs in the slow tier."""
 SNIPPETS = [
     pytest.param(code, id=f"{page.name}:{k}")
     for page in PAGES
     for k, code in enumerate(re.findall(r"```python\n(.*?)```", page.read_text(), re.S))
+    if SLOW_MARK not in code
 ]
 
 

@@ -1,5 +1,6 @@
 """The three env views: API checks, determinism, batched == single, masked reset, bad input."""
 
+import os
 import warnings
 
 import gymnasium as gym
@@ -183,3 +184,73 @@ def test_bad_constructor_arguments_raise():
         gym.make("agilequad/Flip-v0", reward_variant="nope")
     with pytest.raises(ValueError, match="unknown task"):
         make_batch("loop")
+
+
+def test_kernels_follow_the_cpus_and_the_faster_copy():
+    import os
+
+    from agilequad import kernels
+    from agilequad.dynamics.rigid_body import _integrate_kernel
+
+    before = kernels.threads()
+    try:
+        assert kernels.set_threads() == min(len(os.sched_getaffinity(0)), kernels.nb.config.NUMBA_NUM_THREADS)
+        assert kernels.set_threads(1) == 1 and kernels.nb.get_num_threads() == 1
+        assert kernels.set_threads(10_000) == kernels.set_threads()  # never more than the CPUs
+    finally:
+        kernels.set_threads(before)
+
+    # The timed choice, on a clock the two copies advance: the threaded copy takes 4 times as long
+    # (one core busy), so it runs only to be timed again, rarely; then the machine becomes quiet.
+    class Clock:
+        now = 0.0
+
+        def perf_counter(self):
+            return self.now
+
+    clock, cost = Clock(), {"serial": 1.0, "threaded": 4.0}
+    calls = {"serial": 0, "threaded": 0}
+
+    def copy(name):
+        def run(*args):
+            calls[name] += 1
+            clock.now += cost[name]
+
+        return run
+
+    kernel = kernels.BatchedKernel(_integrate_kernel.serial.py_func)
+    kernel.serial, kernel.parallel = copy("serial"), copy("threaded")
+    old_threads, old_time = kernels._threads, kernels.time
+    kernels._threads, kernels.time = 2, clock
+    try:
+        for _ in range(400):
+            kernel(4096)
+        assert calls["serial"] > 380 and 2 <= calls["threaded"] <= 8, calls
+        assert kernel.per_drone[0] < kernel.per_drone[1]
+        cost["threaded"] = 0.5  # the other process ended: within a few hundred steps, back to two threads
+        calls.update(serial=0, threaded=0)
+        for _ in range(400):
+            kernel(4096)
+        assert calls["threaded"] > 200 and kernel.per_drone[1] < kernel.per_drone[0], calls
+    finally:
+        kernels._threads, kernels.time = old_threads, old_time
+
+
+@pytest.mark.slow
+def test_a_cold_kernel_cache_says_so_in_one_line(tmp_path):
+    """A fresh numba cache: the first batch says it compiles, in one line on stderr; the next
+    process, with the cache warm, says nothing (each process compiles what it needs anew)."""
+    import subprocess
+    import sys
+
+    code = "import agilequad; agilequad.make_batch('hover', 1)"
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    from agilequad.envs.warmup import stamp_path, warm_up
+
+    first = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=900)
+    assert first.returncode == 0, first.stderr[-2000:]
+    lines = [line for line in first.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "compiling the simulator's kernels for first use" in lines[0], first.stderr
+    second = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=900)
+    assert second.returncode == 0 and second.stderr.strip() == "", second.stderr
+    assert callable(warm_up) and stamp_path().name.startswith("agilequad-kernels-")

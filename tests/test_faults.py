@@ -262,3 +262,16 @@ def test_zip_integrity_check_finds_a_flipped_byte(tmp_path):
 
 if __name__ == "__main__":
     sys.exit(pytest.main([__file__, "-q"]))
+
+
+def test_a_failed_start_leaves_no_folder(tmp_path):
+    for args in (["train", "flip", "--hp", "n_epoch=3"], ["train", "dive", "--init-from", tmp_path / "missing.zip"]):
+        run = tmp_path / "run"
+        proc = run_cli(*args, "--out", run, "--timesteps", 256, "--no-progress")
+        assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+        assert not run.exists(), sorted(p.name for p in run.iterdir())
+    kept = tmp_path / "kept"
+    kept.mkdir()
+    (kept / "notes.txt").write_text("mine")  # a folder that was not empty keeps what it had
+    run_cli("train", "flip", "--hp", "n_epoch=3", "--out", kept, "--no-progress")
+    assert (kept / "notes.txt").read_text() == "mine"

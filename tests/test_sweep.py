@@ -80,3 +80,37 @@ def test_ctrl_c_stops_every_trial_and_resume_finishes_them(tmp_path):
     run_cli("sweep", "--resume", out, check=True)
     summary = json.loads((out / "summary.json").read_text())
     assert all(r["finished"] and r["env_steps"] == 40_960 for r in summary["trials"])
+
+
+@pytest.mark.slow
+def test_a_sweep_runs_on_a_two_node_ray_cluster(tmp_path):
+    """`ray start --head`, a second node joining it, then `agilequad sweep --address` on them (all on
+    the loopback address), as docs/python.md describes for a cluster of machines."""
+    import secrets
+    import shutil
+    import sys
+    from pathlib import Path
+
+    ray = shutil.which("ray", path=str(Path(sys.executable).parent))
+    token = tmp_path / "auth_token"
+    token.write_text(secrets.token_hex(32))  # Ray's token authentication: every node and client holds it
+    env = {**os.environ, "RAY_AUTH_TOKEN_PATH": str(token), "RAY_USAGE_STATS_ENABLED": "0"}
+    port = 20000 + secrets.randbelow(20000)
+    head = ["--node-ip-address", "127.0.0.1", "--num-cpus", "1", "--disable-usage-stats"]
+    try:
+        for args in (["--head", "--port", str(port), "--include-dashboard=false", *head],
+                     ["--address", f"127.0.0.1:{port}", *head]):  # fmt: skip
+            started = subprocess.run([ray, "start", *args], capture_output=True, text=True, timeout=120, env=env)
+            assert started.returncode == 0, started.stderr[-2000:]
+        status = subprocess.run([ray, "status", "--address", f"127.0.0.1:{port}"], capture_output=True, text=True,
+                                timeout=60, env=env)  # fmt: skip
+        assert status.stdout.count(" node_") == 2, status.stdout
+        out = tmp_path / "sweep"
+        proc = subprocess.run(cli_command("sweep", "hover", "--seeds", "0-1", "--timesteps", 1024, *SMALL, "--address",
+                                          f"127.0.0.1:{port}", "--out", out), capture_output=True, text=True,
+                              timeout=600, env=env)  # fmt: skip
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["of"] == 2 and all(r["finished"] and r["env_steps"] == 1024 for r in summary["trials"])
+    finally:
+        subprocess.run([ray, "stop", "--force"], capture_output=True, timeout=120, env=env)

@@ -56,7 +56,7 @@ def test_eval_prints_the_table_and_writes_json(flip_run, tmp_path):
     for key in ("success_rate", "success_ci95", "mean_return", "metrics", "per_episode", "episodes"):
         assert key in data
     assert data["episodes"] == 20 and len(data["per_episode"]) == 20
-    assert data["success_ci95"] == list(wilson_interval(data["successes"], 20))
+    assert data["success_ci95"] == pytest.approx(wilson_interval(data["successes"], 20), rel=1e-11)  # 12 digits
     assert data["env_kwargs"]["recover"] is True
 
 

@@ -358,7 +358,8 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="K",
         help="keep the K newest step checkpoints (default 5; latest.zip and model.zip always stay)",
     )
-    p.add_argument("--threads", type=positive_int, help="torch threads (default: torch's choice)")
+    p.add_argument("--threads", type=positive_int, help="threads for the learner (torch) and the simulator (numba); "
+                   "default: torch's choice, and the CPUs this process may use")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train)
 

@@ -60,8 +60,12 @@ class EvalResult:
 
 
 def _clean(value):
+    """JSON-ready: NaN as None, floats to 12 significant digits (a time of 123 steps of 0.05 s is
+    6.15, not the 6.1499999999999986 its sum comes to)."""
     if isinstance(value, float) and math.isnan(value):
         return None
+    if isinstance(value, float) and math.isfinite(value):
+        return float(f"{value:.12g}")
     if isinstance(value, dict):
         return {k: _clean(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):

@@ -30,11 +30,11 @@ class NoDisplayError(RuntimeError):
     pass
 
 
-def import_pybullet(quiet: bool = False):
-    """Import pybullet; with ``quiet``, without the build-time banner it prints to stderr.
+def import_pybullet(quiet: bool = True):
+    """Import pybullet without the build-time banner it prints (a line nobody asked for).
 
-    Quiet import points file descriptor 2 at /dev/null for the moment of the import, which is
-    process-wide: the CLI asks for it (it owns its process), a library user's import does not.
+    A quiet import points file descriptor 2 at /dev/null for the moment of the import (the
+    banner is written from C, past Python's ``sys.stderr``); ``quiet=False`` imports it plainly.
     """
     import sys
 

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from agilequad.errors import ConfigError
+from agilequad.kernels import available_cpus
 from agilequad.models.files import atomic_write
 from agilequad.training.config import check_stop_rate, parse_value
 
@@ -165,11 +166,13 @@ def _tune(plan: dict[str, Any], todo: list[dict[str, Any]], out: Path, address: 
     run_config = getattr(tune, "RunConfig", None)
     if run_config is None:  # Ray before 2.41
         from ray.train import RunConfig as run_config
-    if address is None:
-        ray.init(num_cpus=os.cpu_count() or 1, include_dashboard=False, log_to_driver=False,
-                 ignore_reinit_error=True, configure_logging=False)  # fmt: skip
+    if address is None:  # a cluster of this machine alone, on the loopback address
+        ray.init(num_cpus=available_cpus(), include_dashboard=False, log_to_driver=False, ignore_reinit_error=True,
+                 configure_logging=False, _node_ip_address="127.0.0.1")  # fmt: skip
     else:
-        ray.init(address=address, log_to_driver=False, ignore_reinit_error=True, configure_logging=False)
+        local = address.split("://")[-1].startswith(("127.", "localhost"))  # a cluster on this machine's loopback
+        ray.init(address=address, log_to_driver=False, ignore_reinit_error=True, configure_logging=False,
+                 **({"_node_ip_address": "127.0.0.1"} if local else {}))  # fmt: skip
     try:
         cpus, total = int(plan.get("cpus_per_trial") or 1), int(ray.cluster_resources().get("CPU", 1))
         if cpus > total:

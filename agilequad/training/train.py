@@ -7,6 +7,7 @@ import datetime as dt
 import inspect
 import json
 import shlex
+import shutil
 import sys
 import time
 from collections.abc import Callable
@@ -18,6 +19,7 @@ import yaml
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecMonitor
 
+from agilequad import kernels
 from agilequad.envs.actions import ACTION_MAPPING
 from agilequad.envs.factory import make_batch
 from agilequad.envs.sb3 import BatchVecNormalize, QuadRotorSB3VecEnv
@@ -49,6 +51,7 @@ from agilequad.training.pretrain import base_env, behaviour_clone
 from agilequad.training.run_folder import (
     DEFAULT_KEEP_CHECKPOINTS,
     RunLock,
+    checkpoint_files,
     newest_checkpoint,
     prune_checkpoints,
     remove_partial_writes,
@@ -196,14 +199,16 @@ def train(
     if isinstance(keep_checkpoints, bool) or not isinstance(keep_checkpoints, int) or keep_checkpoints < 1:
         raise ConfigError(f"keep-checkpoints must be a positive integer, got {keep_checkpoints!r}")
     overrides = dict(overrides or {})
-    threads_before = torch.get_num_threads()
+    threads_before, sim_threads_before = torch.get_num_threads(), kernels.threads()
     try:
-        if torch_threads:
+        if torch_threads:  # the learner's and the simulator's threads both keep to the CPUs given
             torch.set_num_threads(torch_threads)
+            kernels.set_threads(torch_threads)
         return _train(task, profile, overrides, seed, out, resume, extra_timesteps, progress, command,
                       stop_at_success, keep_checkpoints, init_from, on_eval)  # fmt: skip
     finally:
         torch.set_num_threads(threads_before)
+        kernels.set_threads(sim_threads_before)
 
 
 def _train(
@@ -216,19 +221,26 @@ def _train(
         if task is None:
             raise ConfigError("name a task or pass --resume")
         run_dir = Path(out) if out else default_run_dir(task)
+    fresh = resume is None and (not run_dir.exists() or (run_dir.is_dir() and not any(run_dir.iterdir())))
+    if resume is None:
         try:
             run_dir.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise ConfigError(f"cannot create run folder {run_dir}: {exc.strerror}") from None
-    with RunLock(run_dir):
-        try:
-            return _train_locked(run_dir, task, profile, overrides, seed, resume, extra_timesteps, progress,
-                                 command, stop_at_success, keep, init_from, on_eval)  # fmt: skip
-        except OSError as exc:
-            failure = write_failure(exc, run_dir)
-            if failure is None:
-                raise
-            raise failure from None
+    try:
+        with RunLock(run_dir):
+            try:
+                return _train_locked(run_dir, task, profile, overrides, seed, resume, extra_timesteps, progress,
+                                     command, stop_at_success, keep, init_from, on_eval)  # fmt: skip
+            except OSError as exc:
+                failure = write_failure(exc, run_dir)
+                if failure is None:
+                    raise
+                raise failure from None
+    except BaseException:
+        if fresh and run_dir.is_dir() and not checkpoint_files(run_dir):
+            shutil.rmtree(run_dir, ignore_errors=True)  # a failed start leaves no folder behind
+        raise
 
 
 def _resume_folder(path: Path, out: Path | None) -> Path:

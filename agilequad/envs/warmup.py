@@ -1,0 +1,109 @@
+"""Compiling the simulator's kernels once, and saying so.
+
+numba compiles each kernel on its first call and caches the machine code on disk (``cache=True``).
+Compiling all of them takes about a minute on two cores; a first ``gym.make`` that paid for its
+share in silence looked hung. So the first batch built on a machine whose cache is not warm says
+what is happening in one line on stderr, compiles every kernel the envs use (:func:`warm_up`:
+each task, both action modes, with and without the realism's kernels, at a small and a large
+batch), and leaves a stamp beside the cache. ``make`` (the set-up) runs :func:`warm_up` once, so
+that the first ``gym.make`` after it is fast.
+
+    python -c "import agilequad.envs.warmup as w; w.main()"      # what make runs
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+import time
+from pathlib import Path
+
+import numba as nb
+import numpy as np
+
+PACKAGE = Path(__file__).resolve().parents[1]
+EXPECTED_SECONDS = 90
+"""What :func:`warm_up` took on the 2-core development machine, rounded up (docs/benchmarks.md)."""
+
+_state = {"checked": False, "running": False}
+
+
+def kernel_sources() -> list[Path]:
+    """The package's source files that define numba kernels."""
+    return sorted(p for p in PACKAGE.rglob("*.py") if "nb.njit" in (text := p.read_text()) or "BatchedKernel(" in text)
+
+
+def stamp_path() -> Path:
+    """Where the stamp of a warm cache lives: beside numba's cache for the package's kernels."""
+    key = hashlib.sha256()
+    key.update(f"{nb.__version__} {sys.version} {np.__version__}".encode())
+    for path in kernel_sources():
+        stat = path.stat()
+        key.update(f"{path.relative_to(PACKAGE)} {stat.st_mtime_ns} {stat.st_size}".encode())
+    name = f"agilequad-kernels-{key.hexdigest()[:16]}.stamp"
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return Path(os.environ["NUMBA_CACHE_DIR"]) / name
+    local = PACKAGE / "__pycache__"
+    if os.access(PACKAGE, os.W_OK) or os.access(local, os.W_OK):
+        return local / name
+    return Path.home() / ".cache" / "agilequad" / name
+
+
+def warm_up() -> float:
+    """Compile (or load from the cache) every kernel the envs call; returns the seconds taken."""
+    from agilequad.envs.factory import make_batch
+    from agilequad.kernels import PARALLEL_MIN_BATCH
+    from agilequad.tasks.registry import TASKS
+
+    start = time.perf_counter()
+    _state["running"] = True
+    try:
+        for task in TASKS:
+            for n in (1, PARALLEL_MIN_BATCH):
+                for realism in (None, "realistic"):
+                    for mode in ("thrust", "ctbr"):
+                        sim = make_batch(task, n, realism=realism, action_mode=mode)
+                        sim.seed(list(range(n)))
+                        sim.reset()
+                        action = 0.5 * (sim.action_low + sim.action_high)
+                        for _ in range(3):
+                            sim.step(np.tile(action, (n, 1)))
+                        # both copies of a threaded kernel: a large batch times the other one too
+                        for _ in range(6):
+                            sim.step(np.tile(action, (n, 1)))
+    finally:
+        _state["running"] = False
+    return time.perf_counter() - start
+
+
+def ensure_compiled() -> None:
+    """Before the first batch of a process: if the kernel cache is not known to be warm, say so in
+    one line on stderr, compile every kernel and leave the stamp."""
+    if _state["checked"] or _state["running"]:
+        return
+    _state["checked"] = True
+    stamp = stamp_path()
+    if stamp.exists():
+        return
+    print(f"agilequad: compiling the simulator's kernels for first use on this machine (about {EXPECTED_SECONDS} s, "
+          "once; `make` does it at set-up)", file=sys.stderr, flush=True)  # fmt: skip
+    seconds = warm_up()
+    try:
+        stamp.parent.mkdir(parents=True, exist_ok=True)
+        stamp.write_text(f"warm-up {seconds:.1f} s\n")
+    except OSError:
+        pass  # a read-only place: the next process compiles nothing (the cache is warm) but says so again
+
+
+def main() -> None:
+    _state["checked"] = True
+    seconds = warm_up()
+    stamp = stamp_path()
+    stamp.parent.mkdir(parents=True, exist_ok=True)
+    stamp.write_text(f"warm-up {seconds:.1f} s\n")
+    print(f"agilequad: simulator kernels compiled and cached in {seconds:.0f} s ({stamp.parent})")
+
+
+if __name__ == "__main__":
+    main()
