@@ -24,9 +24,9 @@ import numba as nb
 
 PARALLEL_MIN_BATCH = 512
 """Below this many drones, starting threads costs more than it saves."""
-EXPLORE_EVERY = 32
+EXPLORE_EVERY = 128
 """Every this many calls of a large batch, the copy not in use is timed once (up to 8 times
-rarer when it was that many times slower, so that timing it costs at most about 3 %)."""
+rarer when it was that many times slower: at most about 1 % of the time goes to timing the slower copy)."""
 _SMOOTHING = 0.25  # weight of the newest timing in each copy's running time per drone
 
 _threads = 1
@@ -75,6 +75,7 @@ class BatchedKernel:
         self.calls = 0
         self._explore_at = EXPLORE_EVERY
         self._timed = [False, False]  # a copy's first call (loading or compiling it) is not timed
+        self._fresh = [False, False]  # its time rests on one sample (a timing of the other copy)
 
     def __call__(self, n: int, *args):
         if n < PARALLEL_MIN_BATCH or _threads <= 1:
@@ -95,9 +96,14 @@ class BatchedKernel:
         start = time.perf_counter()
         out = (self.parallel if use else self.serial)(*args)
         seconds = (time.perf_counter() - start) / n
-        if self._timed[use]:  # a copy timed after a pause is judged by its newest time alone
+        if self._timed[use]:
+            # A copy timed after a pause is judged by its newest time alone, and so is its next call
+            # (one lucky sample, when the other process happened to be off its core, is not trusted);
+            # after that its time is a running average.
             old = self.per_drone[use]
-            self.per_drone[use] = seconds if exploring or old != old else old + _SMOOTHING * (seconds - old)
+            direct = exploring or self._fresh[use] or old != old
+            self.per_drone[use] = seconds if direct else old + _SMOOTHING * (seconds - old)
+            self._fresh[use] = exploring
         self._timed[use] = True
         return out
 

@@ -92,9 +92,9 @@ def busy_core():
 THREAD_MODES = (("1 thread", "serial"), ("2 threads", "threaded"), ("as shipped (timed choice)", None))
 
 
-def thread_rows(seconds: float) -> list[str]:
+def thread_rows(seconds: float, reps: int = 5) -> list[str]:
     """N = 4096 per task: always one thread, always two, and the shipped timed choice, on a quiet
-    machine and with one core busy."""
+    machine and with one core busy; the medians of ``reps`` rounds of the three in turn."""
     from agilequad import kernels
 
     n = BATCH_SIZES[-1]
@@ -106,9 +106,12 @@ def thread_rows(seconds: float) -> list[str]:
             other = busy_core() if busy else None
             try:
                 time.sleep(0.5 if busy else 0.0)
-                for _, mode in THREAD_MODES:
-                    kernels.force(mode)
-                    cells.append(timed(batched_stepper(task, n), seconds))
+                rates = {label: [] for label, _ in THREAD_MODES}
+                for _ in range(reps):  # the modes in turn, as the VM's speed drifts
+                    for label, mode in THREAD_MODES:
+                        kernels.force(mode)
+                        rates[label].append(timed(batched_stepper(task, n), seconds / reps))
+                cells += [float(np.median(rates[label])) for label, _ in THREAD_MODES]
             finally:
                 kernels.force(None)
                 if other is not None:
@@ -143,7 +146,7 @@ def main() -> None:
             cells.append(f"{ideal:,.0f} / {real:,.0f} | {real / ideal:.0%} ({lo:.0%}-{hi:.0%})")
         real_rows.append(f"| {task} | {cells[0]} | {cells[1]} |")
         print(real_rows[-1], flush=True)
-    busy_rows = thread_rows(args.seconds)
+    busy_rows = thread_rows(2 * args.seconds)
     body = "\n".join(
         [
             "## Simulator throughput (env-steps/s)",
@@ -163,8 +166,8 @@ def main() -> None:
             "",
             "Threads at N = 4096 (env-steps/s): the threaded kernels forced to one thread, forced to two, and as shipped",
             "(each kernel times both copies and runs the faster, agilequad/kernels.py), on a quiet machine and with one",
-            "of the two cores kept busy by another process (a spinning Python loop). Target: with one core busy, as",
-            "shipped never below one thread.",
+            "of the two cores kept busy by another process (a spinning Python loop); the medians of 5 rounds of",
+            f"{2 * args.seconds / 5:.2g} s per mode, the three in turn. Target: with one core busy, as shipped never below one thread.",
             "",
             *busy_rows,
             "",

@@ -225,13 +225,13 @@ def test_kernels_follow_the_cpus_and_the_faster_copy():
     try:
         for _ in range(400):
             kernel(4096)
-        assert calls["serial"] > 380 and 2 <= calls["threaded"] <= 8, calls
+        assert calls["serial"] > 380 and 2 <= calls["threaded"] <= 6, calls
         assert kernel.per_drone[0] < kernel.per_drone[1]
         cost["threaded"] = 0.5  # the other process ended: within a few hundred steps, back to two threads
         calls.update(serial=0, threaded=0)
         for _ in range(400):
             kernel(4096)
-        assert calls["threaded"] > 200 and kernel.per_drone[1] < kernel.per_drone[0], calls
+        assert calls["threaded"] > 100 and kernel.per_drone[1] < kernel.per_drone[0], calls
     finally:
         kernels._threads, kernels.time = old_threads, old_time
 

@@ -102,8 +102,12 @@ def test_a_sweep_runs_on_a_two_node_ray_cluster(tmp_path):
                      ["--address", f"127.0.0.1:{port}", *head]):  # fmt: skip
             started = subprocess.run([ray, "start", *args], capture_output=True, text=True, timeout=120, env=env)
             assert started.returncode == 0, started.stderr[-2000:]
-        status = subprocess.run([ray, "status", "--address", f"127.0.0.1:{port}"], capture_output=True, text=True,
-                                timeout=60, env=env)  # fmt: skip
+        for _ in range(30):  # the second node shows in the status within a few seconds
+            status = subprocess.run([ray, "status", "--address", f"127.0.0.1:{port}"], capture_output=True, text=True,
+                                    timeout=60, env=env)  # fmt: skip
+            if status.stdout.count(" node_") == 2:
+                break
+            time.sleep(2)
         assert status.stdout.count(" node_") == 2, status.stdout
         out = tmp_path / "sweep"
         proc = subprocess.run(cli_command("sweep", "hover", "--seeds", "0-1", "--timesteps", 1024, *SMALL, "--address",

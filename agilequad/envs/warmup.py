@@ -1,7 +1,7 @@
 """Compiling the simulator's kernels once, and saying so.
 
 numba compiles each kernel on its first call and caches the machine code on disk (``cache=True``).
-Compiling all of them takes about a minute on two cores; a first ``gym.make`` that paid for its
+Compiling all of them takes about two minutes on two cores; a first ``gym.make`` that paid for its
 share in silence looked hung. So the first batch built on a machine whose cache is not warm says
 what is happening in one line on stderr, compiles every kernel the envs use (:func:`warm_up`:
 each task, both action modes, with and without the realism's kernels, at a small and a large
@@ -23,8 +23,9 @@ import numba as nb
 import numpy as np
 
 PACKAGE = Path(__file__).resolve().parents[1]
-EXPECTED_SECONDS = 90
-"""What :func:`warm_up` took on the 2-core development machine, rounded up (docs/benchmarks.md)."""
+EXPECTED_SECONDS = 120
+"""What :func:`warm_up` takes on a cold cache on the 2-core development machine (112 s), rounded up
+(docs/benchmarks.md, "First use")."""
 
 _state = {"checked": False, "running": False}
 

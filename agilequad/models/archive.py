@@ -166,9 +166,7 @@ def open_zip(path: str | Path) -> zipfile.ZipFile:
 def _read(archive: zipfile.ZipFile, path: Path, entry: str) -> bytes:
     try:
         return archive.read(entry)
-    except (zipfile.BadZipFile, OSError, EOFError, ValueError) as exc:  # zlib.error is an Exception too
-        raise ModelFileError(f"{path} is truncated or corrupt: its entry {entry!r} cannot be read ({exc})") from None
-    except Exception as exc:
+    except Exception as exc:  # BadZipFile (a CRC), zlib.error, EOFError, OSError: all mean a damaged file
         raise ModelFileError(f"{path} is truncated or corrupt: its entry {entry!r} cannot be read ({exc})") from None
 
 
