@@ -31,8 +31,10 @@ _state = {"checked": False, "running": False}
 
 
 def kernel_sources() -> list[Path]:
-    """The package's source files that define numba kernels."""
-    return sorted(p for p in PACKAGE.rglob("*.py") if "nb.njit" in (text := p.read_text()) or "BatchedKernel(" in text)
+    """The package's source files that define numba kernels (this one only names them)."""
+    here = Path(__file__).resolve()
+    return sorted(p for p in PACKAGE.rglob("*.py")
+                  if p != here and ("nb.njit" in (text := p.read_text()) or "BatchedKernel(" in text))  # fmt: skip
 
 
 def stamp_path() -> Path:
