@@ -36,8 +36,8 @@ bench-docs: $(STAMP)
 	$(BIN)/python benchmarks/sim_throughput.py
 
 lint: $(STAMP)
-	$(BIN)/ruff check agilequad tests benchmarks
-	$(BIN)/ruff format --check agilequad tests benchmarks
+	$(BIN)/ruff check agilequad tests benchmarks examples
+	$(BIN)/ruff format --check agilequad tests benchmarks examples
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -12,7 +12,6 @@ import yaml
 
 from agilequad.envs.realism import Realism
 from agilequad.errors import ConfigError, OptionError
-from agilequad.models.archive import POLICY_CLASSES
 from agilequad.tasks.registry import env_id
 
 PROFILES = ("default", "report", "ctbr", "racer")
@@ -236,17 +235,14 @@ def stages(config: dict[str, Any]) -> list[dict[str, Any]]:
     return out
 
 
-def ppo_kwargs(config: dict[str, Any], from_model_file: bool = False) -> dict[str, Any]:
-    """PPO's keyword arguments from a configuration's hyperparameters. A ``policy`` written
-    ``"module:Class"`` (as in Gymnasium entry points) is imported; when the configuration was
-    read from a model file (``from_model_file``) only the policies a model file may name are, so
-    that a shared file cannot make ``--resume`` import a module of its choosing."""
+def ppo_kwargs(config: dict[str, Any]) -> dict[str, Any]:
+    """PPO's keyword arguments from a configuration's hyperparameters (a profile or a run's
+    config.yaml: the user's own files). A ``policy`` written ``"module:Class"``, as in Gymnasium
+    entry points, is imported. A model file's network is built by ``models.load_model`` instead,
+    from one of the classes a file may name."""
     ppo = ppo_keys()
     out = {k: v for k, v in config.items() if k in ppo}
     policy = out.get("policy")
-    if from_model_file and isinstance(policy, str) and policy != "MlpPolicy" and policy not in POLICY_CLASSES.values():
-        raise ConfigError(f"the model file names policy {policy!r}, which is not one agilequad builds from a file "
-                          f"(MlpPolicy, {', '.join(sorted(POLICY_CLASSES.values()))})")  # fmt: skip
     if isinstance(policy, str) and ":" in policy:
         module, name = policy.split(":", 1)
         try:
