@@ -116,3 +116,12 @@ def test_a_truncated_model_is_reported_as_truncated(tmp_path):
         path.write_bytes(data[:cut])
         with pytest.raises(ModelFileError, match="truncated or corrupt"):
             Pilot.load(path)
+
+
+def test_a_pickled_value_that_is_not_base64_is_refused(tmp_path):
+    data = json.loads(zipfile.ZipFile(pilot_path("hover")).read("data"))
+    data["lr_schedule"][":serialized:"] = "not base64 at all!"
+    evil = tmp_path / "evil.zip"
+    rewrite(pilot_path("hover"), evil, {"data": json.dumps(data).encode()})
+    with pytest.raises(ModelFileError, match="data entry 'lr_schedule' is a pickle that cannot be checked"):
+        Pilot.load(evil)

@@ -68,7 +68,7 @@ class Pilot:
 
     @classmethod
     def load(cls, path: str | Path, expect_task: str | None = None) -> Pilot:
-        """The pilot of a model zip, read without unpickling anything (docs/reliability.md#security)."""
+        """The pilot of a model zip, read without unpickling anything (docs/reliability.md, "Security")."""
         from gymnasium import spaces
 
         archive = open_archive(path)

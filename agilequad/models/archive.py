@@ -124,7 +124,11 @@ class Archive:
         value = self.data.get(key)
         if not (isinstance(value, dict) and SERIALIZED in value):
             return []
-        return pickle_imports(base64.b64decode(value[SERIALIZED]))
+        try:
+            payload = base64.b64decode(str(value[SERIALIZED]), validate=True)
+        except (binascii.Error, ValueError):
+            return ["?"]  # not base64: nothing anyone could check
+        return pickle_imports(payload)
 
     def readable(self, key: str) -> dict[str, Any]:
         """The readable fields SB3 writes beside a pickled value (its attributes, as JSON or str)."""
@@ -200,9 +204,12 @@ def open_archive(path: str | Path, *, need_meta: bool = True, tensors: bool = Tr
         for key in data:
             bad = [g for g in result.imports_of(key) if g not in DATA_GLOBALS]
             if bad:
+                what = (
+                    f"would import {bad[0]} when loaded" if bad[0] != "?" else "cannot be checked (not a plain pickle)"
+                )
                 raise ModelFileError(
-                    f"{path} refused: its data entry {key!r} is a pickle that would import {bad[0]} when loaded; "
-                    "agilequad never unpickles model files (docs/reliability.md#security)"
+                    f"{path} refused: its data entry {key!r} is a pickle that {what}; "
+                    "agilequad never unpickles model files (docs/reliability.md, 'Security')"
                 )
         for name in names:
             if name.endswith((".pkl", ".pickle")):
@@ -226,7 +233,7 @@ def _load_tensors(payload: bytes, path: Path, entry: str) -> Any:
         )
         raise ModelFileError(
             f"{path} refused: its entry {entry!r} holds more than tensors ({detail[:160]}); "
-            "agilequad never unpickles model files (docs/reliability.md#security)"
+            "agilequad never unpickles model files (docs/reliability.md, 'Security')"
         ) from None
     except (RuntimeError, EOFError, ValueError, zipfile.BadZipFile, binascii.Error) as exc:
         raise ModelFileError(f"{path} is truncated or corrupt: its entry {entry!r} cannot be read ({exc})") from None
