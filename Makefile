@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet torch==2.13.0
 	$(BIN)/pip install --quiet -e '.[test]'
 	# Compile the simulator's numba kernels once, so that the first gym.make is fast.
-	$(BIN)/python -c 'import agilequad.envs.warmup as w; w.main()'
+	$(BIN)/agilequad compile
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -32,7 +32,7 @@ FIRST_MAKE = (
     "env.reset(seed=0)\n"
     "env.step(env.action_space.sample())\n"
 )
-WARM_UP = "import agilequad.envs.warmup as w; w.main()"
+WARM_UP = "from agilequad.cli import main; main(['compile'])"
 
 
 def timed_run(code: str, cache: Path, cwd: Path) -> tuple[float, str]:

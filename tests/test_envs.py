@@ -245,7 +245,7 @@ def test_a_cold_kernel_cache_says_so_in_one_line(tmp_path):
 
     code = "import agilequad; agilequad.make_batch('hover', 1)"
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
-    from agilequad.envs.warmup import stamp_path, warm_up
+    from agilequad.envs.warmup import stamp_path
 
     first = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=900)
     assert first.returncode == 0, first.stderr[-2000:]
@@ -253,4 +253,4 @@ def test_a_cold_kernel_cache_says_so_in_one_line(tmp_path):
     assert len(lines) == 1 and "compiling the simulator's kernels for first use" in lines[0], first.stderr
     second = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=900)
     assert second.returncode == 0 and second.stderr.strip() == "", second.stderr
-    assert callable(warm_up) and stamp_path().name.startswith("agilequad-kernels-")
+    assert stamp_path().name.startswith("agilequad-kernels-")

@@ -263,6 +263,18 @@ def _json_object(text: str, option: str) -> dict:
     return value
 
 
+# -------------------------------------------------------------------------------------- compile
+
+
+def cmd_compile(args: argparse.Namespace) -> int:
+    from agilequad.envs import make_batch
+    from agilequad.envs.warmup import compile_kernels
+
+    seconds, stamp = compile_kernels(make_batch)
+    print(f"agilequad: simulator kernels compiled and cached in {seconds:.0f} s ({stamp.parent})")
+    return 0
+
+
 # ----------------------------------------------------------------------------------- zoo-config
 
 
@@ -460,6 +472,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", required=True, help="the agilequad model file to write (.zip)")
     p.set_defaults(func=cmd_import)
+
+    p = sub.add_parser(
+        "compile",
+        help="compile the simulator's kernels once (make does it at set-up)",
+        description="Compile and cache every numba kernel the envs use, so that no later run waits for it "
+        "(about two minutes on two cores; a cache that is already warm takes seconds).",
+    )
+    p.set_defaults(func=cmd_compile)
 
     p = sub.add_parser(
         "zoo-config",

@@ -47,7 +47,7 @@ def make_batch(
     :class:`VehicleParams` (or a dict of its fields) for all drones, or one per drone.
     """
     t = task_class(task)(reward_variant=reward_variant, reward_weights=reward_weights, **task_options)
-    ensure_compiled()  # after the task's options are checked: a mistake is named at once
+    ensure_compiled(make_batch)  # after the task's options are checked: a mistake is named at once
     return QuadBatch(
         t, num_drones, params, dt, integrator, substeps, max_episode_steps, max_body_rate_radps, realism, action_history,
         action_mode, control_rate_hz, rate_loop_hz, ctbr_max_rates_radps, observation_history,

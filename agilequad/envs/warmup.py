@@ -5,10 +5,9 @@ Compiling all of them takes about two minutes on two cores; a first ``gym.make``
 share in silence looked hung. So the first batch built on a machine whose cache is not warm says
 what is happening in one line on stderr, compiles every kernel the envs use (:func:`warm_up`:
 each task, both action modes, with and without the realism's kernels, at a small and a large
-batch), and leaves a stamp beside the cache. ``make`` (the set-up) runs :func:`warm_up` once, so
-that the first ``gym.make`` after it is fast.
-
-    python -c "import agilequad.envs.warmup as w; w.main()"      # what make runs
+batch), and leaves a stamp beside the cache. ``make`` (the set-up) runs ``agilequad compile``
+once, so that the first ``gym.make`` after it is fast. The batch builder is passed in
+(``make_batch``), so that this module sits below the factory that calls it.
 """
 
 from __future__ import annotations
@@ -53,9 +52,9 @@ def stamp_path() -> Path:
     return Path.home() / ".cache" / "agilequad" / name
 
 
-def warm_up() -> float:
-    """Compile (or load from the cache) every kernel the envs call; returns the seconds taken."""
-    from agilequad.envs.factory import make_batch
+def warm_up(make_batch) -> float:
+    """Compile (or load from the cache) every kernel the envs call, building batches with
+    ``make_batch``; returns the seconds taken."""
     from agilequad.kernels import PARALLEL_MIN_BATCH
     from agilequad.tasks.registry import TASKS
 
@@ -80,33 +79,31 @@ def warm_up() -> float:
     return time.perf_counter() - start
 
 
-def ensure_compiled() -> None:
+def ensure_compiled(make_batch) -> None:
     """Before the first batch of a process: if the kernel cache is not known to be warm, say so in
     one line on stderr, compile every kernel and leave the stamp."""
     if _state["checked"] or _state["running"]:
         return
     _state["checked"] = True
-    stamp = stamp_path()
-    if stamp.exists():
+    if stamp_path().exists():
         return
     print(f"agilequad: compiling the simulator's kernels for first use on this machine (about {EXPECTED_SECONDS} s, "
           "once; `make` does it at set-up)", file=sys.stderr, flush=True)  # fmt: skip
-    seconds = warm_up()
     try:
-        stamp.parent.mkdir(parents=True, exist_ok=True)
-        stamp.write_text(f"warm-up {seconds:.1f} s\n")
+        write_stamp(warm_up(make_batch))
     except OSError:
         pass  # a read-only place: the next process compiles nothing (the cache is warm) but says so again
 
 
-def main() -> None:
+def compile_kernels(make_batch) -> tuple[float, Path]:
+    """What ``agilequad compile`` does: every kernel compiled and cached, and the stamp written."""
     _state["checked"] = True
-    seconds = warm_up()
+    seconds = warm_up(make_batch)
+    return seconds, write_stamp(seconds)
+
+
+def write_stamp(seconds: float) -> Path:
     stamp = stamp_path()
     stamp.parent.mkdir(parents=True, exist_ok=True)
     stamp.write_text(f"warm-up {seconds:.1f} s\n")
-    print(f"agilequad: simulator kernels compiled and cached in {seconds:.0f} s ({stamp.parent})")
-
-
-if __name__ == "__main__":
-    main()
+    return stamp
