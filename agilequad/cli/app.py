@@ -452,6 +452,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", type=Path, metavar="SWEEP_DIR", help="finish the unfinished trials of a sweep")
     p.set_defaults(func=cmd_sweep)
 
+    _add_model_file_commands(sub)
+
+    p = sub.add_parser(
+        "zoo-config",
+        help="write our training profiles in rl-baselines3-zoo's format",
+        description="Write the tasks' training profiles as an rl-baselines3-zoo hyperparameter file, for "
+        "`python -m rl_zoo3.train --algo ppo --env agilequad/Dive-v0 --gym-packages agilequad -conf FILE`. "
+        "A curriculum has no zoo equivalent: the last stage is written, with a comment.",
+    )
+    p.add_argument("tasks", nargs="*", type=task_type, help=f"tasks (default: all): {task_names()}")
+    p.add_argument(
+        "--profile",
+        default="default",
+        choices=tuple(name for name in PROFILES if name != "report"),
+        help="profile (default 'default')",
+    )
+    p.add_argument("--out", help="output .yml file (default: print it)")
+    p.set_defaults(func=cmd_zoo_config)
+
+    _add_visual_commands(sub)
+    for sp in sub.choices.values():
+        sp.set_defaults(subparser=sp)
+    return parser
+
+
+def _add_model_file_commands(sub) -> None:
+    """``import`` (a plain SB3 model made a pilot) and ``compile`` (the simulator's kernels)."""
     p = sub.add_parser(
         "import",
         help="make an agilequad model file of a plain SB3 or rl-zoo3 model",
@@ -480,28 +507,6 @@ def build_parser() -> argparse.ArgumentParser:
         "(about two minutes on two cores; a cache that is already warm takes seconds).",
     )
     p.set_defaults(func=cmd_compile)
-
-    p = sub.add_parser(
-        "zoo-config",
-        help="write our training profiles in rl-baselines3-zoo's format",
-        description="Write the tasks' training profiles as an rl-baselines3-zoo hyperparameter file, for "
-        "`python -m rl_zoo3.train --algo ppo --env agilequad/Dive-v0 --gym-packages agilequad -conf FILE`. "
-        "A curriculum has no zoo equivalent: the last stage is written, with a comment.",
-    )
-    p.add_argument("tasks", nargs="*", type=task_type, help=f"tasks (default: all): {task_names()}")
-    p.add_argument(
-        "--profile",
-        default="default",
-        choices=tuple(name for name in PROFILES if name != "report"),
-        help="profile (default 'default')",
-    )
-    p.add_argument("--out", help="output .yml file (default: print it)")
-    p.set_defaults(func=cmd_zoo_config)
-
-    _add_visual_commands(sub)
-    for sp in sub.choices.values():
-        sp.set_defaults(subparser=sp)
-    return parser
 
 
 def _add_visual_commands(sub) -> None:

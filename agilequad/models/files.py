@@ -176,8 +176,9 @@ def policy_spec(archive: Archive) -> tuple[type, dict[str, Any]]:
     for key in set(kwargs) - _POLICY_KWARGS:
         raise ModelFileError(f"{archive.path}: policy_kwargs {key!r} is not one agilequad can read without unpickling")
     if "activation_fn" in kwargs:
-        activation = _class_name(kwargs["activation_fn"]).rsplit(".", 1)[-1]
-        if activation not in _ACTIVATIONS or not _class_name(kwargs["activation_fn"]).startswith("torch.nn."):
+        qualified = _class_name(kwargs["activation_fn"])
+        activation = qualified.rsplit(".", 1)[-1]
+        if activation not in _ACTIVATIONS or not qualified.startswith("torch.nn."):
             raise ModelFileError(f"{archive.path}: activation_fn {kwargs['activation_fn']} is not one of torch.nn's "
                                  f"{', '.join(_ACTIVATIONS)}")  # fmt: skip
         kwargs["activation_fn"] = getattr(nn, activation)
@@ -255,7 +256,8 @@ def load_model(path: str | Path, env=None, device: str = "cpu", algorithm=None, 
     policy, policy_kwargs = policy_spec(archive)
     kwargs = {**algorithm_settings(archive), **changes}
     kwargs.update(device=device, seed=archive.data.get("seed"), policy_kwargs=policy_kwargs)
-    kwargs.pop("use_sde", None) if not kwargs.get("use_sde") else None
+    if not kwargs.get("use_sde"):
+        kwargs.pop("use_sde", None)
     try:
         if env is not None:
             model = (algorithm or PPO)(policy, env, **kwargs)

@@ -88,6 +88,54 @@ def action_mapping(box: dict[str, Any], sim) -> tuple[dict[str, Any], str]:
     )
 
 
+def checked_spaces(archive, source: Path, task: str, env_kwargs: dict[str, Any], sim) -> dict[str, Any]:
+    """The source's action Box, once its observation and action shapes are checked against the env."""
+    obs_box, act_box = read_box(archive, "observation_space"), read_box(archive, "action_space")
+    if obs_box is None or act_box is None:
+        raise ModelFileError(f"{source}: its observation and action spaces are not Box spaces SB3 wrote readably")
+    if obs_box["shape"] != (sim.obs_dim,):
+        raise ModelFileError(
+            f"{source} takes observations of shape {obs_box['shape']}, the {task} env with options {env_kwargs} gives "
+            f"({sim.obs_dim},); pass the env options it was trained with (--env-kwargs)"
+        )
+    if act_box["shape"] != (4,):
+        raise ModelFileError(f"{source} acts with shape {act_box['shape']}; every agilequad env takes 4 actions")
+    return act_box
+
+
+def observation_statistics(source: Path, vecnormalize, trust_pickle: bool, obs_dim: int) -> tuple[dict | None, str]:
+    """The normalisation to record (None: raw observations) and the line that says which."""
+    if vecnormalize is None:
+        beside = vecnormalize_beside(source)
+        if beside is not None:
+            raise UserError(
+                f"{beside} lies beside the model: it was trained on normalised observations; pass --vecnormalize "
+                f"{beside} --trust-pickle (it is a pickle), or --vecnormalize none if it does not belong to it"
+            )
+        return None, "observations: raw (no VecNormalize statistics given)"
+    if str(vecnormalize) == "none":
+        return None, "observations: raw (--vecnormalize none)"
+    normalisation = read_vecnormalize(Path(vecnormalize), trust_pickle)
+    shape = np.shape(normalisation["obs_rms"]["mean"])
+    if shape != (obs_dim,):
+        raise UserError(f"{vecnormalize} normalises observations of shape {shape}, not ({obs_dim},)")
+    return normalisation, (f"observations: normalised with the statistics of {vecnormalize} "
+                           f"(clip {normalisation['clip_obs']:g}, count {normalisation['obs_rms']['count']:.0f})")  # fmt: skip
+
+
+def write_imported(source: Path, out: Path, meta: dict[str, Any]) -> Path:
+    """``out``: the source's SB3 entries as they were, plus ``agilequad.json`` (written atomically)."""
+
+    def write(tmp: str) -> None:
+        with open_zip(source) as old, zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as new:
+            for name in old.namelist():
+                if name in SB3_ENTRIES:
+                    new.writestr(name, old.read(name))
+            new.writestr(META_ENTRY, json.dumps(meta, indent=1))
+
+    return atomic_write(out, write, suffix=".zip")
+
+
 def import_model(
     source: str | Path,
     task: str,
@@ -103,6 +151,8 @@ def import_model(
     with ``trust_pickle``), or ``"none"`` to say it was trained on raw observations. Without it, a
     ``vecnormalize.pkl`` beside the model is an error that names it, since a pilot fed raw
     observations it was not trained on flies blind."""
+    from gymnasium import spaces
+
     source, out = Path(source), Path(out)
     archive = open_archive(source, need_meta=False)
     if archive.meta is not None:
@@ -111,42 +161,14 @@ def import_model(
     env_kwargs.pop("normalize_actions", None)  # the action mapping below records it
     train_realism = env_kwargs.pop("realism", None)  # a training condition, not the pilot's env
     sim = make_batch(task, 1, **env_kwargs)
-    obs_box, act_box = read_box(archive, "observation_space"), read_box(archive, "action_space")
-    if obs_box is None or act_box is None:
-        raise ModelFileError(f"{source}: its observation and action spaces are not Box spaces SB3 wrote readably")
-    if obs_box["shape"] != (sim.obs_dim,):
-        raise ModelFileError(
-            f"{source} takes observations of shape {obs_box['shape']}, the {task} env with options {env_kwargs} gives "
-            f"({sim.obs_dim},); pass the env options it was trained with (--env-kwargs)"
-        )
-    if act_box["shape"] != (4,):
-        raise ModelFileError(f"{source} acts with shape {act_box['shape']}; every agilequad env takes 4 actions")
+    act_box = checked_spaces(archive, source, task, env_kwargs, sim)
     mapping, said = action_mapping(act_box, sim)
-    from gymnasium import spaces
-
     policy = build_policy(archive, spaces.Box(-np.inf, np.inf, (sim.obs_dim,), np.float32),
                           spaces.Box(-1.0, 1.0, (4,), np.float32))  # fmt: skip
     if policy.squash_output:
         raise ModelFileError(f"{source}: a policy with squash_output (gSDE's tanh) is not one agilequad flies")
-    lines = [f"action mapping: {said}"]
-    normalisation = None
-    if vecnormalize is None:
-        beside = vecnormalize_beside(source)
-        if beside is not None:
-            raise UserError(
-                f"{beside} lies beside the model: it was trained on normalised observations; pass --vecnormalize "
-                f"{beside} --trust-pickle (it is a pickle), or --vecnormalize none if it does not belong to it"
-            )
-        lines.append("observations: raw (no VecNormalize statistics given)")
-    elif str(vecnormalize) != "none":
-        normalisation = read_vecnormalize(Path(vecnormalize), trust_pickle)
-        if np.shape(normalisation["obs_rms"]["mean"]) != (sim.obs_dim,):
-            raise UserError(f"{vecnormalize} normalises observations of shape "
-                            f"{np.shape(normalisation['obs_rms']['mean'])}, not ({sim.obs_dim},)")  # fmt: skip
-        lines.append(f"observations: normalised with the statistics of {vecnormalize} "
-                     f"(clip {normalisation['clip_obs']:g}, count {normalisation['obs_rms']['count']:.0f})")  # fmt: skip
-    else:
-        lines.append("observations: raw (--vecnormalize none)")
+    normalisation, observed = observation_statistics(source, vecnormalize, trust_pickle, sim.obs_dim)
+    steps = int(archive.data.get("num_timesteps", 0) or 0)
     meta = {
         "agilequad_version": __version__,
         "task": task,
@@ -155,24 +177,15 @@ def import_model(
         "env_kwargs": env_kwargs,
         "action_mapping": mapping,
         "normalisation": normalisation,
-        "num_timesteps": int(archive.data.get("num_timesteps", 0) or 0),
+        "num_timesteps": steps,
         **({"train_realism": train_realism} if train_realism not in (None, "none") else {}),
         "imported": {
             "source": str(source),
             "sha256": hashlib.sha256(source.read_bytes()).hexdigest(),
             "policy": type(policy).__name__,
             "action_space": {"low": act_box["low"].tolist(), "high": act_box["high"].tolist()},
-            "vecnormalize": None if vecnormalize is None or str(vecnormalize) == "none" else str(vecnormalize),
+            "vecnormalize": None if normalisation is None else str(vecnormalize),
         },
     }
-
-    def write(tmp: str) -> None:
-        with open_zip(source) as old, zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as new:
-            for name in old.namelist():
-                if name in SB3_ENTRIES:
-                    new.writestr(name, old.read(name))
-            new.writestr(META_ENTRY, json.dumps(meta, indent=1))
-
-    atomic_write(out, write, suffix=".zip")
-    lines.append(f"policy: {type(policy).__name__}, {archive.data.get('num_timesteps', 0):,} env-steps trained")
-    return out, lines
+    write_imported(source, out, meta)
+    return out, [f"action mapping: {said}", observed, f"policy: {type(policy).__name__}, {steps:,} env-steps trained"]
