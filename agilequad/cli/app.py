@@ -13,17 +13,17 @@ import sys
 from pathlib import Path
 
 from agilequad.cli.common import (
-    COURSE_HELP,
     CLIError,
+    add_flight_args,
     add_model_args,
     check_output_file,
     check_output_folder,
+    flight_options,
     key_value,
     positive_int,
     resolve_model,
     task_names,
     task_type,
-    with_course,
 )
 from agilequad.errors import UserError
 from agilequad.training.config import PROFILES
@@ -86,7 +86,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     check_output_file(args.json, "--json")
     path = resolve_model(args.task, args.model, args.pilot)
     pilot = Pilot.load(path, expect_task=args.task)
-    env_kwargs = with_course(args.task, dict(pilot.env_kwargs), args.course)
+    env_kwargs = flight_options(args.task, dict(pilot.env_kwargs), args)
     if args.reward_variant is not None:
         env_kwargs["reward_variant"] = args.reward_variant
     fn = evaluate_single if args.single else evaluate
@@ -118,7 +118,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
         lo, hi = row.result.success_ci95
         print(f"  {row.label}: {100 * row.result.success_rate:.1f} % [{100 * lo:.1f}-{100 * hi:.1f} %]", flush=True)
 
-    env_kwargs = with_course(args.task, dict(pilot.env_kwargs), args.course)
+    env_kwargs = flight_options(args.task, dict(pilot.env_kwargs), args)
     rows = robustness(args.task, pilot, env_kwargs, args.episodes, args.seed, progress=progress)
     print()
     print(table(rows))
@@ -388,7 +388,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="FILE", help="also write the results (with per-episode rows) to FILE")
     p.add_argument("--reward-variant", help="score returns with this reward table (default: the model's own)")
     p.add_argument("--single", action="store_true", help="use one Gymnasium env per episode instead of the batch")
-    p.add_argument("--course", metavar="FILE", help=COURSE_HELP)
+    add_flight_args(p)
     p.set_defaults(func=cmd_eval)
 
     from agilequad.evaluation.robustness import ROBUSTNESS_SEED
@@ -406,7 +406,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=ROBUSTNESS_SEED, help=f"first episode seed (default {ROBUSTNESS_SEED})")
     p.add_argument("--json", metavar="FILE", help="also write every condition's results to FILE")
     p.add_argument("--plot", metavar="FILE", help="also draw a bar chart PNG")
-    p.add_argument("--course", metavar="FILE", help=COURSE_HELP)
+    add_flight_args(p)
     p.set_defaults(func=cmd_robustness)
 
     p = sub.add_parser(
@@ -510,9 +510,10 @@ def _add_model_file_commands(sub) -> None:
 
 
 def _add_visual_commands(sub) -> None:
-    from agilequad.cli import visual
+    from agilequad.cli import agility, visual
 
     visual.add_commands(sub)
+    agility.add_commands(sub)
 
 
 def main(argv: list[str] | None = None) -> int:

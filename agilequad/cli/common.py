@@ -122,3 +122,39 @@ def with_course(task: str, env_kwargs: dict, course: str | None) -> dict:
         hint = nearest(course, COURSE_NAMES) if Path(course).suffix == "" and len(Path(course).parts) == 1 else ""
         raise CLIError(f"--course {course}: no such course file{hint} (or pass 'random' or 'report')")
     return {**env_kwargs, "course": course if course == "random" else str(Path(course).resolve())}
+
+
+DIAL_HELP = (
+    "a dial pilot's speed-safety setting in [0, 1]: 0 the safe end (the default), 1 the fastest (docs/agility.md)"
+)
+
+
+def dial_setting(text: str) -> float:
+    """argparse type of ``--aggressiveness``: a number in [0, 1]."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text!r}")
+    return value
+
+
+def with_dial(env_kwargs: dict, aggressiveness: float | None) -> dict:
+    """The env options with ``--aggressiveness`` applied (dial pilots only)."""
+    if aggressiveness is None:
+        return env_kwargs
+    if "aggressiveness" not in env_kwargs:
+        raise CLIError("--aggressiveness is for dial pilots (trained with the speed-safety dial); this pilot has none")
+    return {**env_kwargs, "aggressiveness": aggressiveness}
+
+
+def add_flight_args(p: argparse.ArgumentParser) -> None:
+    """``--course`` and ``--aggressiveness``: what a pilot flies, beyond its own env options."""
+    p.add_argument("--course", metavar="FILE", help=COURSE_HELP)
+    p.add_argument("--aggressiveness", type=dial_setting, metavar="A", help=DIAL_HELP)
+
+
+def flight_options(task: str, env_kwargs: dict, args: argparse.Namespace) -> dict:
+    """A pilot's env options with ``--course`` and ``--aggressiveness`` applied."""
+    return with_dial(with_course(task, env_kwargs, args.course), args.aggressiveness)

@@ -8,27 +8,28 @@ import time
 from pathlib import Path
 
 from agilequad.cli.common import (
-    COURSE_HELP,
     CLIError,
+    add_flight_args,
     add_model_args,
     check_output_file,
     check_output_folder,
+    flight_options,
     positive_int,
     resolve_model,
     task_type,
-    with_course,
 )
 
 
-def _fly(task: str, model, seed: int, max_steps: int | None = None, course: str | None = None, pilot=None):
-    """Fly one deterministic episode of the pilot; returns (pilot path, result, Episode, dt)."""
+def _fly(task: str, model, seed: int, max_steps: int | None = None, flight=None, pilot=None):
+    """Fly one deterministic episode of the pilot (``flight``: the parsed ``--course`` and
+    ``--aggressiveness``, or None); returns (pilot path, result, Episode, dt)."""
     from agilequad.envs import make_batch
     from agilequad.evaluation import Pilot, evaluate
     from agilequad.tasks.presentation import Episode
 
     path = resolve_model(task, model, pilot)
     pilot = Pilot.load(path, expect_task=task)
-    env_kwargs = with_course(task, dict(pilot.env_kwargs), course)
+    env_kwargs = dict(pilot.env_kwargs) if flight is None else flight_options(task, dict(pilot.env_kwargs), flight)
     if max_steps is not None:
         env_kwargs["max_episode_steps"] = max_steps
     result, traj = evaluate(task, pilot, 1, seed, env_kwargs, record=True)
@@ -56,8 +57,19 @@ def cmd_plot(args) -> int:
     from agilequad.visualisation.plots import plot_episode
 
     check_output_folder(args.out, "--out")
-    path, result, ep, _ = _fly(args.task, args.model, args.seed, course=args.course, pilot=args.pilot)
+    optimal = None
+    if args.optimal is not None:
+        from agilequad.evaluation.optimal import load_solution
+
+        optimal = load_solution(Path(args.optimal))  # before flying: a missing file is named at once
+    path, result, ep, _ = _fly(args.task, args.model, args.seed, flight=args, pilot=args.pilot)
     files = plot_episode(ep, Path(args.out))
+    if optimal is not None:
+        from agilequad.evaluation.agility import AGILITY_METRIC
+        from agilequad.visualisation.plots import plot_versus_optimal
+
+        pilot_time = result.metrics.get(AGILITY_METRIC.get(args.task, ""), None)
+        files.append(plot_versus_optimal(ep, optimal, Path(args.out) / f"{args.task}_vs_optimal.png", pilot_time))
     print(f"model: {path}; episode seed {args.seed}: success {result.successes == 1}")
     for f in files:
         print(f"wrote {f}")
@@ -83,7 +95,7 @@ def cmd_video(args) -> int:
 
     check_output_file(args.out, "--out", VIDEO_SUFFIXES)
     _quiet_pybullet()
-    path, result, ep, dt = _fly(args.task, args.model, args.seed, args.max_steps, args.course, args.pilot)
+    path, result, ep, dt = _fly(args.task, args.model, args.seed, args.max_steps, args, args.pilot)
     w, h = args.size
     out = write_video(episode_frames(ep, dt, w, h, not args.no_overlay), Path(args.out), 1.0 / dt)
     print(f"model: {path}; {len(ep.states)} frames at {1 / dt:.0f} fps; success {result.successes == 1}")
@@ -111,7 +123,7 @@ def cmd_replay(args) -> int:
         model, pilot = (value, None) if kind == "model" else (None, value)
         for k in range(args.episodes):
             seed = args.seed + k
-            path, result, ep, _ = _fly(args.task, model, seed, args.max_steps, args.course, pilot)
+            path, result, ep, _ = _fly(args.task, model, seed, args.max_steps, args, pilot)
             label = Path(path).stem if kind == "model" else (pilot or args.task)
             if len(sources) > 1 and kind == "model" and sum(s[0] == "model" for s in sources) > 1:
                 label = str(Path(path).parent.name + "/" + Path(path).stem)
@@ -188,7 +200,9 @@ def add_commands(sub) -> None:
     add_model_args(p)
     p.add_argument("--out", default="plots", help="output folder (default ./plots)")
     p.add_argument("--seed", type=int, default=EVAL_SEED, help="episode seed")
-    p.add_argument("--course", metavar="FILE", help=COURSE_HELP)
+    add_flight_args(p)
+    p.add_argument("--optimal", metavar="DIR", help="also plot the flight beside a time-optimal one (a folder or "
+                   "optimal.npz written by `agilequad optimal`)")  # fmt: skip
     p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("plot-training", help="learning curves of a run",
@@ -207,7 +221,7 @@ def add_commands(sub) -> None:
     p.add_argument("--size", type=_size, default=(480, 360), help="frame size WIDTHxHEIGHT (default 480x360)")
     p.add_argument("--max-steps", type=positive_int, help="cut the episode after this many steps")
     p.add_argument("--no-overlay", action="store_true", help="no time/progress/thrust overlay")
-    p.add_argument("--course", metavar="FILE", help=COURSE_HELP)
+    add_flight_args(p)
     p.set_defaults(func=cmd_video)
 
     p = sub.add_parser(
@@ -223,7 +237,7 @@ def add_commands(sub) -> None:
     p.add_argument("--seed", type=int, default=EVAL_SEED, help="first episode seed")
     p.add_argument("--episodes", type=positive_int, default=1, help="episodes per pilot (seeds SEED, SEED+1, ...)")
     p.add_argument("--max-steps", type=positive_int, help="cut episodes after this many steps")
-    p.add_argument("--course", metavar="FILE", help=COURSE_HELP)
+    add_flight_args(p)
     p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("demo", help="fly the bundled pilots: plots, videos, replays and a summary",

@@ -65,6 +65,7 @@ class QuadBatch:
         rate_loop_hz: float = RATE_LOOP_HZ,
         ctbr_max_rates_radps: Sequence[float] = CTBR_MAX_RATES_RADPS,
         observation_history: int = 0,
+        aggressiveness: float | str | Sequence[float] | None = None,
     ) -> None:
         if action_mode not in ACTION_MODES:
             raise OptionError(f"unknown action_mode {action_mode!r}; choose one of {', '.join(ACTION_MODES)}")
@@ -119,9 +120,17 @@ class QuadBatch:
         self.steps = np.zeros(n, dtype=np.int64)  # (N,) steps since reset
         self.action_history = action_history
         self.observation_history = observation_history
-        self.obs_dim = task.obs_dim * (1 + observation_history) + 4 * action_history
+        self.dial_range = dial_range(aggressiveness)
+        """(low, high) of the speed-safety dial drawn per drone at every reset, or None: no dial."""
+        self.aggressiveness = aggressiveness
+        if self.dial_range is not None:
+            task.enable_dial()
+        self.obs_dim = task.obs_dim * (1 + observation_history) + 4 * action_history + (self.dial_range is not None)
         """The task's observation, the last ``action_history`` commanded thrusts (N, newest first), then
-        the task's observations of the ``observation_history`` steps before this one (newest first)."""
+        the task's observations of the ``observation_history`` steps before this one (newest first),
+        then, with the dial, the drone's aggressiveness."""
+        self.dial = np.zeros(n)  # (N,) aggressiveness of each drone's episode (0 without the dial)
+        self._dial_weights = np.tile(task.weights, (n, 1))  # (N, T) reward weights at each drone's dial
         self.obs = np.zeros((n, self.obs_dim))  # (N, obs_dim)
         self._commands = np.zeros((n, action_history, 4))  # (N, K, 4) N, newest first
         self._past = np.zeros((n, observation_history, task.obs_dim))  # (N, H, D) earlier observations, newest first
@@ -253,6 +262,12 @@ class QuadBatch:
             real.motors[idx] = self.hover_thrusts[idx, None]
         self.steps[idx] = 0
         self.divergence[idx] = 0
+        if self.dial_range is not None:  # drawn last, so that the rest of a seed's start is the same
+            low, high = self.dial_range
+            self.dial[idx] = [low if low == high else self.rngs[i].uniform(low, high) for i in idx]
+            task = self.task
+            self._dial_weights[idx] = task.weights + self.dial[idx, None] * (task.weights_fast - task.weights)
+            self.obs[idx, -1] = self.dial[idx]
         self.task.observe(self._observed(idx), self.thrusts, self.task_state, self.episode, self.obs, idx)
         if self.action_history:
             self._commands[idx] = real.history[idx, :1] if self.ctbr else self.thrusts[idx, None, :]
@@ -325,6 +340,9 @@ class QuadBatch:
             self._past[:, 1:] = self._past[:, :-1]
             self._past[:, 0] = self.obs[:, : self.task.obs_dim]
         self.task.evaluate(self._inputs, self._outputs)
+        if self.dial_range is not None:  # the kernels wrote the features; weigh them per drone
+            np.multiply(self.terms, self._dial_weights, out=self.terms)
+            self.terms.sum(axis=1, out=self.reward)
         if real is not None and self._noisy:  # the actuated integrator has sensed the new states already
             sensed = real.sensed if self._actuated else self._observed()
             self.task.observe(sensed, self.thrusts, self.task_state, self.episode, self.obs, self._all)
@@ -346,7 +364,7 @@ class QuadBatch:
         terms = self.terms[idx]
         terms[~np.isfinite(terms)] = 0.0
         col = task.term_names.index(task.failure_term)
-        terms[:, col] = task.weights[col]
+        terms[:, col] = self._dial_weights[idx, col]
         self.terms[idx] = terms
         self.reward[idx] = terms.sum(axis=1)
         self.terminated[idx] = True
@@ -385,9 +403,39 @@ class QuadBatch:
             "realism": self.realism.to_dict() if self.realism.enabled else None,
             "action_history": self.action_history,
             "observation_history": self.observation_history,
+            **({"aggressiveness": _plain_dial(self.aggressiveness)} if self.dial_range is not None else {}),
             "action_mode": self.action_mode,
             "control_rate_hz": 1.0 / self.dt,
             "rate_loop_hz": self.rate_loop_hz,
             "ctbr_max_rates_radps": list(self.ctbr_max_rates),
             "vehicle": self.params.to_dict(),
         }
+
+
+DIAL_RANDOM = "random"
+"""``aggressiveness="random"``: each drone draws its dial from U(0, 1) at every reset (training)."""
+
+
+def dial_range(value) -> tuple[float, float] | None:
+    """The speed-safety dial's (low, high) from the ``aggressiveness`` option, or None (no dial).
+
+    A number in [0, 1] fixes it; ``"random"`` is U(0, 1); a pair ``[low, high]`` is U(low, high).
+    """
+    if value is None:
+        return None
+    if value == DIAL_RANDOM:
+        return 0.0, 1.0
+    pair = list(value) if isinstance(value, (list, tuple)) else [value, value]
+    if (
+        len(pair) != 2
+        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and 0.0 <= v <= 1.0 for v in pair)
+        or pair[0] > pair[1]
+    ):
+        raise OptionError(
+            f"aggressiveness must be a number in [0, 1], 'random' or a range [low, high] within it, got {value!r}"
+        )
+    return float(pair[0]), float(pair[1])
+
+
+def _plain_dial(value):
+    return list(value) if isinstance(value, tuple) else value

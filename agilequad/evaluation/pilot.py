@@ -19,6 +19,9 @@ CLIP_MAPPING = "clip"
 SB3 on the env's action box): the env's action is the policy's, clipped to ``low``..``high``, as
 SB3's ``predict`` does."""
 
+DIAL_DEFAULT = 0.0
+"""The setting a dial pilot flies at unless told otherwise: the safe end (docs/agility.md)."""
+
 
 def action_bounds(meta: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
     """The (low, high) bounds (4,) of a model's actions: what its normalised actions are mapped
@@ -53,6 +56,10 @@ class Pilot:
         self.meta = meta
         self.task = meta["task"]
         self.env_kwargs = dict(meta.get("env_kwargs", {}))
+        self.dial = "aggressiveness" in self.env_kwargs
+        """True for a dial pilot (trained with the speed-safety dial as its last observation entry)."""
+        if self.dial and not isinstance(self.env_kwargs["aggressiveness"], (int, float)):
+            self.env_kwargs["aggressiveness"] = DIAL_DEFAULT  # trained on a spread of settings: fly the safe end
         self.obs_dim = int(meta["obs_dim"])
         self.action_low, self.action_high = action_bounds(meta)
         self.clips = (meta.get("action_mapping") or {}).get("kind") == CLIP_MAPPING

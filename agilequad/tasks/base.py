@@ -87,6 +87,9 @@ class Task(ABC):
     """Reward features, in kernel column order."""
     variants: ClassVar[dict[str, dict[str, float]]]
     """Reward variant name -> weight per term (absent terms weigh 0). Every task has ``default``."""
+    fast_end: ClassVar[dict[str, float] | None] = None
+    """Weights that change at the speed-safety dial's fast end (``aggressiveness`` 1): the
+    minimum-time objective, over the variant's weights (the safe end). None: the task has no dial."""
     state_columns: ClassVar[tuple[str, ...]]
     """Per-drone task bookkeeping (columns of the task-state array)."""
     metric_names: ClassVar[tuple[str, ...]]
@@ -101,11 +104,13 @@ class Task(ABC):
         reward_variant: str = "default",
         reward_weights: dict[str, float] | None = None,
         options: TaskOptions | None = None,
+        fast_weights: dict[str, float] | None = None,
         **option_values: Any,
     ) -> None:
         """Options come as ``options`` or as keywords (``recover=True``), not both.
 
-        ``reward_weights`` overrides single weights of the variant, e.g. ``{"crash": -2000}``.
+        ``reward_weights`` overrides single weights of the variant, e.g. ``{"crash": -2000}``;
+        ``fast_weights`` single weights of the dial's fast end over the task's ``fast_end``.
         """
         if options is not None and option_values:
             raise OptionError(f"pass {self.name} options either as options= or as keywords, not both")
@@ -120,18 +125,42 @@ class Task(ABC):
             )
         self.reward_variant = reward_variant
         weights = {**self.variants[reward_variant], **(reward_weights or {})}
-        unknown = set(weights) - set(self.term_names)
+        if fast_weights and self.fast_end is None:
+            raise OptionError(f"{self.name} has no speed-safety dial, so fast_weights does not apply")
+        fast = {**weights, **(self.fast_end or {}), **(fast_weights or {})}
+        unknown = (set(weights) | set(fast)) - set(self.term_names)
         if unknown:
             raise OptionError(
                 f"unknown reward terms {sorted(unknown)} for {self.name}; its terms are {', '.join(self.term_names)}"
             )
         self.reward_weights = dict(reward_weights or {})
+        self.fast_weights = dict(fast_weights or {})
         self.weights = np.array([weights.get(t, 0.0) for t in self.term_names], dtype=np.float64)
-        self.active_terms = tuple(t for t in self.term_names if weights.get(t, 0.0) != 0.0)
-        self.active_columns = [self.term_names.index(t) for t in self.active_terms]
-        """Columns of ``active_terms`` in the kernels' term arrays."""
+        """Weight per feature (the variant's, with ``reward_weights``): the safe end of the dial."""
+        self.weights_fast = np.array([fast.get(t, 0.0) for t in self.term_names], dtype=np.float64)
+        """Weight per feature at the dial's fast end (aggressiveness 1)."""
+        self.kernel_weights = self.weights
+        """What the kernels multiply the features by: ``weights``, or 1 on every feature either end
+        of the dial uses once :meth:`enable_dial` has been called (the batch then weighs them per drone)."""
+        self._set_active(self.weights != 0.0)
         self.metric_idx = [self.state_columns.index(m) for m in self.metric_names]
         self.config_array = np.ascontiguousarray(self.packed_config(), dtype=np.float64)
+
+    def _set_active(self, active: np.ndarray) -> None:
+        self.active_terms = tuple(t for t, on in zip(self.term_names, active) if on)
+        self.active_columns = [self.term_names.index(t) for t in self.active_terms]
+        """Columns of ``active_terms`` in the kernels' term arrays."""
+
+    def enable_dial(self) -> None:
+        """Let the kernels write every feature either end of the dial weighs, unweighted (times 1),
+        for the batch to weigh per drone: ``(1 - a) weights + a weights_fast`` at aggressiveness a."""
+        if self.fast_end is None:
+            raise OptionError(
+                f"{self.name} has no speed-safety dial (aggressiveness); the dial tasks are flip, dive, slalom"
+            )
+        active = (self.weights != 0.0) | (self.weights_fast != 0.0)
+        self.kernel_weights = active.astype(np.float64)
+        self._set_active(active)
 
     # ------------------------------------------------------------------ what a task declares
 
@@ -206,6 +235,8 @@ class Task(ABC):
         out: dict[str, Any] = {"task": self.name, "reward_variant": self.reward_variant}
         if self.reward_weights:
             out["reward_weights"] = self.reward_weights
+        if self.fast_weights:
+            out["fast_weights"] = self.fast_weights
         return {**out, **self.options_config()}
 
 

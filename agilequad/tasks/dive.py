@@ -169,6 +169,12 @@ class DiveTask(Task):
         "out_of_bounds": -1000.0,
     }
 
+    # The dial's fast end (aggressiveness 1): every step until the arrival costs 3 (60 per second),
+    # so that the time to target is what is minimised; a crash costs 2000 there, so that ending
+    # early never pays (30 s of hovering cost 1800). At 1 per step (20 per second) the trained dial
+    # changed the time to target by 2 % (4.42 s at 0, 4.35 s at 1; docs/agility.md).
+    fast_end = {"time": -3.0, "ground_collision": -2000.0, "out_of_bounds": -2000.0}
+
     def packed_config(self):
         o = self.options
         cfg = np.zeros(N_CONFIG)
@@ -210,7 +216,7 @@ class DiveTask(Task):
 
     def evaluate(self, step, out):
         _evaluate(
-            step.states.shape[0], step.states, step.task_state, self.weights, self.config_array,
+            step.states.shape[0], step.states, step.task_state, self.kernel_weights, self.config_array,
             step.episode["target"], step.dt, out.obs, out.reward, out.terms, out.terminated, out.success,
         )  # fmt: skip
 

@@ -68,10 +68,13 @@ TERMS = (
     "crash_after_flip",  # crash, after phi_cum reached 360° (only possible with recover=True)
     "turn_in_band",  # 1 on each step a further whole turn is completed, while 1 m <= z <= 3 m has held
     "recovery_rate_change",  # change of ||omega|| since the step before, from the step phi_cum reached 360° on
+    "turning",  # 1 on every step that ends before phi_cum reached 360°: the time the turn takes, in steps
 )
 (T_PROGRESS, T_GAIN, T_ALT, T_FLIP, T_FLIP_OK) = range(5)
 (T_POS, T_LOW, T_VEL, T_ANG, T_EFF, T_ORI, T_CRASH, T_RTILT, T_RRATE, T_RECOVERED) = range(5, 15)
-(T_SAFE_GAIN, T_LOW_STOP, T_HOLD_GAIN, T_CRASH_BEFORE, T_CRASH_AFTER, T_TURN_OK, T_RRATE_CHANGE) = range(15, len(TERMS))
+(T_SAFE_GAIN, T_LOW_STOP, T_HOLD_GAIN, T_CRASH_BEFORE, T_CRASH_AFTER, T_TURN_OK, T_RRATE_CHANGE, T_TURNING) = range(
+    15, len(TERMS)
+)
 
 COLUMNS = (
     "phi_cum",  # cumulative unwrapped turn angle about the flip axis, rad (signed)
@@ -314,6 +317,7 @@ def _evaluate(states, thrusts, ts, weights, cfg, dt, obs, reward, terms, termina
         rate_after = rates if s[C_FLIPPED] == 1.0 else 0.0
         t[T_RRATE_CHANGE] = rate_after - s[C_RATE_AFTER]
         s[C_RATE_AFTER] = rate_after
+        t[T_TURNING] = 1.0 - s[C_FLIPPED]
         reward[i] = weighted_sum(t, weights)
         _observe_one(x, thrusts[i], s, axis, obs[i])
 
@@ -387,6 +391,10 @@ class FlipTask(Task):
         "default": {**_SHARED_WEIGHTS, "safe_progress_gain": 300.0, "low_stop_altitude": -200.0, "hold_gain": 300.0},
     }
 
+    # The dial's fast end (aggressiveness 1): each step before the turn is complete costs 30, so
+    # that the time to 360° is what is minimised; the recovery and its tests stay as they are.
+    fast_end = {"turning": -30.0}
+
     def packed_config(self):
         o = self.options
         cfg = np.zeros(N_CONFIG)
@@ -458,7 +466,7 @@ class FlipTask(Task):
 
     def evaluate(self, step, out):
         _evaluate(
-            step.states.shape[0], step.states, step.thrusts, step.task_state, self.weights, self.config_array, step.dt,
+            step.states.shape[0], step.states, step.thrusts, step.task_state, self.kernel_weights, self.config_array, step.dt,
             out.obs, out.reward, out.terms, out.terminated, out.success,
         )  # fmt: skip
 

@@ -245,7 +245,7 @@ class HoverTask(Task):
 
     def evaluate(self, step, out):
         _evaluate(
-            step.states.shape[0], step.states, step.thrusts, step.task_state, self.weights, self.config_array,
+            step.states.shape[0], step.states, step.thrusts, step.task_state, self.kernel_weights, self.config_array,
             step.episode["setpoint"], step.dt, out.obs, out.reward, out.terms, out.terminated, out.success,
         )  # fmt: skip
 

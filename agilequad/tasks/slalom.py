@@ -167,9 +167,10 @@ TERMS = (
     "crash",  # 1 on any terminating collision or out-of-bounds event
     "overspeed",  # max(0, ||v|| - 6 m/s): speed beyond what the turns between gates allow
     "height_approach",  # |z_c - z_prev| - |z_c - z| to the gate targeted at the start of the step, m
+    "time",  # 1 every step: the minimum-time objective of the dial's fast end
 )
-T_APPROACH, T_DIST, T_PASSED, T_COMPLETED, T_MISSED, T_COLLISION, T_OOB, T_CRASH, T_OVERSPEED, T_HEIGHT = range(
-    len(TERMS)
+(T_APPROACH, T_DIST, T_PASSED, T_COMPLETED, T_MISSED, T_COLLISION, T_OOB, T_CRASH, T_OVERSPEED, T_HEIGHT, T_TIME) = (
+    range(len(TERMS))
 )
 
 COLUMNS = (
@@ -261,6 +262,7 @@ def _evaluate(
         for j in range(t.shape[0]):
             t[j] = 0.0
         s[C_TIME] += dt
+        t[T_TIME] = 1.0
         k = int(s[C_NEXT])
         collided = False
         if k < n_gates:
@@ -355,8 +357,13 @@ class SlalomTask(Task):
         "overspeed": -5.0,
     }
 
-    def __init__(self, reward_variant="default", reward_weights=None, options=None, **option_values):
-        super().__init__(reward_variant, reward_weights, options, **option_values)
+    # The dial's fast end (aggressiveness 1): no speed cap, and every step costs 2 (40 per second),
+    # so that the course time is what is minimised, as in the racing literature's progress
+    # rewards; 20 s of hovering (-800) still cost less than a crash (-1000).
+    fast_end = {"overspeed": 0.0, "time": -2.0}
+
+    def __init__(self, reward_variant="default", reward_weights=None, options=None, fast_weights=None, **option_values):
+        super().__init__(reward_variant, reward_weights, options, fast_weights, **option_values)
         o = self.options
         self.random = o.course == "random"
         self.start = tuple(o.start) if o.start is not None else DEFAULT_START
@@ -483,7 +490,7 @@ class SlalomTask(Task):
 
     def evaluate(self, step, out):
         _evaluate(
-            step.states.shape[0], step.prev_states, step.states, step.task_state, self.weights, self.config_array,
+            step.states.shape[0], step.prev_states, step.states, step.task_state, self.kernel_weights, self.config_array,
             step.episode["gates"], step.episode["n_gates"], step.episode["bounds"], step.dt,
             out.obs, out.reward, out.terms, out.terminated, out.success,
         )  # fmt: skip

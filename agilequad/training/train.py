@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import ctypes
 import datetime as dt
-import inspect
 import json
 import shlex
 import shutil
@@ -21,7 +20,7 @@ from stable_baselines3.common.vec_env import VecMonitor
 
 from agilequad import kernels
 from agilequad.envs.actions import ACTION_MAPPING
-from agilequad.envs.factory import make_batch
+from agilequad.envs.factory import task_options
 from agilequad.envs.sb3 import BatchVecNormalize, QuadRotorSB3VecEnv
 from agilequad.evaluation.evaluate import EVAL_SEED, evaluate
 from agilequad.evaluation.pilot import Pilot
@@ -88,18 +87,13 @@ def check_task_settings(task: str, hp: dict[str, Any]) -> None:
     cls = task_class(task)
     for stage in stages(hp):
         try:
-            cls(reward_variant=stage["reward_variant"], **_task_options(stage["env_kwargs"]))
+            cls(
+                reward_variant=stage["reward_variant"],
+                fast_weights=stage["env_kwargs"].get("fast_weights"),
+                **task_options(stage["env_kwargs"]),
+            )
         except ValueError as exc:
             raise ConfigError(str(exc)) from None
-
-
-SIM_KEYS = set(inspect.signature(make_batch).parameters) - {"task", "num_drones", "task_options"}
-"""Env kwargs that configure the simulation, not the task."""
-
-
-def _task_options(env_kwargs: dict[str, Any]) -> dict[str, Any]:
-    """The task's own options among env kwargs (the rest go to the simulation)."""
-    return {k: v for k, v in env_kwargs.items() if k not in SIM_KEYS}
 
 
 def effective_end(hp: dict[str, Any], start: int) -> int:

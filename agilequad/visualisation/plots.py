@@ -17,7 +17,15 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: F401  (register
 from agilequad.dynamics.params import MOTOR_NAMES
 from agilequad.tasks.presentation import Episode, GateShape, MarkerShape, PathPlot, TimePlot, ZoneShape
 
-__all__ = ["Episode", "plot_episode", "plot_robustness", "plot_training", "read_scalars", "read_wall_times"]
+__all__ = [
+    "Episode",
+    "plot_episode",
+    "plot_robustness",
+    "plot_training",
+    "plot_versus_optimal",
+    "read_scalars",
+    "read_wall_times",
+]
 
 
 def _save(fig: Figure, path: Path) -> Path:
@@ -169,6 +177,43 @@ def _path_top(ep: Episode, spec: PathPlot, shapes, path: Path) -> Path:
         ax.invert_yaxis()  # y right, x down: the top view turned a quarter, not mirrored
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="best")
+    return _save(fig, path)
+
+
+def plot_versus_optimal(ep: Episode, optimal: dict[str, np.ndarray], path: Path, pilot_time_s=None) -> Path:
+    """The pilot's flight beside the time-optimal one (``t``, ``states``, ``thrusts`` of an
+    ``optimal.npz``): the path (top view, or side view for a flight that stays near one vertical
+    line), altitude, speed and collective thrust against time."""
+    t_opt, s_opt, u_opt = optimal["t"], optimal["states"], optimal["thrusts"]
+    s, t = ep.states, ep.time
+    fig = Figure(figsize=(11, 7.5))
+    (path_ax, alt_ax), (speed_ax, thrust_ax) = fig.subplots(2, 2)
+    horizontal = np.ptp(np.vstack([s[:, :2], s_opt[:, :2]]), axis=0).max() > 3.0
+    h, v = (0, 1) if horizontal else (1, 2)
+    names = "xyz"
+    for states, style, label in ((s, "-", "pilot"), (s_opt, "--", "time-optimal")):
+        path_ax.plot(states[:, h], states[:, v], style, label=label)
+    path_ax.set(xlabel=f"{names[h]} [m]", ylabel=f"{names[v]} [m]", aspect="equal",
+                title=f"{ep.task.name}: path ({'top' if horizontal else 'side'} view)")  # fmt: skip
+    for ax, values, values_opt, ylabel in (
+        (alt_ax, s[:, 2], s_opt[:, 2], "altitude z [m]"),
+        (speed_ax, np.linalg.norm(s[:, 3:6], axis=1), np.linalg.norm(s_opt[:, 3:6], axis=1), "speed [m/s]"),
+    ):
+        ax.plot(t, values, label="pilot")
+        ax.plot(t_opt, values_opt, "--", label="time-optimal")
+        ax.set(xlabel="time [s]", ylabel=ylabel)
+    thrust_ax.step(t[1:], ep.thrusts.sum(axis=1), where="pre", label="pilot")
+    thrust_ax.step(t_opt[1:], u_opt.sum(axis=1), "--", where="pre", label="time-optimal")
+    thrust_ax.axhline(4 * ep.params.max_thrust_n, color="k", ls=":", lw=0.8, label="limit")
+    thrust_ax.set(xlabel="time [s]", ylabel="collective thrust [N]")
+    end = float(t_opt[-1])
+    for ax in (alt_ax, speed_ax, thrust_ax):
+        ax.axvline(end, color="k", ls="--", lw=0.8, label=f"optimum {end:.2f} s")
+        if pilot_time_s is not None and np.isfinite(pilot_time_s):
+            ax.axvline(pilot_time_s, color="tab:blue", ls=":", lw=0.8, label=f"pilot {pilot_time_s:.2f} s")
+    for ax in (path_ax, alt_ax, speed_ax, thrust_ax):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
     return _save(fig, path)
 
 

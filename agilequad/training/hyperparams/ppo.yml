@@ -49,7 +49,10 @@ agilequad/Flip-v0:
     # the episode's sum is the rate at its end) and only lightly per step: at 10 per rad/s per
     # step, braking from a fast roll cost more than the crash it avoids, and seed 4 spun on into
     # the gyro limit for the whole budget (docs/results.md).
-    env_kwargs: {recover: true, reward_weights: {recovery_rate: -1.0, recovery_rate_change: -10.0}}
+    # The speed-safety dial (docs/agility.md): each drone draws its aggressiveness from U(0, 1) at
+    # every reset and observes it as its last entry; its reward moves from the safe end (the
+    # variant's weights) to the task's minimum-time fast end.
+    env_kwargs: {recover: true, aggressiveness: random, reward_weights: {recovery_rate: -1.0, recovery_rate_change: -10.0}}
     # Learn the roll first (plain flip, reward "roll"), then the recovering flip on the ideal
     # vehicle, then under randomisation: from scratch the recovering flip's reward alone settles
     # on hovering, and under randomisation from the start it rolls and sinks out of the band
@@ -127,6 +130,10 @@ agilequad/Dive-v0:
     reward_variant: default
     realism: realistic  # vehicle spread, motor lag, latency, noise, wind (docs/robustness.md)
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
+    # The speed-safety dial (docs/agility.md): each drone draws its aggressiveness from U(0, 1) at
+    # every reset and observes it as its last entry; its reward moves from the safe end (the
+    # variant's weights) to the task's minimum-time fast end.
+    env_kwargs: {aggressiveness: random}
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000
@@ -193,8 +200,12 @@ agilequad/Slalom-v0:
     # `start_lateral_spread_m`), and height towards the next gate's centre is paid as it is made
     # (`height_approach`, potential-based): without them some seeds sank in the turns, arrived
     # under or beside the opening and hovered in front of the gate for good (results.md).
+    # The speed-safety dial (docs/agility.md): each drone draws its aggressiveness from U(0, 1) at
+    # every reset and observes it as its last entry; its reward moves from the safe end (the
+    # variant's weights) to the task's minimum-time fast end.
     env_kwargs:
       end_on_miss: true
+      aggressiveness: random
       start_height_spread_m: 1.0
       start_lateral_spread_m: 1.0
       reward_weights: {height_approach: 10.0}
@@ -234,7 +245,10 @@ agilequad/Slalom-v0:
     reward_variant: default
     realism: realistic
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
-    env_kwargs: {end_on_miss: true, course: random, lookahead: 1, gate_normals: true}
+    # The speed-safety dial (docs/agility.md): each drone draws its aggressiveness from U(0, 1) at
+    # every reset and observes it as its last entry; its reward moves from the safe end (the
+    # variant's weights) to the task's minimum-time fast end.
+    env_kwargs: {end_on_miss: true, course: random, lookahead: 1, gate_normals: true, aggressiveness: random}
     curriculum:
       - {until: 18_000_000, realism: none}
       - {until: 26_000_000, realism: mild}

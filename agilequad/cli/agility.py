@@ -1,0 +1,133 @@
+"""CLI commands about agility: ``optimal`` (a task's time-optimal manoeuvre) and ``pareto`` (a dial
+pilot's speed-safety trade-off against it)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from agilequad.cli.common import (
+    CLIError,
+    add_model_args,
+    check_output_folder,
+    positive_int,
+    resolve_model,
+    task_type,
+    with_course,
+)
+
+
+def solve_task(task: str, course: str | None, seed: int | None):
+    """The time-optimal solution of ``task`` (hover: from episode ``seed``'s start; dive: from
+    that start, or from rest at 20 m; slalom: ``course``, drawn for ``seed`` if random)."""
+    from agilequad.evaluation import optimal
+    from agilequad.evaluation.evaluate import EVAL_SEED
+    from agilequad.tasks.registry import TASKS
+
+    if task not in optimal.OPTIMAL_TASKS:
+        raise CLIError(f"no time-optimal problem for {task}; tasks: {', '.join(optimal.OPTIMAL_TASKS)}")
+    if course is not None:
+        with_course(task, {}, course)  # refuses --course for tasks without courses, and missing files
+    if task == "hover" or (task == "dive" and seed is not None):
+        from agilequad.envs import make_batch
+
+        sim = make_batch(task, 1)
+        sim.seed([EVAL_SEED if seed is None else seed])
+        sim.reset()
+        if task == "hover":
+            o = TASKS["hover"].Options()
+            return optimal.solve_hover(sim.states[0].copy(), sim.episode["setpoint"][0], tolerance_m=o.tolerance_m,
+                                       tolerance_speed_mps=o.tolerance_speed_mps,
+                                       tolerance_tilt_deg=o.tolerance_tilt_deg, ground_m=o.ground_altitude_m)  # fmt: skip
+        return optimal.solve_dive(float(sim.states[0, 2]), start_xy=tuple(sim.states[0, :2]))
+    if task == "dive":
+        return optimal.solve_dive()
+    if task == "flip":
+        return optimal.solve_flip()
+    resolved = None if course in (None, "report") else (course if course == "random" else str(Path(course).resolve()))
+    gates, start = optimal.course_of(resolved, EVAL_SEED if seed is None else seed)
+    return optimal.solve_course(gates, start)
+
+
+def cmd_optimal(args) -> int:
+    check_output_folder(args.out, "--out")
+    out = Path(args.out or f"optimal/{args.task}")
+    solution = solve_task(args.task, args.course, args.seed)
+    d = solution.details
+    print(f"{args.task}: time-optimal {solution.time_s:.3f} s ({solution.status}; IPOPT {solution.iterations} "
+          f"iterations, {solution.solve_s:.1f} s; {len(solution.thrusts)} intervals)")  # fmt: skip
+    if "closed_form_into_set_s" in d:
+        print(f"  1-D closed form from {d['start_z_m']:.2f} m: {d['closed_form_into_set_s']:.3f} s into the "
+              f"success set, {d['closed_form_rest_s']:.3f} s to rest at the target")  # fmt: skip
+    if "point_mass_s" in d:
+        print(f"  point mass through the same openings (less {d['margin_m']:.2f} m): {d['point_mass_s']:.3f} s")
+    if "turn_360_s" in d:
+        print(f"  360° reached at {d['turn_360_s']:.3f} s")
+    for f in solution.save(out):
+        print(f"wrote {f}")
+    if not solution.success:
+        raise CLIError(f"IPOPT did not converge ({solution.status}); the files hold where it stopped")
+    return 0
+
+
+def cmd_pareto(args) -> int:
+    from agilequad.evaluation import Pilot
+    from agilequad.evaluation.agility import pareto, pareto_table, plot_pareto
+
+    check_output_folder(args.out, "--out")
+    path = resolve_model(args.task, args.model, args.pilot)
+    pilot = Pilot.load(path, expect_task=args.task)
+    if not pilot.dial:
+        raise CLIError(f"{path} is not a dial pilot (trained without the speed-safety dial); pareto needs one")
+    env_kwargs = with_course(args.task, dict(pilot.env_kwargs), args.course)
+    print(f"model: {path}; {args.episodes} episodes per row, seeds {args.seed}..{args.seed + args.episodes - 1}")
+
+    def progress(row):
+        print(f"  aggressiveness {row.aggressiveness:g}, {row.condition}: success {100 * row.success_rate:.0f} %, "
+              f"time {row.time_s:.2f} s, {row.ratio:.2f}× the optimum", flush=True)  # fmt: skip
+
+    rows = pareto(args.task, pilot, env_kwargs, args.episodes, args.seed, progress=progress)
+    print()
+    print(pareto_table(rows))
+    out = Path(args.out or f"pareto/{args.task}")
+    out.mkdir(parents=True, exist_ok=True)
+    data = {"model": str(path), "task": args.task, "episodes": args.episodes, "seed": args.seed,
+            "rows": [r.to_dict() for r in rows]}  # fmt: skip
+    (out / "pareto.json").write_text(json.dumps(data, indent=1))
+    (out / "pareto.md").write_text(pareto_table(rows) + "\n")
+    plot_pareto(rows, out / "pareto.png", f"{args.task}: speed against success")
+    for name in ("pareto.json", "pareto.md", "pareto.png"):
+        print(f"wrote {out / name}")
+    return 0
+
+
+def add_commands(sub) -> None:
+    from agilequad.cli.common import COURSE_HELP
+    from agilequad.evaluation.evaluate import EVAL_SEED
+
+    p = sub.add_parser(
+        "optimal", help="the time-optimal manoeuvre of a task (full dynamics, CasADi + IPOPT)",
+        description="Solve the task's minimum-time manoeuvre of the vehicle as a nonlinear program (rigid body, "
+        "quaternion, motor thrusts in [0, F_max], the gyro limit, the task's start and success set) and write "
+        "its time, states and thrusts (optimal.npz, optimal.csv, optimal.json). Needs `pip install "
+        "'agilequad[optimal]'`.",
+    )  # fmt: skip
+    p.add_argument("task", type=task_type, help="hover, flip, dive or slalom")
+    p.add_argument("--course", metavar="FILE", help=COURSE_HELP)
+    p.add_argument("--seed", type=int, help="hover, dive and random courses: the start (and course) of this "
+                   f"episode seed (default {EVAL_SEED}; the dive without it: from rest at 20 m)")  # fmt: skip
+    p.add_argument("--out", help="output folder (default ./optimal/TASK)")
+    p.set_defaults(func=cmd_optimal)
+
+    p = sub.add_parser(
+        "pareto", help="a dial pilot's speed against its success, beside the time-optimal reference",
+        description="Fly a dial pilot at aggressiveness 0, 0.25, 0.5, 0.75 and 1, on the nominal vehicle and under "
+        "`realistic`, and write a table and a plot of time against success with the optimum's time as a line.",
+    )  # fmt: skip
+    p.add_argument("task", type=task_type, help="flip, dive or slalom")
+    add_model_args(p)
+    p.add_argument("--episodes", type=positive_int, default=100, help="episodes per row (default 100)")
+    p.add_argument("--seed", type=int, default=EVAL_SEED, help=f"first episode seed (default {EVAL_SEED})")
+    p.add_argument("--course", metavar="FILE", help=COURSE_HELP)
+    p.add_argument("--out", help="output folder (default ./pareto/TASK)")
+    p.set_defaults(func=cmd_pareto)
