@@ -67,6 +67,19 @@ def robustness_section(task: str, name: str, pilot: Pilot, episodes: int) -> dic
     }
 
 
+def pareto_section(task: str, name: str, pilot: Pilot, episodes: int) -> dict:
+    """A dial pilot's Pareto table: `agilequad pareto`'s rows (docs/agility.md)."""
+    from agilequad.evaluation.agility import pareto, pareto_table
+
+    rows = pareto(task, pilot, pilot.env_kwargs, episodes, EVAL_SEED, progress=print)
+    return {
+        "command": f"agilequad pareto {task} --pilot {name} --episodes {episodes}",
+        "seed": EVAL_SEED,
+        "rows": [r.to_dict() for r in rows],
+        "table": pareto_table(rows),
+    }
+
+
 def write_card(name: str, card: dict) -> None:
     atomic_write_bytes(card_path(name), (json.dumps(card, indent=1) + "\n").encode())
 
@@ -110,6 +123,8 @@ def main() -> None:
         extra[name] = again.to_dict()
     name = args.name or task
     extra["robustness"] = robustness_section(task, name, pilot, args.robustness_episodes)
+    if pilot.dial:
+        extra["pareto"] = pareto_section(task, name, pilot, args.episodes)
     timing = json.loads((run / "timing.json").read_text())
     pretrain = json.loads((run / "pretrain.json").read_text()) if (run / "pretrain.json").exists() else None
     if pretrain is not None:  # behaviour cloning before PPO: its env-steps and seconds count too
@@ -133,6 +148,7 @@ def main() -> None:
         "wall_clock_seconds": round(wall_clock_at(run, timing, meta["num_timesteps"]) + pretrain_s, 1),
         "machine": f"{platform.machine()}, {os.cpu_count()} CPU cores",  # what else ran: the note says
         "hyperparameters": yaml.safe_load((run / "config.yaml").read_text())["hyperparams"],
+        "init_from": yaml.safe_load((run / "config.yaml").read_text()).get("init_from"),
         "note": args.note,
         "evaluation": result.to_dict(per_episode=True),
         **extra,

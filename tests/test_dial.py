@@ -109,3 +109,19 @@ def test_a_dial_pilot_flies_the_safe_end_unless_told_and_pareto_writes_its_table
         assert (tmp_path / "p" / name).is_file()
     refused = run_cli("eval", "hover", "--pilot", "hover", "--episodes", 2, "--aggressiveness", 0.5)
     assert refused.returncode == 2 and "--aggressiveness is for dial pilots" in refused.stderr
+
+
+def test_a_pilot_without_the_dial_gains_it_by_init_from_and_starts_flying_as_before(tmp_path):
+    from agilequad.evaluation import Pilot, load_pilot
+
+    out = tmp_path / "dial"
+    dial = "env_kwargs={action_mode: ctbr, control_rate_hz: 50, aggressiveness: random}"
+    run_cli("train", "dive", "--profile", "ctbr", "--init-from", "dive-ctbr", "--hp", dial, "--timesteps", 256,
+            "--out", out, *TINY, "--hp", "learning_rate=1e-12", check=True)  # fmt: skip
+    widened, source = Pilot.load(out / "model.zip"), load_pilot("dive-ctbr")
+    assert widened.obs_dim == source.obs_dim + 1 and not source.dial
+    sim = make_batch("dive", 6, action_mode="ctbr", control_rate_hz=50, aggressiveness="random")
+    sim.seed(list(range(6)))
+    sim.reset()
+    # The new input weighs 0; only the rollouts' update of the observation statistics moves it.
+    np.testing.assert_allclose(widened(sim.obs), source(sim.obs[:, :-1]), atol=1e-3)

@@ -170,10 +170,10 @@ class DiveTask(Task):
     }
 
     # The dial's fast end (aggressiveness 1): every step until the arrival costs 3 (60 per second),
-    # so that the time to target is what is minimised; a crash costs 2000 there, so that ending
-    # early never pays (30 s of hovering cost 1800). At 1 per step (20 per second) the trained dial
-    # changed the time to target by 2 % (4.42 s at 0, 4.35 s at 1; docs/agility.md).
-    fast_end = {"time": -3.0, "ground_collision": -2000.0, "out_of_bounds": -2000.0}
+    # so that the time to target is what is minimised, and a crash costs 300, not 1000: a pilot
+    # that cannot tell a heavy, weak vehicle from the nominal one keeps the braking margin the
+    # weakest needs unless crashing it costs less than the time saved (docs/agility.md).
+    fast_end = {"time": -3.0, "ground_collision": -300.0, "out_of_bounds": -300.0}
 
     def packed_config(self):
         o = self.options

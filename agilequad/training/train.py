@@ -327,12 +327,15 @@ def _train_locked(
         _append_command(run_dir, command)
         stage = stage_at(hp, 0)
         init_norm = read_meta(source["path"])["normalisation"] if source is not None else None
+        gains_dial = source is not None and _gains_dial(source["path"], stage)
+        if gains_dial:
+            init_norm = _with_dial_statistics(init_norm)
         venv = make_train_env(task, hp, stage, seed, init_norm)
         model = FastPPO(
             env=venv, seed=seed, device="cpu", tensorboard_log=str(run_dir / "tb"), verbose=0, **ppo_kwargs(hp)
         )
         if source is not None:
-            _load_weights(model, Path(source["path"]))
+            _load_weights(model, Path(source["path"]), gains_dial)
         if "pretrain" in hp:
             _pretrain(model, venv, hp["pretrain"], seed, run_dir)
         done_steps = 0
@@ -491,10 +494,40 @@ def _init_source(init_from: str | Path, task: str) -> dict[str, Any]:
     }
 
 
-def _load_weights(model: PPO, path: Path) -> None:
+DIAL_STATISTICS = (0.5, 1.0 / 12.0)
+"""Mean and variance of a dial drawn from U(0, 1): the observation statistics a pilot that gains
+the dial starts with for its new entry."""
+FIRST_LAYERS = ("mlp_extractor.policy_net.0.weight", "mlp_extractor.value_net.0.weight")
+
+
+def _gains_dial(path, stage: dict[str, Any]) -> bool:
+    """True when a run with the speed-safety dial starts from a pilot without it."""
+    return "aggressiveness" in stage["env_kwargs"] and "aggressiveness" not in read_meta(path).get("env_kwargs", {})
+
+
+def _with_dial_statistics(normalisation: dict | None) -> dict | None:
+    """The source's observation statistics with the dial's appended (its last entry)."""
+    if normalisation is None or "obs_rms" not in normalisation:
+        return normalisation
+    rms = normalisation["obs_rms"]
+    mean, var = DIAL_STATISTICS
+    return {**normalisation, "obs_rms": {**rms, "mean": [*rms["mean"], mean], "var": [*rms["var"], var]}}
+
+
+def _load_weights(model: PPO, path: Path, gains_dial: bool = False) -> None:
+    """The source's policy weights; for a run that adds the dial to a pilot without it, its first
+    layers get a zero weight on the new last entry, so it starts flying as the source at every setting."""
+    import torch
+
     archive = open_archive(path)
+    tensors = dict(archive.tensors["policy"])
+    if gains_dial:
+        for name in FIRST_LAYERS:
+            if name in tensors:
+                w = tensors[name]
+                tensors[name] = torch.cat([w, torch.zeros(w.shape[0], 1, dtype=w.dtype)], dim=1)
     try:
-        model.policy.load_state_dict(archive.tensors["policy"])
+        model.policy.load_state_dict(tensors)
     except (KeyError, RuntimeError):
         raise ConfigError(
             f"--init-from {path}: its network does not fit this run's (observation size "

@@ -29,7 +29,7 @@ agilequad/Flip-v0:
     eval_episodes: 100
     checkpoint_freq: 500_000
   default:
-    n_timesteps: 20_000_000
+    n_timesteps: 28_000_000
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 1.0e-4  # the randomised stage; the stages before it train at 3e-4
@@ -61,9 +61,13 @@ agilequad/Flip-v0:
     # 17.75 M: 50 % nominal); it trains at 1e-4. The roll stage ends at 1 M env-steps: the roll is
     # flown by 0.25 M; at 1.5 M it was so entrenched that the recovery took 2.75-5 M more steps
     # (2-2.75 M from 1 M), and at 0.5 M a roll barely learnt settled on hovering (docs/results.md).
+    # The dial's two ends are alike (no charge for the turn's time) until the robust flip is
+    # learnt, at 20 M env-steps; the trade-off is learnt from there (docs/agility.md).
     curriculum:
-      - {until: 1_000_000, reward_variant: roll, env_kwargs: {recover: false}, realism: none, learning_rate: 3.0e-4}
-      - {until: 8_000_000, realism: none, learning_rate: 3.0e-4}
+      - {until: 1_000_000, reward_variant: roll, env_kwargs: {recover: false, fast_weights: {turning: 0.0}}, realism: none,
+         learning_rate: 3.0e-4}
+      - {until: 8_000_000, realism: none, learning_rate: 3.0e-4, env_kwargs: {fast_weights: {turning: 0.0}}}
+      - {until: 20_000_000, env_kwargs: {fast_weights: {turning: 0.0}}}
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000
@@ -114,7 +118,7 @@ agilequad/Dive-v0:
     eval_episodes: 100
     checkpoint_freq: 500_000
   default:
-    n_timesteps: 16_000_000
+    n_timesteps: 24_000_000
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 3.0e-4
@@ -134,6 +138,12 @@ agilequad/Dive-v0:
     # every reset and observes it as its last entry; its reward moves from the safe end (the
     # variant's weights) to the task's minimum-time fast end.
     env_kwargs: {aggressiveness: random}
+    # Land first, with the dial's two ends alike (the fast end's time charge at the safe end's),
+    # then learn the trade-off from 16 M env-steps on: the fast end from the start never learnt
+    # to land at it (0 % at 10.5 M, docs/agility.md). `--init-from dive --hp curriculum=[]`
+    # starts at the last stage from a pilot that lands.
+    curriculum:
+      - {until: 16_000_000, env_kwargs: {fast_weights: {time: -0.1}}}
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000
@@ -180,7 +190,7 @@ agilequad/Slalom-v0:
     eval_episodes: 100
     checkpoint_freq: 500_000
   default:
-    n_timesteps: 24_000_000
+    n_timesteps: 32_000_000
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 3.0e-4
@@ -218,9 +228,13 @@ agilequad/Slalom-v0:
     # gate 1 or 2; hovering halfway only, two of eight waited at gate 2 (results.md). The ideal-vehicle
     # stage trains at lr 1e-3 (95 % at 2.25 and 3.75 M env-steps on seeds 0 and 1, against 7.25 and
     # 7.0 M at 3e-4); the randomised stages at 3e-4.
+    # The dial's two ends are alike (the speed cap, no time charge) until the course is learnt
+    # under "realistic", at 24 M env-steps; the trade-off is learnt from there (docs/agility.md).
     curriculum:
-      - {until: 9_000_000, realism: none, env_kwargs: {start_gate: through}, learning_rate: 1.0e-3}
-      - {until: 13_000_000, realism: mild}
+      - {until: 9_000_000, realism: none, env_kwargs: {start_gate: through, fast_weights: {overspeed: -5.0, time: 0.0}},
+         learning_rate: 1.0e-3}
+      - {until: 13_000_000, realism: mild, env_kwargs: {fast_weights: {overspeed: -5.0, time: 0.0}}}
+      - {until: 24_000_000, env_kwargs: {fast_weights: {overspeed: -5.0, time: 0.0}}}
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000
@@ -229,7 +243,7 @@ agilequad/Slalom-v0:
     # Any course: a new random course per drone per episode (docs/conventions.md: 3-7 gates,
     # 8-20 m apart, turns up to ±60°), the next gate and the one after it observed with their
     # normals; otherwise the default's approach, with more steps for the larger task.
-    n_timesteps: 40_000_000
+    n_timesteps: 48_000_000
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 3.0e-4
@@ -250,8 +264,9 @@ agilequad/Slalom-v0:
     # variant's weights) to the task's minimum-time fast end.
     env_kwargs: {end_on_miss: true, course: random, lookahead: 1, gate_normals: true, aggressiveness: random}
     curriculum:
-      - {until: 18_000_000, realism: none}
-      - {until: 26_000_000, realism: mild}
+      - {until: 18_000_000, realism: none, env_kwargs: {fast_weights: {overspeed: -5.0, time: 0.0}}}
+      - {until: 26_000_000, realism: mild, env_kwargs: {fast_weights: {overspeed: -5.0, time: 0.0}}}
+      - {until: 40_000_000, env_kwargs: {fast_weights: {overspeed: -5.0, time: 0.0}}}
     eval_freq: 500_000
     eval_episodes: 100
     checkpoint_freq: 500_000
