@@ -106,8 +106,8 @@ def main() -> None:
                 gates = tuple(int(k) for k in np.flatnonzero(np.diff(passed) > 0) + 1)
             fig = flight_figures(task, t, traj["states"][: n + 1, 0], traj["thrusts"][:n, 0], vehicle.max_thrust_n,
                                  vehicle.hover_thrust_n, value if np.isfinite(value) else t[-1], gates)  # fmt: skip
-            rows.append((f"pilot at aggressiveness {dial:g}" + ("" if result.successes else " (failed)"), fig,
-                         value / solution.time_s))  # fmt: skip
+            label = "pilot (no dial)" if dial is None else f"pilot at aggressiveness {dial:g}"
+            rows.append((label + ("" if result.successes else " (failed)"), fig, value / solution.time_s))
         for label, f, ratio in rows:
             braking = f"{f['braking_z']:.1f} m" if "braking_z" in f and np.isfinite(f["braking_z"]) else "-"
             gates = ", ".join(f"{v:.1f}" for v in f.get("gate_speeds", [])) or "-"
@@ -122,8 +122,9 @@ def main() -> None:
         for dial, (result, traj, n) in flights.items():
             s = traj["states"][: n + 1, 0]
             value = result.metrics.get(metric, float("nan"))
-            path_ax.plot(s[:, h], s[:, v], label=f"aggressiveness {dial:g}: {value:.2f} s")
-            alt_ax.plot(traj["time"][: n + 1], s[:, 2], label=f"aggressiveness {dial:g}")
+            label = "pilot" if dial is None else f"aggressiveness {dial:g}"
+            path_ax.plot(s[:, h], s[:, v], label=f"{label}: {value:.2f} s")
+            alt_ax.plot(traj["time"][: n + 1], s[:, 2], label=label)
         if task == "slalom":
             for g in data["gates"][: int(data["n_gates"])]:
                 lat = np.array([-g[4], g[3]])

@@ -63,7 +63,7 @@ def test_rl_zoo3_trains_and_enjoys_the_dive_with_our_settings(tmp_path):
     # The zoo route ends in agilequad's own tools: import the model, then eval it.
     model, stats = run / "agilequad-Dive-v0.zip", run / "agilequad-Dive-v0" / "vecnormalize.pkl"
     env_kwargs = json.dumps({k: v for k, v in saved["env_kwargs"].items() if k != "normalize_actions"})
-    refused = run_cli("import", model, "--task", "dive", "--out", tmp_path / "pilot.zip")
+    refused = run_cli("import", model, "--task", "dive", "--env-kwargs", env_kwargs, "--out", tmp_path / "pilot.zip")
     assert refused.returncode == 2 and "--trust-pickle" in refused.stderr and str(stats) in refused.stderr
     done = run_cli("import", model, "--task", "dive", "--vecnormalize", stats, "--trust-pickle",
                    "--env-kwargs", env_kwargs, "--out", tmp_path / "pilot.zip", check=True)  # fmt: skip

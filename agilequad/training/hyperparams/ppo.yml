@@ -29,7 +29,7 @@ agilequad/Flip-v0:
     eval_episodes: 100
     checkpoint_freq: 500_000
   default:
-    n_timesteps: 28_000_000
+    n_timesteps: 20_000_000
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 1.0e-4  # the randomised stage; the stages before it train at 3e-4
@@ -49,10 +49,7 @@ agilequad/Flip-v0:
     # the episode's sum is the rate at its end) and only lightly per step: at 10 per rad/s per
     # step, braking from a fast roll cost more than the crash it avoids, and seed 4 spun on into
     # the gyro limit for the whole budget (docs/results.md).
-    # The speed-safety dial (docs/agility.md): each drone draws its aggressiveness from U(0, 1) at
-    # every reset and observes it as its last entry; its reward moves from the safe end (the
-    # variant's weights) to the task's minimum-time fast end.
-    env_kwargs: {recover: true, aggressiveness: random, reward_weights: {recovery_rate: -1.0, recovery_rate_change: -10.0}}
+    env_kwargs: {recover: true, reward_weights: {recovery_rate: -1.0, recovery_rate_change: -10.0}}
     # Learn the roll first (plain flip, reward "roll"), then the recovering flip on the ideal
     # vehicle, then under randomisation: from scratch the recovering flip's reward alone settles
     # on hovering, and under randomisation from the start it rolls and sinks out of the band
@@ -61,13 +58,9 @@ agilequad/Flip-v0:
     # 17.75 M: 50 % nominal); it trains at 1e-4. The roll stage ends at 1 M env-steps: the roll is
     # flown by 0.25 M; at 1.5 M it was so entrenched that the recovery took 2.75-5 M more steps
     # (2-2.75 M from 1 M), and at 0.5 M a roll barely learnt settled on hovering (docs/results.md).
-    # The dial's two ends are alike (no charge for the turn's time) until the robust flip is
-    # learnt, at 20 M env-steps; the trade-off is learnt from there (docs/agility.md).
     curriculum:
-      - {until: 1_000_000, reward_variant: roll, env_kwargs: {recover: false, fast_weights: {turning: 0.0}}, realism: none,
-         learning_rate: 3.0e-4}
-      - {until: 8_000_000, realism: none, learning_rate: 3.0e-4, env_kwargs: {fast_weights: {turning: 0.0}}}
-      - {until: 20_000_000, env_kwargs: {fast_weights: {turning: 0.0}}}
+      - {until: 1_000_000, reward_variant: roll, env_kwargs: {recover: false}, realism: none, learning_rate: 3.0e-4}
+      - {until: 8_000_000, realism: none, learning_rate: 3.0e-4}
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000
@@ -243,7 +236,7 @@ agilequad/Slalom-v0:
     # Any course: a new random course per drone per episode (docs/conventions.md: 3-7 gates,
     # 8-20 m apart, turns up to ±60°), the next gate and the one after it observed with their
     # normals; otherwise the default's approach, with more steps for the larger task.
-    n_timesteps: 48_000_000
+    n_timesteps: 40_000_000
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 3.0e-4
@@ -259,14 +252,10 @@ agilequad/Slalom-v0:
     reward_variant: default
     realism: realistic
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
-    # The speed-safety dial (docs/agility.md): each drone draws its aggressiveness from U(0, 1) at
-    # every reset and observes it as its last entry; its reward moves from the safe end (the
-    # variant's weights) to the task's minimum-time fast end.
-    env_kwargs: {end_on_miss: true, course: random, lookahead: 1, gate_normals: true, aggressiveness: random}
+    env_kwargs: {end_on_miss: true, course: random, lookahead: 1, gate_normals: true}
     curriculum:
-      - {until: 18_000_000, realism: none, env_kwargs: {fast_weights: {overspeed: -5.0, time: 0.0}}}
-      - {until: 26_000_000, realism: mild, env_kwargs: {fast_weights: {overspeed: -5.0, time: 0.0}}}
-      - {until: 40_000_000, env_kwargs: {fast_weights: {overspeed: -5.0, time: 0.0}}}
+      - {until: 18_000_000, realism: none}
+      - {until: 26_000_000, realism: mild}
     eval_freq: 500_000
     eval_episodes: 100
     checkpoint_freq: 500_000

@@ -1,0 +1,66 @@
+"""The bundled pilots against the agility targets: time at the dial's fast end over the optimum.
+
+    python benchmarks/agility_targets.py [--no-write]
+
+For each of the dive, the slalom (the report's course), the flip and the racer (generated
+courses): the bundled pilot at aggressiveness 1 (a pilot without the dial: as it flies), on the
+nominal vehicle, 100 evaluation episodes (seeds 1,000,000-1,000,099) for the success rate and
+the ratio to the full-dynamics optimum (agilequad.evaluation.agility); for the racer the ratio's
+median is over the first 20 of those episodes' courses, each solved. Writes docs/agility.md's
+table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import git_rev, write_section  # noqa: E402
+
+from agilequad.evaluation import EVAL_SEED, evaluate, load_pilot  # noqa: E402
+from agilequad.evaluation.agility import agility_row, reference_times  # noqa: E402
+
+AGILITY = Path(__file__).resolve().parents[1] / "docs" / "agility.md"
+TARGETS = (  # pilot, task, target ratio, what the ratio is over, episodes for the ratio
+    ("dive", "dive", 1.3, "time to target", 100),
+    ("slalom", "slalom", 1.3, "course time, the report's course", 100),
+    ("flip", "flip", 1.1, "time to 360°", 100),
+    ("racer", "slalom", 1.5, "course time, median over 20 generated courses", 20),
+)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--no-write", action="store_true")
+    args = parser.parse_args()
+    lines = [
+        "| pilot | measured | dial | success, 100 episodes | time, s | optimum, s | ratio | target | met |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for name, task, target, what, ratio_episodes in TARGETS:
+        pilot = load_pilot(name)
+        kwargs = dict(pilot.env_kwargs)
+        if pilot.dial:
+            kwargs["aggressiveness"] = 1.0
+        result = evaluate(task, pilot, 100, EVAL_SEED, kwargs)
+        head = evaluate(task, pilot, ratio_episodes, EVAL_SEED, kwargs) if ratio_episodes < 100 else result
+        row = agility_row(task, head, reference_times(task, kwargs, ratio_episodes, EVAL_SEED), 1.0, "nominal")
+        lo, hi = result.success_ci95
+        met = result.success_rate >= 0.95 and not math.isnan(row.ratio) and row.ratio <= target
+        lines.append(
+            f"| {name} | {what} | {'1' if pilot.dial else 'none (no dial)'} | {100 * result.success_rate:.0f} % "
+            f"[{100 * lo:.0f}-{100 * hi:.0f}] | {row.time_s:.2f} | {row.optimum_s:.2f} | {row.ratio:.2f}× "
+            f"| ≤ {target}× | {'yes' if met else 'no'} |"
+        )
+        print(lines[-1], flush=True)
+    body = "\n".join([*lines, "", f"Reproduce: `.venv/bin/python benchmarks/agility_targets.py` (commit {git_rev()}; "
+                      "nominal vehicle; nothing else running)."])  # fmt: skip
+    if not args.no_write:
+        write_section("targets", body, AGILITY)
+
+
+if __name__ == "__main__":
+    main()
