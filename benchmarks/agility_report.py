@@ -6,13 +6,14 @@ For each bundled dial pilot, one evaluation episode (seed 1,000,000) at aggressi
 the nominal vehicle, and the full-dynamics optimum of the same start: time, peak speed, the share
 of the time some motor is at its limit (thrust saturation), the dive's braking (the altitude where
 the collective thrust first exceeds hover after the fall), and the slalom's speed at the gates.
-Draws docs/img/agility_<task>.png (the flown paths over the optimal one) and writes the table into
-docs/agility.md.
+Draws docs/img/agility_<task>.png (the flown paths over the optimal one) and, from the dial
+pilots' cards, docs/img/pareto_<task>.png, and writes the table into docs/agility.md.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -27,7 +28,8 @@ from agilequad.evaluation import (  # noqa: E402
     load_pilot,
     optimal,  # noqa: E402
 )
-from agilequad.evaluation.agility import AGILITY_METRIC  # noqa: E402
+from agilequad.evaluation.agility import AGILITY_METRIC, ParetoRow, plot_pareto  # noqa: E402
+from agilequad.pilots import card_path  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 AGILITY = ROOT / "docs" / "agility.md"
@@ -81,13 +83,12 @@ def main() -> None:
         pilot = load_pilot(task)
         metric = AGILITY_METRIC[task]
         flights = {}
-        for dial in (0.0, 1.0):
-            result, traj = evaluate(
-                task, pilot, 1, EVAL_SEED, {**pilot.env_kwargs, "aggressiveness": dial}, record=True
-            )
+        for dial in (0.0, 1.0) if pilot.dial else (None,):  # a pilot without the dial flies as it is
+            kwargs = pilot.env_kwargs if dial is None else {**pilot.env_kwargs, "aggressiveness": dial}
+            result, traj = evaluate(task, pilot, 1, EVAL_SEED, kwargs, record=True)
             n = int(traj["lengths"][0])
             flights[dial] = (result, traj, n)
-        _, traj0, _ = flights[0.0]
+        _, traj0, _ = next(iter(flights.values()))
         start = traj0["states"][0, 0]
         data = {k: v[0] for k, v in traj0["episode_data"].items()}
         solution = reference(task, pilot, start, data)
@@ -142,6 +143,11 @@ def main() -> None:
         fig.tight_layout()
         if not args.no_write:
             fig.savefig(IMG / f"agility_{task}.png", dpi=100)
+    for task in args.tasks:  # the dial pilots' Pareto tables, drawn from their cards
+        card = json.loads(card_path(task).read_text())
+        if "pareto" in card and not args.no_write:
+            rows = [ParetoRow(**{**r, "success_ci95": tuple(r["success_ci95"])}) for r in card["pareto"]["rows"]]
+            plot_pareto(rows, IMG / f"pareto_{task}.png", f"{task}: time against success, dial 0 to 1")
     body = "\n".join([*lines, "", f"Reproduce: `.venv/bin/python benchmarks/agility_report.py` (commit {git_rev()}; "
                       "episode seed 1,000,000, nominal vehicle; nothing else running)."])  # fmt: skip
     if not args.no_write:

@@ -158,13 +158,15 @@ def plot_pareto(rows: list[ParetoRow], path, title: str):
         if not mine:
             continue
         ax.plot([r.time_s for r in mine], [100 * r.success_rate for r in mine], "o-", color=colour, label=condition)
-        for r in mine:
+        for k, r in enumerate(mine):  # settings labelled above and below in turn, so that close points stay legible
             if not math.isnan(r.time_s):
-                ax.annotate(f"{r.aggressiveness:g}", (r.time_s, 100 * r.success_rate), xytext=(4, 4),
+                ax.annotate(f"{r.aggressiveness:g}", (r.time_s, 100 * r.success_rate), xytext=(-4, 6 if k % 2 else -12),
                             textcoords="offset points", fontsize=8, color=colour)  # fmt: skip
     optimum = float(np.nanmean([r.optimum_s for r in rows]))
     ax.axvline(optimum, color="k", ls="--", lw=1, label=f"time-optimal {optimum:.2f} s")
-    ax.set(xlabel="time, s (mean over successful episodes)", ylabel="success, %", title=title, ylim=(-3, 103))
+    lowest = min((100 * r.success_rate for r in rows), default=0.0)
+    ax.set(xlabel="time, s (mean over successful episodes)", ylabel="success, %", title=title,
+           ylim=(max(-3.0, lowest - 10.0), 103))  # fmt: skip
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="lower right")
     fig.tight_layout()
