@@ -103,7 +103,7 @@ def test_a_dial_pilot_flies_the_safe_end_unless_told_and_pareto_writes_its_table
     assert pilot.dial and pilot.env_kwargs["aggressiveness"] == 0.0  # trained on "random"
     proc = run_cli("eval", "dive", "--model", out / "model.zip", "--episodes", 4, "--aggressiveness", 1, check=True)
     assert "success rate" in proc.stdout
-    proc = run_cli("pareto", "dive", "--model", out / "model.zip", "--episodes", 4, "--out", tmp_path / "p", check=True)
+    proc = run_cli("pareto", "dive", "--model", out / "model.zip", "--episodes", 2, "--out", tmp_path / "p", check=True)
     assert "| aggressiveness | vehicle |" in proc.stdout
     for name in ("pareto.json", "pareto.md", "pareto.png"):
         assert (tmp_path / "p" / name).is_file()

@@ -109,6 +109,7 @@ def _all_complete(run: Path) -> None:
         assert readable(path) is None, f"half-written file {path}"
 
 
+@pytest.mark.slow  # several trainings killed at random moments: `make test-all`
 def test_kill_9_at_random_moments_always_resumes(tmp_path):
     run = tmp_path / "run"
     moments = random.Random(15).sample([2.5, 3.0, 3.5, 4.0, 4.5, 5.0, 5.5, 6.0], 4)

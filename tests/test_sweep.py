@@ -64,6 +64,7 @@ def test_a_sweep_writes_run_folders_a_summary_and_the_best_model(tmp_path):
     assert "| seed0" in (out / "summary.md").read_text() and "| seed1" in (out / "summary.md").read_text()
 
 
+@pytest.mark.slow  # a minute-long Ray sweep stopped and resumed: `make test-all`
 def test_ctrl_c_stops_every_trial_and_resume_finishes_them(tmp_path):
     out = tmp_path / "sweep"
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
