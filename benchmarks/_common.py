@@ -47,3 +47,13 @@ def write_section(name: str, body: str, page: Path = DOCS) -> None:
     pattern = re.compile(re.escape(start) + ".*?" + re.escape(end), re.S)
     text = pattern.sub(lambda _: block, text) if pattern.search(text) else text.rstrip() + "\n\n" + block + "\n"
     page.write_text(text)
+
+
+def write_table(name: str, lines: list[str], script: str, conditions: str, pages: tuple[Path, ...] = (DOCS,)) -> None:
+    """A table's lines and the line that reproduces it (the script, commit and run conditions),
+    written as section ``name`` of each page."""
+    body = "\n".join(
+        [*lines, "", f"Reproduce: `.venv/bin/python benchmarks/{script}` (commit {git_rev()}; {conditions})."]
+    )
+    for page in pages:
+        write_section(name, body, page)

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import git_rev, write_section  # noqa: E402
+from _common import write_table  # noqa: E402
 
 from agilequad.evaluation import (  # noqa: E402
     EVAL_SEED,
@@ -148,10 +148,9 @@ def main() -> None:
         if "pareto" in card and not args.no_write:
             rows = [ParetoRow(**{**r, "success_ci95": tuple(r["success_ci95"])}) for r in card["pareto"]["rows"]]
             plot_pareto(rows, IMG / f"pareto_{task}.png", f"{task}: time against success, dial 0 to 1")
-    body = "\n".join([*lines, "", f"Reproduce: `.venv/bin/python benchmarks/agility_report.py` (commit {git_rev()}; "
-                      "episode seed 1,000,000, nominal vehicle; nothing else running)."])  # fmt: skip
     if not args.no_write:
-        write_section("where-the-time-goes", body, AGILITY)
+        write_table("where-the-time-goes", lines, "agility_report.py",
+                    "episode seed 1,000,000, nominal vehicle; nothing else running", (AGILITY,))  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import git_rev, write_section  # noqa: E402
+from _common import write_table  # noqa: E402
 
 from agilequad.evaluation import EVAL_SEED, evaluate, load_pilot  # noqa: E402
 from agilequad.evaluation.agility import agility_row, reference_times  # noqa: E402
@@ -56,10 +56,8 @@ def main() -> None:
             f"| ≤ {target}× | {'yes' if met else 'no'} |"
         )
         print(lines[-1], flush=True)
-    body = "\n".join([*lines, "", f"Reproduce: `.venv/bin/python benchmarks/agility_targets.py` (commit {git_rev()}; "
-                      "nominal vehicle; nothing else running)."])  # fmt: skip
     if not args.no_write:
-        write_section("targets", body, AGILITY)
+        write_table("targets", lines, "agility_targets.py", "nominal vehicle; nothing else running", (AGILITY,))
 
 
 if __name__ == "__main__":

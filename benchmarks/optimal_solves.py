@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import git_rev, machine, write_section  # noqa: E402
+from _common import DOCS, machine, write_table  # noqa: E402
 
 from agilequad.envs import make_batch  # noqa: E402
 from agilequad.evaluation import optimal  # noqa: E402
@@ -80,17 +80,15 @@ def main() -> None:
                 f"| {np.median(ratios):.3f}× the point mass (median) | {ok}/{args.courses} Solve_Succeeded | "
                 f"| | median {np.median(walls):.1f} s |")  # fmt: skip
     print(rows[-1])
-    body = "\n".join([
+    lines = [
         "| manoeuvre | minimum time | beside | IPOPT status | iterations | IPOPT time | wall time |",
         "| --- | --- | --- | --- | --- | --- | --- |",
         *rows,
         "",
-        f"Reproduce: `.venv/bin/python benchmarks/optimal_solves.py` (commit {git_rev()}; {machine()}; "
-        "nothing else running). Wall time includes building the program; the course's includes its point-mass start.",
-    ])  # fmt: skip
+        "Wall time includes building the program; the course's includes its point-mass start.",
+    ]
     if not args.no_write:
-        write_section("optimal", body, AGILITY)
-        write_section("optimal", body)
+        write_table("optimal", lines, "optimal_solves.py", f"{machine()}; nothing else running", (AGILITY, DOCS))
 
 
 if __name__ == "__main__":

@@ -120,17 +120,11 @@ class QuadBatch:
         self.steps = np.zeros(n, dtype=np.int64)  # (N,) steps since reset
         self.action_history = action_history
         self.observation_history = observation_history
-        self.dial_range = dial_range(aggressiveness)
-        """(low, high) of the speed-safety dial drawn per drone at every reset, or None: no dial."""
-        self.aggressiveness = aggressiveness
-        if self.dial_range is not None:
-            task.enable_dial()
+        self._set_up_dial(aggressiveness)
         self.obs_dim = task.obs_dim * (1 + observation_history) + 4 * action_history + (self.dial_range is not None)
         """The task's observation, the last ``action_history`` commanded thrusts (N, newest first), then
         the task's observations of the ``observation_history`` steps before this one (newest first),
         then, with the dial, the drone's aggressiveness."""
-        self.dial = np.zeros(n)  # (N,) aggressiveness of each drone's episode (0 without the dial)
-        self._dial_weights = np.tile(task.weights, (n, 1))  # (N, T) reward weights at each drone's dial
         self.obs = np.zeros((n, self.obs_dim))  # (N, obs_dim)
         self._commands = np.zeros((n, action_history, 4))  # (N, K, 4) N, newest first
         self._past = np.zeros((n, observation_history, task.obs_dim))  # (N, H, D) earlier observations, newest first
@@ -166,6 +160,16 @@ class QuadBatch:
             self.substeps = self._real.substeps  # the lag table is worked out for it
         self._inputs = StepInputs(self.prev_states, self.states, self.thrusts, self.task_state, self.episode, self.dt)
         self._outputs = StepOutputs(self.obs, self.reward, self.terms, self.terminated, self.success)
+
+    def _set_up_dial(self, aggressiveness) -> None:
+        """The speed-safety dial (docs/conventions.md): its range, each drone's setting and weights."""
+        self.dial_range = dial_range(aggressiveness)
+        """(low, high) of the speed-safety dial drawn per drone at every reset, or None: no dial."""
+        self.aggressiveness = aggressiveness
+        if self.dial_range is not None:
+            self.task.enable_dial()
+        self.dial = np.zeros(self.n)  # (N,) aggressiveness of each drone's episode (0 without the dial)
+        self._dial_weights = np.tile(self.task.weights, (self.n, 1))  # (N, T) reward weights at each drone's dial
 
     # ------------------------------------------------------------------------------ vehicles
 

@@ -48,7 +48,8 @@ def reference_times(task: str, env_kwargs: dict[str, Any], episodes: int, seed: 
     from agilequad.evaluation import optimal
     from agilequad.tasks.registry import task_class
 
-    options = task_class(task)(**task_options(env_kwargs)).options
+    built = task_class(task)(**task_options(env_kwargs))
+    options = built.options
     if task == "dive":
         starts = _reference_starts(task, env_kwargs, episodes, seed)
         tz = options.target[2]
@@ -62,13 +63,13 @@ def reference_times(task: str, env_kwargs: dict[str, Any], episodes: int, seed: 
         return np.full(episodes, optimal.solve_flip(direction=options.direction).time_s)
     if task == "slalom":
         starts = _reference_starts(task, env_kwargs, episodes, seed)
+        start = np.array(built.start, float)  # the course's start; episodes hover near it
         solved: dict[bytes, float] = {}
         times = []
         for s in starts:
             gates = s["gates"][: int(s["n_gates"])]
             key = gates.tobytes()
             if key not in solved:
-                start = np.array(task_class(task)(**task_options(env_kwargs)).start, float)
                 solution = optimal.solve_course(gates, start)
                 solved[key] = solution.time_s if solution.success else math.nan
             times.append(solved[key])
