@@ -52,6 +52,18 @@ def test_the_flip_turns_a_full_roll_and_ends_level(flip):
     assert spinning.success and spinning.time_s < flip.time_s  # stopping the spin takes time
 
 
+def test_lagging_motors_and_held_commands_only_slow_the_flip(flip):
+    lagged = optimal.solve_flip(motor_tau_s=0.04)
+    assert lagged.success and lagged.time_s > flip.time_s + 0.02  # 40 ms of lag costs more than 20 ms
+    held = optimal.held_flip_time(0.05)
+    assert held.success and held.time_s >= flip.time_s - 1e-9
+    steps = held.time_s / 0.05
+    assert steps == pytest.approx(round(steps), abs=1e-9)  # whole control periods
+    # One period fewer is infeasible: the search stopped at the first feasible count.
+    fewer = optimal.solve_flip(intervals=round(steps) - 1, duration_s=held.time_s - 0.05)
+    assert not fewer.success
+
+
 def test_full_dynamics_course_is_never_faster_than_the_point_mass(course):
     gates, start, solution = course
     assert solution.success

@@ -141,20 +141,26 @@ def _casadi():
     return casadi
 
 
-def _dynamics(ca, params: VehicleParams):
+def _dynamics(ca, params: VehicleParams, motor_tau_s: float = 0.0):
     """The CasADi function (x, u, h) -> x after ``RK4_SUBSTEPS`` RK4 steps of h / RK4_SUBSTEPS,
-    of the equations in docs/conventions.md ("Dynamics")."""
+    of the equations in docs/conventions.md ("Dynamics").
+
+    With ``motor_tau_s`` > 0 the four thrusts are states too (x[13:17]), following the commands u
+    as a first-order lag of that time constant, rising and falling alike (the realism model's
+    lag with tau_up = tau_down)."""
     m, g = params.mass_kg, params.gravity_mps2
     ixx, iyy, izz = params.ixx, params.iyy, params.izz
     half_l, k = params.rotor_spacing_m / 2.0, params.torque_ratio_m
-    x = ca.SX.sym("x", 13)
+    lagged = motor_tau_s > 0.0
+    x = ca.SX.sym("x", 17 if lagged else 13)
     u = ca.SX.sym("u", 4)
     h = ca.SX.sym("h")
 
     def f(s):
         qw, qx, qy, qz = s[6], s[7], s[8], s[9]
         p, q, r = s[10], s[11], s[12]
-        f_fr, f_rl, f_fl, f_rr = u[0], u[1], u[2], u[3]
+        motors = s[13:17] if lagged else u
+        f_fr, f_rl, f_fl, f_rr = motors[0], motors[1], motors[2], motors[3]
         thrust = (f_fr + f_rl + f_fl + f_rr) / m
         # Third column of R(q): where body z points in the world frame.
         ax = thrust * 2.0 * (qx * qz + qw * qy)
@@ -170,7 +176,8 @@ def _dynamics(ca, params: VehicleParams):
         dqx = 0.5 * (qw * p + qy * r - qz * q)
         dqy = 0.5 * (qw * q + qz * p - qx * r)
         dqz = 0.5 * (qw * r + qx * q - qy * p)
-        return ca.vertcat(s[3], s[4], s[5], ax, ay, az, dqw, dqx, dqy, dqz, dp, dq, dr)
+        rigid = [s[3], s[4], s[5], ax, ay, az, dqw, dqx, dqy, dqz, dp, dq, dr]
+        return ca.vertcat(*rigid, (u - motors) / motor_tau_s) if lagged else ca.vertcat(*rigid)
 
     s = x
     step = h / RK4_SUBSTEPS
@@ -192,18 +199,23 @@ class _Phase:
 
 
 class _Program:
-    """Minimum total time over phases of free duration; states X (13, K+1), thrusts U (4, K)."""
+    """Minimum total time over phases of free duration; states X (13, K+1), thrusts U (4, K).
 
-    def __init__(self, params: VehicleParams, phases: list[_Phase], max_rate: float) -> None:
+    With ``motor_tau_s`` > 0, X has four more rows, the lagged thrusts, which start at hover."""
+
+    def __init__(self, params: VehicleParams, phases: list[_Phase], max_rate: float, motor_tau_s: float = 0.0) -> None:
         ca = self.ca = _casadi()
         self.params = params
         self.phases = phases
         self.opti = opti = ca.Opti()
         self.K = K = sum(p.intervals for p in phases)
-        self.X = opti.variable(13, K + 1)
+        self.X = opti.variable(17 if motor_tau_s > 0.0 else 13, K + 1)
         self.U = opti.variable(4, K)
         self.T = opti.variable(len(phases))
-        step = _dynamics(ca, params)
+        step = _dynamics(ca, params, motor_tau_s)
+        if motor_tau_s > 0.0:
+            opti.subject_to(self.X[13:17, 0] == params.hover_thrust_n)
+            opti.set_initial(self.X[13:17, :], params.hover_thrust_n)
         self.ends: list[int] = []
         j = 0
         for i, phase in enumerate(phases):
@@ -227,7 +239,7 @@ class _Program:
         return np.array(t)
 
     def guess_states(self, states: np.ndarray) -> None:
-        self.opti.set_initial(self.X, states.T)
+        self.opti.set_initial(self.X[:13, :], states.T)
 
     def solve(self, task: str, details: dict[str, Any]) -> Solution:
         opti = self.opti
@@ -246,7 +258,7 @@ class _Program:
             task=task,
             time_s=float(durations.sum()),
             t=self.node_times(durations),
-            states=np.asarray(values(self.X), float).T.copy(),
+            states=np.asarray(values(self.X[:13, :]), float).T.copy(),
             thrusts=np.asarray(values(self.U), float).reshape(4, -1).T.copy(),
             phase_ends=list(self.ends),
             status=str(stats.get("return_status", "unknown")),
@@ -323,21 +335,26 @@ def solve_dive(start_z: float = 20.0, target=(0.0, 0.0, 1.0), params: VehiclePar
 def solve_flip(params: VehicleParams | None = None, *, altitude_m: float = 2.0, band=(1.0, 3.0),
                recover_tilt_deg: float = 10.0, recover_rate_radps: float = 1.0, recover_altitude_band_m: float = 0.5,
                max_speed_mps: float = 10.0, max_rate: float = 35.0, intervals: int = 40, direction: int = 1,
-               may_spin: bool = False) -> Solution:  # fmt: skip
+               may_spin: bool = False, motor_tau_s: float = 0.0, duration_s: float | None = None) -> Solution:  # fmt: skip
     """One roll of 360° from hover at ``altitude_m``, ending level within the recovery tolerances
     (tilt, body rate, altitude), inside the 1-3 m band throughout; with ``may_spin`` it only has to
     have turned 360° (still rolling, anywhere in the band).
+
+    ``motor_tau_s`` lags the motors (see :func:`_dynamics`). ``duration_s`` fixes the time instead
+    of minimising it: with ``intervals`` set to duration / control period, the program asks whether
+    a pilot commanding at that period can fly the flip in that time (:func:`held_flip_time`).
 
     The turn is told apart from no turn by the quaternion's sign: a continuous path from
     (1, 0, 0, 0) that ends with q_w < 0 has turned more than 180°, and with direction × q_x <= 0
     then too it has turned 360° or more.
     """
     params = VehicleParams.coerce(params)
-    prog = _Program(params, [_Phase(intervals, 0.6)], max_rate)
+    phase = _Phase(intervals, 0.6) if duration_s is None else _Phase(intervals, duration_s, duration_s, duration_s)
+    prog = _Program(params, [phase], max_rate, motor_tau_s)
     opti, ca, X = prog.opti, prog.ca, prog.X
     start = np.zeros(13)
     start[2], start[6] = altitude_m, 1.0
-    opti.subject_to(X[:, 0] == start)
+    opti.subject_to(X[:13, 0] == start)
     end = X[:, -1]
     opti.subject_to(end[6] <= 0.0)
     opti.subject_to(direction * end[7] <= 0.0)
@@ -350,11 +367,24 @@ def solve_flip(params: VehicleParams | None = None, *, altitude_m: float = 2.0, 
     guess = _level(intervals + 1, start[:3], start[:3])
     angle = direction * np.linspace(0.0, 2 * np.pi, intervals + 1)
     guess[:, 6], guess[:, 7] = np.cos(angle / 2), np.sin(angle / 2)
-    guess[:, 10] = direction * 2 * np.pi / 0.6
+    guess[:, 10] = direction * 2 * np.pi / phase.guess_s
     prog.guess_states(guess)
-    solution = prog.solve("flip", {"may_spin": may_spin})
+    solution = prog.solve("flip", {"may_spin": may_spin, "motor_tau_s": motor_tau_s})
     solution.details["turn_360_s"] = turn_time(solution.t, solution.states)
     return solution
+
+
+def held_flip_time(control_period_s: float = 0.05, params: VehicleParams | None = None, *, first_steps: int = 8,
+                   max_steps: int = 40, **flip_options) -> Solution:  # fmt: skip
+    """The fastest flip (as :func:`solve_flip`) whose thrusts are held over whole control periods,
+    as a pilot's are: the smallest number of periods for which the program is feasible, searched
+    upwards from ``first_steps``. Its ``time_s`` is a whole number of periods."""
+    for steps in range(first_steps, max_steps + 1):
+        solution = solve_flip(params, intervals=steps, duration_s=steps * control_period_s, **flip_options)
+        if solution.success:
+            solution.details["control_period_s"] = control_period_s
+            return solution
+    raise UserError(f"no flip within {max_steps} control periods of {control_period_s} s")
 
 
 def turn_time(t: np.ndarray, states: np.ndarray) -> float:
