@@ -16,10 +16,10 @@ from PIL import Image
 
 from agilequad.envs import make_batch
 from agilequad.evaluation import EVAL_SEED, Pilot, evaluate
+from agilequad.figures.replay import episode_record, write_replay
+from agilequad.figures.video import episode_frames, write_video
 from agilequad.pilots import pilot_path
 from agilequad.tasks.presentation import Episode
-from agilequad.visualisation.replay import episode_record, write_replay
-from agilequad.visualisation.video import episode_frames, write_video
 
 OUT = Path(__file__).resolve().parents[1] / "docs" / "img"
 STILL_AT = {"flip": 0.33, "dive": 0.45, "slalom": 0.3}  # fraction of the episode shown in the still

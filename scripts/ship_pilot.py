@@ -23,10 +23,10 @@ import yaml
 from agilequad.envs import make_batch
 from agilequad.evaluation import EVAL_SEED, Pilot, evaluate
 from agilequad.evaluation.robustness import ROBUSTNESS_SEED, meets_bar, robustness
+from agilequad.figures.plots import read_wall_times
+from agilequad.files import atomic_write_bytes
 from agilequad.models import read_meta
-from agilequad.models.files import atomic_write_bytes
 from agilequad.pilots import card_path, pilot_path
-from agilequad.visualisation.plots import read_wall_times
 
 
 def wall_clock_at(run: Path, timing: list[dict], steps: int) -> float:

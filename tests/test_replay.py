@@ -84,7 +84,7 @@ def test_a_screenshot_is_not_blank_and_changes_with_the_slider(page, tmp_path):
 @needs_browser
 def test_the_browser_check_catches_a_broken_page(page, tmp_path):
     # The same page with an episode that lacks its plots: the script throws, and the test sees it.
-    from agilequad.visualisation.replay import replay_html
+    from agilequad.figures.replay import replay_html
 
     data = _data(page)
     broken = [{k: v for k, v in data["episodes"][0].items() if k != "charts"}]

@@ -58,7 +58,7 @@ def test_options_are_packed_into_the_kernel_config_not_frozen():
         sim = make_batch("flip", 1, recover=True, band_low_m=band_low)
         sim.reset()
         sim.states[0, 2] = 0.9
-        sim.evaluate_step()
+        sim.score_states()
         outcomes.append((bool(sim.terminated[0]), sim.task_state[0, sim.task.state_columns.index("altitude_ok")]))
     assert outcomes == [(True, 0.0), (False, 1.0)]
 
@@ -133,7 +133,7 @@ def test_each_drone_flies_its_own_course():
     sim.episode["gates"][1] = mirrored
     start = np.array([[5.0, 14.8, 2.0], [-5.0, 14.8, 2.0]])
     sim.prev_states[:, :3], sim.states[:, :3] = start, start + [0.0, 0.4, 0.0]
-    sim.evaluate_step()
+    sim.score_states()
     passed = sim.task.term_names.index("gate_passed")
     assert sim.terms[:, passed].tolist() == [300.0, 300.0]
     sim.task.observe(sim.states, sim.thrusts, sim.task_state, sim.episode, sim.obs, np.arange(2))
@@ -162,7 +162,7 @@ def test_dive_features_at_unit_weight():
     sim.states[0, :3], sim.states[0, 6:10], sim.states[0, 10:13] = (3.0, 4.0, 6.0), (0.0, 1.0, 0.0, 0.0), (1, 2, 2)
     sim.task_state[0, 0] = 6.0  # previous |dz|
     sim.prev_states[:] = sim.states
-    sim.evaluate_step()
+    sim.score_states()
     t = dict(zip(sim.task.term_names, sim.terms[0]))
     assert t["altitude_progress"] == pytest.approx(1.0)  # |dz| 6 -> 5
     assert t["horizontal_drift"] == pytest.approx(5.0)
@@ -179,7 +179,7 @@ def test_hover_features_at_unit_weight():
     sim.states[0, :3] = setpoint + [0.0, 0.3, 0.4]
     sim.states[0, 3:6] = (0.0, 0.0, 2.0)
     sim.states[0, 6] = 1.0
-    sim.evaluate_step()
+    sim.score_states()
     t = dict(zip(sim.task.term_names, sim.terms[0]))
     assert t == pytest.approx(
         {
@@ -285,8 +285,8 @@ def test_sb3_env_reports_each_reward_terms_episode_sum():
 
 # ---------------------------------------------------------------------------------- layering
 
-LAYERS = ["version", "errors", "pilots", "deploy", "kernels", "dynamics", "tasks", "rendering", "envs", "models",
-          "evaluation", "export", "training", "visualisation", "cli"]  # fmt: skip
+LAYERS = ["version", "errors", "files", "pilots", "deploy", "kernels", "dynamics", "tasks", "scene", "envs", "models",
+          "evaluation", "export", "training", "figures", "cli"]  # fmt: skip
 """Bottom to top: a part may import only parts listed before it (imports inside functions too)."""
 
 
@@ -326,7 +326,7 @@ def test_help_imports_neither_torch_nor_sb3():
 
 def test_importing_plots_leaves_the_matplotlib_backend_alone():
     code = (
-        "import matplotlib; matplotlib.use('svg'); import agilequad.visualisation.plots, agilequad.visualisation.video;"
+        "import matplotlib; matplotlib.use('svg'); import agilequad.figures.plots, agilequad.figures.video;"
         "print(matplotlib.get_backend())"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout

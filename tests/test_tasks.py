@@ -70,7 +70,7 @@ def _dive_eval(x, y, z, vz, variant="report"):
     state[0, 6] = 1.0
     sim.states[:] = sim.prev_states[:] = state
     sim.task_state[0, 0] = abs(z - 1.0)
-    sim.evaluate_step()
+    sim.score_states()
     out = dict(obs=sim.obs, reward=sim.reward, terms=sim.terms, terminated=sim.terminated, success=sim.success)
     return sim.task, out
 
@@ -137,7 +137,7 @@ def _slalom_step(p0, p1, variant="report", **options):
     prev[0, 6] = cur[0, 6] = 1.0
     sim.task_state[0, 1] = np.linalg.norm(task.gates[0, :3] - p0)
     sim.prev_states[:], sim.states[:] = prev, cur
-    sim.evaluate_step()
+    sim.score_states()
     return {n: sim.terms[0, j] for j, n in enumerate(task.term_names)}, sim
 
 
@@ -180,7 +180,7 @@ def test_slalom_flying_the_course_line_completes_it():
         for s in np.linspace(0, 1, 30)[1:]:
             sim.prev_states[:] = sim.states
             sim.states[0, :3] = a + s * (b - a)
-            sim.evaluate_step()
+            sim.score_states()
             for k in total:
                 total[k] += sim.terms[0, task.term_names.index(k)]
     assert total == {"gate_passed": 500.0, "course_completed": 200.0}
@@ -203,7 +203,7 @@ def test_slalom_random_start_gate_starts_halfway_to_a_gate_and_flying_on_complet
         for s in np.linspace(0, 1, 30)[1:]:
             sim.prev_states[:] = sim.states
             sim.states[i, :3] = a + s * (b - a)
-            sim.evaluate_step()
+            sim.score_states()
     assert sim.terminated[i] and sim.success[i] and sim.task_state[i, 2] == 5
     default = make_batch("slalom", 2)
     default.seed([0, 1])
@@ -303,7 +303,7 @@ def test_slalom_end_on_miss_ends_the_episode_at_a_miss():
         prev[0, :3], cur[0, :3] = [8.0, 14.8, 2.0], [8.0, 15.2, 2.0]
         prev[0, 6] = cur[0, 6] = 1.0
         sim.prev_states[:], sim.states[:] = prev, cur
-        sim.evaluate_step()
+        sim.score_states()
         assert bool(sim.terminated[0]) is end_on_miss and not sim.success[0]
 
 
@@ -393,7 +393,7 @@ def test_dive_horizontal_progress_sums_to_the_horizontal_approach():
     for x in np.linspace(sim.states[0, 0], 3.0, 10):
         sim.states[0, 0] = x
         sim.prev_states[:] = sim.states
-        sim.evaluate_step()
+        sim.score_states()
         paid += sim.terms[0, col]
     assert paid == pytest.approx(start - np.hypot(3.0, sim.states[0, 1]))
 
@@ -417,7 +417,7 @@ def _scripted_turn(axis, direction, turns, steps_per_turn=20, spin=None, flown=N
         half = spin * np.pi * (step / steps_per_turn + 1e-9)  # a hair past each whole turn: no rounding ties
         sim.states[0, 6], sim.states[0, 7 + k] = np.cos(half), np.sin(half)
         sim.states[0, 10 + k] = spin * 2 * np.pi
-        sim.evaluate_step()
+        sim.score_states()
         if sim.terminated[0]:
             return step, sim
     return None, sim
@@ -541,7 +541,7 @@ def test_recovery_rate_change_sums_to_the_rate_at_the_end():
     for rate in (9.0, 3.0, 0.5):
         sim.prev_states[:] = sim.states
         sim.states[0, 10:13] = (rate, 0.0, 0.0)
-        sim.evaluate_step()
+        sim.score_states()
         total += sim.terms[0, column]
     assert total == pytest.approx(0.5)
     assert sim.task_state[0, sim.task.state_columns.index("rate_after_flip")] == pytest.approx(0.5)

@@ -242,7 +242,7 @@ def test_resume_inside_the_curriculum_finishes_the_stage_then_switches(tmp_path)
 
 
 def test_tensorboard_shows_each_reward_terms_episode_sum(flip_run):
-    from agilequad.visualisation.plots import read_scalars
+    from agilequad.figures.plots import read_scalars
 
     tags = {t for t in read_scalars(flip_run) if t.startswith("rollout/reward_terms/")}
     # The run's curriculum starts with the plain flip's reward ("roll"): its active terms appear.

@@ -6,12 +6,12 @@ import pytest
 
 from agilequad.envs import make_batch
 from agilequad.evaluation import evaluate
+from agilequad.figures.plots import plot_episode
+from agilequad.figures.video import episode_frames, write_video
 from agilequad.pilots import pilot_path
-from agilequad.rendering import SceneRenderer, quadrotor_urdf
+from agilequad.scene import SceneRenderer, quadrotor_urdf
 from agilequad.tasks import TASKS
 from agilequad.tasks.presentation import Episode
-from agilequad.visualisation.plots import plot_episode
-from agilequad.visualisation.video import episode_frames, write_video
 from tests.helpers import run_cli
 
 
@@ -56,7 +56,7 @@ def test_env_render_rgb_array():
 def test_human_render_without_display_says_so(monkeypatch):
     import gymnasium as gym
 
-    from agilequad.rendering import NoDisplayError
+    from agilequad.scene import NoDisplayError
 
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
@@ -124,8 +124,8 @@ def test_demo_runs_end_to_end_on_the_bundled_pilots(tmp_path):
 def test_plot_training_marks_the_curriculum_stage_ends(tmp_path):
     import yaml
 
+    from agilequad.figures.plots import _curriculum_ends
     from agilequad.training.config import load_profile
-    from agilequad.visualisation.plots import _curriculum_ends
 
     hp = load_profile("flip")
     (tmp_path / "config.yaml").write_text(yaml.safe_dump({"hyperparams": hp}))
@@ -139,7 +139,7 @@ def test_plot_training_without_evaluations_notes_it_and_shows_the_final_one(tmp_
 
     run_cli("train", "hover", "--timesteps", 256, "--out", tmp_path / "run", *TINY, "--hp", "eval_freq=100000",
             check=True)  # fmt: skip
-    from agilequad.visualisation.plots import read_scalars
+    from agilequad.figures.plots import read_scalars
 
     assert "eval/success_rate" not in read_scalars(tmp_path / "run")
     run_cli("plot-training", tmp_path / "run", "--out", tmp_path / "curves.png", check=True)
@@ -148,7 +148,7 @@ def test_plot_training_without_evaluations_notes_it_and_shows_the_final_one(tmp_
 
 @pytest.mark.parametrize("task", ["dive", "slalom"])
 def test_a_minimap_keeps_the_overview_of_tasks_that_cover_ground(task):
-    from agilequad.visualisation.video import minimap
+    from agilequad.figures.video import minimap
 
     assert make_batch(task, 1).task.presentation.camera.minimap in ("top", "side")
     _, traj = evaluate(task, hover_pilot, 1, record=True, env_kwargs={"max_episode_steps": 40})

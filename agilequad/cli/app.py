@@ -134,7 +134,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
         Path(args.json).write_text(json.dumps({"model": str(path), "task": args.task, "rows": data}, indent=1))
         print(f"wrote {args.json}")
     if args.plot:
-        from agilequad.visualisation.plots import plot_robustness
+        from agilequad.figures.plots import plot_robustness
 
         print(f"wrote {plot_robustness(data, Path(args.plot), f'{args.task}: success under perturbations')}")
     return 0

@@ -38,7 +38,7 @@ def _fly(task: str, model, seed: int, max_steps: int | None = None, flight=None,
 
 
 def _quiet_pybullet() -> None:
-    from agilequad.rendering import import_pybullet
+    from agilequad.scene import import_pybullet
 
     import_pybullet(quiet=True)  # the CLI owns its process: hide pybullet's build banner
 
@@ -54,7 +54,7 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def cmd_plot(args) -> int:
-    from agilequad.visualisation.plots import plot_episode
+    from agilequad.figures.plots import plot_episode
 
     check_output_folder(args.out, "--out")
     optimal = None
@@ -66,7 +66,7 @@ def cmd_plot(args) -> int:
     files = plot_episode(ep, Path(args.out))
     if optimal is not None:
         from agilequad.evaluation.agility import AGILITY_METRIC
-        from agilequad.visualisation.plots import plot_versus_optimal
+        from agilequad.figures.plots import plot_versus_optimal
 
         pilot_time = result.metrics.get(AGILITY_METRIC.get(args.task, ""), None)
         files.append(plot_versus_optimal(ep, optimal, Path(args.out) / f"{args.task}_vs_optimal.png", pilot_time))
@@ -77,7 +77,7 @@ def cmd_plot(args) -> int:
 
 
 def cmd_plot_training(args) -> int:
-    from agilequad.visualisation.plots import plot_training
+    from agilequad.figures.plots import plot_training
 
     run_dir = Path(args.run_dir)
     if not run_dir.is_dir():
@@ -91,7 +91,7 @@ def cmd_plot_training(args) -> int:
 
 
 def cmd_video(args) -> int:
-    from agilequad.visualisation.video import VIDEO_SUFFIXES, episode_frames, write_video
+    from agilequad.figures.video import VIDEO_SUFFIXES, episode_frames, write_video
 
     check_output_file(args.out, "--out", VIDEO_SUFFIXES)
     _quiet_pybullet()
@@ -104,7 +104,7 @@ def cmd_video(args) -> int:
 
 
 def _replay_record(task: str, label: str, result, ep):
-    from agilequad.visualisation.replay import episode_record
+    from agilequad.figures.replay import episode_record
 
     key, fmt = ep.task.presentation.key_metric
     value = result.metrics.get(key, float("nan"))
@@ -112,7 +112,7 @@ def _replay_record(task: str, label: str, result, ep):
 
 
 def cmd_replay(args) -> int:
-    from agilequad.visualisation.replay import write_replay
+    from agilequad.figures.replay import write_replay
 
     check_output_file(args.out, "--out", (".html",))
     sources = [("model", m) for m in args.model or []] + [("pilot", p) for p in args.pilot or []]
@@ -137,10 +137,10 @@ def cmd_replay(args) -> int:
 
 
 def cmd_demo(args) -> int:
+    from agilequad.figures.plots import plot_episode
+    from agilequad.figures.replay import write_replay
+    from agilequad.figures.video import episode_frames, write_video
     from agilequad.pilots import pilot_path
-    from agilequad.visualisation.plots import plot_episode
-    from agilequad.visualisation.replay import write_replay
-    from agilequad.visualisation.video import episode_frames, write_video
 
     missing = [t for t in args.tasks if not pilot_path(t).exists()]
     if missing:

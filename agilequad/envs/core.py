@@ -343,7 +343,7 @@ class QuadBatch:
         if self.observation_history:  # the observation this step replaces becomes the newest earlier one
             self._past[:, 1:] = self._past[:, :-1]
             self._past[:, 0] = self.obs[:, : self.task.obs_dim]
-        self.task.evaluate(self._inputs, self._outputs)
+        self.task.score_step(self._inputs, self._outputs)
         if self.dial_range is not None:  # the kernels wrote the features; weigh them per drone
             np.multiply(self.terms, self._dial_weights, out=self.terms)
             self.terms.sum(axis=1, out=self.reward)
@@ -383,10 +383,10 @@ class QuadBatch:
         """Why drone ``i``'s episode diverged, or None."""
         return DIVERGENCE_REASONS.get(int(self.divergence[i]))
 
-    def evaluate_step(self) -> None:
-        """Run the task's step evaluation on ``prev_states`` -> ``states`` as they stand, without
+    def score_states(self) -> None:
+        """Score ``prev_states`` -> ``states`` as they stand (the task's ``score_step``), without
         integrating (for scripted states in tests and analyses)."""
-        self.task.evaluate(self._inputs, self._outputs)
+        self.task.score_step(self._inputs, self._outputs)
 
     def episode_metrics(self, i: int) -> dict[str, float]:
         """Task metrics of drone ``i`` so far (read them before it is reset)."""

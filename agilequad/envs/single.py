@@ -146,7 +146,7 @@ class QuadRotor(gym.Env):
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None
         if self._renderer is None:
-            from agilequad.rendering import SceneRenderer  # pybullet loads only when rendering
+            from agilequad.scene import SceneRenderer  # pybullet loads only when rendering
 
             self._renderer = SceneRenderer(self.task, self.sim.params, gui=self.render_mode == "human")
             self._renderer.start_episode(self.sim.episode_data(0))

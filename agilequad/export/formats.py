@@ -11,7 +11,7 @@ import numpy as np
 
 from agilequad.errors import UserError
 from agilequad.evaluation.pilot import Pilot
-from agilequad.models.files import atomic_write_bytes
+from agilequad.files import atomic_write_bytes
 
 FORMATS = {"npz": ".npz", "c": ".h", "onnx": ".onnx"}
 

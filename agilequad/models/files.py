@@ -9,24 +9,20 @@ from __future__ import annotations
 
 import importlib
 import json
-import os
 import re
-import tempfile
 import zipfile
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from agilequad.errors import ModelFileError
+from agilequad.files import atomic_write
 from agilequad.models.archive import META_ENTRY, POLICY_CLASSES, SERIALIZED, Archive, open_archive
 
 __all__ = [
     "META_ENTRY",
     "ModelFileError",
-    "atomic_write",
-    "atomic_write_bytes",
     "algorithm_settings",
     "build_policy",
     "load_model",
@@ -67,40 +63,6 @@ def restore_normalisation(venv, state: dict[str, Any]) -> None:
         r.mean = np.array(state[name]["mean"], dtype=np.float64)
         r.var = np.array(state[name]["var"], dtype=np.float64)
         r.count = state[name]["count"]
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def atomic_write(path: str | Path, write: Callable[[str], None], suffix: str = ".tmp") -> Path:
-    """Write ``path`` atomically: ``write(tmp)`` fills a hidden temporary file in the same folder,
-    which is fsynced, given the permissions the user's umask gives new files (not mkstemp's
-    0600) and renamed over ``path``. A failed write raises ``OSError`` naming ``path`` and leaves
-    any older file there intact; a kill leaves at most the hidden temporary file."""
-    path = Path(path)
-    tmp = None
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(suffix=suffix, prefix=f".{path.stem}-", dir=path.parent)
-        os.close(fd)
-        write(tmp)
-        with open(tmp, "rb") as f:
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise OSError(exc.errno, exc.strerror, str(path)) from exc
-    finally:
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
-
-
-def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    return atomic_write(path, lambda tmp: Path(tmp).write_bytes(data))
 
 
 def save_model(model, path: str | Path, meta: dict[str, Any]) -> Path:

@@ -1,4 +1,5 @@
-"""Trained pilots shipped with the package, one zip and model card per task."""
+"""Trained pilots shipped with the package: a zip and its model card (JSON) per pilot, named by
+the pilot (``flip``, ``double-flip``, ``racer``, ...); a card's ``task`` says which task it flies."""
 
 from __future__ import annotations
 

@@ -191,8 +191,10 @@ class Task(ABC):
         """
 
     @abstractmethod
-    def evaluate(self, step: StepInputs, out: StepOutputs) -> None:
-        """Update ``step.task_state`` and fill ``out`` after a step."""
+    def score_step(self, step: StepInputs, out: StepOutputs) -> None:
+        """Score one physics step: update ``step.task_state`` and fill ``out`` (reward, its terms,
+        terminated, success, observations). Whole episodes are judged by
+        :func:`agilequad.evaluation.evaluate`."""
 
     @abstractmethod
     def observe(

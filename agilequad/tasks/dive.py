@@ -87,7 +87,7 @@ def _observe(states, targets, obs, idx):
 _observe = BatchedKernel(_observe)
 
 
-def _evaluate(states, ts, weights, cfg, targets, dt, obs, reward, terms, terminated, success):
+def _score(states, ts, weights, cfg, targets, dt, obs, reward, terms, terminated, success):
     max_tilt = cfg[K_MAX_TILT]
     cos_max = math.cos(max_tilt)
     for i in nb.prange(states.shape[0]):
@@ -128,7 +128,7 @@ def _evaluate(states, ts, weights, cfg, targets, dt, obs, reward, terms, termina
         _observe_one(x, tx, ty, tz, obs[i])
 
 
-_evaluate = BatchedKernel(_evaluate)
+_score = BatchedKernel(_score)
 
 
 @register_task
@@ -214,8 +214,8 @@ class DiveTask(Task):
         rows[:, C_LAND_SPEED] = np.nan
         return Reset(states, rows, {"target": target})
 
-    def evaluate(self, step, out):
-        _evaluate(
+    def score_step(self, step, out):
+        _score(
             step.states.shape[0], step.states, step.task_state, self.kernel_weights, self.config_array,
             step.episode["target"], step.dt, out.obs, out.reward, out.terms, out.terminated, out.success,
         )  # fmt: skip

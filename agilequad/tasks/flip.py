@@ -217,7 +217,7 @@ def _observe(states, thrusts, ts, axis, obs, idx):
 _observe = BatchedKernel(_observe)
 
 
-def _evaluate(states, thrusts, ts, weights, cfg, dt, obs, reward, terms, terminated, success):
+def _score(states, thrusts, ts, weights, cfg, dt, obs, reward, terms, terminated, success):
     hold_needed = int(math.ceil(cfg[K_RECOVER_HOLD_S] / dt - 1e-9))
     recover = cfg[K_RECOVER] != 0.0
     band_stop = cfg[K_BAND_STOP] != 0.0
@@ -322,7 +322,7 @@ def _evaluate(states, thrusts, ts, weights, cfg, dt, obs, reward, terms, termina
         _observe_one(x, thrusts[i], s, axis, obs[i])
 
 
-_evaluate = BatchedKernel(_evaluate)
+_score = BatchedKernel(_score)
 
 
 # Weights the "roll" and "default" variants share.
@@ -464,8 +464,8 @@ class FlipTask(Task):
         states[on, 3:5] += -1.0 + 2.0 * u[on, 5:7]
         return turned
 
-    def evaluate(self, step, out):
-        _evaluate(
+    def score_step(self, step, out):
+        _score(
             step.states.shape[0], step.states, step.thrusts, step.task_state, self.kernel_weights, self.config_array, step.dt,
             out.obs, out.reward, out.terms, out.terminated, out.success,
         )  # fmt: skip

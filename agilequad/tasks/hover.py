@@ -116,7 +116,7 @@ def _observe(states, setpoints, ts, integral, obs, idx):
 _observe = BatchedKernel(_observe)
 
 
-def _evaluate(states, thrusts, ts, weights, cfg, setpoints, dt, obs, reward, terms, terminated, success):
+def _score(states, thrusts, ts, weights, cfg, setpoints, dt, obs, reward, terms, terminated, success):
     hold_needed = int(math.ceil(cfg[K_HOLD_S] / dt - 1e-9))
     cos_tol = math.cos(cfg[K_TOL_TILT])
     integral, limit, radius = cfg[K_INT_ON] != 0.0, cfg[K_INT_LIMIT], cfg[K_INT_RADIUS]
@@ -165,7 +165,7 @@ def _evaluate(states, thrusts, ts, weights, cfg, setpoints, dt, obs, reward, ter
         _observe_one(x, sp, s, integral, obs[i])
 
 
-_evaluate = BatchedKernel(_evaluate)
+_score = BatchedKernel(_score)
 
 
 @register_task
@@ -243,8 +243,8 @@ class HoverTask(Task):
         rows[:, C_PREV_F : C_PREV_F + 4] = np.nan
         return Reset(states, rows, {"setpoint": setpoints})
 
-    def evaluate(self, step, out):
-        _evaluate(
+    def score_step(self, step, out):
+        _score(
             step.states.shape[0], step.states, step.thrusts, step.task_state, self.kernel_weights, self.config_array,
             step.episode["setpoint"], step.dt, out.obs, out.reward, out.terms, out.terminated, out.success,
         )  # fmt: skip

@@ -245,7 +245,7 @@ def _observe(states, gates, n_gates, ts, lookahead, normals, obs, idx):
 _observe = BatchedKernel(_observe)
 
 
-def _evaluate(
+def _score(
     prev_states, states, ts, weights, cfg, all_gates, all_n_gates, all_bounds, dt, obs, reward, terms, terminated,
     success,
 ):  # fmt: skip
@@ -308,7 +308,7 @@ def _evaluate(
         _observe_one(x, gates, n_gates, s, lookahead, normals, obs[i])
 
 
-_evaluate = BatchedKernel(_evaluate)
+_score = BatchedKernel(_score)
 
 
 @register_task
@@ -488,8 +488,8 @@ class SlalomTask(Task):
         rows[:, C_COURSE_TIME] = np.nan
         return Reset(states, rows, {"gates": gates, "n_gates": n_gates, "bounds": bounds})
 
-    def evaluate(self, step, out):
-        _evaluate(
+    def score_step(self, step, out):
+        _score(
             step.states.shape[0], step.prev_states, step.states, step.task_state, self.kernel_weights, self.config_array,
             step.episode["gates"], step.episode["n_gates"], step.episode["bounds"], step.dt,
             out.obs, out.reward, out.terms, out.terminated, out.success,

@@ -23,8 +23,9 @@ from agilequad.envs.actions import ACTION_MAPPING
 from agilequad.envs.factory import make_batch
 from agilequad.errors import ModelFileError, UserError
 from agilequad.evaluation.pilot import CLIP_MAPPING
+from agilequad.files import atomic_write
 from agilequad.models.archive import META_ENTRY, open_archive, open_zip
-from agilequad.models.files import atomic_write, build_policy, normalisation_state, read_box
+from agilequad.models.files import build_policy, normalisation_state, read_box
 from agilequad.tasks.registry import env_id
 from agilequad.version import __version__
 

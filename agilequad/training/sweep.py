@@ -26,8 +26,8 @@ from pathlib import Path
 from typing import Any
 
 from agilequad.errors import ConfigError
+from agilequad.files import atomic_write
 from agilequad.kernels import available_cpus
-from agilequad.models.files import atomic_write
 from agilequad.training.config import check_stop_rate, parse_value
 
 PLAN = "sweep.json"

@@ -24,9 +24,9 @@ from agilequad.envs.factory import task_options
 from agilequad.envs.sb3 import BatchVecNormalize, QuadRotorSB3VecEnv
 from agilequad.evaluation.evaluate import EVAL_SEED, evaluate
 from agilequad.evaluation.pilot import Pilot
+from agilequad.files import atomic_write_bytes
 from agilequad.models.files import (
     ModelFileError,
-    atomic_write_bytes,
     load_model,
     normalisation_state,
     open_archive,

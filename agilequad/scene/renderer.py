@@ -13,7 +13,7 @@ import os
 import numpy as np
 
 from agilequad.dynamics.params import VehicleParams
-from agilequad.rendering.urdf import load_quadrotor
+from agilequad.scene.urdf import load_quadrotor
 from agilequad.tasks.base import Task
 from agilequad.tasks.presentation import GateShape, MarkerShape, Shape, ZoneShape
 

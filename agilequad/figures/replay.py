@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agilequad.models.files import atomic_write
+from agilequad.files import atomic_write
 from agilequad.tasks.presentation import Episode, GateShape, MarkerShape, TimePlot, ZoneShape
 
 COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf")

@@ -9,7 +9,7 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from agilequad.dynamics.params import MOTOR_NAMES
-from agilequad.rendering import SceneRenderer
+from agilequad.scene import SceneRenderer
 from agilequad.tasks.presentation import Episode, GateShape, MarkerShape, ZoneShape
 
 VIDEO_SUFFIXES = (".mp4", ".gif")

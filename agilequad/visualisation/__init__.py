@@ -1,1 +1,0 @@
-"""Visualisation: matplotlib figures and videos of flown episodes (the scene is in agilequad.rendering)."""
