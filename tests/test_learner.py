@@ -1,6 +1,10 @@
-"""FastPPO's update is SB3's PPO update, computed without autograd, and its rollouts are SB3's."""
+"""The learner: FastPPO's update is SB3's PPO update, computed without autograd, and its rollouts
+are SB3's; the policy's pieces (bounded mean, fast tanh, the fused forward, closed-form
+log-probabilities, fused Adam) and the allocator setting agree with what they replace."""
 
 import copy
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -10,6 +14,7 @@ from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
 from agilequad.envs.sb3 import BatchVecNormalize, QuadRotorSB3VecEnv
+from agilequad.evaluation import Pilot
 from agilequad.training.learner import BUFFER_FIELDS as FIELDS
 from agilequad.training.learner import FastPPO
 from agilequad.training.policy import BoundedMeanPolicy
@@ -117,3 +122,193 @@ def test_the_rollout_is_sb3s():
 
 def _episodes(model):
     return [(info["r"], info["l"]) for info in model.ep_info_buffer]  # not "t", the wall-clock
+
+
+def test_mean_grad_floor_keeps_tanh_forward_and_survives_save_and_load(tmp_path):
+    import torch
+    from stable_baselines3 import PPO
+
+    from agilequad.envs.sb3 import QuadRotorSB3VecEnv
+    from agilequad.training.policy import BoundedMean, BoundedMeanPolicy
+
+    u = torch.tensor([0.0, 1.0, 5.0, -6.0], requires_grad=True)
+    floored = BoundedMean(0.1)(u)
+    floored.sum().backward()
+    assert torch.equal(floored.detach(), torch.tanh(u.detach()))  # the forward pass is tanh exactly
+    slope = 1.0 - torch.tanh(u.detach()) ** 2
+    assert torch.allclose(u.grad, torch.clamp(slope, min=0.1))  # saturated: 0.1, not ~1e-4
+    u.grad = None
+    BoundedMean(0.0)(u).sum().backward()
+    assert torch.allclose(u.grad, slope)  # no floor: the plain tanh gradient
+    with pytest.raises(ValueError, match="mean_grad_floor"):
+        BoundedMean(2.0)
+
+    model = PPO(BoundedMeanPolicy, QuadRotorSB3VecEnv("hover", 2), n_steps=8, batch_size=16,
+                policy_kwargs={"mean_grad_floor": 0.2}, device="cpu")  # fmt: skip
+    model.save(tmp_path / "m.zip")
+    loaded = PPO.load(tmp_path / "m.zip", device="cpu")
+    assert loaded.policy.action_net[1].grad_floor == 0.2
+
+
+@pytest.mark.parametrize("use_sde", [False, True], ids=["gaussian", "gsde"])
+def test_a_pilot_flies_a_policy_straight_after_an_update(use_sde):
+    from stable_baselines3 import PPO
+
+    venv = QuadRotorSB3VecEnv("hover", 2)
+    model = PPO("MlpPolicy", venv, n_steps=8, batch_size=16, n_epochs=1, seed=0, device="cpu", use_sde=use_sde)
+    model.learn(16)  # the policy now holds the last minibatch's distribution, inside a graph
+    pilot = Pilot(model.policy, {"task": "hover", "obs_dim": venv.task.obs_dim, "env_kwargs": {}})
+    obs = venv.reset()
+    actions = pilot(obs)  # before predict, which would replace that distribution
+    expected, _ = model.predict(obs, deterministic=True)
+    low, high = pilot.action_low, pilot.action_high
+    assert np.allclose(actions, low + (np.clip(expected, -1, 1) + 1) / 2 * (high - low), atol=1e-4)
+
+
+def test_fused_adam_takes_the_same_steps_as_the_plain_one():
+    import torch
+    from stable_baselines3 import PPO
+
+    from agilequad.training.train import use_fused_adam
+
+    venv = QuadRotorSB3VecEnv("hover", 2)
+    plain, fused = (PPO("MlpPolicy", venv, n_steps=8, batch_size=16, seed=0, device="cpu") for _ in range(2))
+    use_fused_adam(fused)
+    assert not plain.policy.optimizer.param_groups[0]["fused"]
+    rng = torch.Generator().manual_seed(0)
+    for _ in range(5):
+        grads = [torch.randn(p.shape, generator=rng) for p in plain.policy.parameters()]
+        for model in (plain, fused):
+            for p, g in zip(model.policy.parameters(), grads):
+                p.grad = g.clone()
+            model.policy.optimizer.step()
+    for a, b in zip(plain.policy.parameters(), fused.policy.parameters()):
+        assert torch.allclose(a, b, atol=1e-6)
+    moved = max(
+        (a - b).abs().max().item()
+        for a, b in zip(plain.policy.parameters(), PPO("MlpPolicy", venv, seed=0, device="cpu").policy.parameters())
+    )
+    assert moved > 1e-3  # the steps did move the parameters
+
+
+def test_fast_tanh_is_tanh_forward_and_backward():
+    import torch
+
+    from agilequad.training.policy import FastTanh
+
+    u = torch.cat([torch.linspace(-30.0, 30.0, 20001), torch.tensor([0.0, 1e-30, -1e-6, float("inf"), -float("inf")])])
+    u.requires_grad_(True)
+    fast = FastTanh()(u)
+    (fast * torch.cos(u.detach())).sum().backward()  # an upstream gradient that varies
+    fast_grad, u.grad = u.grad.clone(), None
+    exact = torch.tanh(u)
+    (exact * torch.cos(u.detach())).sum().backward()
+    finite = torch.isfinite(u.detach())
+    assert torch.allclose(fast.detach(), exact.detach(), rtol=0.0, atol=3e-7)
+    assert torch.allclose(fast_grad[finite], u.grad[finite], rtol=0.0, atol=1e-6)
+
+
+def test_policies_fly_their_hidden_layers_with_fast_tanh_and_agree_with_tanh():
+    import torch
+    from torch import nn
+
+    from agilequad.models import load_model
+    from agilequad.pilots import pilot_path
+    from agilequad.training.policy import FastTanh
+
+    model, _ = load_model(pilot_path("hover"))
+    extractor = model.policy.mlp_extractor
+    layers = [*extractor.policy_net, *extractor.value_net]
+    assert sum(type(layer) is FastTanh for layer in layers) == 4 and not any(type(m) is nn.Tanh for m in layers)
+    obs = torch.randn(512, model.observation_space.shape[0], generator=torch.Generator().manual_seed(0))
+
+    def exact(net):  # the same Linear layers with torch.tanh between them
+        x = obs
+        for layer in net:
+            x = torch.tanh(x) if isinstance(layer, nn.Tanh) else layer(x)
+        return x
+
+    with torch.no_grad():
+        for net in (extractor.policy_net, extractor.value_net):
+            assert torch.allclose(net(obs), exact(net), rtol=0.0, atol=1e-6)
+
+
+@pytest.mark.parametrize("net_arch", [[128, 128], {"pi": [128, 128], "vf": [64, 64]}, [32]])
+def test_the_rollout_forward_samples_what_sb3s_would(net_arch):
+    import torch
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    from agilequad.training.policy import BoundedMeanPolicy
+
+    env = QuadRotorSB3VecEnv("flip", 4)
+    policy = BoundedMeanPolicy(
+        env.observation_space, env.action_space, lambda _: 1e-3, net_arch=net_arch, log_std_init=-0.7
+    )
+    assert policy._rollout_layers() is not None
+    obs = torch.randn(300, env.observation_space.shape[0], generator=torch.Generator().manual_seed(1))
+    with torch.no_grad():
+        for deterministic in (False, True):
+            torch.manual_seed(7)
+            fused = policy(obs, deterministic)
+            torch.manual_seed(7)
+            reference = ActorCriticPolicy.forward(policy, obs, deterministic)  # SB3's, through the modules
+            for got, want in zip(fused, reference):
+                assert got.shape == want.shape
+                assert torch.allclose(got, want, rtol=0.0, atol=2e-6)
+            assert not torch.equal(fused[0], policy(obs, deterministic)[0]) or deterministic  # a fresh draw each call
+    with torch.enable_grad():  # inside autograd (an update), SB3's path, with a graph to the weights
+        actions, values, log_prob = policy(obs)
+        assert values.requires_grad and log_prob.requires_grad
+
+
+def test_the_closed_form_log_probability_and_entropy_are_sb3s_and_so_are_their_gradients():
+    import torch
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    from agilequad.training.policy import BoundedMeanPolicy
+
+    env = QuadRotorSB3VecEnv("hover", 4, action_history=2, error_integral=True)
+    policy = BoundedMeanPolicy(env.observation_space, env.action_space, lambda _: 1e-3, log_std_init=-1.3)
+    generator = torch.Generator().manual_seed(2)
+    obs = torch.randn(500, env.observation_space.shape[0], generator=generator)
+    actions = torch.rand(500, 4, generator=generator) * 2.2 - 1.1  # some outside the box, as clipped samples are not
+
+    def loss_and_grads(evaluate):
+        values, log_prob, entropy = evaluate(policy, obs, actions)
+        loss = (values.flatten() * torch.cos(log_prob)).mean() - 0.01 * entropy.mean() + log_prob.mean()
+        grads = torch.autograd.grad(loss, list(policy.parameters()))
+        return (values, log_prob, entropy), grads
+
+    (ours, our_grads), (theirs, their_grads) = (
+        loss_and_grads(f) for f in (BoundedMeanPolicy.evaluate_actions, ActorCriticPolicy.evaluate_actions)
+    )
+    for got, want in zip(ours, theirs):
+        assert got.shape == want.shape and torch.allclose(got, want, rtol=1e-6, atol=1e-5)
+    for got, want in zip(our_grads, their_grads):
+        assert torch.allclose(got, want, rtol=1e-5, atol=1e-6)
+
+
+def test_keep_freed_memory_stops_the_page_faults_of_fresh_activations():
+    # A minibatch's worth of fresh 1 MB activations, all freed at its end, 50 times over: with
+    # glibc's default the freed heap top is trimmed and every new block page-faults in again.
+    code = (
+        "import resource, sys\n"
+        "import numpy as np\n"
+        "from agilequad.training.train import keep_freed_memory\n"
+        "if sys.argv[1] == 'keep':\n"
+        "    keep_freed_memory()\n"
+        "def minibatch():\n"
+        "    blocks = [np.ones(1 << 18, dtype=np.float32) for _ in range(8)]\n"
+        "    del blocks\n"
+        "minibatch()\n"
+        "f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt\n"
+        "for _ in range(50):\n"
+        "    minibatch()\n"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)\n"
+    )
+    faults = {
+        mode: int(subprocess.run([sys.executable, "-c", code, mode], capture_output=True, text=True, check=True).stdout)
+        for mode in ("default", "keep")
+    }
+    # Measured: 100,816 page faults with glibc's default (50 x 8 MB of 4 KB pages), 0 kept.
+    assert faults["keep"] * 4 < faults["default"], faults
