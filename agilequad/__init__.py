@@ -7,7 +7,7 @@
 from __future__ import annotations
 
 from agilequad.dynamics import VehicleParams
-from agilequad.envs import QuadBatch, QuadRotor, QuadRotorVectorEnv, make_batch, register_envs
+from agilequad.envs import QuadBatch, QuadRotor, QuadRotorVectorEnv, SimOptions, make_batch, register_envs
 from agilequad.tasks import TASKS, Gate, env_id
 from agilequad.version import __version__
 
@@ -21,6 +21,7 @@ __all__ = [
     "QuadRotor",
     "QuadRotorSB3VecEnv",
     "QuadRotorVectorEnv",
+    "SimOptions",
     "VehicleParams",
     "__version__",
     "env_id",

@@ -1,4 +1,5 @@
-"""Rewrite the option tables in docs/conventions.md from the tasks' declared options.
+"""Rewrite the option tables in docs/conventions.md from the declared options: the simulation's
+(SimOptions) and each task's.
 
     python scripts/option_tables.py [--check]
 
@@ -12,17 +13,18 @@ import re
 import sys
 from pathlib import Path
 
+from agilequad.envs import SimOptions
 from agilequad.tasks import TASKS, options_table
 
 PAGE = Path(__file__).resolve().parents[1] / "docs" / "conventions.md"
 
 
 def updated(text: str) -> str:
-    for name, cls in TASKS.items():
+    for name, cls in {"sim": SimOptions, **{task: cls.Options for task, cls in TASKS.items()}}.items():
         pattern = re.compile(rf"(<!-- options:{name}:start -->\n).*?(<!-- options:{name}:end -->)", re.S)
         if not pattern.search(text):
             raise SystemExit(f"{PAGE}: no options section for task {name!r}")
-        text = pattern.sub(lambda m, cls=cls: m.group(1) + options_table(cls.Options) + "\n" + m.group(2), text)
+        text = pattern.sub(lambda m, cls=cls: m.group(1) + options_table(cls) + "\n" + m.group(2), text)
     return text
 
 

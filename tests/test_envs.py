@@ -10,7 +10,7 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from gymnasium.wrappers import RescaleAction
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-from agilequad.envs import QuadRotorVectorEnv, make_batch
+from agilequad.envs import QuadRotor, QuadRotorVectorEnv, make_batch
 from agilequad.envs.sb3 import QuadRotorSB3VecEnv
 from agilequad.tasks import TASKS
 from tests.conftest import ENV_IDS, TASK_NAMES
@@ -254,3 +254,32 @@ def test_a_cold_kernel_cache_says_so_in_one_line(tmp_path):
     second = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=900)
     assert second.returncode == 0 and second.stderr.strip() == "", second.stderr
     assert stamp_path().name.startswith("agilequad-kernels-")
+
+
+def test_quadrotor_takes_exactly_the_simulation_options_with_their_defaults():
+    import inspect
+    from dataclasses import fields
+
+    from agilequad.envs import SimOptions
+
+    params = inspect.signature(QuadRotor.__init__).parameters
+    keywords = [name for name, p in params.items() if p.kind is inspect.Parameter.KEYWORD_ONLY]
+    assert keywords == [*SimOptions.names(), "normalize_actions"]  # one list, in one order
+    for f in fields(SimOptions):
+        assert params[f.name].default == f.default, f.name
+
+
+def test_sim_options_split_validate_and_replace():
+    from agilequad.envs import SimOptions
+    from agilequad.errors import OptionError
+
+    sim, own = SimOptions.split({"control_rate_hz": 50, "realism": "mild", "recover": True})
+    assert own == {"recover": True} and sim.dt == pytest.approx(0.02) and sim.realism.enabled
+    assert sim.replace(dt=0.1).control_rate_hz is None and sim.replace(dt=0.1).dt == 0.1
+    assert sim.replace(control_rate_hz=100).dt == pytest.approx(0.01)
+    with pytest.raises(OptionError, match="action_mode"):
+        SimOptions(action_mode="rates")
+    with pytest.raises(OptionError, match="aggressiveness must be"):
+        SimOptions(aggressiveness=2)
+    with pytest.raises(OptionError, match="disagree"):
+        SimOptions(dt=0.1, control_rate_hz=50)

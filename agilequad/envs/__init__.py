@@ -9,8 +9,9 @@ from agilequad.envs.actions import (
     normalised_to_action,
     normalised_to_newtons,
 )
-from agilequad.envs.core import ACTION_MODES, DEFAULT_INTEGRATOR, DEFAULT_SUBSTEPS, DT_S, QuadBatch
+from agilequad.envs.core import QuadBatch
 from agilequad.envs.factory import make_batch
+from agilequad.envs.options import ACTION_MODES, DEFAULT_INTEGRATOR, DEFAULT_SUBSTEPS, DT_S, SimOptions
 from agilequad.envs.registration import register_envs
 from agilequad.envs.single import QuadRotor, QuadRotorDive, QuadRotorFlip, QuadRotorSlalom
 from agilequad.envs.vector import QuadRotorVectorEnv
@@ -29,6 +30,7 @@ __all__ = [
     "QuadRotorSB3VecEnv",
     "QuadRotorSlalom",
     "QuadRotorVectorEnv",
+    "SimOptions",
     "make_batch",
     "newtons_to_normalised",
     "normalised_to_newtons",

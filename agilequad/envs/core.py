@@ -11,28 +11,13 @@ from agilequad.dynamics.actuation import integrate_actuated, sense
 from agilequad.dynamics.params import P_GRAVITY, P_MASS, VehicleParams
 from agilequad.dynamics.rate_control import C_GAIN_P, C_GAIN_R, N_CONTROL, pack_controller
 from agilequad.dynamics.rigid_body import DIVERGENCE_REASONS, INTEGRATORS, STATE_DIM, integrate_inplace
-from agilequad.envs.realism import Realism, RealismState
+from agilequad.envs.options import SimOptions, dial_range
+from agilequad.envs.realism import RealismState
 from agilequad.errors import OptionError
 from agilequad.tasks.base import StepInputs, StepOutputs, Task
 
-DT_S = 0.05
-"""Control step of every task by default (report): 20 Hz."""
-ACTION_MODES = ("thrust", "ctbr")
-"""``thrust``: four motor thrusts, N (the report's); ``ctbr``: collective thrust, N, and body rates
-p, q, r, rad/s, which an on-board rate loop turns into motor thrusts at ``rate_loop_hz``."""
-CTBR_MAX_RATES_RADPS = (15.0, 15.0, 5.0)
-"""Default body-rate setpoint bounds of the ctbr mode, rad/s (roll, pitch, yaw): about 860 and
-290 deg/s (option ``ctbr_max_rates_radps``; racing and freestyle rates reach 1800 deg/s)."""
-RATE_LOOP_HZ = 500.0
-"""Default rate of the ctbr mode's on-board rate loop (the physics substep then runs at least this fast)."""
-DEFAULT_INTEGRATOR = "rk4"
-DEFAULT_SUBSTEPS = 1
-"""RK4 with one substep (20 Hz) keeps aggressive 2 s manoeuvres within 1 cm of a DOP853 reference."""
-
 OBS_BOUND = 1e6
 """Finite observation-space bound: far beyond anything a drone reaches before termination."""
-MAX_BODY_RATE_RADPS = 35.0
-"""Gyro-like limit (about 2000 °/s, what a MEMS gyro measures): beyond it an episode ends as a failure."""
 
 
 class QuadBatch:
@@ -42,75 +27,28 @@ class QuadBatch:
     drones in ``idx``. Each drone has its own random generator, so a batch of N behaves exactly
     like N single envs seeded alike.
 
-    ``params`` is one :class:`VehicleParams` for every drone or a sequence of N, one per drone.
-    The first one is the *nominal* vehicle (``self.params``), the one policy actions are scaled to.
-    ``realism`` (a :class:`~agilequad.envs.realism.Realism`, a preset name or a dict) draws each
-    drone's vehicle, motors, latency, sensor noise and wind at every reset; off by default.
+    ``options`` (:class:`~agilequad.envs.options.SimOptions`, validated already) says how it is
+    simulated. Its ``params`` is one :class:`VehicleParams` for every drone or a sequence of N, one
+    per drone; the first is the *nominal* vehicle (``self.params``), the one policy actions are
+    scaled to. Its ``realism`` draws each drone's vehicle, motors, latency, sensor noise and wind at
+    every reset; off by default.
     """
 
-    def __init__(
-        self,
-        task: Task,
-        num_drones: int = 1,
-        params: VehicleParams | Sequence[VehicleParams] | None = None,
-        dt: float = DT_S,
-        integrator: str = DEFAULT_INTEGRATOR,
-        substeps: int = DEFAULT_SUBSTEPS,
-        max_episode_steps: int | None = None,
-        max_body_rate_radps: float = MAX_BODY_RATE_RADPS,
-        realism: Realism | str | dict | None = None,
-        action_history: int = 0,
-        action_mode: str = "thrust",
-        control_rate_hz: float | None = None,
-        rate_loop_hz: float = RATE_LOOP_HZ,
-        ctbr_max_rates_radps: Sequence[float] = CTBR_MAX_RATES_RADPS,
-        observation_history: int = 0,
-        aggressiveness: float | str | Sequence[float] | None = None,
-    ) -> None:
-        if action_mode not in ACTION_MODES:
-            raise OptionError(f"unknown action_mode {action_mode!r}; choose one of {', '.join(ACTION_MODES)}")
-        if control_rate_hz is not None:
-            if (
-                isinstance(control_rate_hz, bool)
-                or not isinstance(control_rate_hz, (int, float))
-                or not (1.0 <= control_rate_hz <= 1000.0)
-            ):
-                raise OptionError(f"control_rate_hz must be a number of Hz in [1, 1000], got {control_rate_hz!r}")
-            if dt != DT_S and abs(dt * control_rate_hz - 1.0) > 1e-9:
-                raise OptionError(f"dt={dt!r} and control_rate_hz={control_rate_hz!r} disagree; give one of them")
-            dt = 1.0 / float(control_rate_hz)
-        if not (isinstance(rate_loop_hz, (int, float)) and 0 < rate_loop_hz <= 10_000):
-            raise OptionError(f"rate_loop_hz must be a number of Hz in (0, 10000], got {rate_loop_hz!r}")
-        rates = tuple(ctbr_max_rates_radps) if isinstance(ctbr_max_rates_radps, (list, tuple)) else ()
-        if len(rates) != 3 or not all(isinstance(r, (int, float)) and 0 < r <= 1000 for r in rates):
-            raise OptionError(
-                f"ctbr_max_rates_radps must be three positive rates (p, q, r) in rad/s, got {ctbr_max_rates_radps!r}"
-            )
-        self.ctbr_max_rates = tuple(float(r) for r in rates)
-        if isinstance(action_history, bool) or not isinstance(action_history, int) or action_history < 0:
-            raise OptionError(f"action_history must be a whole number of steps >= 0, got {action_history!r}")
-        if isinstance(observation_history, bool) or not isinstance(observation_history, int) or observation_history < 0:
-            raise OptionError(f"observation_history must be a whole number of steps >= 0, got {observation_history!r}")
+    def __init__(self, task: Task, num_drones: int = 1, options: SimOptions | None = None) -> None:
         if isinstance(num_drones, bool) or int(num_drones) != num_drones or num_drones < 1:
             raise OptionError(f"num_drones must be a positive integer, got {num_drones!r}")
-        if integrator not in INTEGRATORS:
-            raise OptionError(f"unknown integrator {integrator!r}; choose one of {', '.join(INTEGRATORS)}")
-        if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
-            raise OptionError(f"substeps must be a positive integer, got {substeps!r}")
-        if not dt > 0:
-            raise OptionError(f"dt must be positive, got {dt!r}")
-        if not max_body_rate_radps > 0:
-            raise OptionError(f"max_body_rate_radps must be positive, got {max_body_rate_radps!r}")
-        self.max_body_rate = float(max_body_rate_radps)
+        self.options = o = options if options is not None else SimOptions()
+        params, action_history, observation_history = o.params, o.action_history, o.observation_history
+        max_episode_steps = o.max_episode_steps
+        self.ctbr_max_rates = o.ctbr_max_rates_radps
+        self.max_body_rate = float(o.max_body_rate_radps)
         self.task = task
         self.n = n = int(num_drones)
-        self.dt = float(dt)
-        self.integrator = integrator
-        self.substeps = int(substeps)
+        self.dt = float(o.dt)
+        self.integrator = o.integrator
+        self.substeps = int(o.substeps)
         self.max_episode_steps = int(max_episode_steps or round(task.episode_s / self.dt))
-        if self.max_episode_steps < 1:
-            raise OptionError(f"max_episode_steps must be positive, got {max_episode_steps!r}")
-        self._method = INTEGRATORS[integrator]
+        self._method = INTEGRATORS[o.integrator]
 
         self.states = np.zeros((n, STATE_DIM))  # (N, 13) rigid-body state, see dynamics
         self.prev_states = np.zeros((n, STATE_DIM))  # (N, 13) state before the last step
@@ -120,7 +58,7 @@ class QuadBatch:
         self.steps = np.zeros(n, dtype=np.int64)  # (N,) steps since reset
         self.action_history = action_history
         self.observation_history = observation_history
-        self._set_up_dial(aggressiveness)
+        self._set_up_dial(o.aggressiveness)
         self.obs_dim = task.obs_dim * (1 + observation_history) + 4 * action_history + (self.dial_range is not None)
         """The task's observation, the last ``action_history`` commanded thrusts (N, newest first), then
         the task's observations of the ``observation_history`` steps before this one (newest first),
@@ -138,14 +76,14 @@ class QuadBatch:
         self.divergence = np.zeros(n, dtype=np.int8)  # (N,) why the episode diverged (0: it did not)
         self.rngs = [seeding.np_random()[0] for _ in range(n)]
         self._all = np.arange(n)
-        self.action_mode = action_mode
-        self.ctbr = action_mode == "ctbr"
-        self.rate_loop_hz = float(rate_loop_hz)
+        self.action_mode = o.action_mode
+        self.ctbr = o.ctbr
+        self.rate_loop_hz = float(o.rate_loop_hz)
         self._control = np.zeros((n, N_CONTROL))  # (N, C) the on-board rate loop's tuning, per drone
         self._applied = np.zeros((n, 4))  # (N, 4) N, mean motor commands of the rate loop last step
         self.set_vehicles(params)
         self.thrusts[:] = self.hover_thrusts[:, None]
-        self.realism = Realism.coerce(realism)
+        self.realism = o.realism
         self._actuated, self._noisy = self.realism.actuated or self.ctbr, self.realism.noisy  # checked every step
         self._real: RealismState | None = None
         if self.realism.enabled or self.ctbr:
@@ -414,31 +352,6 @@ class QuadBatch:
             "ctbr_max_rates_radps": list(self.ctbr_max_rates),
             "vehicle": self.params.to_dict(),
         }
-
-
-DIAL_RANDOM = "random"
-"""``aggressiveness="random"``: each drone draws its dial from U(0, 1) at every reset (training)."""
-
-
-def dial_range(value) -> tuple[float, float] | None:
-    """The speed-safety dial's (low, high) from the ``aggressiveness`` option, or None (no dial).
-
-    A number in [0, 1] fixes it; ``"random"`` is U(0, 1); a pair ``[low, high]`` is U(low, high).
-    """
-    if value is None:
-        return None
-    if value == DIAL_RANDOM:
-        return 0.0, 1.0
-    pair = list(value) if isinstance(value, (list, tuple)) else [value, value]
-    if (
-        len(pair) != 2
-        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and 0.0 <= v <= 1.0 for v in pair)
-        or pair[0] > pair[1]
-    ):
-        raise OptionError(
-            f"aggressiveness must be a number in [0, 1], 'random' or a range [low, high] within it, got {value!r}"
-        )
-    return float(pair[0]), float(pair[1])
 
 
 def _plain_dial(value):

@@ -13,16 +13,18 @@ import numpy as np
 
 from agilequad.dynamics.params import VehicleParams
 from agilequad.envs.actions import action_space, check_flag, to_sim_actions
-from agilequad.envs.core import (
+from agilequad.envs.core import OBS_BOUND
+from agilequad.envs.factory import make_batch
+from agilequad.envs.options import (
     CTBR_MAX_RATES_RADPS,
+    DEFAULT_ACTION_MODE,
     DEFAULT_INTEGRATOR,
     DEFAULT_SUBSTEPS,
     DT_S,
     MAX_BODY_RATE_RADPS,
-    OBS_BOUND,
     RATE_LOOP_HZ,
+    SimOptions,
 )
-from agilequad.envs.factory import make_batch
 from agilequad.envs.realism import Realism
 from agilequad.errors import OptionError
 
@@ -57,7 +59,13 @@ class QuadRotor(gym.Env):
             lengths, hold times and thresholds stay in seconds.
         rate_loop_hz: rate of the ctbr mode's on-board rate loop (the physics substep).
         ctbr_max_rates_radps: the ctbr mode's body-rate setpoint bounds (p, q, r), rad/s.
+        aggressiveness: the speed-safety dial (docs/agility.md): a number in [0, 1], ``"random"``
+            or a range; the last observation entry. None: no dial.
+        fast_weights: single weights of the dial's fast end.
         **options: the task's declared options (docs/conventions.md lists them per task).
+
+    The keywords from ``reward_variant`` to ``fast_weights`` are the fields of
+    :class:`~agilequad.envs.options.SimOptions`, in its order (tests/test_envs.py checks it).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
@@ -78,14 +86,18 @@ class QuadRotor(gym.Env):
         max_body_rate_radps: float = MAX_BODY_RATE_RADPS,
         realism: Realism | str | dict | None = None,
         action_history: int = 0,
-        action_mode: str = "thrust",
+        action_mode: str = DEFAULT_ACTION_MODE,
         control_rate_hz: float | None = None,
         rate_loop_hz: float = RATE_LOOP_HZ,
         ctbr_max_rates_radps: tuple[float, float, float] = CTBR_MAX_RATES_RADPS,
         observation_history: int = 0,
+        aggressiveness: float | str | tuple[float, float] | None = None,
+        fast_weights: dict[str, float] | None = None,
         normalize_actions: bool = False,
         **options: Any,
     ) -> None:
+        given = locals()
+        sim = SimOptions(**{name: given[name] for name in SimOptions.names()})
         task = task or self.task_name
         if task is None:
             raise OptionError("QuadRotor needs a task name, e.g. QuadRotor('hover') or gym.make('agilequad/Hover-v0')")
@@ -93,11 +105,7 @@ class QuadRotor(gym.Env):
             raise OptionError(
                 f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}"
             )
-        self.sim = make_batch(
-            task, 1, reward_variant, reward_weights, params, dt, integrator, substeps, max_episode_steps,
-            max_body_rate_radps, realism, action_history, action_mode, control_rate_hz, rate_loop_hz,
-            ctbr_max_rates_radps, observation_history, **options,
-        )  # fmt: skip
+        self.sim = make_batch(task, 1, sim, **options)
         self.task = self.sim.task
         self.render_mode = render_mode
         self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (self.sim.obs_dim,), np.float32)

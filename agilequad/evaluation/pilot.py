@@ -11,6 +11,7 @@ import numpy as np
 
 from agilequad.dynamics.params import VehicleParams
 from agilequad.envs.actions import ACTION_MAPPING, action_to_normalised, normalised_to_action
+from agilequad.envs.options import DEFAULT_ACTION_MODE
 from agilequad.models.files import ModelFileError, build_policy, open_archive, read_box
 from agilequad.pilots import bundled_names, pilot_path
 
@@ -64,7 +65,7 @@ class Pilot:
         self.action_low, self.action_high = action_bounds(meta)
         self.clips = (meta.get("action_mapping") or {}).get("kind") == CLIP_MAPPING
         """True for a policy that acts in the env's units (its actions are clipped, not mapped)."""
-        self.action_mode = self.env_kwargs.get("action_mode", "thrust")
+        self.action_mode = self.env_kwargs.get("action_mode", DEFAULT_ACTION_MODE)
         policy.agilequad_managed = True  # normalisation and action mapping are added here
         self._net = None  # float64 copy of the policy, made on first use
         self._norm = None
