@@ -46,7 +46,7 @@ def main() -> None:
         from stable_baselines3 import SAC, TD3
     hp = load_profile("hover")
     stage = stage_at(hp, 0)
-    venv = make_train_env("hover", {**hp, "n_envs": args.n_envs}, stage, args.seed)
+    venv = make_train_env("hover", {**hp, "n_envs": args.n_envs}, stage=stage, seed=args.seed)
     algo = {"sac": SAC, "td3": TD3}[args.algo]
     model = algo("MlpPolicy", venv, batch_size=args.batch_size, learning_starts=args.learning_starts,
                  gradient_steps=args.gradient_steps, train_freq=1, gamma=hp["gamma"], seed=args.seed, verbose=0)  # fmt: skip

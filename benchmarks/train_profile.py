@@ -65,9 +65,9 @@ def main() -> None:
     keep_freed_memory()  # as agilequad train does
     torch.set_num_threads(args.threads)
     hp = load_profile(args.task)
-    config = resolve_config(args.task, "default", {}, 0)
+    config = resolve_config(args.task, "default", overrides={}, seed=0)
     stage = stage_at(hp, 0 if args.stage == "first" else hp["n_timesteps"] - 1)
-    venv = make_train_env(args.task, hp, stage, 0)
+    venv = make_train_env(args.task, hp, stage=stage, seed=0)
     QuadRotorSB3VecEnv.step_wait = timed("simulator (env step, autoreset, infos)", QuadRotorSB3VecEnv.step_wait)
     RolloutBuffer.compute_returns_and_advantage = timed("advantages (GAE)", RolloutBuffer.compute_returns_and_advantage)
     algorithm = FastPPO if args.learner == "fast" else PPO
@@ -78,7 +78,7 @@ def main() -> None:
     t0 = time.perf_counter()
     model.learn(total_timesteps=args.steps)
     total = time.perf_counter() - t0
-    pilot = Pilot(model.policy, model_meta(config, model, venv, None), normalisation_state(venv))
+    pilot = Pilot(model.policy, model_meta(config, model, venv=venv, run_dir=None), normalisation_state(venv))
     t1 = time.perf_counter()
     evaluate(args.task, pilot, 100, EVAL_SEED, {"reward_variant": hp["reward_variant"], **hp.get("env_kwargs", {})})
     eval_s = time.perf_counter() - t1

@@ -26,7 +26,7 @@ from agilequad.training.train import train  # noqa: E402
 def measure(task: str, profile: str, steps: int) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         run = train(
-            task, profile, {"n_timesteps": steps, "eval_freq": 10**9, "checkpoint_freq": 10**9},
+            task, profile, overrides={"n_timesteps": steps, "eval_freq": 10**9, "checkpoint_freq": 10**9},
             seed=0, out=Path(tmp) / "run", progress=False,
         )  # fmt: skip
         return json.loads((run / "timing.json").read_text())[-1]

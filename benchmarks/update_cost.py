@@ -46,7 +46,9 @@ class StoredRollout:
         stage = stage_at(hp, 0)
         kwargs = ppo_kwargs({**hp, **stage})
         kwargs["policy_kwargs"] = {**kwargs.get("policy_kwargs", {}), **(policy_kwargs or {})}
-        self.model = FastPPO(env=make_train_env(task, hp, stage, 0), seed=0, device="cpu", verbose=0, **kwargs)
+        self.model = FastPPO(
+            env=make_train_env(task, hp, stage=stage, seed=0), seed=0, device="cpu", verbose=0, **kwargs
+        )
         self.model.learn(total_timesteps=2 * self.model.n_steps * self.model.n_envs)  # past the first updates
         self.callback = self.model._init_callback(None)
         self.collect(self.model.rollout_buffer)

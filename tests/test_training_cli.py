@@ -216,7 +216,9 @@ def test_stage_at_picks_the_stage_by_env_steps():
     hp = load_profile("flip")
     first, main = stage_at(hp, 0), stage_at(hp, hp["n_timesteps"] - 1)
     assert first["reward_variant"] == "roll"
-    assert first["env_kwargs"] == {**hp["env_kwargs"], "recover": False}  # the run's options, updated with its own
+    own = hp["curriculum"][0]["env_kwargs"]
+    assert own["recover"] is False
+    assert first["env_kwargs"] == {**hp["env_kwargs"], **own}  # the run's options, updated with its own
     assert first["realism"] == "none" and first["learning_rate"] == 3e-4
     assert main["reward_variant"] == "default" and main["env_kwargs"]["recover"] is True
     assert main["realism"] == "realistic" and main["learning_rate"] == 1e-4
@@ -272,11 +274,14 @@ def test_train_restores_torch_threads(tmp_path):
 def test_reward_variants_are_the_tasks_own():
     from agilequad.training.train import ConfigError, resolve_config
 
-    assert resolve_config("flip", "default", {"reward_variant": "roll"}, 0)["hyperparams"]["reward_variant"] == "roll"
+    assert (
+        resolve_config("flip", "default", overrides={"reward_variant": "roll"}, seed=0)["hyperparams"]["reward_variant"]
+        == "roll"
+    )
     with pytest.raises(ConfigError, match="unknown reward variant 'roll' for slalom"):
-        resolve_config("slalom", "default", {"reward_variant": "roll"}, 0)
+        resolve_config("slalom", "default", overrides={"reward_variant": "roll"}, seed=0)
     with pytest.raises(ConfigError, match="hover has no 'report' profile"):
-        resolve_config("hover", "report", {}, 0)
+        resolve_config("hover", "report", overrides={}, seed=0)
 
 
 def test_only_user_errors_become_one_line(monkeypatch, capsys):

@@ -96,8 +96,8 @@ def _trial(config: dict[str, Any]) -> None:
     if (folder / "config.yaml").exists():  # started before an interruption: carry on from its checkpoint
         train(resume=folder, progress=False, torch_threads=cpus, command=command, on_eval=report, stop_at_success=stop)
     else:
-        train(plan["task"], plan["profile"], overrides, trial["seed"], folder, progress=False, torch_threads=cpus,
-              command=command, on_eval=report, stop_at_success=stop)  # fmt: skip
+        train(plan["task"], plan["profile"], overrides=overrides, seed=trial["seed"], out=folder, progress=False,
+              torch_threads=cpus, command=command, on_eval=report, stop_at_success=stop)  # fmt: skip
     final = json.loads((folder / "eval.json").read_text())
     tune.report({"timesteps": final["num_timesteps"], "success_rate": final["success_rate"], "done": True})
 
@@ -145,7 +145,7 @@ def run_sweep(
             raise ConfigError(f"--cpus-per-trial must be at least 1, got {cpus_per_trial}")
         for trial in plan_trials(seeds or [0], grid or {}):  # bad keys or values fail here, before Ray starts
             overrides = dict(trial["hp"], **({"n_timesteps": timesteps} if timesteps else {}))
-            resolve_config(task, profile, overrides, trial["seed"])
+            resolve_config(task, profile, overrides=overrides, seed=trial["seed"])
         plan = {"task": task, "profile": profile, "seeds": seeds or [0], "grid": grid or {}, "timesteps": timesteps,
                 "n_envs": n_envs, "stop_at_success": stop_at_success,
                 "cpus_per_trial": cpus_per_trial, "out": str(out), "trials": plan_trials(seeds or [0], grid or {})}  # fmt: skip

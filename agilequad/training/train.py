@@ -10,6 +10,7 @@ import shutil
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +21,7 @@ from stable_baselines3.common.vec_env import VecMonitor
 
 from agilequad import kernels
 from agilequad.envs.actions import ACTION_MAPPING
-from agilequad.envs.factory import task_options
+from agilequad.envs.options import SimOptions
 from agilequad.envs.sb3 import BatchVecNormalize, QuadRotorSB3VecEnv
 from agilequad.evaluation.evaluate import EVAL_SEED, evaluate
 from agilequad.evaluation.pilot import Pilot
@@ -68,7 +69,7 @@ class Interrupted(Exception):
         self.checkpoint, self.timesteps, self.signum = checkpoint, timesteps, signum
 
 
-def resolve_config(task: str, profile: str, overrides: dict[str, Any], seed: int) -> dict[str, Any]:
+def resolve_config(task: str, profile: str, *, overrides: dict[str, Any], seed: int) -> dict[str, Any]:
     config = apply_overrides(load_profile(task, profile), overrides)
     check_task_settings(task, config)
     return {
@@ -87,10 +88,13 @@ def check_task_settings(task: str, hp: dict[str, Any]) -> None:
     cls = task_class(task)
     for stage in stages(hp):
         try:
+            given = {**stage["env_kwargs"], "reward_variant": stage["reward_variant"], "realism": stage.get("realism")}
+            sim, own = SimOptions.split(given)
             cls(
-                reward_variant=stage["reward_variant"],
-                fast_weights=stage["env_kwargs"].get("fast_weights"),
-                **task_options(stage["env_kwargs"]),
+                reward_variant=sim.reward_variant,
+                reward_weights=sim.reward_weights,
+                fast_weights=sim.fast_weights,
+                **own,
             )
         except ValueError as exc:
             raise ConfigError(str(exc)) from None
@@ -113,7 +117,9 @@ def stage_at(hp: dict[str, Any], steps: int) -> dict[str, Any]:
     return next((stage for stage in all_stages if steps < stage["until"]), all_stages[-1])
 
 
-def make_train_env(task: str, hp: dict[str, Any], stage: dict[str, Any], seed: int, normalisation: dict | None = None):
+def make_train_env(
+    task: str, hp: dict[str, Any], *, stage: dict[str, Any], seed: int, normalisation: dict | None = None
+):
     """The SB3 training env; ``stage`` (from :func:`stage_at`) picks reward variant and env options."""
     venv = QuadRotorSB3VecEnv(
         task, hp["n_envs"], reward_variant=stage["reward_variant"], realism=stage.get("realism"), **stage["env_kwargs"]
@@ -127,7 +133,7 @@ def make_train_env(task: str, hp: dict[str, Any], stage: dict[str, Any], seed: i
     return venv
 
 
-def model_meta(config: dict[str, Any], model: PPO, venv, run_dir: Path | None) -> dict[str, Any]:
+def model_meta(config: dict[str, Any], model: PPO, *, venv, run_dir: Path | None) -> dict[str, Any]:
     base = base_env(venv)
     return {
         "agilequad_version": __version__,
@@ -159,25 +165,10 @@ def _write_atomic(path: Path, text: str) -> None:
     atomic_write_bytes(path, text.encode())
 
 
-def train(
-    task: str | None = None,
-    profile: str = "default",
-    overrides: dict[str, Any] | None = None,
-    seed: int = 0,
-    out: Path | None = None,
-    resume: Path | None = None,
-    extra_timesteps: int | None = None,
-    progress: bool = True,
-    torch_threads: int | None = None,
-    command: list[str] | None = None,
-    stop_at_success: float | None = None,
-    keep_checkpoints: int = DEFAULT_KEEP_CHECKPOINTS,
-    init_from: str | Path | None = None,
-    on_eval: Callable[[dict], None] | None = None,
-) -> Path:
-    """Train (or resume) a run; returns the run folder. Raises ConfigError/ModelFileError on bad
-    input, RunLockedError when another training holds the folder, RunWriteError when a file of
-    the run cannot be written.
+@dataclass(frozen=True)
+class TrainRequest:
+    """What a user asks of ``agilequad train``: a new run (task, profile, overrides, seed, out,
+    init_from) or a resumed one (resume), and how to run it.
 
     ``stop_at_success``: end training early once an evaluation during training (on seeds of its
     own, disjoint from the final evaluation's) reaches this success rate. ``keep_checkpoints``:
@@ -187,36 +178,61 @@ def train(
     ``on_eval``: called with each in-training evaluation (``timesteps``, ``wall_seconds``,
     ``success_rate``, ``mean_return``), e.g. to report to a sweep.
     """
-    if init_from is not None and resume is not None:
-        raise ConfigError("--init-from starts a new run; it cannot be combined with --resume")
-    check_stop_rate(stop_at_success)
-    if isinstance(keep_checkpoints, bool) or not isinstance(keep_checkpoints, int) or keep_checkpoints < 1:
-        raise ConfigError(f"keep-checkpoints must be a positive integer, got {keep_checkpoints!r}")
-    overrides = dict(overrides or {})
+
+    task: str | None = None
+    profile: str = "default"
+    overrides: dict[str, Any] = field(default_factory=dict)
+    seed: int = 0
+    out: Path | None = None
+    resume: Path | None = None
+    extra_timesteps: int | None = None
+    progress: bool = True
+    torch_threads: int | None = None
+    command: list[str] | None = None
+    stop_at_success: float | None = None
+    keep_checkpoints: int = DEFAULT_KEEP_CHECKPOINTS
+    init_from: str | Path | None = None
+    on_eval: Callable[[dict], None] | None = None
+
+    def check(self) -> None:
+        if self.init_from is not None and self.resume is not None:
+            raise ConfigError("--init-from starts a new run; it cannot be combined with --resume")
+        check_stop_rate(self.stop_at_success)
+        keep = self.keep_checkpoints
+        if isinstance(keep, bool) or not isinstance(keep, int) or keep < 1:
+            raise ConfigError(f"keep-checkpoints must be a positive integer, got {keep!r}")
+        if self.resume is None and self.task is None:
+            raise ConfigError("name a task or pass --resume")
+
+
+def train(task: str | None = None, profile: str = "default", **request: Any) -> Path:
+    """Train (or resume) a run; returns the run folder. The keywords are :class:`TrainRequest`'s.
+
+    Raises ConfigError/ModelFileError on bad input, RunLockedError when another training holds
+    the folder, RunWriteError when a file of the run cannot be written, :class:`Interrupted` on
+    SIGINT/SIGTERM (after saving a checkpoint).
+    """
+    request = TrainRequest(task, profile, **{**request, "overrides": dict(request.get("overrides") or {})})
+    request.check()
     threads_before, sim_threads_before = torch.get_num_threads(), kernels.threads()
     try:
-        if torch_threads:  # the learner's and the simulator's threads both keep to the CPUs given
-            torch.set_num_threads(torch_threads)
-            kernels.set_threads(torch_threads)
-        return _train(task, profile, overrides, seed, out, resume, extra_timesteps, progress, command,
-                      stop_at_success, keep_checkpoints, init_from, on_eval)  # fmt: skip
+        if request.torch_threads:  # the learner's and the simulator's threads both keep to the CPUs given
+            torch.set_num_threads(request.torch_threads)
+            kernels.set_threads(request.torch_threads)
+        return _train_in_folder(request)
     finally:
         torch.set_num_threads(threads_before)
         kernels.set_threads(sim_threads_before)
 
 
-def _train(
-    task, profile, overrides, seed, out, resume, extra_timesteps, progress, command, stop_at_success, keep, init_from,
-    on_eval=None,
-) -> Path:  # fmt: skip
-    if resume is not None:
-        run_dir = _resume_folder(Path(resume), out)
+def _train_in_folder(request: TrainRequest) -> Path:
+    """Find (or make) the run folder, lock it, and train: prepare, the stages, finish."""
+    if request.resume is not None:
+        run_dir = _resume_folder(Path(request.resume), request.out)
     else:
-        if task is None:
-            raise ConfigError("name a task or pass --resume")
-        run_dir = Path(out) if out else default_run_dir(task)
-    fresh = resume is None and (not run_dir.exists() or (run_dir.is_dir() and not any(run_dir.iterdir())))
-    if resume is None:
+        run_dir = Path(request.out) if request.out else default_run_dir(request.task)
+    fresh = request.resume is None and (not run_dir.exists() or (run_dir.is_dir() and not any(run_dir.iterdir())))
+    if request.resume is None:
         try:
             run_dir.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -224,8 +240,10 @@ def _train(
     try:
         with RunLock(run_dir):
             try:
-                return _train_locked(run_dir, task, profile, overrides, seed, resume, extra_timesteps, progress,
-                                     command, stop_at_success, keep, init_from, on_eval)  # fmt: skip
+                run = TrainingRun(request, run_dir)
+                run.prepare()
+                run.train_stages()
+                return run.finish()
             except OSError as exc:
                 failure = write_failure(exc, run_dir)
                 if failure is None:
@@ -254,172 +272,219 @@ def _resume_folder(path: Path, out: Path | None) -> Path:
     return run_dir
 
 
-def _train_locked(
-    run_dir,
-    task,
-    profile,
-    overrides,
-    seed,
-    resume,
-    extra_timesteps,
-    progress,
-    command,
-    stop_at_success,
-    keep,
-    init_from=None,
-    on_eval=None,
-) -> Path:
-    keep_freed_memory()
-    history: list[dict[str, Any]] = []
-    zip_path = None
-    if resume is not None:
-        remove_partial_writes(run_dir)
-        zip_path = _checkpoint_to_resume(Path(resume), run_dir)
-        if zip_path is None:  # killed before its first checkpoint: start it again from its config
-            saved = yaml.safe_load((run_dir / "config.yaml").read_text())
-            task, profile, seed = saved["task"], saved["profile"], saved["seed"]
-            overrides = {**saved["hyperparams"], **overrides}
-            print(f"agilequad: {run_dir} has no checkpoint yet; starting it again from its config.yaml",
-                  file=sys.stderr)  # fmt: skip
-            for stale in ("checkpoints", "tb"):
-                _clear(run_dir / stale)
-    if zip_path is not None:
+class TrainingRun:
+    """One training session in its (locked) run folder: :meth:`prepare` builds the model and env
+    (a new run, or one resumed from its checkpoint), :meth:`train_stages` trains through the
+    curriculum, :meth:`finish` saves and evaluates the model."""
+
+    def __init__(self, request: TrainRequest, run_dir: Path) -> None:
+        self.request = request
+        self.run_dir = run_dir
+        self.task = request.task
+        self.history: list[dict[str, Any]] = []
+        self.config: dict[str, Any] = {}
+        self.hp: dict[str, Any] = {}
+        self.stage: dict[str, Any] = {}
+        self.model: PPO | None = None
+        self.venv = None
+        self.done_steps = 0
+        """Env-steps the model had when this session started."""
+        self.end = 0
+        """Env-steps the session trains to (the budget rounded up to whole rollouts)."""
+        self.wall = 0.0
+
+    # ------------------------------------------------------------------------------- prepare
+
+    def prepare(self) -> None:
+        keep_freed_memory()
+        request, zip_path = self.request, None
+        task, profile, seed, overrides = request.task, request.profile, request.seed, dict(request.overrides)
+        if request.resume is not None:
+            remove_partial_writes(self.run_dir)
+            zip_path = _checkpoint_to_resume(Path(request.resume), self.run_dir)
+            if zip_path is None:  # killed before its first checkpoint: start it again from its config
+                saved = yaml.safe_load((self.run_dir / "config.yaml").read_text())
+                task, profile, seed = saved["task"], saved["profile"], saved["seed"]
+                overrides = {**saved["hyperparams"], **overrides}
+                print(f"agilequad: {self.run_dir} has no checkpoint yet; starting it again from its config.yaml",
+                      file=sys.stderr)  # fmt: skip
+                for stale in ("checkpoints", "tb"):
+                    _clear(self.run_dir / stale)
+        if zip_path is not None:
+            self._resume(zip_path, task, overrides=overrides)
+        else:
+            self._start(task, profile, seed=seed, overrides=overrides)
+        use_fused_adam(self.model)
+        (self.run_dir / "checkpoints").mkdir(exist_ok=True)
+        self.end = effective_end(self.hp, self.done_steps)
+        hp = self.hp
+        if self.end != hp["n_timesteps"]:
+            rollout = hp["n_envs"] * hp.get("n_steps", 2048)
+            print(f"agilequad: training to {self.end:,} env-steps: {hp['n_timesteps']:,} rounded up to whole rollouts "
+                  f"of {hp['n_envs']} drones x {hp.get('n_steps', 2048)} steps = {rollout:,}", flush=True)  # fmt: skip
+        if self.done_steps == 0:
+            self.config["n_timesteps_effective"] = self.end
+            self._write_config()
+
+    def _resume(self, zip_path: Path, task: str | None, *, overrides: dict[str, Any]) -> None:
+        """Continue from the checkpoint ``zip_path``, with ``overrides`` applied to its settings."""
         meta = read_meta(zip_path)
         if "config" not in meta:
             raise ConfigError(f"{zip_path} was imported (agilequad import), not trained here: it has no training "
                               f"configuration to resume; start a run from its weights with --init-from {zip_path}")  # fmt: skip
-        config = meta["config"]
-        if not (run_dir / "config.yaml").exists():
-            (run_dir / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+        config = self.config = meta["config"]
+        if not (self.run_dir / "config.yaml").exists():
+            self._write_config()
         if task is not None and task != config["task"]:
-            raise ConfigError(f"{resume} is a {config['task']} run, not {task}")
-        task = config["task"]
+            raise ConfigError(f"{self.request.resume} is a {config['task']} run, not {task}")
+        self.task = config["task"]
         if overrides:
             config["hyperparams"] = apply_overrides(config["hyperparams"], overrides)
-            check_task_settings(task, config["hyperparams"])
-        hp = config["hyperparams"]
+            check_task_settings(self.task, config["hyperparams"])
+        hp = self.hp = config["hyperparams"]
         fixed = {"policy", "policy_kwargs"} & set(overrides)
         if fixed:
             raise ConfigError(f"cannot change {', '.join(sorted(fixed))} when resuming: the network is already built")
-        done_steps = int(meta["num_timesteps"])
-        if extra_timesteps is not None:
-            hp["n_timesteps"] = done_steps + extra_timesteps
-        if done_steps >= hp["n_timesteps"]:
-            raise ConfigError(f"{zip_path} already has {done_steps} steps; pass --timesteps N to train N more")
+        self.done_steps = done = int(meta["num_timesteps"])
+        if self.request.extra_timesteps is not None:
+            hp["n_timesteps"] = done + self.request.extra_timesteps
+        if done >= hp["n_timesteps"]:
+            raise ConfigError(f"{zip_path} already has {done} steps; pass --timesteps N to train N more")
         # A fresh seed stream for the resumed episodes, still reproducible from the run.
-        stage = stage_at(hp, done_steps)
-        venv = make_train_env(task, hp, stage, config["seed"] + done_steps, meta["normalisation"])
-        model, _ = load_model(zip_path, env=venv, algorithm=FastPPO, **ppo_kwargs(overrides))
-        model.tensorboard_log = str(run_dir / "tb")
-        history = _read_history(run_dir)
-        _append_command(run_dir, command)
-    else:
-        if extra_timesteps is not None:
-            overrides["n_timesteps"] = extra_timesteps
-        config = resolve_config(task, profile, overrides, seed)
-        hp = config["hyperparams"]
-        if resume is None and ((run_dir / "model.zip").exists() or (run_dir / "checkpoints").exists()):
+        self.stage = stage_at(hp, done)
+        self.venv = make_train_env(
+            self.task, hp, stage=self.stage, seed=config["seed"] + done, normalisation=meta["normalisation"]
+        )
+        self.model, _ = load_model(zip_path, env=self.venv, algorithm=FastPPO, **ppo_kwargs(overrides))
+        self.model.tensorboard_log = str(self.run_dir / "tb")
+        self.history = _read_history(self.run_dir)
+        _append_command(self.run_dir, self.request.command)
+
+    def _start(self, task: str, profile: str, *, seed: int, overrides: dict[str, Any]) -> None:
+        """A new run of ``task`` from its profile (or from ``init_from``'s weights)."""
+        run_dir, request = self.run_dir, self.request
+        if request.extra_timesteps is not None:
+            overrides["n_timesteps"] = request.extra_timesteps
+        self.task = task
+        config = self.config = resolve_config(task, profile, overrides=overrides, seed=seed)
+        hp = self.hp = config["hyperparams"]
+        if request.resume is None and ((run_dir / "model.zip").exists() or (run_dir / "checkpoints").exists()):
             raise ConfigError(f"{run_dir} already holds a run; choose another --out or use --resume {run_dir}")
-        source = _init_source(init_from, task) if init_from is not None else None
+        source = _init_source(request.init_from, task) if request.init_from is not None else None
         if source is not None:
             config["init_from"] = source
-        (run_dir / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
-        _append_command(run_dir, command)
-        stage = stage_at(hp, 0)
+        self._write_config()
+        _append_command(run_dir, request.command)
+        self.stage = stage_at(hp, 0)
         init_norm = read_meta(source["path"])["normalisation"] if source is not None else None
-        gains_dial = source is not None and _gains_dial(source["path"], stage)
+        gains_dial = source is not None and _gains_dial(source["path"], self.stage)
         if gains_dial:
             init_norm = _with_dial_statistics(init_norm)
-        venv = make_train_env(task, hp, stage, seed, init_norm)
-        model = FastPPO(
-            env=venv, seed=seed, device="cpu", tensorboard_log=str(run_dir / "tb"), verbose=0, **ppo_kwargs(hp)
+        self.venv = make_train_env(task, hp, stage=self.stage, seed=seed, normalisation=init_norm)
+        self.model = FastPPO(
+            env=self.venv, seed=seed, device="cpu", tensorboard_log=str(run_dir / "tb"), verbose=0, **ppo_kwargs(hp)
         )
         if source is not None:
-            _load_weights(model, Path(source["path"]), gains_dial)
+            _load_weights(self.model, Path(source["path"]), gains_dial=gains_dial)
         if "pretrain" in hp:
-            _pretrain(model, venv, hp["pretrain"], seed, run_dir)
-        done_steps = 0
+            _pretrain(self.model, self.venv, spec=hp["pretrain"], seed=seed, run_dir=run_dir)
 
-    use_fused_adam(model)
-    (run_dir / "checkpoints").mkdir(exist_ok=True)
-    eval_kwargs = env_kwargs_of(config)
-    end = effective_end(hp, done_steps)
-    if end != hp["n_timesteps"]:
-        rollout = hp["n_envs"] * hp.get("n_steps", 2048)
-        print(f"agilequad: training to {end:,} env-steps: {hp['n_timesteps']:,} rounded up to whole rollouts of "
-              f"{hp['n_envs']} drones x {hp.get('n_steps', 2048)} steps = {rollout:,}", flush=True)  # fmt: skip
-    if done_steps == 0:
-        config["n_timesteps_effective"] = end
-        (run_dir / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+    def _write_config(self) -> None:
+        (self.run_dir / "config.yaml").write_text(yaml.safe_dump(self.config, sort_keys=False))
 
-    def save(tag: str) -> Path:
-        path = run_dir / "checkpoints" / f"step-{tag}.zip"
-        save_model(model, path, model_meta(config, model, venv, run_dir))
-        save_model(model, run_dir / "checkpoints" / "latest.zip", model_meta(config, model, venv, run_dir))
-        prune_checkpoints(run_dir, keep)
+    # -------------------------------------------------------------------------------- stages
+
+    def save(self, tag: str) -> Path:
+        """A step checkpoint (and ``latest.zip``), pruned to the newest ``keep_checkpoints``."""
+        path = self.run_dir / "checkpoints" / f"step-{tag}.zip"
+        meta = model_meta(self.config, self.model, venv=self.venv, run_dir=self.run_dir)
+        save_model(self.model, path, meta)
+        save_model(self.model, self.run_dir / "checkpoints" / "latest.zip", meta)
+        prune_checkpoints(self.run_dir, self.request.keep_checkpoints)
         return path
 
-    def live_eval():
-        pilot = Pilot(model.policy, {**model_meta(config, model, venv, run_dir)}, normalisation_state(venv))
-        return evaluate(task, pilot, hp.get("eval_episodes", 100), TRAIN_EVAL_SEED, eval_kwargs)
+    def live_eval(self):
+        """An evaluation during training, on its own seeds, of the policy as it stands."""
+        model, venv = self.model, self.venv
+        pilot = Pilot(
+            model.policy, {**model_meta(self.config, model, venv=venv, run_dir=self.run_dir)}, normalisation_state(venv)
+        )
+        return evaluate(
+            self.task, pilot, self.hp.get("eval_episodes", 100), TRAIN_EVAL_SEED, env_kwargs_of(self.config)
+        )
 
-    _set_learning_rate(model, stage)
-    stopper = StopOnSignal()
-    evaluator = PeriodicEval(hp.get("eval_freq", 250_000), live_eval, history, stop_at_success, on_eval)
-    callbacks = [
-        stopper,
-        RewardTermLogger(),
-        evaluator,
-        Checkpoints(hp.get("checkpoint_freq", 500_000), save),
-        ProgressBar(end, disable=not progress),
-    ]
-    t0 = time.perf_counter()
-    stopper.install()
-    try:
-        while True:
-            model.learn(
-                total_timesteps=stage["until"] - model.num_timesteps,
-                callback=callbacks,
-                reset_num_timesteps=False,
-                tb_log_name="ppo",
-            )
-            if stopper.received is not None or evaluator.reached or model.num_timesteps >= hp["n_timesteps"]:
-                break
-            # Next curriculum stage: same policy and normalisation statistics, new env options.
-            stage = stage_at(hp, model.num_timesteps)
-            normalisation = normalisation_state(venv)
-            venv.close()
-            venv = make_train_env(task, hp, stage, config["seed"] + model.num_timesteps, normalisation)
-            model.set_env(venv)
-            _set_learning_rate(model, stage)
-            print(f"curriculum: from step {model.num_timesteps}, training with "
-                  f"{env_kwargs_of({'hyperparams': stage})}, realism {stage.get('realism') or 'none'}",
-                  file=sys.stderr)  # fmt: skip
-    finally:
-        stopper.uninstall()
-    wall = time.perf_counter() - t0
-    _write_history(run_dir, history)
-    _log_time(run_dir, model.num_timesteps - done_steps, wall)
-    if stopper.received is not None:
-        path = save(f"{model.num_timesteps}")
-        raise Interrupted(path, model.num_timesteps, stopper.received)
+    def train_stages(self) -> None:
+        """Train to the end of the run, stage by stage, until done, stopped by a signal or at the
+        success rate asked for."""
+        hp, model, request = self.hp, self.model, self.request
+        _set_learning_rate(model, self.stage)
+        self.stopper = StopOnSignal()
+        self.evaluator = PeriodicEval(hp.get("eval_freq", 250_000), self.live_eval, self.history,
+                                      request.stop_at_success, request.on_eval)  # fmt: skip
+        callbacks = [
+            self.stopper,
+            RewardTermLogger(),
+            self.evaluator,
+            Checkpoints(hp.get("checkpoint_freq", 500_000), self.save),
+            ProgressBar(self.end, disable=not request.progress),
+        ]
+        t0 = time.perf_counter()
+        self.stopper.install()
+        try:
+            while True:
+                model.learn(total_timesteps=self.stage["until"] - model.num_timesteps, callback=callbacks,
+                            reset_num_timesteps=False, tb_log_name="ppo")  # fmt: skip
+                if (
+                    self.stopper.received is not None
+                    or self.evaluator.reached
+                    or model.num_timesteps >= hp["n_timesteps"]
+                ):
+                    break
+                self._next_stage()
+        finally:
+            self.stopper.uninstall()
+            self.wall = time.perf_counter() - t0
 
-    save_model(model, run_dir / "model.zip", model_meta(config, model, venv, run_dir))
-    save(f"{model.num_timesteps}")
-    final = Pilot.load(run_dir / "model.zip")
-    result = evaluate(task, final, 100, EVAL_SEED, eval_kwargs)
-    report = result.to_dict()
-    report.update(
-        {
-            "num_timesteps": int(model.num_timesteps),
-            "train_seconds_this_session": wall,
-            "stopped_at_success": evaluator.reached,
-            "model": "model.zip",
-        }
-    )
-    _write_atomic(run_dir / "eval.json", json.dumps(report, indent=1))
-    venv.close()
-    return run_dir
+    def _next_stage(self) -> None:
+        """The next curriculum stage: the same policy and normalisation statistics, new env options."""
+        model = self.model
+        self.stage = stage_at(self.hp, model.num_timesteps)
+        normalisation = normalisation_state(self.venv)
+        self.venv.close()
+        self.venv = make_train_env(self.task, self.hp, stage=self.stage, seed=self.config["seed"] + model.num_timesteps,
+                                   normalisation=normalisation)  # fmt: skip
+        model.set_env(self.venv)
+        _set_learning_rate(model, self.stage)
+        print(f"curriculum: from step {model.num_timesteps}, training with "
+              f"{env_kwargs_of({'hyperparams': self.stage})}, realism {self.stage.get('realism') or 'none'}",
+              file=sys.stderr)  # fmt: skip
+
+    # -------------------------------------------------------------------------------- finish
+
+    def finish(self) -> Path:
+        """Record the session; save ``model.zip`` and its 100-episode evaluation (``eval.json``),
+        or, after a signal, a checkpoint and :class:`Interrupted`."""
+        model, run_dir = self.model, self.run_dir
+        _write_history(run_dir, self.history)
+        _log_time(run_dir, steps=model.num_timesteps - self.done_steps, seconds=self.wall)
+        if self.stopper.received is not None:
+            path = self.save(f"{model.num_timesteps}")
+            raise Interrupted(path, model.num_timesteps, self.stopper.received)
+        save_model(model, run_dir / "model.zip", model_meta(self.config, model, venv=self.venv, run_dir=run_dir))
+        self.save(f"{model.num_timesteps}")
+        final = Pilot.load(run_dir / "model.zip")
+        report = evaluate(self.task, final, 100, EVAL_SEED, env_kwargs_of(self.config)).to_dict()
+        report.update(
+            {
+                "num_timesteps": int(model.num_timesteps),
+                "train_seconds_this_session": self.wall,
+                "stopped_at_success": self.evaluator.reached,
+                "model": "model.zip",
+            }
+        )
+        _write_atomic(run_dir / "eval.json", json.dumps(report, indent=1))
+        self.venv.close()
+        return run_dir
 
 
 def env_kwargs_of(config: dict[str, Any]) -> dict[str, Any]:
@@ -466,7 +531,7 @@ def _set_learning_rate(model: PPO, stage: dict[str, Any]) -> None:
         model._setup_lr_schedule()
 
 
-def _pretrain(model: PPO, venv, spec: dict[str, Any], seed: int, run_dir: Path) -> None:
+def _pretrain(model: PPO, venv, *, spec: dict[str, Any], seed: int, run_dir: Path) -> None:
     """Behaviour cloning from the profile's scripted teacher (agilequad.training.pretrain);
     its summary goes to ``pretrain.json`` in the run folder."""
     summary = behaviour_clone(model, venv, spec, seed)
@@ -514,7 +579,7 @@ def _with_dial_statistics(normalisation: dict | None) -> dict | None:
     return {**normalisation, "obs_rms": {**rms, "mean": [*rms["mean"], mean], "var": [*rms["var"], var]}}
 
 
-def _load_weights(model: PPO, path: Path, gains_dial: bool = False) -> None:
+def _load_weights(model: PPO, path: Path, *, gains_dial: bool = False) -> None:
     """The source's policy weights; for a run that adds the dial to a pilot without it, its first
     layers get a zero weight on the new last entry, so it starts flying as the source at every setting."""
     import torch
@@ -569,7 +634,7 @@ def _write_history(run_dir: Path, history: list[dict[str, Any]]) -> None:
     _write_atomic(run_dir / "eval_history.json", json.dumps(history, indent=1))
 
 
-def _log_time(run_dir: Path, steps: int, seconds: float) -> None:
+def _log_time(run_dir: Path, *, steps: int, seconds: float) -> None:
     path = run_dir / "timing.json"
     sessions = json.loads(path.read_text()) if path.exists() else []
     sessions.append(
