@@ -14,13 +14,13 @@ import sys
 from pathlib import Path
 
 from agilequad.envs import SimOptions
-from agilequad.tasks import TASKS, options_table
+from agilequad.tasks import options_table, own_tasks
 
 PAGE = Path(__file__).resolve().parents[1] / "docs" / "conventions.md"
 
 
 def updated(text: str) -> str:
-    for name, cls in {"sim": SimOptions, **{task: cls.Options for task, cls in TASKS.items()}}.items():
+    for name, cls in {"sim": SimOptions, **{task: cls.Options for task, cls in own_tasks().items()}}.items():
         pattern = re.compile(rf"(<!-- options:{name}:start -->\n).*?(<!-- options:{name}:end -->)", re.S)
         if not pattern.search(text):
             raise SystemExit(f"{PAGE}: no options section for task {name!r}")

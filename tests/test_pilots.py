@@ -7,7 +7,7 @@ import pytest
 
 from agilequad.evaluation import EVAL_SEED, Pilot, evaluate, wilson_interval
 from agilequad.pilots import bundled_names, card_path, pilot_path
-from agilequad.tasks import TASKS
+from agilequad.tasks import TASKS, own_task
 
 EPISODES = 20
 PILOTS = bundled_names()
@@ -20,8 +20,8 @@ def _card(name):
     return json.loads(card_path(name).read_text())
 
 
-def test_every_task_ships_a_pilot():
-    assert set(TASKS) <= set(PILOTS)
+def test_every_task_of_the_package_ships_a_pilot():
+    assert {t for t in TASKS if own_task(t)} <= set(PILOTS)  # a plugin's task needs none
 
 
 @pytest.mark.parametrize("name", PILOTS)

@@ -14,7 +14,7 @@ import pytest
 from agilequad import VehicleParams
 from agilequad.envs import QuadRotorVectorEnv, make_batch
 from agilequad.errors import OptionError
-from agilequad.tasks import TASKS, Gate, options_table
+from agilequad.tasks import TASKS, Gate, options_table, own_tasks
 from agilequad.tasks.slalom import FRAME_HIT, MISSED, NO_CROSSING, PASSED, gate_plane_crossing, pack_course
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -353,7 +353,7 @@ def test_conventions_page_lists_every_option_and_feature_exactly():
 
     text = PAGE.read_text()
     assert updated(text) == text, "docs/conventions.md is out of date: run python scripts/option_tables.py"
-    for name, cls in TASKS.items():
+    for name, cls in own_tasks().items():
         section = text.split(f"`agilequad/{cls.env_name}-v0`")[1]
         for term in cls.term_names:
             assert f"`{term}`" in section, f"{name}: reward feature {term} not documented"

@@ -10,9 +10,12 @@ from agilequad.figures.plots import plot_episode
 from agilequad.figures.video import episode_frames, write_video
 from agilequad.pilots import pilot_path
 from agilequad.scene import SceneRenderer, quadrotor_urdf
-from agilequad.tasks import TASKS
+from agilequad.tasks import TASKS, own_task
 from agilequad.tasks.presentation import Episode
 from tests.helpers import run_cli
+
+OWN = [t for t in TASKS if own_task(t)]
+"""The package's own tasks (a plugin's task ships no pilot)."""
 
 
 def hover_pilot(obs):
@@ -111,10 +114,10 @@ def test_plot_training_on_a_folder_without_logs(tmp_path):
     assert proc.returncode == 2 and "no TensorBoard logs" in proc.stderr
 
 
-@pytest.mark.skipif(not all(pilot_path(t).exists() for t in TASKS), reason="a bundled pilot is missing")
+@pytest.mark.skipif(not all(pilot_path(t).exists() for t in OWN), reason="a bundled pilot is missing")
 def test_demo_runs_end_to_end_on_the_bundled_pilots(tmp_path):
     proc = run_cli("demo", "--out", tmp_path / "demo", "--max-steps", 25, "--size", "96x64", check=True)
-    for task in TASKS:
+    for task in OWN:
         assert (tmp_path / "demo" / task / f"{task}.mp4").stat().st_size > 0
         assert (tmp_path / "demo" / task / f"{task}_thrusts.png").exists()
         assert "<canvas" in (tmp_path / "demo" / task / f"{task}.html").read_text()

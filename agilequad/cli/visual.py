@@ -191,6 +191,7 @@ def cmd_demo(args) -> int:
 
 def add_commands(sub) -> None:
     from agilequad.evaluation.evaluate import EVAL_SEED
+    from agilequad.pilots import pilot_path
     from agilequad.tasks.registry import TASKS
 
     names = ", ".join(TASKS)
@@ -244,7 +245,9 @@ def add_commands(sub) -> None:
                        description="Fly one episode of each bundled pilot and write plots, a video and an "
                        "interactive HTML replay per task.")  # fmt: skip
     p.add_argument("--out", default="agilequad-demo", help="output folder (default ./agilequad-demo)")
-    p.add_argument("--tasks", nargs="+", type=task_type, default=list(TASKS), help=f"tasks to fly (default: {names})")
+    shipped = [t for t in TASKS if pilot_path(t).exists()]  # a plugin's task may ship no pilot
+    p.add_argument("--tasks", nargs="+", type=task_type, default=shipped,
+                   help=f"tasks to fly (default: those with a bundled pilot, {', '.join(shipped)})")  # fmt: skip
     p.add_argument("--seed", type=int, default=EVAL_SEED, help="episode seed")
     p.add_argument("--size", type=_size, default=(480, 360), help="video frame size (default 480x360)")
     p.add_argument("--max-steps", type=positive_int, help="cut episodes short (for quick checks)")

@@ -98,6 +98,10 @@ class Task(ABC):
     """The reward feature charged when an episode ends by divergence (gyro limit, blow-up)."""
     presentation: Presentation
     """How the task is shown (a property of each task: it may depend on the options)."""
+    profiles: ClassVar[str | None] = None
+    """A YAML file of training profiles (profile name -> PPO settings, the format of the package's
+    hyperparams/ppo.yml), named relative to the task's module: a task from another package keeps
+    its training beside it. None: the package's own ppo.yml holds them."""
 
     def __init__(
         self,

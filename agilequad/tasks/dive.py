@@ -14,7 +14,6 @@ from agilequad.tasks.base import Reset, Task
 from agilequad.tasks.common import cos_tilt, norm3, weighted_sum
 from agilequad.tasks.options import TaskOptions, option, positive, vector3
 from agilequad.tasks.presentation import Camera, Line, PathPlot, Presentation, Reference, TimePlot, ZoneShape
-from agilequad.tasks.registry import register_task
 
 TERMS = (
     "altitude_progress",  # d_z,prev - d_z, m
@@ -131,7 +130,6 @@ def _score(states, ts, weights, cfg, targets, dt, obs, reward, terms, terminated
 _score = BatchedKernel(_score)
 
 
-@register_task
 class DiveTask(Task):
     """Descend from z0 ~ N(20, 3²) m to a hover-slow arrival in the zone around (0, 0, 1) m."""
 

@@ -41,7 +41,6 @@ from agilequad.tasks.options import (
     positive,
 )
 from agilequad.tasks.presentation import Camera, Line, MarkerShape, Presentation, Reference, TimePlot
-from agilequad.tasks.registry import register_task
 
 TWO_PI = 2.0 * math.pi
 
@@ -340,7 +339,6 @@ _SHARED_WEIGHTS = {
 }
 
 
-@register_task
 class FlipTask(Task):
     """Roll through 360° about body x; with ``recover=True``, then level out and hold 2 m."""
 

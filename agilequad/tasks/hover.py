@@ -21,7 +21,6 @@ from agilequad.tasks.base import Reset, Task
 from agilequad.tasks.common import cos_tilt, norm3, weighted_sum
 from agilequad.tasks.options import TaskOptions, boolean, option, positive
 from agilequad.tasks.presentation import Camera, Line, MarkerShape, PathPlot, Presentation, Reference, TimePlot
-from agilequad.tasks.registry import register_task
 
 TERMS = (
     "alive",  # 1 every step the drone has not crashed
@@ -168,7 +167,6 @@ def _score(states, thrusts, ts, weights, cfg, setpoints, dt, obs, reward, terms,
 _score = BatchedKernel(_score)
 
 
-@register_task
 class HoverTask(Task):
     """Recover from a perturbed start to a random setpoint and hold it."""
 

@@ -26,7 +26,6 @@ from agilequad.tasks.courses import (
 )
 from agilequad.tasks.options import TaskOptions, boolean, count, non_negative, one_of, option, positive
 from agilequad.tasks.presentation import Camera, GateShape, Line, PathPlot, Presentation, Reference, TimePlot
-from agilequad.tasks.registry import register_task
 
 
 @dataclass(frozen=True)
@@ -311,7 +310,6 @@ def _score(
 _score = BatchedKernel(_score)
 
 
-@register_task
 class SlalomTask(Task):
     """Fly a course of gates in order; the default course is the report's five gates."""
 

@@ -6,13 +6,14 @@ import copy
 import importlib
 import inspect
 from importlib import resources
+from pathlib import Path
 from typing import Any
 
 import yaml
 
 from agilequad.envs.realism import Realism
 from agilequad.errors import ConfigError, OptionError
-from agilequad.tasks.registry import env_id
+from agilequad.tasks.registry import env_id, task_class
 
 PROFILES = ("default", "report", "ctbr", "racer")
 """``ctbr``: collective thrust and body rates at 50 Hz, for a flight controller's rate loop;
@@ -75,16 +76,35 @@ def env_id_for(task: str) -> str:
 
 
 def load_profile(task: str, profile: str = "default", algo: str = "ppo") -> dict[str, Any]:
-    """The hyperparameters of ``task`` under ``profile`` from ``hyperparams/<algo>.yml``."""
+    """The hyperparameters of ``task`` under ``profile``: from ``hyperparams/<algo>.yml`` for the
+    package's tasks, or from the YAML file a task names in its ``profiles`` (beside its module, in
+    its own package; the same format: profile name -> settings)."""
     if profile not in PROFILES:
         raise ConfigError(f"unknown profile {profile!r}; choose one of {', '.join(PROFILES)}")
     text = resources.files("agilequad.training").joinpath(f"hyperparams/{algo}.yml").read_text()
-    table = yaml.safe_load(text)
-    entry = table.get(env_id_for(task), {})
+    entry = yaml.safe_load(text).get(env_id_for(task))
+    where = f"hyperparams/{algo}.yml"
+    if entry is None:
+        entry, where = _task_profiles(task)
     if profile not in entry:
         have = ", ".join(entry) or "none"
-        raise ConfigError(f"{task} has no {profile!r} profile in hyperparams/{algo}.yml (it has: {have})")
+        raise ConfigError(f"{task} has no {profile!r} profile in {where} (it has: {have})")
     return copy.deepcopy(entry[profile])
+
+
+def _task_profiles(task: str) -> tuple[dict[str, Any], str]:
+    """The training profiles a task keeps beside its own module (``Task.profiles``), and where."""
+    cls = task_class(task)
+    if cls.profiles is None:
+        return {}, f"hyperparams/ppo.yml or a `profiles` file of {cls.__qualname__}"
+    path = Path(inspect.getfile(cls)).parent / cls.profiles
+    try:
+        entry = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise ConfigError(f"cannot read {task}'s training profiles {path}: {exc}") from None
+    if not isinstance(entry, dict):
+        raise ConfigError(f"{path} must map profile names to settings")
+    return entry, str(path)
 
 
 def parse_value(text: str) -> Any:

@@ -1,0 +1,73 @@
+"""Tasks from other packages: a "climb" task in its own package (tests/data/climb_plugin), installed
+with pip, is found through the ``agilequad.tasks`` entry points and trained, evaluated, plotted and
+replayed by agilequad's own CLI, without a line of agilequad changed."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from agilequad.tasks import TASKS, own_task
+from tests.helpers import TINY, run_cli
+
+PLUGIN = Path(__file__).parent / "data" / "climb_plugin"
+
+
+def _pip(*args) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "pip", "--disable-pip-version-check", *args],
+                          capture_output=True, text=True, timeout=300)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def climb_installed(tmp_path_factory):
+    pytest.importorskip("setuptools", reason="pip install -e needs setuptools in the environment")
+    package = tmp_path_factory.mktemp("plugin") / "climb"
+    shutil.copytree(PLUGIN, package)
+    installed = _pip("install", "--no-deps", "--no-build-isolation", "-e", str(package))
+    assert installed.returncode == 0, installed.stderr
+    try:
+        yield package
+    finally:
+        _pip("uninstall", "-y", "agilequad-climb")
+
+
+def test_the_package_registers_its_own_tasks_through_the_entry_points():
+    from importlib.metadata import entry_points
+
+    found = {ep.name: ep.value for ep in entry_points(group="agilequad.tasks")}
+    for name, cls in TASKS.items():
+        if own_task(name):
+            assert found[name] == f"{cls.__module__}:{cls.__name__}"
+
+
+def test_a_task_from_another_package_trains_evaluates_plots_and_replays(climb_installed, tmp_path):
+    listed = subprocess.run([sys.executable, "-c", "import agilequad, gymnasium as gym; print(list(agilequad.TASKS));"
+                             "gym.make('agilequad/Climb-v0').reset(seed=0)"], capture_output=True, text=True)  # fmt: skip
+    assert listed.returncode == 0 and "'climb'" in listed.stdout, listed.stderr
+    run = tmp_path / "run"
+    trained = run_cli("train", "climb", "--timesteps", 1024, "--out", run, *TINY, check=True)
+    assert "final evaluation" in trained.stdout
+    config = (run / "config.yaml").read_text()
+    assert "n_envs: 8" in config and "net_arch:\n    - 64" in config  # its own profile, from its package
+    evaluated = run_cli("eval", "climb", "--model", run / "model.zip", "--episodes", 3, check=True)
+    assert "final distance to the target [m]" in evaluated.stdout  # the task's own summary metric
+    run_cli("plot", "climb", "--model", run / "model.zip", "--out", tmp_path / "plots", check=True)
+    assert (tmp_path / "plots" / "climb_altitude.png").stat().st_size > 0
+    run_cli("replay", "climb", "--model", run / "model.zip", "--out", tmp_path / "climb.html", check=True)
+    assert "climb" in (tmp_path / "climb.html").read_text()
+
+
+def test_a_broken_plugin_is_skipped_with_a_warning(monkeypatch):
+    from importlib import metadata
+
+    from agilequad.tasks import registry
+
+    class Broken:
+        name, value = "broken", "no_such_module_anywhere:Task"
+
+    monkeypatch.setattr(metadata, "entry_points", lambda group: [Broken()])
+    with pytest.warns(UserWarning, match="task plugin 'broken'.*not loaded"):
+        registry.load_tasks()
+    assert "broken" not in TASKS
