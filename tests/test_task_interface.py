@@ -357,3 +357,20 @@ def test_conventions_page_lists_every_option_and_feature_exactly():
         section = text.split(f"`agilequad/{cls.env_name}-v0`")[1]
         for term in cls.term_names:
             assert f"`{term}`" in section, f"{name}: reward feature {term} not documented"
+
+
+def test_layouts_come_from_declared_names():
+    import importlib
+
+    from agilequad.tasks.layout import PackedConfig, slots
+
+    assert slots(("a", "b", "c"), "c", "a") == (2, 0)
+    with pytest.raises(ValueError, match="not among"):
+        slots(("a", "b"), "z")
+    for name, cls in own_tasks().items():
+        module = importlib.import_module(cls.__module__)
+        task = cls()
+        assert isinstance(module.CONFIG, PackedConfig) and len(task.packed_config()) == len(module.CONFIG)
+        assert len(set(module.CONFIG.names)) == len(module.CONFIG.names)
+        source = Path(module.__file__).read_text()
+        assert "= range(" not in source, f"{name}: a hand-numbered layout"  # every slot comes by name

@@ -12,6 +12,7 @@ import numpy as np
 from agilequad.kernels import BatchedKernel
 from agilequad.tasks.base import Reset, Task
 from agilequad.tasks.common import cos_tilt, norm3, weighted_sum
+from agilequad.tasks.layout import PackedConfig, slots
 from agilequad.tasks.options import TaskOptions, option, positive, vector3
 from agilequad.tasks.presentation import Camera, Line, PathPlot, Presentation, Reference, TimePlot, ZoneShape
 
@@ -27,7 +28,19 @@ TERMS = (
     "out_of_bounds",  # 1 on leaving the 20 m radius
     "horizontal_progress",  # h_prev - h, m: horizontal approach to the target this step
 )
-(T_PROG, T_DONE, T_DRIFT, T_ANG, T_TILT, T_INV, T_GROUND, T_TIME, T_OOB, T_HPROG) = range(len(TERMS))
+(T_PROG, T_DONE, T_DRIFT, T_ANG, T_TILT, T_INV, T_GROUND, T_TIME, T_OOB, T_HPROG) = slots(
+    TERMS,
+    "altitude_progress",
+    "completion",
+    "horizontal_drift",
+    "angular_velocity",
+    "excessive_tilt",
+    "inverted",
+    "ground_collision",
+    "time",
+    "out_of_bounds",
+    "horizontal_progress",
+)
 
 COLUMNS = (
     "prev_dz",
@@ -39,11 +52,30 @@ COLUMNS = (
     "crashed",
     "prev_horizontal",  # horizontal distance to the target at the previous step, m
 )
-C_PREV_DZ, C_TIME, C_TTT, C_MAX_TILT, C_LAND_SPEED, C_REACHED, C_CRASHED, C_PREV_H = range(len(COLUMNS))
+C_PREV_DZ, C_TIME, C_TTT, C_MAX_TILT, C_LAND_SPEED, C_REACHED, C_CRASHED, C_PREV_H = slots(
+    COLUMNS,
+    "prev_dz",
+    "time_s",
+    "time_to_target_s",
+    "max_tilt_deg",
+    "landing_speed_mps",
+    "reached",
+    "crashed",
+    "prev_horizontal",
+)
 
 # Packed config: the options as the kernels read them.
-K_MAX_TILT, K_ARENA, K_ZONE_HALF_HEIGHT, K_ZONE_RADIUS, K_MAX_VZ, K_GROUND_Z = range(6)
-N_CONFIG = 6
+CONFIG = PackedConfig(
+    max_tilt=lambda task: math.radians(task.options.max_tilt_deg),
+    arena="arena_radius_m",
+    zone_half_height="zone_half_height_m",
+    zone_radius="zone_radius_m",
+    max_vz="max_vertical_speed_mps",
+    ground_z="ground_altitude_m",
+)
+K_MAX_TILT, K_ARENA, K_ZONE_HALF_HEIGHT, K_ZONE_RADIUS, K_MAX_VZ, K_GROUND_Z = CONFIG.slots(
+    "max_tilt", "arena", "zone_half_height", "zone_radius", "max_vz", "ground_z"
+)
 
 
 @dataclass(frozen=True)
@@ -174,15 +206,7 @@ class DiveTask(Task):
     fast_end = {"time": -3.0, "ground_collision": -300.0, "out_of_bounds": -300.0}
 
     def packed_config(self):
-        o = self.options
-        cfg = np.zeros(N_CONFIG)
-        cfg[K_MAX_TILT] = math.radians(o.max_tilt_deg)
-        cfg[K_ARENA] = o.arena_radius_m
-        cfg[K_ZONE_HALF_HEIGHT] = o.zone_half_height_m
-        cfg[K_ZONE_RADIUS] = o.zone_radius_m
-        cfg[K_MAX_VZ] = o.max_vertical_speed_mps
-        cfg[K_GROUND_Z] = o.ground_altitude_m
-        return cfg
+        return CONFIG.pack(self)
 
     @classmethod
     def coerce_options(cls, values):

@@ -30,6 +30,7 @@ from agilequad.tasks.common import (
     zxy_angles,
     zyx_angles,
 )
+from agilequad.tasks.layout import PackedConfig, slots
 from agilequad.tasks.options import (
     TaskOptions,
     boolean,
@@ -69,10 +70,32 @@ TERMS = (
     "recovery_rate_change",  # change of ||omega|| since the step before, from the step phi_cum reached 360° on
     "turning",  # 1 on every step that ends before phi_cum reached 360°: the time the turn takes, in steps
 )
-(T_PROGRESS, T_GAIN, T_ALT, T_FLIP, T_FLIP_OK) = range(5)
-(T_POS, T_LOW, T_VEL, T_ANG, T_EFF, T_ORI, T_CRASH, T_RTILT, T_RRATE, T_RECOVERED) = range(5, 15)
-(T_SAFE_GAIN, T_LOW_STOP, T_HOLD_GAIN, T_CRASH_BEFORE, T_CRASH_AFTER, T_TURN_OK, T_RRATE_CHANGE, T_TURNING) = range(
-    15, len(TERMS)
+(T_PROGRESS, T_GAIN, T_ALT, T_FLIP, T_FLIP_OK) = slots(
+    TERMS, "progress", "progress_gain", "altitude", "flip", "flip_in_band"
+)
+(T_POS, T_LOW, T_VEL, T_ANG, T_EFF, T_ORI, T_CRASH, T_RTILT, T_RRATE, T_RECOVERED) = slots(
+    TERMS,
+    "position",
+    "low_altitude",
+    "velocity",
+    "angular_velocity",
+    "efficiency",
+    "orientation",
+    "crash",
+    "recovery_tilt",
+    "recovery_rate",
+    "recovered",
+)
+(T_SAFE_GAIN, T_LOW_STOP, T_HOLD_GAIN, T_CRASH_BEFORE, T_CRASH_AFTER, T_TURN_OK, T_RRATE_CHANGE, T_TURNING) = slots(
+    TERMS,
+    "safe_progress_gain",
+    "low_stop_altitude",
+    "hold_gain",
+    "crash_before_flip",
+    "crash_after_flip",
+    "turn_in_band",
+    "recovery_rate_change",
+    "turning",
 )
 
 COLUMNS = (
@@ -93,17 +116,56 @@ COLUMNS = (
     "turns_done",  # whole turns completed in the flip's direction so far (at most `turns`)
     "rate_after_flip",  # ||omega|| at the last step once phi_cum has reached 360°, 0 before
 )
-(C_PHI, C_PREV_ROLL, C_FLIPPED, C_HOLD, C_RECOVERED, C_ALT_OK) = range(6)
-(C_MAX_ALT, C_MAX_PITCH, C_MAX_YAW, C_FLIP_TIME, C_TIME, C_CRASHED, C_FLIP_OK) = range(6, 13)
-C_MAX_HOLD, C_TURNS_DONE, C_RATE_AFTER = 13, 14, 15
+(C_PHI, C_PREV_ROLL, C_FLIPPED, C_HOLD, C_RECOVERED, C_ALT_OK) = slots(
+    COLUMNS, "phi_cum", "prev_roll", "flipped", "hold_steps", "recovered", "altitude_ok"
+)
+(C_MAX_ALT, C_MAX_PITCH, C_MAX_YAW, C_FLIP_TIME, C_TIME, C_CRASHED, C_FLIP_OK) = slots(
+    COLUMNS,
+    "max_altitude_error_m",
+    "max_abs_pitch_deg",
+    "max_abs_yaw_deg",
+    "flip_time_s",
+    "time_s",
+    "crashed",
+    "report_flip_success",
+)
+C_MAX_HOLD, C_TURNS_DONE, C_RATE_AFTER = slots(COLUMNS, "max_hold_steps", "turns_done", "rate_after_flip")
 
 # Packed config: the options as the kernels read them.
-(K_TARGET_Z, K_MIN_Z, K_MAX_Z, K_MAX_SPEED, K_BAND_LO, K_BAND_HI, K_BONUS_BAND) = range(7)
-(K_RECOVER, K_BAND_STOP, K_RECOVER_TILT, K_RECOVER_RATE, K_RECOVER_ALT_BAND, K_RECOVER_HOLD_S) = range(7, 13)
-(K_STOP_DECEL, K_SAFE_STOP_Z, K_SAFE_STOP_RAMP, K_LOW_Z) = range(13, 17)
-(K_AXIS, K_DIRECTION, K_TURNS, K_PER_TURN) = range(17, 21)
-N_CONFIG = 21
 AXES = ("roll", "pitch")
+CONFIG = PackedConfig(
+    target_z="target_altitude_m",
+    min_z="crash_altitude_m",
+    max_z="ceiling_m",
+    max_speed="max_speed_mps",
+    band_lo="band_low_m",
+    band_hi="band_high_m",
+    bonus_band="altitude_bonus_band_m",
+    recover="recover",
+    band_stop=lambda task: task.band_termination,
+    recover_tilt=lambda task: math.radians(task.options.recover_tilt_deg),
+    recover_rate="recover_rate_radps",
+    recover_alt_band="recover_altitude_band_m",
+    recover_hold_s="recover_hold_s",
+    stop_decel="stop_decel_mps2",
+    safe_stop_z="safe_stop_altitude_m",
+    safe_stop_ramp="safe_stop_ramp_m",
+    low_z="low_altitude_m",
+    axis=lambda task: AXES.index(task.options.axis),
+    direction="direction",
+    turns="turns",
+    per_turn="progress_per_turn",
+)
+(K_TARGET_Z, K_MIN_Z, K_MAX_Z, K_MAX_SPEED, K_BAND_LO, K_BAND_HI, K_BONUS_BAND) = CONFIG.slots(
+    "target_z", "min_z", "max_z", "max_speed", "band_lo", "band_hi", "bonus_band"
+)
+(K_RECOVER, K_BAND_STOP, K_RECOVER_TILT, K_RECOVER_RATE, K_RECOVER_ALT_BAND, K_RECOVER_HOLD_S) = CONFIG.slots(
+    "recover", "band_stop", "recover_tilt", "recover_rate", "recover_alt_band", "recover_hold_s"
+)
+(K_STOP_DECEL, K_SAFE_STOP_Z, K_SAFE_STOP_RAMP, K_LOW_Z) = CONFIG.slots(
+    "stop_decel", "safe_stop_z", "safe_stop_ramp", "low_z"
+)
+(K_AXIS, K_DIRECTION, K_TURNS, K_PER_TURN) = CONFIG.slots("axis", "direction", "turns", "per_turn")
 
 
 @dataclass(frozen=True)
@@ -394,30 +456,7 @@ class FlipTask(Task):
     fast_end = {"turning": -30.0}
 
     def packed_config(self):
-        o = self.options
-        cfg = np.zeros(N_CONFIG)
-        cfg[K_TARGET_Z] = o.target_altitude_m
-        cfg[K_MIN_Z] = o.crash_altitude_m
-        cfg[K_MAX_Z] = o.ceiling_m
-        cfg[K_MAX_SPEED] = o.max_speed_mps
-        cfg[K_BAND_LO] = o.band_low_m
-        cfg[K_BAND_HI] = o.band_high_m
-        cfg[K_BONUS_BAND] = o.altitude_bonus_band_m
-        cfg[K_RECOVER] = float(o.recover)
-        cfg[K_BAND_STOP] = float(self.band_termination)
-        cfg[K_RECOVER_TILT] = math.radians(o.recover_tilt_deg)
-        cfg[K_RECOVER_RATE] = o.recover_rate_radps
-        cfg[K_RECOVER_ALT_BAND] = o.recover_altitude_band_m
-        cfg[K_RECOVER_HOLD_S] = o.recover_hold_s
-        cfg[K_STOP_DECEL] = o.stop_decel_mps2
-        cfg[K_SAFE_STOP_Z] = o.safe_stop_altitude_m
-        cfg[K_SAFE_STOP_RAMP] = o.safe_stop_ramp_m
-        cfg[K_LOW_Z] = o.low_altitude_m
-        cfg[K_AXIS] = float(AXES.index(o.axis))
-        cfg[K_DIRECTION] = float(o.direction)
-        cfg[K_TURNS] = float(o.turns)
-        cfg[K_PER_TURN] = float(o.progress_per_turn)
-        return cfg
+        return CONFIG.pack(self)
 
     @property
     def recover(self) -> bool:

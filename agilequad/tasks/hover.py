@@ -19,6 +19,7 @@ from agilequad.dynamics.rotations import euler_to_quaternion
 from agilequad.kernels import BatchedKernel
 from agilequad.tasks.base import Reset, Task
 from agilequad.tasks.common import cos_tilt, norm3, weighted_sum
+from agilequad.tasks.layout import PackedConfig, slots
 from agilequad.tasks.options import TaskOptions, boolean, option, positive
 from agilequad.tasks.presentation import Camera, Line, MarkerShape, PathPlot, Presentation, Reference, TimePlot
 
@@ -32,7 +33,9 @@ TERMS = (
     "crash",  # 1 on hitting the ground or straying beyond max_distance_m
     "thrust_change",  # ||F - F_prev||, N: how much the four thrusts moved this step (0 on the first)
 )
-T_ALIVE, T_POS, T_VEL, T_ANG, T_TILT, T_IN_TOL, T_CRASH, T_DTHRUST = range(len(TERMS))
+T_ALIVE, T_POS, T_VEL, T_ANG, T_TILT, T_IN_TOL, T_CRASH, T_DTHRUST = slots(
+    TERMS, "alive", "position_error", "velocity", "angular_velocity", "tilt", "in_tolerance", "crash", "thrust_change"
+)
 
 COLUMNS = (
     "time_s",
@@ -51,11 +54,36 @@ COLUMNS = (
     "error_integral_y",
     "error_integral_z",
 )
-C_TIME, C_HOLD, C_HOLD_S, C_DIST, C_SPEED, C_TILT, C_FIRST, C_CRASHED, C_PREV_F = range(9)
-C_INT = C_PREV_F + 4
+C_TIME, C_HOLD, C_HOLD_S, C_DIST, C_SPEED, C_TILT, C_FIRST, C_CRASHED, C_PREV_F, C_INT = slots(
+    COLUMNS,
+    "time_s",
+    "hold_steps",
+    "hold_s",
+    "distance_m",
+    "speed_mps",
+    "tilt_deg",
+    "first_in_tolerance_s",
+    "crashed",
+    "prev_thrust_0",
+    "error_integral_x",
+)  # the four previous thrusts and the three integrals follow their first
 
-K_TOL_POS, K_TOL_SPEED, K_TOL_TILT, K_HOLD_S, K_GROUND_Z, K_MAX_DIST, K_INT_ON, K_INT_LIMIT, K_INT_RADIUS = range(9)
-N_CONFIG = 9
+CONFIG = PackedConfig(
+    tol_pos="tolerance_m",
+    tol_speed="tolerance_speed_mps",
+    tol_tilt=lambda task: math.radians(task.options.tolerance_tilt_deg),
+    hold_s="hold_s",
+    ground_z="ground_altitude_m",
+    max_dist="max_distance_m",
+    int_on="error_integral",
+    int_limit="error_integral_limit_ms",
+    int_radius="error_integral_radius_m",
+)
+K_TOL_POS, K_TOL_SPEED, K_TOL_TILT, K_HOLD_S, K_GROUND_Z, K_MAX_DIST, K_INT_ON, K_INT_LIMIT, K_INT_RADIUS = (
+    CONFIG.slots(
+        "tol_pos", "tol_speed", "tol_tilt", "hold_s", "ground_z", "max_dist", "int_on", "int_limit", "int_radius"
+    )
+)
 
 
 @dataclass(frozen=True)
@@ -203,18 +231,7 @@ class HoverTask(Task):
         return {"setpoint": (3,)}
 
     def packed_config(self):
-        o = self.options
-        cfg = np.zeros(N_CONFIG)
-        cfg[K_TOL_POS] = o.tolerance_m
-        cfg[K_TOL_SPEED] = o.tolerance_speed_mps
-        cfg[K_TOL_TILT] = math.radians(o.tolerance_tilt_deg)
-        cfg[K_HOLD_S] = o.hold_s
-        cfg[K_GROUND_Z] = o.ground_altitude_m
-        cfg[K_MAX_DIST] = o.max_distance_m
-        cfg[K_INT_ON] = 1.0 if o.error_integral else 0.0
-        cfg[K_INT_LIMIT] = o.error_integral_limit_ms
-        cfg[K_INT_RADIUS] = o.error_integral_radius_m
-        return cfg
+        return CONFIG.pack(self)
 
     def sample(self, rngs):
         o = self.options

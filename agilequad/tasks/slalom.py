@@ -24,6 +24,7 @@ from agilequad.tasks.courses import (
     random_course,
     read_course,
 )
+from agilequad.tasks.layout import PackedConfig, slots
 from agilequad.tasks.options import TaskOptions, boolean, count, non_negative, one_of, option, positive
 from agilequad.tasks.presentation import Camera, GateShape, Line, PathPlot, Presentation, Reference, TimePlot
 
@@ -75,7 +76,7 @@ class Bounds:
     ground_z: float = 0.2
 
     def row(self) -> np.ndarray:
-        return np.array([self.min_x, self.max_x, self.min_y, self.max_y, self.max_z, self.ground_z])
+        return np.array([getattr(self, name) for name in BOUNDS_ROW], dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -130,16 +131,21 @@ class SlalomOptions(TaskOptions):
 
 
 # Packed config: the options as the kernels read them.
-K_END_ON_MISS, K_LOOKAHEAD, K_SPEED_LIMIT, K_NORMALS = range(4)
-N_CONFIG = 4
+CONFIG = PackedConfig(end_on_miss="end_on_miss", lookahead="lookahead", speed_limit="speed_limit_mps",
+                      normals="gate_normals")  # fmt: skip
+K_END_ON_MISS, K_LOOKAHEAD, K_SPEED_LIMIT, K_NORMALS = CONFIG.slots(
+    "end_on_miss", "lookahead", "speed_limit", "normals"
+)
 # Per-drone flight box (episode data "bounds"): it follows each drone's course.
-B_MIN_X, B_MAX_X, B_MIN_Y, B_MAX_Y, B_MAX_Z, B_GROUND_Z = range(6)
+BOUNDS_ROW = ("min_x", "max_x", "min_y", "max_y", "max_z", "ground_z")  # the fields of Bounds, in order
+B_MIN_X, B_MAX_X, B_MIN_Y, B_MAX_Y, B_MAX_Z, B_GROUND_Z = slots(BOUNDS_ROW, *BOUNDS_ROW)
 
 # A spread start is at least this far above the flight box's ground.
 START_CLEARANCE_M = 0.5
 
 # Packed gate row: centre xyz, unit normal (x, y), half width, half height, frame.
-G_CX, G_CY, G_CZ, G_NX, G_NY, G_HW, G_HH, G_FRAME = range(8)
+GATE_ROW = ("cx", "cy", "cz", "nx", "ny", "half_width", "half_height", "frame")
+G_CX, G_CY, G_CZ, G_NX, G_NY, G_HW, G_HH, G_FRAME = slots(GATE_ROW, *GATE_ROW)
 
 
 def pack_course(gates) -> np.ndarray:
@@ -169,7 +175,20 @@ TERMS = (
     "time",  # 1 every step: the minimum-time objective of the dial's fast end
 )
 (T_APPROACH, T_DIST, T_PASSED, T_COMPLETED, T_MISSED, T_COLLISION, T_OOB, T_CRASH, T_OVERSPEED, T_HEIGHT, T_TIME) = (
-    range(len(TERMS))
+    slots(
+        TERMS,
+        "approach",
+        "distance",
+        "gate_passed",
+        "course_completed",
+        "gate_missed",
+        "collision",
+        "out_of_bounds",
+        "crash",
+        "overspeed",
+        "height_approach",
+        "time",
+    )
 )
 
 COLUMNS = (
@@ -182,7 +201,17 @@ COLUMNS = (
     "course_time_s",
     "crashed",
 )
-C_NEXT, C_PREV_D, C_PASSED, C_MISSED, C_COLLISIONS, C_TIME, C_COURSE_TIME, C_CRASHED = range(len(COLUMNS))
+C_NEXT, C_PREV_D, C_PASSED, C_MISSED, C_COLLISIONS, C_TIME, C_COURSE_TIME, C_CRASHED = slots(
+    COLUMNS,
+    "next_gate",
+    "prev_distance",
+    "gates_passed",
+    "gates_missed",
+    "collisions",
+    "time_s",
+    "course_time_s",
+    "crashed",
+)
 
 # Outcome of crossing a gate plane.
 NO_CROSSING, PASSED, FRAME_HIT, MISSED = 0, 1, 2, 3
@@ -430,13 +459,7 @@ class SlalomTask(Task):
         return {"gates": (self._max_gates, 8), "n_gates": (), "bounds": (6,)}
 
     def packed_config(self):
-        o = self.options
-        cfg = np.zeros(N_CONFIG)
-        cfg[K_END_ON_MISS] = float(o.end_on_miss)
-        cfg[K_LOOKAHEAD] = o.lookahead
-        cfg[K_NORMALS] = float(o.gate_normals)
-        cfg[K_SPEED_LIMIT] = o.speed_limit_mps
-        return cfg
+        return CONFIG.pack(self)
 
     def sample(self, rngs):
         states = uniform_hover_start(rngs, self.start)
