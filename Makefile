@@ -18,9 +18,10 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-# The tests CI runs; `make test-all` adds the slow tier (minutes-long trainings, a Ray cluster).
+# The tests CI runs: the fast tier, and two slow tests sampled by date (tests/conftest.py);
+# `make test-all` runs the whole slow tier too (minutes-long trainings, a Ray cluster).
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(BIN)/python -m pytest -q --fast-tier --durations=15
 
 test-all: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -94,6 +94,7 @@ def test_hover_has_no_dial():
         make_batch("hover", 1, aggressiveness=0.5)
 
 
+@pytest.mark.slow  # ten rows of pilot episodes: `make test-all`
 def test_a_dial_pilot_flies_the_safe_end_unless_told_and_pareto_writes_its_table(tmp_path):
     from agilequad.evaluation import Pilot
 

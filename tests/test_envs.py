@@ -236,7 +236,7 @@ def test_kernels_follow_the_cpus_and_the_faster_copy():
         kernels._threads, kernels.time = old_threads, old_time
 
 
-@pytest.mark.slow
+@pytest.mark.slow(sampled=False)  # two minutes of compiling
 def test_a_cold_kernel_cache_says_so_in_one_line(tmp_path):
     """A fresh numba cache: the first batch says it compiles, in one line on stderr; the next
     process, with the cache warm, says nothing (each process compiles what it needs anew)."""

@@ -109,7 +109,7 @@ def _all_complete(run: Path) -> None:
         assert readable(path) is None, f"half-written file {path}"
 
 
-@pytest.mark.slow  # several trainings killed at random moments: `make test-all`
+@pytest.mark.slow(sampled=False)  # several trainings killed at random moments: `make test-all`
 def test_kill_9_at_random_moments_always_resumes(tmp_path):
     run = tmp_path / "run"
     moments = random.Random(15).sample([2.5, 3.0, 3.5, 4.0, 4.5, 5.0, 5.5, 6.0], 4)
@@ -146,6 +146,7 @@ def test_resume_skips_a_corrupt_newest_checkpoint_with_one_warning_line(tmp_path
     assert second[0] + 256 <= read_meta(run / "model.zip")["num_timesteps"] < steps[-1][0] + 256
 
 
+@pytest.mark.slow  # two trainings, one killed: `make test-all`
 def test_a_second_training_in_the_same_folder_is_refused_and_a_killed_one_leaves_no_lock(tmp_path):
     run = tmp_path / "run"
     first = subprocess.Popen(

@@ -19,7 +19,7 @@ def hello_world() -> str:
     return next(code for code in blocks if SLOW_MARK in code)
 
 
-@pytest.mark.slow
+@pytest.mark.slow(sampled=False)  # five minutes of plain SB3
 def test_plain_sb3_learns_to_hover_and_agilequad_judges_the_result(tmp_path):
     code = hello_world()
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=1800, cwd=tmp_path)

@@ -75,6 +75,7 @@ def test_bad_imports_are_refused_in_one_line(tmp_path):
         import_model(tmp_path / "m.zip", "hover", tmp_path / "p.zip", tmp_path / "other.pkl", True)
 
 
+@pytest.mark.slow  # an SB3 training, imported and flown: `make test-all`
 def test_the_cli_imports_evaluates_and_refuses_to_resume_an_import(tmp_path):
     tiny_model(tmp_path / "m.zip", True)
     done = run_cli("import", tmp_path / "m.zip", "--task", "hover", "--out", tmp_path / "p.zip", check=True)

@@ -84,7 +84,8 @@ def test_card_robustness_table_meets_the_bar(name):
     assert passes == rob["meets_bar"] == (name in ROBUST), rows
 
 
-@pytest.mark.parametrize("name", PILOTS)
+# The racer's (random courses, a solve per episode) is the long one: the slow tier flies it.
+@pytest.mark.parametrize("name", [pytest.param(p, marks=pytest.mark.slow) if p == "racer" else p for p in PILOTS])
 def test_robustness_reproduces_the_card(name):
     from agilequad.evaluation.robustness import CONDITIONS, robustness
 

@@ -54,6 +54,7 @@ def test_pretrain_settings_are_checked():
             check_pretrain(bad)
 
 
+@pytest.mark.slow  # a cloned teacher, then PPO: `make test-all`
 def test_train_clones_the_teacher_before_ppo(tmp_path):
     run = tmp_path / "run"
     pretrain = (

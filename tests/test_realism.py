@@ -180,6 +180,7 @@ def test_realism_options_are_checked():
     assert r.wind_mps2 == (0.0, 2.0) and r.mass_scale == PRESETS["realistic"].mass_scale
 
 
+@pytest.mark.slow  # a robustness table: `make test-all`
 def test_robustness_command_writes_table_json_and_chart(tmp_path):
     import json
 

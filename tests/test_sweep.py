@@ -44,6 +44,7 @@ def test_bad_sweeps_are_refused_in_one_line_before_ray_starts(tmp_path):
         )
 
 
+@pytest.mark.slow  # a Ray cluster and three trainings: `make test-all`
 def test_a_sweep_writes_run_folders_a_summary_and_the_best_model(tmp_path):
     out = tmp_path / "sweep"
     cpus = min(2, os.cpu_count() or 1)  # one trial at a time on 2 cores
@@ -64,7 +65,7 @@ def test_a_sweep_writes_run_folders_a_summary_and_the_best_model(tmp_path):
     assert "| seed0" in (out / "summary.md").read_text() and "| seed1" in (out / "summary.md").read_text()
 
 
-@pytest.mark.slow  # a minute-long Ray sweep stopped and resumed: `make test-all`
+@pytest.mark.slow(sampled=False)  # a minute-long Ray sweep stopped and resumed: `make test-all`
 def test_ctrl_c_stops_every_trial_and_resume_finishes_them(tmp_path):
     out = tmp_path / "sweep"
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
@@ -83,7 +84,7 @@ def test_ctrl_c_stops_every_trial_and_resume_finishes_them(tmp_path):
     assert all(r["finished"] and r["env_steps"] == 40_960 for r in summary["trials"])
 
 
-@pytest.mark.slow
+@pytest.mark.slow(sampled=False)  # two Ray nodes
 def test_a_sweep_runs_on_a_two_node_ray_cluster(tmp_path):
     """`ray start --head`, a second node joining it, then `agilequad sweep --address` on them (all on
     the loopback address), as docs/python.md describes for a cluster of machines."""

@@ -79,6 +79,7 @@ def test_report_profile_uses_the_report_setup(tmp_path):
     assert hp["reward_variant"] == "report" and hp["normalize"] is False
 
 
+@pytest.mark.slow  # a training interrupted and resumed: `make test-all`
 def test_sigint_leaves_a_checkpoint_that_resume_continues(tmp_path):
     out = tmp_path / "interrupted"
     proc = subprocess.Popen(
@@ -229,6 +230,7 @@ def test_stage_at_picks_the_stage_by_env_steps():
     assert stage_at(short, 0) == {**first, "until": 1000} == stage_at(short, 5000)
 
 
+@pytest.mark.slow  # two trainings across a stage end: `make test-all`
 def test_resume_inside_the_curriculum_finishes_the_stage_then_switches(tmp_path):
     stage = "curriculum=[{until: 1024, reward_variant: roll, env_kwargs: {recover: false}}]"
     run = tmp_path / "run"

@@ -6,9 +6,12 @@ import re
 import subprocess
 import sys
 
+import pytest
+
 from tests.helpers import run_cli
 
 
+@pytest.mark.slow  # a robustness table: `make test-all`
 def test_robustness_gives_no_verdict_from_a_small_sample():
     proc = run_cli("robustness", "hover", "--episodes", 4, check=True)
     assert "no verdict from 4 episodes per condition, too small a sample" in proc.stdout

@@ -36,6 +36,7 @@ def test_zoo_config_refuses_bad_input_in_one_line(tmp_path):
         assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1 and message in proc.stderr
 
 
+@pytest.mark.slow  # rl-zoo3 trains and enjoys: `make test-all`
 def test_rl_zoo3_trains_and_enjoys_the_dive_with_our_settings(tmp_path):
     pytest.importorskip("rl_zoo3", reason="rl_zoo3 is not installed (pip install 'agilequad[zoo]')")
     conf = tmp_path / "dive.yml"
