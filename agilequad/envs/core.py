@@ -98,6 +98,7 @@ class QuadBatch:
             self.substeps = self._real.substeps  # the lag table is worked out for it
         self._inputs = StepInputs(self.prev_states, self.states, self.thrusts, self.task_state, self.episode, self.dt)
         self._outputs = StepOutputs(self.obs, self.reward, self.terms, self.terminated, self.success)
+        self._stages = self._pipeline()
 
     def _set_up_dial(self, aggressiveness) -> None:
         """The speed-safety dial (docs/conventions.md): its range, each drone's setting and weights."""
@@ -251,49 +252,94 @@ class QuadBatch:
         """Apply one control step of actions (N, 4): thrusts in newtons (clipped to each drone's
         [0, max]), or in the ctbr mode collective thrust and body rates (clipped to their bounds).
 
-        Updates ``obs``, ``reward``, ``terms``, ``terminated``, ``truncated``, ``success`` in place.
+        Updates ``obs``, ``reward``, ``terms``, ``terminated``, ``truncated``, ``success`` in place,
+        through the stages :meth:`_pipeline` chose when the batch was built.
         """
-        a = self.validate_actions(actions)
-        if self.ctbr:
-            high = np.broadcast_to(self.action_high, a.shape).copy()
-            high[:, 0] = 4.0 * self.max_thrusts
-            commands = np.clip(a, self.action_low, high)
-        else:
-            commands = np.clip(a, 0.0, self.max_thrusts[:, None], out=self.thrusts)
+        commands = self._command(self.validate_actions(actions))
         self.prev_states[:] = self.states
+        for stage in self._stages:
+            stage(commands)
+
+    # ---------------------------------------------------------------- the step, stage by stage
+
+    def _pipeline(self) -> tuple:
+        """The step's stages for this batch's options, chosen once: actuation (the ideal vehicle,
+        or the realism model's motors, latency and wind, or the ctbr rate loop), the task's score,
+        the dial's per-drone weights, sensor noise, the two histories, and the episode ends."""
         real = self._real
-        if real is not None and self._actuated:
-            integrate_actuated(
-                self.states, real.motors, real.history, self._packed_params, real.actuation, real.accel, self.dt,
-                self.substeps, self._method, self.max_body_rate, self.status,
-                self._control if self.ctbr else None, self._applied, real.lags, real.rng_state,
-                (real.wind, real.gusts, real.gust_sigma, real.gust_tau),
-                (real.sigma, real.sensed) if self._noisy else None, commands,
-            )  # fmt: skip
-            if self.ctbr:
-                self.thrusts[:] = self._applied
-        else:
-            integrate_inplace(
-                self.states, self.thrusts, self._packed_params, self.dt, self.substeps, self._method,
-                self.max_body_rate, self.status,
-            )  # fmt: skip
-        self.steps += 1
-        if self.observation_history:  # the observation this step replaces becomes the newest earlier one
-            self._past[:, 1:] = self._past[:, :-1]
-            self._past[:, 0] = self.obs[:, : self.task.obs_dim]
-        self.task.score_step(self._inputs, self._outputs)
-        if self.dial_range is not None:  # the kernels wrote the features; weigh them per drone
-            np.multiply(self.terms, self._dial_weights, out=self.terms)
-            self.terms.sum(axis=1, out=self.reward)
-        if real is not None and self._noisy:  # the actuated integrator has sensed the new states already
-            sensed = real.sensed if self._actuated else self._observed()
-            self.task.observe(sensed, self.thrusts, self.task_state, self.episode, self.obs, self._all)
-        if self.action_history:
-            self._commands[:, 1:] = self._commands[:, :-1]
-            self._commands[:, 0] = commands
-            self.obs[:, self.task.obs_dim : self._past_start] = self._commands.reshape(self.n, -1)
+        self._command = self._clip_ctbr if self.ctbr else self._clip_thrusts
+        stages = [self._integrate_actuated if real is not None and self._actuated else self._integrate_ideal]
         if self.observation_history:
-            self.obs[:, self._past_start :] = self._past.reshape(self.n, -1)
+            stages.append(self._shift_past_observations)
+        stages.append(self._score)
+        if self.dial_range is not None:
+            stages.append(self._weigh_by_dial)
+        if real is not None and self._noisy:
+            stages.append(self._observe_sensed)
+        if self.action_history:
+            stages.append(self._append_commands)
+        if self.observation_history:
+            stages.append(self._append_past_observations)
+        stages.append(self._end_episodes)
+        return tuple(stages)
+
+    def _clip_thrusts(self, a: np.ndarray) -> np.ndarray:
+        return np.clip(a, 0.0, self.max_thrusts[:, None], out=self.thrusts)
+
+    def _clip_ctbr(self, a: np.ndarray) -> np.ndarray:
+        high = np.broadcast_to(self.action_high, a.shape).copy()
+        high[:, 0] = 4.0 * self.max_thrusts
+        return np.clip(a, self.action_low, high)
+
+    def _integrate_ideal(self, commands: np.ndarray) -> None:
+        integrate_inplace(
+            self.states, self.thrusts, self._packed_params, self.dt, self.substeps, self._method,
+            self.max_body_rate, self.status,
+        )  # fmt: skip
+        self.steps += 1
+
+    def _integrate_actuated(self, commands: np.ndarray) -> None:
+        real = self._real
+        integrate_actuated(
+            self.states, real.motors, real.history, self._packed_params, real.actuation, real.accel, self.dt,
+            self.substeps, self._method, self.max_body_rate, self.status,
+            self._control if self.ctbr else None, self._applied, real.lags, real.rng_state,
+            (real.wind, real.gusts, real.gust_sigma, real.gust_tau),
+            (real.sigma, real.sensed) if self._noisy else None, commands,
+        )  # fmt: skip
+        if self.ctbr:
+            self.thrusts[:] = self._applied
+        self.steps += 1
+
+    def _shift_past_observations(self, commands: np.ndarray) -> None:
+        """The observation this step replaces becomes the newest earlier one."""
+        self._past[:, 1:] = self._past[:, :-1]
+        self._past[:, 0] = self.obs[:, : self.task.obs_dim]
+
+    def _score(self, commands: np.ndarray) -> None:
+        self.task.score_step(self._inputs, self._outputs)
+
+    def _weigh_by_dial(self, commands: np.ndarray) -> None:
+        """The kernels wrote the features; weigh them per drone, at each drone's dial."""
+        np.multiply(self.terms, self._dial_weights, out=self.terms)
+        self.terms.sum(axis=1, out=self.reward)
+
+    def _observe_sensed(self, commands: np.ndarray) -> None:
+        """The task's observation of the states as the sensors saw them (the actuated integrator
+        has sensed them already)."""
+        real = self._real
+        sensed = real.sensed if self._actuated else self._observed()
+        self.task.observe(sensed, self.thrusts, self.task_state, self.episode, self.obs, self._all)
+
+    def _append_commands(self, commands: np.ndarray) -> None:
+        self._commands[:, 1:] = self._commands[:, :-1]
+        self._commands[:, 0] = commands
+        self.obs[:, self.task.obs_dim : self._past_start] = self._commands.reshape(self.n, -1)
+
+    def _append_past_observations(self, commands: np.ndarray) -> None:
+        self.obs[:, self._past_start :] = self._past.reshape(self.n, -1)
+
+    def _end_episodes(self, commands: np.ndarray) -> None:
         if self.status.any():
             self._end_diverged(np.flatnonzero(self.status))
         np.greater_equal(self.steps, self.max_episode_steps, out=self.truncated)
@@ -312,8 +358,8 @@ class QuadBatch:
         self.terminated[idx] = True
         self.success[idx] = False
         self.divergence[idx] = self.status[idx]
-        if "crashed" in task.state_columns:
-            self.task_state[idx, task.state_columns.index("crashed")] = 1.0
+        if task.failure_column is not None:
+            self.task_state[idx, task.state_columns.index(task.failure_column)] = 1.0
         obs = np.nan_to_num(self.obs[idx], nan=0.0, posinf=OBS_BOUND, neginf=-OBS_BOUND)
         self.obs[idx] = np.clip(obs, -OBS_BOUND, OBS_BOUND)
 

@@ -96,6 +96,9 @@ class Task(ABC):
     """Task-state columns reported as episode metrics."""
     failure_term: ClassVar[str]
     """The reward feature charged when an episode ends by divergence (gyro limit, blow-up)."""
+    failure_column: ClassVar[str | None] = None
+    """The task-state column set to 1 when an episode ends by divergence (e.g. ``"crashed"``),
+    so its metrics count it as the task's failure; None: none."""
     presentation: Presentation
     """How the task is shown (a property of each task: it may depend on the options)."""
     profiles: ClassVar[str | None] = None

@@ -173,6 +173,7 @@ class DiveTask(Task):
     episode_s = 30.0
     term_names = TERMS
     failure_term = "ground_collision"
+    failure_column = "crashed"
     state_columns = COLUMNS
     metric_names = ("reached", "time_to_target_s", "max_tilt_deg", "landing_speed_mps", "time_s", "crashed")
     variants = {

@@ -412,6 +412,7 @@ class FlipTask(Task):
     episode_s = 20.0
     term_names = TERMS
     failure_term = "crash"
+    failure_column = "crashed"
     state_columns = COLUMNS
     metric_names = (
         "flipped",

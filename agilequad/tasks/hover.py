@@ -205,6 +205,7 @@ class HoverTask(Task):
     episode_s = 5.0
     term_names = TERMS
     failure_term = "crash"
+    failure_column = "crashed"
     state_columns = COLUMNS
     metric_names = ("distance_m", "speed_mps", "tilt_deg", "hold_s", "first_in_tolerance_s", "time_s", "crashed")
     variants = {

@@ -44,6 +44,8 @@ def register_task(cls: type[Task]) -> type[Task]:
         raise ValueError(f"task {cls.name!r} needs a 'default' reward variant")
     if cls.failure_term not in cls.term_names:
         raise ValueError(f"task {cls.name!r}: failure_term {cls.failure_term!r} is not one of its terms")
+    if cls.failure_column is not None and cls.failure_column not in cls.state_columns:
+        raise ValueError(f"task {cls.name!r}: failure_column {cls.failure_column!r} is not one of its state columns")
     TASKS[cls.name] = cls
     return cls
 

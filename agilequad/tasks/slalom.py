@@ -349,6 +349,7 @@ class SlalomTask(Task):
     episode_s = 20.0
     term_names = TERMS
     failure_term = "crash"
+    failure_column = "crashed"
     state_columns = COLUMNS
     metric_names = ("gates_passed", "gates_missed", "collisions", "course_time_s", "time_s", "crashed")
     variants = {

@@ -36,6 +36,7 @@ class ClimbTask(Task):
     episode_s = 4.0
     term_names = TERMS
     failure_term = "crash"
+    failure_column = "crashed"
     state_columns = COLUMNS
     metric_names = ("distance_m", "time_s", "crashed")
     variants = {"default": {"distance": -1.0, "speed": -0.1, "at_target": 1.0, "crash": -100.0}}
