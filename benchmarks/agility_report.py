@@ -7,13 +7,12 @@ the nominal vehicle, and the full-dynamics optimum of the same start: time, peak
 of the time some motor is at its limit (thrust saturation), the dive's braking (the altitude where
 the collective thrust first exceeds hover after the fall), and the slalom's speed at the gates.
 Draws docs/img/agility_<task>.png (the flown paths over the optimal one) and, from the dial
-pilots' cards, docs/img/pareto_<task>.png, and writes the table into docs/agility.md.
+pilots' cards, and writes the table into docs/agility.md (the Pareto tables and plots: scripts/pareto_tables.py).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -28,8 +27,7 @@ from agilequad.evaluation import (  # noqa: E402
     load_pilot,
     optimal,  # noqa: E402
 )
-from agilequad.evaluation.agility import AGILITY_METRIC, ParetoRow, plot_pareto  # noqa: E402
-from agilequad.pilots import card_path  # noqa: E402
+from agilequad.evaluation.agility import AGILITY_METRIC  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 AGILITY = ROOT / "docs" / "agility.md"
@@ -143,11 +141,6 @@ def main() -> None:
         fig.tight_layout()
         if not args.no_write:
             fig.savefig(IMG / f"agility_{task}.png", dpi=100)
-    for task in args.tasks:  # the dial pilots' Pareto tables, drawn from their cards
-        card = json.loads(card_path(task).read_text())
-        if "pareto" in card and not args.no_write:
-            rows = [ParetoRow(**{**r, "success_ci95": tuple(r["success_ci95"])}) for r in card["pareto"]["rows"]]
-            plot_pareto(rows, IMG / f"pareto_{task}.png", f"{task}: time against success, dial 0 to 1")
     if not args.no_write:
         write_table("where-the-time-goes", lines, "agility_report.py",
                     "episode seed 1,000,000, nominal vehicle; nothing else running", (AGILITY,))  # fmt: skip

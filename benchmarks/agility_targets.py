@@ -6,8 +6,9 @@ For each of the dive, the slalom (the report's course), the flip and the racer (
 courses): the bundled pilot at aggressiveness 1 (a pilot without the dial: as it flies), on the
 nominal vehicle, 100 evaluation episodes (seeds 1,000,000-1,000,099) for the success rate and
 the ratio to the full-dynamics optimum (agilequad.evaluation.agility); for the racer the ratio's
-median is over the first 20 of those episodes' courses, each solved. Writes docs/agility.md's
-table.
+median is over the first 20 of those episodes' courses, each solved. Where a dial pilot succeeds
+in fewer than 95 % at 1, the settings below it (0.75, 0.5, ...) follow until one keeps 95 %.
+Writes docs/agility.md's table.
 """
 
 from __future__ import annotations
@@ -42,20 +43,24 @@ def main() -> None:
     ]
     for name, task, target, what, ratio_episodes in TARGETS:
         pilot = load_pilot(name)
-        kwargs = dict(pilot.env_kwargs)
-        if pilot.dial:
-            kwargs["aggressiveness"] = 1.0
-        result = evaluate(task, pilot, 100, EVAL_SEED, kwargs)
-        head = evaluate(task, pilot, ratio_episodes, EVAL_SEED, kwargs) if ratio_episodes < 100 else result
-        row = agility_row(task, head, reference_times(task, kwargs, ratio_episodes, EVAL_SEED), 1.0, "nominal")
-        lo, hi = result.success_ci95
-        met = result.success_rate >= 0.95 and not math.isnan(row.ratio) and row.ratio <= target
-        lines.append(
-            f"| {name} | {what} | {'1' if pilot.dial else 'none (no dial)'} | {100 * result.success_rate:.0f} % "
-            f"[{100 * lo:.0f}-{100 * hi:.0f}] | {row.time_s:.2f} | {row.optimum_s:.2f} | {row.ratio:.2f}× "
-            f"| ≤ {target}× | {'yes' if met else 'no'} |"
-        )
-        print(lines[-1], flush=True)
+        settings = [1.0] if pilot.dial else [None]
+        for dial in settings:
+            kwargs = dict(pilot.env_kwargs) if dial is None else {**pilot.env_kwargs, "aggressiveness": dial}
+            result = evaluate(task, pilot, 100, EVAL_SEED, kwargs)
+            head = evaluate(task, pilot, ratio_episodes, EVAL_SEED, kwargs) if ratio_episodes < 100 else result
+            row = agility_row(
+                task, head, reference_times(task, kwargs, ratio_episodes, EVAL_SEED), dial or 1.0, "nominal"
+            )
+            lo, hi = result.success_ci95
+            met = result.success_rate >= 0.95 and not math.isnan(row.ratio) and row.ratio <= target
+            lines.append(
+                f"| {name} | {what} | {'none (no dial)' if dial is None else f'{dial:g}'} | "
+                f"{100 * result.success_rate:.0f} % [{100 * lo:.0f}-{100 * hi:.0f}] | {row.time_s:.2f} | "
+                f"{row.optimum_s:.2f} | {row.ratio:.2f}× | ≤ {target}× | {'yes' if met else 'no'} |"
+            )
+            print(lines[-1], flush=True)
+            if dial is not None and result.success_rate < 0.95 and dial > 0.25:
+                settings.append(dial - 0.25)  # below 95 %: the fastest setting that keeps it is the one to quote
     if not args.no_write:
         write_table("targets", lines, "agility_targets.py", "nominal vehicle; nothing else running", (AGILITY,))
 

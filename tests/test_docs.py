@@ -27,3 +27,11 @@ def test_snippet_runs(code, tmp_path):
 
 def test_there_are_snippets():
     assert len(SNIPPETS) >= 3
+
+
+def test_the_pareto_tables_of_agility_md_are_the_cards():
+    sys.path.insert(0, str(ROOT / "scripts"))
+    from pareto_tables import PAGE, updated
+
+    text = PAGE.read_text()
+    assert updated(text) == text, "docs/agility.md's Pareto tables are stale: run python scripts/pareto_tables.py"

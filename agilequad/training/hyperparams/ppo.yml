@@ -48,16 +48,16 @@ agilequad/Flip-v0:
     # The spin after the roll is charged by its change (`recovery_rate_change`, potential-based:
     # the episode's sum is the rate at its end) and only lightly per step: at 10 per rad/s per
     # step, braking from a fast roll cost more than the crash it avoids, and seed 4 spun on into
-    # the gyro limit for the whole budget (docs/results.md).
+    # the gyro limit for the whole budget (docs/notebook/results.md).
     env_kwargs: {recover: true, reward_weights: {recovery_rate: -1.0, recovery_rate_change: -10.0}}
     # Learn the roll first (plain flip, reward "roll"), then the recovering flip on the ideal
     # vehicle, then under randomisation: from scratch the recovering flip's reward alone settles
     # on hovering, and under randomisation from the start it rolls and sinks out of the band
-    # (docs/results.md, docs/robustness.md). At 3e-4 the randomised stage reached the robustness
+    # (docs/notebook/results.md, docs/robustness.md). At 3e-4 the randomised stage reached the robustness
     # bar's neighbourhood by 12.5 M steps and then collapsed again and again (14.5 M: 35 %,
     # 17.75 M: 50 % nominal); it trains at 1e-4. The roll stage ends at 1 M env-steps: the roll is
     # flown by 0.25 M; at 1.5 M it was so entrenched that the recovery took 2.75-5 M more steps
-    # (2-2.75 M from 1 M), and at 0.5 M a roll barely learnt settled on hovering (docs/results.md).
+    # (2-2.75 M from 1 M), and at 0.5 M a roll barely learnt settled on hovering (docs/notebook/results.md).
     curriculum:
       - {until: 1_000_000, reward_variant: roll, env_kwargs: {recover: false}, realism: none, learning_rate: 3.0e-4}
       - {until: 8_000_000, realism: none, learning_rate: 3.0e-4}
@@ -68,7 +68,7 @@ agilequad/Flip-v0:
   ctbr:
     # The recovering flip as a flight controller flies it: collective thrust and body rates at
     # 50 Hz into the on-board rate loop. PPO alone never found the roll in this action space
-    # (six attempts, docs/results.md); a scripted teacher's flights are cloned first
+    # (six attempts, docs/notebook/results.md); a scripted teacher's flights are cloned first
     # (agilequad/training/pretrain.py), then PPO trains under randomisation from there.
     n_timesteps: 12_000_000
     n_envs: 256
@@ -120,7 +120,7 @@ agilequad/Dive-v0:
     n_epochs: 5
     gamma: 0.99
     gae_lambda: 0.95
-    ent_coef: 0.0  # 0.01 changed which seed fails, not how many (results.md)
+    ent_coef: 0.0  # 0.01 changed which seed fails, not how many (docs/notebook/results.md)
     clip_range: 0.2
     max_grad_norm: 0.5
     normalize: true
@@ -192,7 +192,7 @@ agilequad/Slalom-v0:
     n_epochs: 5
     gamma: 0.99
     gae_lambda: 0.95
-    ent_coef: 0.0  # 0.01 changed which seed fails, not how many (results.md)
+    ent_coef: 0.0  # 0.01 changed which seed fails, not how many (docs/notebook/results.md)
     clip_range: 0.2
     max_grad_norm: 0.5
     normalize: true
@@ -202,7 +202,7 @@ agilequad/Slalom-v0:
     # Gates are also practised from above, below and beside their centre (`start_height_spread_m`,
     # `start_lateral_spread_m`), and height towards the next gate's centre is paid as it is made
     # (`height_approach`, potential-based): without them some seeds sank in the turns, arrived
-    # under or beside the opening and hovered in front of the gate for good (results.md).
+    # under or beside the opening and hovered in front of the gate for good (docs/notebook/results.md).
     # The speed-safety dial (docs/agility.md): each drone draws its aggressiveness from U(0, 1) at
     # every reset and observes it as its last entry; its reward moves from the safe end (the
     # variant's weights) to the task's minimum-time fast end.
@@ -218,7 +218,7 @@ agilequad/Slalom-v0:
     # vehicle each episode starts on the way to a random gate, at rest or flying on from the gate
     # before (`start_gate: through`), so that every gate, and the turn out of the gate before it,
     # is practised from the first rollout: from the start only, half the seeds stopped in front of
-    # gate 1 or 2; hovering halfway only, two of eight waited at gate 2 (results.md). The ideal-vehicle
+    # gate 1 or 2; hovering halfway only, two of eight waited at gate 2 (docs/notebook/results.md). The ideal-vehicle
     # stage trains at lr 1e-3 (95 % at 2.25 and 3.75 M env-steps on seeds 0 and 1, against 7.25 and
     # 7.0 M at 3e-4); the randomised stages at 3e-4.
     # The dial's two ends are alike (the speed cap, no time charge) until the course is learnt
@@ -236,7 +236,7 @@ agilequad/Slalom-v0:
     # Any course: a new random course per drone per episode (docs/conventions.md: 3-7 gates,
     # 8-20 m apart, turns up to ±60°), the next gate and the one after it observed with their
     # normals; otherwise the default's approach, with more steps for the larger task.
-    n_timesteps: 40_000_000
+    n_timesteps: 52_000_000
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
     learning_rate: 3.0e-4
@@ -252,10 +252,14 @@ agilequad/Slalom-v0:
     reward_variant: default
     realism: realistic
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
-    env_kwargs: {end_on_miss: true, course: random, lookahead: 1, gate_normals: true}
+    # The speed-safety dial as the slalom's (docs/agility.md): its two ends alike (the speed cap,
+    # no time charge) until the courses are flown under "realistic", the trade-off from 40 M on.
+    # `--init-from racer --hp curriculum=[]` starts at the last stage from a racer that flies.
+    env_kwargs: {end_on_miss: true, course: random, lookahead: 1, gate_normals: true, aggressiveness: random}
     curriculum:
-      - {until: 18_000_000, realism: none}
-      - {until: 26_000_000, realism: mild}
+      - {until: 18_000_000, realism: none, env_kwargs: {fast_weights: {overspeed: -5.0, time: 0.0}}}
+      - {until: 26_000_000, realism: mild, env_kwargs: {fast_weights: {overspeed: -5.0, time: 0.0}}}
+      - {until: 40_000_000, env_kwargs: {fast_weights: {overspeed: -5.0, time: 0.0}}}
     eval_freq: 500_000
     eval_episodes: 100
     checkpoint_freq: 500_000
@@ -288,7 +292,7 @@ agilequad/Hover-v0:
     # changes are not charged: there the charge falls mostly on the exploration's own noise and
     # shrank it before seed 5 had found the setpoint (37.75 M to 95 %; without it 1.5 M). A pilot
     # learnt without the charge is too stiff for `realistic` (0 % from 0.5 M after the switch, with
-    # the full charge or a quarter of it), so `mild` comes first, with the charge (docs/results.md).
+    # the full charge or a quarter of it), so `mild` comes first, with the charge (docs/notebook/results.md).
     realism: realistic
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
     env_kwargs: {action_history: 2, error_integral: true, reward_weights: {in_tolerance: 5.0, thrust_change: -1.0}}
