@@ -7,7 +7,7 @@ cumulative roll first reaches 360°: mean height z, vertical speed v_z, and the 
 z_stop = z - v_z^2 / (2 g) (where the drone would come to rest braking at 1 g), plus the highest
 point before the roll and the lowest point of the episode. A roll that exits low and sinking
 cannot be braked inside the 1-3 m band: this is the evidence behind the flip's default reward
-(docs/results.md). Without a model it uses the bundled flip pilot.
+(docs/notebook/results.md). Without a model it uses the bundled flip pilot.
 """
 
 from __future__ import annotations

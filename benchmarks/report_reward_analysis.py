@@ -5,7 +5,7 @@
 Each scenario flies one drone with scripted thrusts (no learning) and sums the named reward
 terms from the env, under the report's variant and ours ("roll" for the plain flip). It shows
 where the report's table makes a behaviour that is not the manoeuvre worth at least as much as
-the manoeuvre. Writes the tables into docs/results.md.
+the manoeuvre. Writes the tables into docs/notebook/results.md.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from _common import git_rev  # noqa: E402
 from agilequad.dynamics import euler_to_quaternion  # noqa: E402
 from agilequad.envs import make_batch  # noqa: E402
 
-RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results.md"
+RESULTS = Path(__file__).resolve().parents[1] / "docs" / "notebook" / "results.md"
 HOVER = 0.5 * 9.81 / 4
 
 

@@ -189,7 +189,7 @@ class DiveTask(Task):
             "time": -0.1,
         },
     }
-    # Our fix (docs/results.md): under the report's table a crash (-150) costs what surviving the
+    # Our fix (docs/notebook/results.md): under the report's table a crash (-150) costs what surviving the
     # episode without landing costs (time and drift), so PPO settles on falling; a crash or
     # leaving the arena must cost clearly more. With that alone the pilot hovers high up, afraid
     # of the ground: 1.5 per metre of descent is too little pull, so progress pays 15 per metre.

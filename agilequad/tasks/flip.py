@@ -443,7 +443,7 @@ class FlipTask(Task):
         # success test), so a roll that falls out of the band earns nothing; a crash costs more
         # than a flip earns; sinking below 1.5 m costs steeply.
         "roll": {**_SHARED_WEIGHTS, "progress_gain": 300.0, "low_altitude": -200.0},
-        # Our fix for the recovering flip (docs/results.md), trained after "roll": a roll from
+        # Our fix for the recovering flip (docs/notebook/results.md), trained after "roll": a roll from
         # hover ends lower and sinking, too low to brake inside the band. Progress now pays only
         # while the stopping altitude z_stop (where the drone would come to rest braking at 1 g)
         # stays above 1 m, in full above 1.5 m, and the low-altitude cost is charged on z_stop:

@@ -365,7 +365,7 @@ class SlalomTask(Task):
             "crash": -50.0,
         },
     }
-    # Our fix (docs/results.md): as in the dive, the report's crash penalties (-150 in all) cost
+    # Our fix (docs/notebook/results.md): as in the dive, the report's crash penalties (-150 in all) cost
     # less than flying on while the distance penalty accrues, which makes crashing early pay; with
     # crashes made expensive the pilot hovers at the start, so approaching pays 10 per metre; then
     # racing straight past all five gates pays (10 x 15 m per gate > 50 per miss), so a miss

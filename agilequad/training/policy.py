@@ -10,7 +10,7 @@ A tanh has its own trap: a mean held at the bound (full thrust on one side, bang
 fast roll wants) sits where tanh' = 1 - tanh^2 is ~1e-4, so an advantage barely moves it.
 ``mean_grad_floor`` (an option, off by default) keeps the forward pass, and so every model file
 and export, exactly tanh, but back-propagates at least that slope. Tried on the flip that spun
-on into the gyro limit (docs/results.md) it kept the exploration wider but did not free it; what
+on into the gyro limit (docs/notebook/results.md) it kept the exploration wider but did not free it; what
 did was the reward (`recovery_rate_change`).
 """
 

@@ -13,7 +13,7 @@ then trains with our settings. Zoo builds its envs one Gymnasium env per drone, 
 - the realism, reward variant and task options of the profile's *last* stage go to ``env_kwargs``.
   A curriculum (the flip's roll stage, the slalom's ideal-vehicle stages) has no zoo equivalent and
   is dropped, with a comment saying so: from scratch such a task's last stage alone may not learn
-  (docs/results.md).
+  (docs/notebook/results.md).
 """
 
 from __future__ import annotations
