@@ -306,7 +306,6 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from agilequad.evaluation.evaluate import EVAL_SEED
     from agilequad.version import __version__
 
     parser = _Parser(
@@ -316,6 +315,19 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"agilequad {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=_Parser)
 
+    _add_train_command(sub)
+    _add_judging_commands(sub)
+    _add_pilot_commands(sub)
+    _add_sweep_command(sub)
+    _add_model_file_commands(sub)
+    _add_zoo_command(sub)
+    _add_visual_commands(sub)
+    for sp in sub.choices.values():
+        sp.set_defaults(subparser=sp)
+    return parser
+
+
+def _add_train_command(sub) -> None:
     p = sub.add_parser(
         "train",
         help="train a pilot with PPO",
@@ -375,6 +387,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train)
 
+
+def _add_judging_commands(sub) -> None:
+    """eval and robustness."""
+    from agilequad.evaluation.evaluate import EVAL_SEED
+
     p = sub.add_parser(
         "eval",
         help="evaluate a pilot",
@@ -409,6 +426,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_flight_args(p)
     p.set_defaults(func=cmd_robustness)
 
+
+def _add_pilot_commands(sub) -> None:
+    """pilots and export."""
     p = sub.add_parser(
         "pilots",
         help="list the bundled pilots",
@@ -428,6 +448,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output file: .onnx, .npz or .h")
     p.set_defaults(func=cmd_export)
 
+
+def _add_sweep_command(sub) -> None:
     p = sub.add_parser(
         "sweep",
         help="seeds and hyperparameters on Ray Tune: every trial an agilequad train run",
@@ -452,8 +474,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", type=Path, metavar="SWEEP_DIR", help="finish the unfinished trials of a sweep")
     p.set_defaults(func=cmd_sweep)
 
-    _add_model_file_commands(sub)
 
+def _add_zoo_command(sub) -> None:
     p = sub.add_parser(
         "zoo-config",
         help="write our training profiles in rl-baselines3-zoo's format",
@@ -470,11 +492,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", help="output .yml file (default: print it)")
     p.set_defaults(func=cmd_zoo_config)
-
-    _add_visual_commands(sub)
-    for sp in sub.choices.values():
-        sp.set_defaults(subparser=sp)
-    return parser
 
 
 def _add_model_file_commands(sub) -> None:
