@@ -8,7 +8,7 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["atomic_write", "atomic_write_bytes"]
+__all__ = ["atomic_write", "atomic_write_bytes", "with_section", "write_section"]
 
 
 def _umask() -> int:
@@ -43,3 +43,26 @@ def atomic_write(path: str | Path, write: Callable[[str], None], suffix: str = "
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     return atomic_write(path, lambda tmp: Path(tmp).write_bytes(data))
+
+
+def with_section(text: str, name: str, body: str, *, append: bool = True) -> str:
+    """``text`` with the part between ``<!-- name:start -->`` and ``<!-- name:end -->`` replaced by
+    ``body``: how every generated table of the docs is written. A page without the markers gets the
+    section appended (``append``), or raises ``ValueError``."""
+    import re
+
+    start, end = f"<!-- {name}:start -->", f"<!-- {name}:end -->"
+    block = f"{start}\n{body.rstrip()}\n{end}"
+    pattern = re.compile(re.escape(start) + ".*?" + re.escape(end), re.S)
+    if pattern.search(text):
+        return pattern.sub(lambda _: block, text)
+    if not append:
+        raise ValueError(f"no {start} ... {end} section")
+    return (text.rstrip() + "\n\n" if text.strip() else "") + block + "\n"
+
+
+def write_section(page: str | Path, name: str, body: str, *, append: bool = True) -> Path:
+    """Write :func:`with_section` of ``page`` back to it (atomically)."""
+    page = Path(page)
+    text = page.read_text() if page.exists() else ""
+    return atomic_write_bytes(page, with_section(text, name, body, append=append).encode())

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import os
 import platform
-import re
 import subprocess
 from pathlib import Path
+
+from agilequad import files
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "benchmarks.md"
 
@@ -40,13 +41,10 @@ def git_rev() -> str:
 def write_section(name: str, body: str, page: Path = DOCS) -> None:
     """Replace (or append) the section between ``<!-- name:start -->`` and ``<!-- name:end -->`` of
     ``page`` (docs/benchmarks.md unless told)."""
-    page.parent.mkdir(parents=True, exist_ok=True)
-    text = page.read_text() if page.exists() else "# Benchmarks\n"
-    start, end = f"<!-- {name}:start -->", f"<!-- {name}:end -->"
-    block = f"{start}\n{body.rstrip()}\n{end}"
-    pattern = re.compile(re.escape(start) + ".*?" + re.escape(end), re.S)
-    text = pattern.sub(lambda _: block, text) if pattern.search(text) else text.rstrip() + "\n\n" + block + "\n"
-    page.write_text(text)
+    if not page.exists():
+        page.parent.mkdir(parents=True, exist_ok=True)
+        page.write_text("# Benchmarks\n")
+    files.write_section(page, name, body)
 
 
 def write_table(name: str, lines: list[str], script: str, conditions: str, pages: tuple[Path, ...] = (DOCS,)) -> None:

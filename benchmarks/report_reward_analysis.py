@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import re
 import sys
 from pathlib import Path
 
@@ -23,6 +22,7 @@ from _common import git_rev  # noqa: E402
 
 from agilequad.dynamics import euler_to_quaternion  # noqa: E402
 from agilequad.envs import make_batch  # noqa: E402
+from agilequad.files import write_section  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "notebook" / "results.md"
 HOVER = 0.5 * 9.81 / 4
@@ -105,11 +105,7 @@ def main() -> None:
     )
     if args.no_write:
         return
-    text = RESULTS.read_text()
-    start, end = "<!-- scripted:start -->", "<!-- scripted:end -->"
-    block = f"{start}\n{body}\n{end}"
-    pattern = re.compile(re.escape(start) + ".*?" + re.escape(end), re.S)
-    RESULTS.write_text(pattern.sub(lambda _: block, text) if pattern.search(text) else text + "\n" + block + "\n")
+    write_section(RESULTS, "scripted", body)
 
 
 if __name__ == "__main__":

@@ -11,7 +11,6 @@ and the proven distance bound.
 from __future__ import annotations
 
 import argparse
-import re
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +18,7 @@ import numpy as np
 from agilequad.envs import make_batch
 from agilequad.evaluation import EVAL_SEED, Pilot, evaluate
 from agilequad.evaluation.lower_bound import distance_bound, path_length, time_optimal
+from agilequad.files import write_section
 from agilequad.pilots import pilot_path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -73,11 +73,7 @@ def main() -> None:
     table = section(args.episodes, args.random)
     print(table)
     if not args.no_write:
-        text = PAGE.read_text()
-        pattern = re.compile(r"(<!-- course-times:start -->\n).*?(<!-- course-times:end -->)", re.S)
-        if not pattern.search(text):
-            raise SystemExit("docs/slalom.md has no course-times markers")
-        PAGE.write_text(pattern.sub(lambda m: m.group(1) + table + "\n" + m.group(2), text))
+        write_section(PAGE, "course-times", table, append=False)
 
 
 if __name__ == "__main__":

@@ -9,11 +9,11 @@ With ``--check``, exit 1 if the page is out of date (the test suite runs the sam
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 from pathlib import Path
 
 from agilequad.envs import SimOptions
+from agilequad.files import with_section
 from agilequad.tasks import options_table, own_tasks
 
 PAGE = Path(__file__).resolve().parents[1] / "docs" / "conventions.md"
@@ -21,10 +21,10 @@ PAGE = Path(__file__).resolve().parents[1] / "docs" / "conventions.md"
 
 def updated(text: str) -> str:
     for name, cls in {"sim": SimOptions, **{task: cls.Options for task, cls in own_tasks().items()}}.items():
-        pattern = re.compile(rf"(<!-- options:{name}:start -->\n).*?(<!-- options:{name}:end -->)", re.S)
-        if not pattern.search(text):
-            raise SystemExit(f"{PAGE}: no options section for task {name!r}")
-        text = pattern.sub(lambda m, cls=cls: m.group(1) + options_table(cls) + "\n" + m.group(2), text)
+        try:
+            text = with_section(text, f"options:{name}", options_table(cls), append=False)
+        except ValueError:
+            raise SystemExit(f"{PAGE}: no options section for {name!r}") from None
     return text
 
 

@@ -11,15 +11,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import sys
 from pathlib import Path
 
 from agilequad.evaluation.agility import ParetoRow, pareto_table, plot_pareto
+from agilequad.files import with_section
 from agilequad.pilots import bundled_names, card_path
 
 PAGE = Path(__file__).resolve().parents[1] / "docs" / "agility.md"
-START, END = "<!-- pareto-tables:start -->", "<!-- pareto-tables:end -->"
 WHAT = {"slalom": " (the report's course)", "racer": " (a random course per episode, each with its own optimum)"}
 
 
@@ -45,10 +44,10 @@ def section() -> str:
 
 
 def updated(text: str) -> str:
-    pattern = re.compile(re.escape(START) + ".*?" + re.escape(END), re.S)
-    if not pattern.search(text):
-        raise SystemExit(f"{PAGE}: no {START} section")
-    return pattern.sub(lambda _: f"{START}\n{section()}\n{END}", text)
+    try:
+        return with_section(text, "pareto-tables", section(), append=False)
+    except ValueError:
+        raise SystemExit(f"{PAGE}: no pareto-tables section") from None
 
 
 def main() -> None:

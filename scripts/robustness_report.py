@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 from pathlib import Path
 
+from agilequad.files import write_section
 from agilequad.pilots import card_path
 from agilequad.tasks import TASKS
 
@@ -76,9 +76,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--old", type=Path, required=True)
     args = parser.parse_args()
-    text = PAGE.read_text()
-    pattern = re.compile(r"(<!-- robustness-results:start -->\n).*?(<!-- robustness-results:end -->)", re.S)
-    PAGE.write_text(pattern.sub(lambda m: m.group(1) + section(args.old) + "\n" + m.group(2), text))
+    write_section(PAGE, "robustness-results", section(args.old), append=False)
 
 
 if __name__ == "__main__":

@@ -35,3 +35,15 @@ def test_the_pareto_tables_of_agility_md_are_the_cards():
 
     text = PAGE.read_text()
     assert updated(text) == text, "docs/agility.md's Pareto tables are stale: run python scripts/pareto_tables.py"
+
+
+def test_one_writer_replaces_a_marked_section(tmp_path):
+    from agilequad.files import with_section, write_section
+
+    text = "# Page\n\n<!-- t:start -->\nold\n<!-- t:end -->\n\nafter\n"
+    assert with_section(text, "t", "new\n") == "# Page\n\n<!-- t:start -->\nnew\n<!-- t:end -->\n\nafter\n"
+    assert with_section("# Page\n", "u", "x").endswith("\n\n<!-- u:start -->\nx\n<!-- u:end -->\n")
+    with pytest.raises(ValueError, match="no <!-- v:start -->"):
+        with_section("# Page\n", "v", "x", append=False)
+    page = write_section(tmp_path / "p.md", "t", "body")
+    assert page.read_text() == "<!-- t:start -->\nbody\n<!-- t:end -->\n"
