@@ -21,10 +21,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import git_rev, machine, write_section  # noqa: E402
 
 import agilequad  # noqa: E402,F401
+from agilequad import files  # noqa: E402
 from agilequad.envs import QuadRotorVectorEnv  # noqa: E402
 from agilequad.tasks import TASKS, env_id  # noqa: E402
 
 BATCH_SIZES = (1, 64, 1024, 4096)
+README = Path(__file__).resolve().parents[1] / "README.md"
 
 
 def timed(step, seconds: float) -> float:
@@ -134,9 +136,12 @@ def main() -> None:
     real_rows = ["| task | single env: ideal / realistic | ratio (pairs) | batched N=4096: ideal / realistic | ratio (pairs) |",
                  "| --- | --- | --- | --- | --- |"]  # fmt: skip
     n = BATCH_SIZES[-1]
+    singles, largest = [], []
     for task in TASKS:
         single = timed(single_env_stepper(env_id(task)), args.seconds)
         cells = [timed(batched_stepper(task, n), args.seconds) for n in BATCH_SIZES]
+        singles.append(single)
+        largest.append(cells[-1])
         rows.append(f"| {task} | {single:,.0f} | " + " | ".join(f"{c:,.0f}" for c in cells) + " |")
         print(rows[-1], flush=True)
     for task in TASKS:
@@ -178,6 +183,13 @@ def main() -> None:
     print("\n".join(rows))
     if not args.no_write:
         write_section("sim-throughput", body)
+        files.write_section(README, "throughput", readme_figure(singles, largest), append=False)
+
+
+def readme_figure(singles: list[float], largest: list[float]) -> str:
+    """The README's throughput sentence, from this run's table."""
+    return (f"{min(singles):,.0f}–{max(singles):,.0f} steps/s for a single env and {min(largest) / 1e6:.1f}–"
+            f"{max(largest) / 1e6:.1f} M\n  env-steps/s for {BATCH_SIZES[-1]} drones")  # fmt: skip
 
 
 if __name__ == "__main__":
