@@ -8,8 +8,8 @@ with VecNormalize on observations and rewards as PPO trains; every ``--eval-ever
 the deterministic policy flies the 100 evaluation episodes that ``agilequad train`` evaluates
 with (same env options, same seeds). Stops at the first evaluation at or above 95 % or at the
 wall-clock budget, and prints one line per evaluation: env-steps, gradient steps, wall-clock
-(evaluations included, as in time to skill), success. sbx is not a dependency of agilequad:
-``pip install sbx-rl`` for ``--lib sbx``.
+(evaluations included, as in time to skill), success. ``--lib sbx`` needs the extra
+``pip install 'agilequad[jax]'`` (sbx-rl and JAX).
 """
 
 from __future__ import annotations
@@ -41,7 +41,10 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     if args.lib == "sbx":
-        from sbx import SAC, TD3
+        try:
+            from sbx import SAC, TD3
+        except ImportError:
+            raise SystemExit("--lib sbx needs sbx: pip install 'agilequad[jax]'") from None
     else:
         from stable_baselines3 import SAC, TD3
     hp = load_profile("hover")
