@@ -130,6 +130,7 @@ def test_kill_9_at_random_moments_always_resumes(tmp_path):
     assert not [p for p in (run / "checkpoints").iterdir() if p.name.startswith(".")]  # no temporary leftovers
 
 
+@pytest.mark.slow  # two trainings: `make test-all`
 def test_resume_skips_a_corrupt_newest_checkpoint_with_one_warning_line(tmp_path):
     run = tmp_path / "run"
     run_cli("train", "dive", "--timesteps", 1500, "--out", run, *FAST, check=True)

@@ -30,6 +30,7 @@ def test_seeds_and_grids_parse_and_plan_every_combination():
             parse_seeds(bad)
 
 
+@pytest.mark.slow  # Ray imported for each case: `make test-all`
 def test_bad_sweeps_are_refused_in_one_line_before_ray_starts(tmp_path):
     for args, message in (
         (["sweep", "hover", "--hp", "n_epoch=1,2", "--out", tmp_path / "a"], "n_epoch"),

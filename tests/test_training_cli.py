@@ -60,7 +60,7 @@ def test_eval_prints_the_table_and_writes_json(flip_run, tmp_path):
     assert data["env_kwargs"]["recover"] is True
 
 
-@pytest.mark.parametrize("task", ["dive", "slalom"])
+@pytest.mark.parametrize("task", ["dive", pytest.param("slalom", marks=pytest.mark.slow)])  # the slalom: test-all
 def test_train_and_eval_other_tasks(task, tmp_path):
     out = tmp_path / task
     run_cli("train", task, "--timesteps", 1000, "--out", out, *TINY, check=True)

@@ -115,6 +115,7 @@ def test_plot_training_on_a_folder_without_logs(tmp_path):
 
 
 @pytest.mark.skipif(not all(pilot_path(t).exists() for t in OWN), reason="a bundled pilot is missing")
+@pytest.mark.slow  # every bundled pilot filmed: `make test-all`
 def test_demo_runs_end_to_end_on_the_bundled_pilots(tmp_path):
     proc = run_cli("demo", "--out", tmp_path / "demo", "--max-steps", 25, "--size", "96x64", check=True)
     for task in OWN:
