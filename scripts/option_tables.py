@@ -1,5 +1,5 @@
-"""Rewrite the option tables in docs/conventions.md from the declared options: the simulation's
-(SimOptions) and each task's.
+"""Rewrite the tables of docs/conventions.md from the declarations: the simulation's options
+(SimOptions), and each task's options and reward features (its Options and feature_docs).
 
     python scripts/option_tables.py [--check]
 
@@ -15,16 +15,21 @@ from pathlib import Path
 from agilequad.envs import SimOptions
 from agilequad.files import with_section
 from agilequad.tasks import options_table, own_tasks
+from agilequad.tasks.options import features_table
 
 PAGE = Path(__file__).resolve().parents[1] / "docs" / "conventions.md"
 
 
 def updated(text: str) -> str:
-    for name, cls in {"sim": SimOptions, **{task: cls.Options for task, cls in own_tasks().items()}}.items():
+    tables = {"options:sim": options_table(SimOptions)}
+    for task, cls in own_tasks().items():
+        tables[f"options:{task}"] = options_table(cls.Options)
+        tables[f"features:{task}"] = features_table(cls)
+    for name, table in tables.items():
         try:
-            text = with_section(text, f"options:{name}", options_table(cls), append=False)
+            text = with_section(text, name, table, append=False)
         except ValueError:
-            raise SystemExit(f"{PAGE}: no options section for {name!r}") from None
+            raise SystemExit(f"{PAGE}: no {name} section") from None
     return text
 
 

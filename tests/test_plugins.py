@@ -46,6 +46,12 @@ def test_a_task_from_another_package_trains_evaluates_plots_and_replays(climb_in
     listed = subprocess.run([sys.executable, "-c", "import agilequad, gymnasium as gym; print(list(agilequad.TASKS));"
                              "gym.make('agilequad/Climb-v0').reset(seed=0)"], capture_output=True, text=True)  # fmt: skip
     assert listed.returncode == 0 and "'climb'" in listed.stdout, listed.stderr
+    listed = run_cli("tasks", check=True)
+    assert "climb" in listed.stdout and "agilequad_climb.climb" in listed.stdout
+    section = run_cli("tasks", "--markdown", "climb", check=True).stdout
+    assert (
+        "| `at_target` | 1 while within `tolerance_m` of the target |" in section and "`target_altitude_m`" in section
+    )
     run = tmp_path / "run"
     trained = run_cli("train", "climb", "--timesteps", 1024, "--out", run, *TINY, check=True)
     assert "final evaluation" in trained.stdout

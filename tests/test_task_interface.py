@@ -354,6 +354,7 @@ def test_conventions_page_lists_every_option_and_feature_exactly():
     text = PAGE.read_text()
     assert updated(text) == text, "docs/conventions.md is out of date: run python scripts/option_tables.py"
     for name, cls in own_tasks().items():
+        assert list(cls.feature_docs) == list(cls.term_names), f"{name}: every feature has its description"
         section = text.split(f"`agilequad/{cls.env_name}-v0`")[1]
         for term in cls.term_names:
             assert f"`{term}`" in section, f"{name}: reward feature {term} not documented"

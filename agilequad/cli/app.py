@@ -155,6 +155,20 @@ def _half_width(episodes: int) -> float:
 # --------------------------------------------------------------------------------------- pilots
 
 
+def cmd_tasks(args: argparse.Namespace) -> int:
+    from agilequad.tasks import TASKS, env_id, own_task
+    from agilequad.tasks.options import task_section
+
+    if args.markdown is not None:
+        print(task_section(TASKS[args.markdown], env_id(args.markdown)))
+        return 0
+    print(f"{'task':<8}{'env id':<24}{'from':<32}summary")
+    for name, cls in TASKS.items():
+        origin = "agilequad" if own_task(name) else cls.__module__
+        print(f"{name:<8}{env_id(name):<24}{origin:<32}{cls.summary}")
+    return 0
+
+
 def cmd_pilots(args: argparse.Namespace) -> int:
     from agilequad.pilots import bundled_names, card_path
 
@@ -428,7 +442,16 @@ def _add_judging_commands(sub) -> None:
 
 
 def _add_pilot_commands(sub) -> None:
-    """pilots and export."""
+    """tasks, pilots and export."""
+    p = sub.add_parser(
+        "tasks",
+        help="list the registered tasks (the package's and plugins')",
+        description="List every registered task: its env id, the package it comes from and what it is; "
+        "--markdown NAME prints its reference section (features and options) from its declarations.",
+    )
+    p.add_argument("--markdown", type=task_type, metavar="TASK", help="print this task's reference section")
+    p.set_defaults(func=cmd_tasks)
+
     p = sub.add_parser(
         "pilots",
         help="list the bundled pilots",

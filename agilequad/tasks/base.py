@@ -85,6 +85,9 @@ class Task(ABC):
     """Time limit of an episode, s (truncation; at 20 Hz, 20 steps per second)."""
     term_names: ClassVar[tuple[str, ...]]
     """Reward features, in kernel column order."""
+    feature_docs: ClassVar[dict[str, str]] = {}
+    """What each reward feature is (Markdown), for the task's table in the docs
+    (:func:`~agilequad.tasks.options.features_table`)."""
     variants: ClassVar[dict[str, dict[str, float]]]
     """Reward variant name -> weight per term (absent terms weigh 0). Every task has ``default``."""
     fast_end: ClassVar[dict[str, float] | None] = None

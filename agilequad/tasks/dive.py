@@ -172,6 +172,18 @@ class DiveTask(Task):
     obs_dim = 16
     episode_s = 30.0
     term_names = TERMS
+    feature_docs = {  # what each reward feature is, as docs/conventions.md shows it (generated)
+        "altitude_progress": "d_z,prev − d_z (m), d_z = \\|z − z_t\\|",
+        "completion": "1 on success",
+        "horizontal_drift": "horizontal distance to the target, m",
+        "angular_velocity": "‖ω‖, rad/s",
+        "excessive_tilt": "cos(θ_max) − cos(tilt) when tilt > θ_max (`max_tilt_deg`, 60°)",
+        "inverted": "1 if cos(tilt) < 0",
+        "ground_collision": "1 if z < `ground_altitude_m`",
+        "time": "1 every step",
+        "out_of_bounds": "1 on leaving the arena",
+        "horizontal_progress": "horizontal approach to the target this step, m",
+    }
     failure_term = "ground_collision"
     failure_column = "crashed"
     state_columns = COLUMNS

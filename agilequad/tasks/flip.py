@@ -411,6 +411,49 @@ class FlipTask(Task):
     obs_dim = 18
     episode_s = 20.0
     term_names = TERMS
+    feature_docs = {  # what each reward feature is, as docs/conventions.md shows it (generated)
+        "progress": "√clip(φ_cum / 360°, 0, 1)",
+        "progress_gain": "increase of clip(φ_cum / 360°, 0, 1) this step, while the 1–3 m band has held",
+        "altitude": "1 if \\|z − target\\| < `altitude_bonus_band_m`",
+        "flip": "1 once, on the step φ_cum first reaches 360°",
+        "flip_in_band": "as `flip`, if the band has held",
+        "position": "\\|z − target\\|, m",
+        "low_altitude": "max(0, `low_altitude_m` − z), m",
+        "velocity": "‖v‖, m/s",
+        "angular_velocity": "‖(q, r)‖ (roll axis) or ‖(p, r)‖ (pitch axis): the rates off the flip axis, rad/s",
+        "efficiency": "variance of the four thrusts, N²",
+        "orientation": (
+            "\\|pitch\\| + \\|yaw\\| (roll axis), or the angle between body y and world y (pitch axis; "
+            "Z-Y-X roll and yaw jump by 180° as the pitch passes 90°), rad"
+        ),
+        "crash": "1 on a crash termination",
+        "recovery_tilt": "tilt (rad) while recovering",
+        "recovery_rate": "‖ω‖ (rad/s) while recovering",
+        "recovered": "1 on the step the recovery completes, if the band has held",
+        "safe_progress_gain": (
+            "`progress_gain` × clip((z_stop − `safe_stop_altitude_m`) / `safe_stop_ramp_m`, 0, 1), "
+            "z_stop = z − v_z² / (2 `stop_decel_mps2`) while sinking, else z"
+        ),
+        "low_stop_altitude": "max(0, `low_altitude_m` − z_stop), m",
+        "hold_gain": (
+            "increase of the longest level hold after the roll, as a fraction of the hold time, while the band has held"
+        ),
+        "crash_before_flip": "`crash` split by whether φ_cum had reached 360°",
+        "crash_after_flip": "`crash` split by whether φ_cum had reached 360°",
+        "turn_in_band": (
+            "1 on each step a further whole turn (360°) in the flip's direction is completed, while the"
+            " 1–3 m band has held (weight 0 in every variant; for `turns=2`)"
+        ),
+        "recovery_rate_change": (
+            "‖ω‖ − (‖ω‖ of the step before), rad/s, counting ‖ω‖ as 0 on the steps before φ_cum reached"
+            " 360° (on the step it does: ‖ω‖); summed over an episode it is ‖ω‖ at its end: a "
+            "potential-based charge for the spin after the roll (weight 0 in every variant)"
+        ),
+        "turning": (
+            "1 on each step that ends before φ_cum reached 360° (× `turns`): the turn's time in steps "
+            "(weight 0 in every variant; the dial's fast end)"
+        ),
+    }
     failure_term = "crash"
     failure_column = "crashed"
     state_columns = COLUMNS

@@ -204,6 +204,16 @@ class HoverTask(Task):
     Options = HoverOptions
     episode_s = 5.0
     term_names = TERMS
+    feature_docs = {  # what each reward feature is, as docs/conventions.md shows it (generated)
+        "alive": "1 every step without a crash",
+        "position_error": "distance to the setpoint, m",
+        "velocity": "‖v‖, m/s",
+        "angular_velocity": "‖ω‖, rad/s",
+        "tilt": "1 − cos(tilt)",
+        "in_tolerance": "1 while within the position, speed and tilt tolerances",
+        "crash": "1 on a crash",
+        "thrust_change": "‖F − F_prev‖ over the four applied thrusts, N (0 on an episode's first step)",
+    }
     failure_term = "crash"
     failure_column = "crashed"
     state_columns = COLUMNS

@@ -2,7 +2,8 @@
 
 ``option(default, doc, unit, check)`` makes one field; :func:`validate_options` checks every
 field when the dataclass is built, so a bad value fails with one line naming the option.
-The same declarations make the option tables in docs/conventions.md (:func:`options_table`).
+The same declarations make the option tables in docs/conventions.md (:func:`options_table`), and
+a task's ``feature_docs`` its table of reward features (:func:`features_table`).
 """
 
 from __future__ import annotations
@@ -108,3 +109,36 @@ def options_table(cls: type[TaskOptions]) -> str:
         default = f.default if f.default is not MISSING else f.default_factory()  # type: ignore[misc]
         rows.append(f"| `{f.name}` | `{default!r}` | {f.metadata.get('unit', '')} | {f.metadata.get('doc', '')} |")
     return "\n".join(rows)
+
+
+def features_table(task_cls) -> str:
+    """Markdown table of a task's reward features and what each is (``feature_docs``), in kernel
+    order; features that share a description share a row."""
+    rows = ["| feature | value |", "| --- | --- |"]
+    docs = task_cls.feature_docs
+    names = list(task_cls.term_names)
+    k = 0
+    while k < len(names):
+        group = [names[k]]
+        while k + len(group) < len(names) and docs.get(names[k + len(group)]) == docs.get(names[k]):
+            group.append(names[k + len(group)])
+        rows.append(f"| {', '.join(f'`{n}`' for n in group)} | {docs.get(names[k], '')} |")
+        k += len(group)
+    return "\n".join(rows)
+
+
+def task_section(task_cls, env_id: str) -> str:
+    """A task's reference section, from its declarations: summary and docstring, its reward
+    features and its options (what ``agilequad tasks --markdown NAME`` prints)."""
+    doc = (task_cls.__doc__ or "").strip()
+    return "\n\n".join(
+        [
+            f"## {task_cls.name} — `{env_id}`",
+            f"{task_cls.summary}. {doc}".strip(),
+            f"Episode: {task_cls.episode_s:g} s. Reward variants: {', '.join(f'`{v}`' for v in task_cls.variants)}.",
+            "**Reward features** (per step; × weight of the variant):",
+            features_table(task_cls),
+            "**Options:**",
+            options_table(task_cls.Options),
+        ]
+    )

@@ -348,6 +348,21 @@ class SlalomTask(Task):
     Options = SlalomOptions
     episode_s = 20.0
     term_names = TERMS
+    feature_docs = {  # what each reward feature is, as docs/conventions.md shows it (generated)
+        "approach": "d_prev − d to the gate targeted at the start of the step, m",
+        "distance": "distance to the next gate's centre, m",
+        "gate_passed": "1 per gate passed",
+        "course_completed": "1 when the last gate is passed with all passed",
+        "gate_missed": "1 per gate missed",
+        "collision": "1 on ground or frame contact",
+        "out_of_bounds": "1 on leaving the flight box",
+        "crash": "1 on any collision or out-of-bounds termination",
+        "overspeed": "max(0, ‖v‖ − `speed_limit_mps`)",
+        "height_approach": (
+            "\\|z_c − z_prev\\| − \\|z_c − z\\|, z_c the height of the gate targeted at the start of the step, m"
+        ),
+        "time": "1 every step (weight 0 in every variant; the dial's fast end)",
+    }
     failure_term = "crash"
     failure_column = "crashed"
     state_columns = COLUMNS

@@ -35,6 +35,12 @@ class ClimbTask(Task):
     Options = ClimbOptions
     episode_s = 4.0
     term_names = TERMS
+    feature_docs = {
+        "distance": "distance to (0, 0, target), m",
+        "speed": "‖v‖, m/s",
+        "at_target": "1 while within `tolerance_m` of the target",
+        "crash": "1 below `ground_m` (ends the episode)",
+    }
     failure_term = "crash"
     failure_column = "crashed"
     state_columns = COLUMNS
