@@ -9,13 +9,13 @@ tests/test_docs.py runs the same check).
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
+from _generated import check_or_write, with_sections
+
 from agilequad.evaluation.agility import ParetoRow, pareto_table, plot_pareto
-from agilequad.files import with_section
 from agilequad.pilots import bundled_names, card_path
 
 PAGE = Path(__file__).resolve().parents[1] / "docs" / "agility.md"
@@ -44,24 +44,11 @@ def section() -> str:
 
 
 def updated(text: str) -> str:
-    try:
-        return with_section(text, "pareto-tables", section(), append=False)
-    except ValueError:
-        raise SystemExit(f"{PAGE}: no pareto-tables section") from None
-
-
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--check", action="store_true", help="only check; exit 1 if out of date")
-    args = parser.parse_args()
-    text = PAGE.read_text()
-    new = updated(text)
-    if args.check:
-        sys.exit(0 if new == text else 1)
-    PAGE.write_text(new)
-    for name, (_, rows) in dial_pilots().items():
-        plot_pareto(rows, PAGE.parent / "img" / f"pareto_{name}.png", f"{name}: time against success, dial 0 to 1")
+    return with_sections(text, PAGE, {"pareto-tables": section()})
 
 
 if __name__ == "__main__":
-    main()
+    check_or_write(PAGE, updated, __doc__)
+    if "--check" not in sys.argv:
+        for name, (_, rows) in dial_pilots().items():
+            plot_pareto(rows, PAGE.parent / "img" / f"pareto_{name}.png", f"{name}: time against success, dial 0 to 1")

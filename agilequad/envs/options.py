@@ -141,7 +141,9 @@ class SimOptions:
         names = set(cls.names())
         sim = {k: v for k, v in kwargs.items() if k in names}
         rest = {k: v for k, v in kwargs.items() if k not in names}
-        return (base.replace(**sim) if base is not None else cls(**sim)), rest
+        if base is None:
+            return cls(**sim), rest
+        return (base.replace(**sim) if sim else base), rest
 
     def replace(self, **changes: Any) -> SimOptions:
         """A copy with ``changes``; a new ``dt`` or ``control_rate_hz`` drops the other's value."""
