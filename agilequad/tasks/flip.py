@@ -278,6 +278,63 @@ def _observe(states, thrusts, ts, axis, obs, idx):
 _observe = BatchedKernel(_observe)
 
 
+@nb.njit(cache=True, inline="always")
+def _turn_and_band(s, cfg, z, speed, sign, goal, band_stop):
+    """The turn's and the band's bookkeeping for one step: (the turn completed on this step, a
+    crash, whole turns newly completed inside the band)."""
+    just_flipped = s[C_FLIPPED] == 0.0 and sign * s[C_PHI] >= goal
+    if just_flipped:
+        s[C_FLIPPED] = 1.0
+        s[C_FLIP_TIME] = s[C_TIME]
+    crashed = z < cfg[K_MIN_Z] or z > cfg[K_MAX_Z] or speed > cfg[K_MAX_SPEED]
+    if z < cfg[K_BAND_LO] or z > cfg[K_BAND_HI]:
+        s[C_ALT_OK] = 0.0
+        crashed = crashed or band_stop  # success is out of reach: end the episode as a crash
+    if just_flipped and s[C_ALT_OK] == 1.0 and not crashed:
+        s[C_FLIP_OK] = 1.0
+    turns_now = min(cfg[K_TURNS], math.floor(max(0.0, sign * s[C_PHI]) / TWO_PI + 1e-9))
+    new_turns = turns_now - s[C_TURNS_DONE] if s[C_ALT_OK] == 1.0 and not crashed else 0.0
+    s[C_TURNS_DONE] = max(s[C_TURNS_DONE], turns_now)
+    return just_flipped, crashed, new_turns
+
+
+@nb.njit(cache=True, inline="always")
+def _off_axis(x, s, pitch, yaw, axis):
+    """The attitude off the flip axis (rad), recording the largest pitch and yaw so far."""
+    if axis == 0:
+        s[C_MAX_PITCH] = max(s[C_MAX_PITCH], abs(math.degrees(pitch)))
+        s[C_MAX_YAW] = max(s[C_MAX_YAW], abs(math.degrees(yaw)))
+        return abs(pitch) + abs(yaw)
+    # body y against world y: Z-Y-X roll and yaw jump by 180° as the pitch passes 90°
+    off_axis = math.acos(min(1.0, max(-1.0, 1.0 - 2.0 * (x[7] * x[7] + x[9] * x[9]))))
+    s[C_MAX_PITCH] = max(s[C_MAX_PITCH], math.degrees(off_axis))
+    s[C_MAX_YAW] = s[C_MAX_PITCH]
+    return off_axis
+
+
+@nb.njit(cache=True, inline="always")
+def _hold_level(s, cfg, tilt, rates, alt_err, hold_needed):
+    """One step of the level hold after the roll; True on the step the recovery completes."""
+    if tilt < cfg[K_RECOVER_TILT] and rates < cfg[K_RECOVER_RATE] and alt_err < cfg[K_RECOVER_ALT_BAND]:
+        s[C_HOLD] += 1.0
+    else:
+        s[C_HOLD] = 0.0
+    s[C_MAX_HOLD] = max(s[C_MAX_HOLD], min(s[C_HOLD], float(hold_needed)))
+    if s[C_HOLD] >= hold_needed:
+        s[C_RECOVERED] = 1.0
+        return True
+    return False
+
+
+@nb.njit(cache=True, inline="always")
+def _thrust_variance(f):
+    mean_f = 0.25 * (f[0] + f[1] + f[2] + f[3])
+    var_f = 0.0
+    for j in range(4):
+        var_f += 0.25 * (f[j] - mean_f) ** 2
+    return var_f
+
+
 def _score(states, thrusts, ts, weights, cfg, dt, obs, reward, terms, terminated, success):
     hold_needed = int(math.ceil(cfg[K_RECOVER_HOLD_S] / dt - 1e-9))
     recover = cfg[K_RECOVER] != 0.0
@@ -305,51 +362,19 @@ def _score(states, thrusts, ts, weights, cfg, dt, obs, reward, terms, terminated
         rates = norm3(x[10], x[11], x[12])
         tilt = math.acos(min(1.0, max(-1.0, cos_tilt(x))))
 
-        just_flipped = s[C_FLIPPED] == 0.0 and sign * s[C_PHI] >= goal
-        if just_flipped:
-            s[C_FLIPPED] = 1.0
-            s[C_FLIP_TIME] = s[C_TIME]
-        crashed = z < cfg[K_MIN_Z] or z > cfg[K_MAX_Z] or speed > cfg[K_MAX_SPEED]
-        if z < cfg[K_BAND_LO] or z > cfg[K_BAND_HI]:
-            s[C_ALT_OK] = 0.0
-            crashed = crashed or band_stop  # success is out of reach: end the episode as a crash
-        if just_flipped and s[C_ALT_OK] == 1.0 and not crashed:
-            s[C_FLIP_OK] = 1.0
-        turns_now = min(cfg[K_TURNS], math.floor(max(0.0, sign * s[C_PHI]) / TWO_PI + 1e-9))
-        new_turns = turns_now - s[C_TURNS_DONE] if s[C_ALT_OK] == 1.0 and not crashed else 0.0
-        s[C_TURNS_DONE] = max(s[C_TURNS_DONE], turns_now)
+        just_flipped, crashed, new_turns = _turn_and_band(s, cfg, z, speed, sign, goal, band_stop)
         s[C_MAX_ALT] = max(s[C_MAX_ALT], alt_err)
-        if axis == 0:
-            off_axis = abs(pitch) + abs(yaw)
-            s[C_MAX_PITCH] = max(s[C_MAX_PITCH], abs(math.degrees(pitch)))
-            s[C_MAX_YAW] = max(s[C_MAX_YAW], abs(math.degrees(yaw)))
-        else:  # body y against world y: Z-Y-X roll and yaw jump by 180° as the pitch passes 90°
-            off_axis = math.acos(min(1.0, max(-1.0, 1.0 - 2.0 * (x[7] * x[7] + x[9] * x[9]))))
-            s[C_MAX_PITCH] = max(s[C_MAX_PITCH], math.degrees(off_axis))
-            s[C_MAX_YAW] = s[C_MAX_PITCH]
-
-        just_recovered = False
+        off_axis = _off_axis(x, s, pitch, yaw, axis)
         recovering = recover and s[C_FLIPPED] == 1.0 and s[C_RECOVERED] == 0.0
         hold_prev = s[C_MAX_HOLD]
-        if recovering:
-            if tilt < cfg[K_RECOVER_TILT] and rates < cfg[K_RECOVER_RATE] and alt_err < cfg[K_RECOVER_ALT_BAND]:
-                s[C_HOLD] += 1.0
-            else:
-                s[C_HOLD] = 0.0
-            s[C_MAX_HOLD] = max(s[C_MAX_HOLD], min(s[C_HOLD], float(hold_needed)))
-            if s[C_HOLD] >= hold_needed:
-                s[C_RECOVERED] = 1.0
-                just_recovered = True
+        just_recovered = recovering and _hold_level(s, cfg, tilt, rates, alt_err, hold_needed)
         finished = s[C_FLIPPED] == 1.0 and (not recover or s[C_RECOVERED] == 1.0)
         if crashed:
             s[C_CRASHED] = 1.0
         terminated[i] = crashed or finished
         success[i] = finished and not crashed and s[C_ALT_OK] == 1.0
 
-        mean_f = 0.25 * (thrusts[i, 0] + thrusts[i, 1] + thrusts[i, 2] + thrusts[i, 3])
-        var_f = 0.0
-        for j in range(4):
-            var_f += 0.25 * (thrusts[i, j] - mean_f) ** 2
+        var_f = _thrust_variance(thrusts[i])
         t[T_PROGRESS] = math.sqrt(progress)
         t[T_GAIN] = (progress - gain_prev) * s[C_ALT_OK]
         t[T_ALT] = 1.0 if alt_err < cfg[K_BONUS_BAND] else 0.0
