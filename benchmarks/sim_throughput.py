@@ -10,6 +10,7 @@ thrusts (so drones crash and autoreset often), and writes the table into docs/be
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -21,12 +22,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import git_rev, machine, write_section  # noqa: E402
 
 import agilequad  # noqa: E402,F401
-from agilequad import files  # noqa: E402
 from agilequad.envs import QuadRotorVectorEnv  # noqa: E402
 from agilequad.tasks import TASKS, env_id  # noqa: E402
 
 BATCH_SIZES = (1, 64, 1024, 4096)
-README = Path(__file__).resolve().parents[1] / "README.md"
+LOG = Path(__file__).resolve().parents[1] / "docs" / "sim_throughput.json"
 
 
 def timed(step, seconds: float) -> float:
@@ -183,13 +183,10 @@ def main() -> None:
     print("\n".join(rows))
     if not args.no_write:
         write_section("sim-throughput", body)
-        files.write_section(README, "throughput", readme_figure(singles, largest), append=False)
-
-
-def readme_figure(singles: list[float], largest: list[float]) -> str:
-    """The README's throughput sentence, from this run's table."""
-    return (f"{min(singles):,.0f}–{max(singles):,.0f} steps/s for a single env and {min(largest) / 1e6:.1f}–"
-            f"{max(largest) / 1e6:.1f} M\n  env-steps/s for {BATCH_SIZES[-1]} drones")  # fmt: skip
+        # the README's sentence is written from this file by scripts/doc_figures.py
+        record = {"single": dict(zip(TASKS, singles)), f"batched_{n}": dict(zip(TASKS, largest)),
+                  "date": time.strftime("%Y-%m-%d"), "machine": machine(), "commit": git_rev()}  # fmt: skip
+        LOG.write_text(json.dumps(record, indent=1) + "\n")
 
 
 if __name__ == "__main__":

@@ -24,11 +24,22 @@ def with_sections(text: str, page: Path, sections: dict[str, str]) -> str:
 def check_or_write(page: Path, updated: Callable[[str], str], doc: str) -> None:
     """The scripts' command line: write ``updated(page's text)`` back, or with ``--check`` exit 1
     if that would change the page."""
+    check_or_write_pages({page: updated}, doc)
+
+
+def check_or_write_pages(updates: dict[Path, Callable[[str], str]], doc: str) -> None:
+    """:func:`check_or_write` over several pages; ``--check`` names the stale ones."""
     parser = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--check", action="store_true", help="only check; exit 1 if out of date")
     args = parser.parse_args()
-    text = page.read_text()
-    new = updated(text)
-    if args.check:
-        sys.exit(0 if new == text else 1)
-    page.write_text(new)
+    stale = []
+    for page, updated in updates.items():
+        text = page.read_text()
+        new = updated(text)
+        if new == text:
+            continue
+        stale.append(page.name)
+        if not args.check:
+            page.write_text(new)
+    if args.check and stale:
+        sys.exit(f"out of date: {', '.join(stale)}")

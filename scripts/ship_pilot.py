@@ -158,6 +158,8 @@ def main() -> None:
     print(f"{name}: {dest} ({card['size_bytes'] / 1024:.0f} KiB), success {100 * result.success_rate:.0f} % "
           f"[{100 * lo:.0f}-{100 * hi:.0f} %] over {args.episodes} episodes; robustness bar "
           f"{'met' if extra['robustness']['meets_bar'] else 'NOT met'}")  # fmt: skip
+    print("then: python scripts/doc_figures.py (the README's and task pages' figures from the cards)"
+          + (" and python scripts/pareto_tables.py" if "pareto" in extra else ""))  # fmt: skip
 
 
 if __name__ == "__main__":

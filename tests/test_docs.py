@@ -47,3 +47,63 @@ def test_one_writer_replaces_a_marked_section(tmp_path):
         with_section("# Page\n", "v", "x", append=False)
     page = write_section(tmp_path / "p.md", "t", "body")
     assert page.read_text() == "<!-- t:start -->\nbody\n<!-- t:end -->\n"
+
+
+def _doc_figures():
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import doc_figures
+
+    return doc_figures
+
+
+def test_the_figures_of_the_readme_and_task_pages_are_the_cards_and_benchmarks():
+    doc_figures = _doc_figures()
+    for page, sections in doc_figures.pages().items():
+        text = page.read_text()
+        assert doc_figures.with_sections(text, page, sections) == text, (
+            f"{page.name} is stale: run python scripts/doc_figures.py"
+        )
+
+
+def _outside_generated(text: str) -> str:
+    text = re.sub(r"<!-- ([\w-]+):start -->.*?<!-- \1:end -->", "", text, flags=re.S)
+    return re.sub(r"```.*?```", "", text, flags=re.S)
+
+
+MEASURED = re.compile(r"\d+(?:[.,]\d+)? ?(?:%|×|M\b|k\b|min\b|s\b|steps/s)")
+
+
+def test_the_readme_types_no_measured_figure_by_hand():
+    """Rates, ratios, times and step counts in the README come from a generated section; the
+    95 % of the success bar is a threshold, not a measurement."""
+    text = _outside_generated((ROOT / "README.md").read_text())
+    typed = [m.group(0) for m in MEASURED.finditer(text) if m.group(0) != "95 %"]
+    assert typed == []
+
+
+@pytest.mark.parametrize("task", ["flip", "dive", "slalom", "hover"])
+def test_a_task_pages_results_are_all_generated(task):
+    text = (ROOT / "docs" / f"{task}.md").read_text()
+    results = text.split("## Results", 1)[1].split("\n## ", 1)[0]
+    assert "<!-- results:start -->" in results
+    assert MEASURED.findall(_outside_generated(results)) == []
+
+
+def _anchors(page: Path) -> set[str]:
+    """GitHub's heading anchors: lower case, punctuation dropped, spaces as hyphens."""
+    heads = re.findall(r"^#+ (.*)$", re.sub(r"```.*?```", "", page.read_text(), flags=re.S), re.M)
+    return {re.sub(r"[^\w\- ]", "", h.strip().lower()).replace(" ", "-") for h in heads}
+
+
+def test_every_relative_link_of_the_docs_resolves():
+    broken = []
+    for page in [*PAGES, *sorted((ROOT / "docs" / "notebook").glob("*.md"))]:
+        text = re.sub(r"```.*?```", "", page.read_text(), flags=re.S)
+        for target in re.findall(r"\]\(([^)\s]+)\)", text):
+            if re.match(r"(https?|mailto):", target):
+                continue
+            path, _, anchor = target.partition("#")
+            linked = (page.parent / path).resolve() if path else page
+            if not linked.exists() or (anchor and linked.suffix == ".md" and anchor not in _anchors(linked)):
+                broken.append(f"{page.relative_to(ROOT)}: {target}")
+    assert broken == []

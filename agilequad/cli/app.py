@@ -170,17 +170,13 @@ def cmd_tasks(args: argparse.Namespace) -> int:
 
 
 def cmd_pilots(args: argparse.Namespace) -> int:
-    from agilequad.pilots import bundled_names, card_path
+    from agilequad.pilots.cards import cards
 
     rows = []
-    for name in bundled_names():
-        card = json.loads(card_path(name).read_text())
-        rob = {r["condition"]: r["success_rate"] for r in card.get("robustness", {}).get("rows", [])}
-        options = ", ".join(f"{k}={v}" for k, v in card["env_kwargs"].items() if k != "reward_variant") or "-"
-        worst = min((v for k, v in rob.items() if k not in ("nominal", "realistic", "hard")), default=float("nan"))
-        rows.append((name, card["task"], options, card["evaluation"]["success_rate"], worst,
-                     rob.get("combined", float("nan")), rob.get("realistic", float("nan")),
-                     card.get("robustness", {}).get("meets_bar")))  # fmt: skip
+    for card in cards():
+        options = ", ".join(f"{k}={v}" for k, v in card.options.items()) or "-"
+        rows.append((card.name, card.task, options, card.evaluation["success_rate"], card.worst_perturbed()[1],
+                     card.condition("combined"), card.condition("realistic"), card.meets_bar))  # fmt: skip
     print(f"{'pilot':<11} {'task':<7} {'success':>7} {'worst perturbed':>15} {'combined':>8} {'realistic':>9}  robust  "
           "options")  # fmt: skip
     for name, task, options, nominal, worst, combined, realistic, robust in rows:

@@ -27,27 +27,35 @@ class Condition:
     name: str
     label: str
     realism: Realism
+    short: str = ""
+    """A few words for a table's cell (the label if empty)."""
 
 
 CONDITIONS: tuple[Condition, ...] = (
     Condition("nominal", "nominal", Realism()),
     Condition("mass_plus_15", "mass +15 %", fixed(mass_scale=1.15)),
     Condition("mass_minus_15", "mass −15 %", fixed(mass_scale=0.85)),
-    Condition("motors_90", "all motors give 90 % of the commanded thrust", fixed(motor_gain=0.9)),
+    Condition("motors_90", "all motors give 90 % of the commanded thrust", fixed(motor_gain=0.9), "motors at 90 %"),
     Condition("inertia_plus_30", "inertia +30 %", fixed(inertia_scale=1.3)),
-    Condition("lag_30ms", "first-order motor lag, 30 ms", fixed(motor_tau_up_s=0.03, motor_tau_down_s=0.03)),
+    Condition(
+        "lag_30ms", "first-order motor lag, 30 ms", fixed(motor_tau_up_s=0.03, motor_tau_down_s=0.03), "motor lag 30 ms"
+    ),
     Condition("latency_20ms", "latency 20 ms", fixed(latency_s=0.02)),
-    Condition("noise", "sensor noise 2 cm, 5 cm/s, 1°, 0.05 rad/s", fixed(**NOISE)),
-    Condition("wind_1", "constant wind 1 m/s² × mass, random horizontal direction", fixed(wind_mps2=1.0)),
+    Condition("noise", "sensor noise 2 cm, 5 cm/s, 1°, 0.05 rad/s", fixed(**NOISE), "sensor noise"),
+    Condition(
+        "wind_1", "constant wind 1 m/s² × mass, random horizontal direction", fixed(wind_mps2=1.0), "wind 1 m/s²"
+    ),
     Condition(
         "combined",
         "together: mass +10 %, lag 20 ms, latency 10 ms, sensor noise, wind 0.5 m/s²",
         fixed(mass_scale=1.1, motor_tau_up_s=0.02, motor_tau_down_s=0.02, latency_s=0.01, wind_mps2=0.5, **NOISE),
+        "all together",
     ),
     Condition("realistic", "preset 'realistic' (randomised, docs/robustness.md)", PRESETS["realistic"]),
     Condition("hard", "preset 'hard' (randomised)", PRESETS["hard"]),
 )
 BAR = {c.name for c in CONDITIONS if c.name not in ("realistic", "hard")}
+SHORT = {c.name: c.short or c.label for c in CONDITIONS}
 """The conditions a bundled pilot must pass: >= 95 % nominal, >= 90 % under each of the others."""
 
 

@@ -1,0 +1,252 @@
+"""Write the measured figures of the README and the task pages from the pilots' cards and the
+benchmarks' JSON, so that none is typed by hand and a test can tell when one is stale.
+
+    python scripts/doc_figures.py           # rewrite the generated sections
+    python scripts/doc_figures.py --check   # exit 1 if a page is out of date (tests/test_docs.py)
+
+Sections (between ``<!-- NAME:start -->`` and ``<!-- NAME:end -->``):
+- README ``pilots``: every bundled pilot, its success, robustness and dial, from agilequad/pilots/*.json;
+- README ``throughput``: the simulator's env-steps/s, from docs/sim_throughput.json
+  (benchmarks/sim_throughput.py);
+- README ``time-to-skill``: seeds at 95 % and how fast, from docs/time_to_success.json
+  (benchmarks/time_to_success.py);
+- docs/TASK.md ``results``: each pilot of the task, with the command, seed, env-steps and
+  wall-clock that made it;
+- docs/robustness.md ``robustness-table``: every pilot under every condition.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import statistics
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _generated import check_or_write_pages, with_sections  # noqa: E402
+
+from agilequad.evaluation.robustness import SHORT  # noqa: E402
+from agilequad.pilots.cards import Card, cards  # noqa: E402
+from agilequad.tasks import TASKS  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+
+
+def pct(rate: float) -> str:
+    return "–" if math.isnan(rate) else f"{100 * rate:.1f}".rstrip("0").rstrip(".") + " %"
+
+
+def ci(interval) -> str:
+    lo, hi = interval
+    return f"[{100 * lo:.1f}–{100 * hi:.1f} %]".replace(".0 ", " ").replace(".0–", "–")
+
+
+def minutes(seconds: float) -> str:
+    return f"{seconds / 60:.1f} min"
+
+
+def env_steps(n: int) -> str:
+    return f"{n / 1e6:.1f} M" if n >= 1e6 else f"{n / 1e3:.0f} k"
+
+
+def dial_summary(card: Card) -> str:
+    """`0: 3.13 s (1.33×), 1: 3.01 s (1.28×)`: the dial's ends, nominal, beside the optimum."""
+    ends = []
+    for a in (0.0, 1.0):
+        row = card.dial_row(a)
+        if row is not None:
+            ends.append(f"at {a:g} {pct(row['success_rate'])} in {row['time_s']:.2f} s ({row['ratio']:.2f}×)")
+    return "; ".join(ends)
+
+
+# ------------------------------------------------------------------------------------- README
+
+
+def readme_pilots() -> str:
+    lines = [
+        "| pilot | task | success | worst perturbation | `realistic` | robust | speed–safety dial, nominal: success, time (× optimum) |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]  # fmt: skip
+    for card in cards():
+        condition, worst = card.worst_perturbed()
+        dial = dial_summary(card) if card.has_dial else "–"
+        lines.append(
+            f"| `{card.name}` | {card.task} | {pct(card.evaluation['success_rate'])} | {pct(worst)} ({SHORT.get(condition, condition)}) | "
+            f"{pct(card.condition('realistic'))} | {'yes' if card.meets_bar else 'no'} | {dial} |"
+        )
+    return "\n".join([
+        *lines,
+        "",
+        "Success: 100 fresh episodes of the ideal vehicle (`agilequad eval TASK --pilot NAME`); perturbations:",
+        "200 episodes per condition (`agilequad robustness TASK --pilot NAME`); robust: ≥ 95 % nominal and",
+        "≥ 90 % under each perturbation alone and all together. The dial's times are over the time-optimal",
+        "flight of the same starts (`agilequad pareto TASK --pilot NAME`). Every figure is from the pilot's",
+        "card, `agilequad/pilots/NAME.json`, which also holds the command, seed, env-steps and wall-clock",
+        "that trained it.",
+    ])  # fmt: skip
+
+
+def readme_throughput() -> str:
+    log = json.loads((DOCS / "sim_throughput.json").read_text())
+    single = log["single"].values()
+    batched = log["batched_4096"].values()
+    return (
+        f"{min(single):,.0f}–{max(single):,.0f} steps/s for a single env and {min(batched) / 1e6:.1f}–"
+        f"{max(batched) / 1e6:.1f} M\n  env-steps/s for 4096 drones on 2 CPU cores, measured with nothing else "
+        f"running\n  ({log['date']}, commit {log['commit']}; `benchmarks/sim_throughput.py`)"
+    )
+
+
+def readme_time_to_skill() -> str:
+    log = json.loads((DOCS / "time_to_success.json").read_text())
+    lines = [
+        "| profile | seeds at 95 % | env-steps to 95 %: median / worst | minutes to 95 %: median / worst |",
+        "| --- | --- | --- | --- |",
+    ]
+    for task, entry in log.items():
+        hits = [t for t in entry["trials"] if t["reached"]]
+        row = f"| {task} | {len(hits)} of {len(entry['trials'])} |"
+        if hits:
+            steps = [t["steps_to_95"] for t in hits]
+            secs = [t["seconds_to_95"] for t in hits]
+            row += (f" {statistics.median(steps) / 1e6:.2f} M / {max(steps) / 1e6:.2f} M |"
+                    f" {statistics.median(secs) / 60:.1f} / {max(secs) / 60:.1f} |")  # fmt: skip
+        else:
+            row += " – | – |"
+        lines.append(row)
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------- task pages
+
+
+def metric_text(task: str, metrics: dict) -> str:
+    """The task's summary metrics in words: `time to target 3.13 s, max tilt 15.2 deg`."""
+    parts = []
+    for key, label in TASKS[task]().presentation.summary.items():
+        if key not in metrics:
+            continue
+        m = re.fullmatch(r"(.*) \[(.*)\]", label)
+        name, unit = (m.group(1), " " + m.group(2)) if m else (label, "")
+        parts.append(f"{name} {metrics[key]:.3g}{unit}")
+    return ", ".join(parts)
+
+
+def robustness_text(card: Card) -> str:
+    if not card.robustness:
+        return "Not judged under perturbations."
+    condition, worst = card.worst_perturbed()
+    per = card.data["robustness"]["episodes_per_condition"]
+    verdict = "robust (the bar met)" if card.meets_bar else "**not** robust (the bar missed)"
+    return (
+        f"Under perturbations ({per} episodes each, `agilequad robustness {card.task} --pilot {card.name}`): "
+        f"{verdict}; the worst, {SHORT.get(condition, condition)}, {pct(worst)}; all together {pct(card.condition('combined'))}; "
+        f"`realistic` {pct(card.condition('realistic'))}, `hard` {pct(card.condition('hard'))}."
+    )
+
+
+def command_text(command: str) -> str:
+    """A card's command as a reader runs it: a run folder as `runs/NAME`, without the flags that
+    only kept that machine's files (checkpoints kept, progress bar)."""
+    command = re.sub(r" --(out|resume) (\S*/)?([^\s/]+)", r" --\1 runs/\3", command)
+    return re.sub(r" --keep-checkpoints \d+| --no-progress", "", command)
+
+
+def training_text(card: Card) -> str:
+    d = card.data
+    commands = "; then ".join(f"`{command_text(c)}`" for c in d["commands"])
+    start = ""
+    if d.get("init_from"):
+        src = d["init_from"]
+        source = Path(src["path"]).stem
+        which = f"the `{source}` pilot bundled before it" if source == card.name else f"the `{source}` pilot"
+        start = f" Started from the weights of {which} ({env_steps(src['num_timesteps'])} env-steps, sha256 {src['sha256'][:12]})."
+    return (
+        f"Trained by {commands}: seed {d['seed']}, {env_steps(d['env_steps'])} env-steps, "
+        f"{minutes(d['wall_clock_seconds'])} on {d['machine']}.{start}"
+    )
+
+
+def pilot_bullet(card: Card) -> str:
+    ev = card.evaluation
+    options = ", ".join(f"`{k}={v!r}`" for k, v in card.options.items())
+    lines = [
+        f"- **`{card.name}`** ({options}): **{pct(ev['success_rate'])}** {ci(ev['success_ci95'])} of "
+        f"{ev['episodes']} fresh episodes of the ideal vehicle (`agilequad eval {card.task} --pilot {card.name}`); "
+        f"{metric_text(card.task, ev['metrics'])}.",
+        f"  {robustness_text(card)}",
+    ]
+    if card.has_dial:
+        lines.append(
+            f"  Speed–safety dial (`agilequad pareto`, nominal, [agility.md](agility.md)): {dial_summary(card)}."
+        )
+    lines.append(f"  {training_text(card)}")
+    return "\n".join(lines)
+
+
+def task_results(task: str) -> str:
+    own = sorted((card for card in cards() if card.task == task), key=lambda card: card.name != task)
+    bullets = [pilot_bullet(card) for card in own]
+    return "\n".join(bullets) + "\n\nEach figure is from the pilot's card (`agilequad/pilots/NAME.json`)."
+
+
+def racer_courses() -> str:
+    """The racer on generated courses and on the hand-made ones, from its card."""
+    card = Card.load("racer")
+    ev = card.evaluation
+    lines = [
+        "| courses (`agilequad eval slalom --pilot racer --course ...`) | episodes | success | course time |",
+        "| --- | --- | --- | --- |",
+        f"| generated (`--course random`, the evaluation seeds) | {ev['episodes']} | {pct(ev['success_rate'])} "
+        f"{ci(ev['success_ci95'])} | {ev['metrics']['course_time_s']:.1f} s |",
+    ]
+    for name, entry in card.data["courses"].items():
+        where = f"[{name}]({entry['course'].removeprefix('docs/')})" if entry["course"] else "the report's"
+        lines.append(f"| {where} | {entry['episodes']} | {pct(entry['success_rate'])} {ci(entry['success_ci95'])} | "
+                     f"{entry['metrics']['course_time_s']:.1f} s |")  # fmt: skip
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------- robustness
+
+
+def robustness_table() -> str:
+    judged = [card for card in cards() if card.robustness]
+    conditions = {r["condition"]: r["label"] for card in judged for r in card.robustness_rows}
+    lines = [
+        "| condition | " + " | ".join(f"`{card.name}`" for card in judged) + " |",
+        "| --- |" + " --- |" * len(judged),
+    ]
+    for condition, label in conditions.items():
+        lines.append(
+            f"| {SHORT.get(condition, label)} | " + " | ".join(pct(card.condition(condition)) for card in judged) + " |"
+        )
+    lines.append("| **bar met** | " + " | ".join("yes" if card.meets_bar else "**no**" for card in judged) + " |")
+    return "\n".join(lines)
+
+
+def pages() -> dict[Path, dict[str, str]]:
+    out = {
+        ROOT / "README.md": {
+            "pilots": readme_pilots(),
+            "throughput": readme_throughput(),
+            "time-to-skill": readme_time_to_skill(),
+        },
+        DOCS / "robustness.md": {"robustness-table": robustness_table()},
+    }
+    for task in ("flip", "dive", "slalom", "hover"):
+        out[DOCS / f"{task}.md"] = {"results": task_results(task)}
+    out[DOCS / "slalom.md"]["racer-courses"] = racer_courses()
+    return out
+
+
+def main() -> None:
+    updates = {page: (lambda text, p=page, s=sections: with_sections(text, p, s)) for page, sections in pages().items()}
+    check_or_write_pages(updates, __doc__)
+
+
+if __name__ == "__main__":
+    main()
