@@ -10,6 +10,8 @@ energy, so docs/benchmarks.md can state the stable range next to the accuracy fi
 
 from __future__ import annotations
 
+import argparse
+
 import numpy as np
 from scipy.integrate import solve_ivp
 
@@ -60,4 +62,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
     main()

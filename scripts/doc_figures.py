@@ -12,7 +12,8 @@ Sections (between ``<!-- NAME:start -->`` and ``<!-- NAME:end -->``):
   (benchmarks/time_to_success.py);
 - docs/TASK.md ``results``: each pilot of the task, with the command, seed, env-steps and
   wall-clock that made it;
-- docs/robustness.md ``robustness-table``: every pilot under every condition.
+- docs/robustness.md ``robustness-table``: every pilot under every condition; docs/deployment.md
+  ``ctbr-robustness``: the flight-controller pilots'.
 """
 
 from __future__ import annotations
@@ -213,8 +214,9 @@ def racer_courses() -> str:
 # --------------------------------------------------------------------------------- robustness
 
 
-def robustness_table() -> str:
-    judged = [card for card in cards() if card.robustness]
+def robustness_table(names: tuple[str, ...] | None = None) -> str:
+    """Success per condition, a column per pilot (every judged pilot, or those named)."""
+    judged = [card for card in cards() if card.robustness and (names is None or card.name in names)]
     conditions = {r["condition"]: r["label"] for card in judged for r in card.robustness_rows}
     lines = [
         "| condition | " + " | ".join(f"`{card.name}`" for card in judged) + " |",
@@ -236,6 +238,7 @@ def pages() -> dict[Path, dict[str, str]]:
             "time-to-skill": readme_time_to_skill(),
         },
         DOCS / "robustness.md": {"robustness-table": robustness_table()},
+        DOCS / "deployment.md": {"ctbr-robustness": robustness_table(("dive-ctbr", "flip-ctbr", "double-flip"))},
     }
     for task in ("flip", "dive", "slalom", "hover"):
         out[DOCS / f"{task}.md"] = {"results": task_results(task)}

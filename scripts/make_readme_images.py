@@ -6,6 +6,7 @@ python scripts/make_readme_images.py
 
 from __future__ import annotations
 
+import argparse
 import shutil
 import subprocess
 import tempfile
@@ -59,4 +60,5 @@ def _flown(task: str, seed: int):
 
 
 if __name__ == "__main__":
+    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
     main()

@@ -107,3 +107,30 @@ def test_every_relative_link_of_the_docs_resolves():
             if not linked.exists() or (anchor and linked.suffix == ".md" and anchor not in _anchors(linked)):
                 broken.append(f"{page.relative_to(ROOT)}: {target}")
     assert broken == []
+
+
+def test_every_script_and_benchmark_imports_and_answers_help():
+    """What stays in benchmarks/, scripts/ and examples/ runs: its imports resolve (its
+    dependencies are declared and installed) and its command line parses."""
+    scripts = sorted(p for d in ("benchmarks", "scripts", "examples") for p in (ROOT / d).glob("*.py")
+                     if not p.name.startswith("_"))  # fmt: skip
+    code = (
+        "import runpy, sys\n"
+        "failed = []\n"
+        "for path in sys.argv[1:]:\n"
+        "    sys.argv = [path, '--help']\n"
+        "    try:\n"
+        "        runpy.run_path(path, run_name='__main__')\n"
+        "        failed.append(path + ': no --help')\n"
+        "    except SystemExit as e:\n"
+        "        if e.code not in (0, None):\n"
+        "            failed.append(f'{path}: exit {e.code}')\n"
+        "    except Exception as e:\n"
+        "        failed.append(f'{path}: {type(e).__name__}: {e}')\n"
+        "sys.stderr.write(''.join(f'FAILED {f}\\n' for f in failed))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code, *map(str, scripts)], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert [line for line in proc.stderr.splitlines() if line.startswith("FAILED")] == []
+    assert len(scripts) >= 20

@@ -51,8 +51,10 @@ CONDITIONS: tuple[Condition, ...] = (
         fixed(mass_scale=1.1, motor_tau_up_s=0.02, motor_tau_down_s=0.02, latency_s=0.01, wind_mps2=0.5, **NOISE),
         "all together",
     ),
-    Condition("realistic", "preset 'realistic' (randomised, docs/robustness.md)", PRESETS["realistic"]),
-    Condition("hard", "preset 'hard' (randomised)", PRESETS["hard"]),
+    Condition(
+        "realistic", "preset 'realistic' (randomised, docs/robustness.md)", PRESETS["realistic"], "preset `realistic`"
+    ),
+    Condition("hard", "preset 'hard' (randomised)", PRESETS["hard"], "preset `hard`"),
 )
 BAR = {c.name for c in CONDITIONS if c.name not in ("realistic", "hard")}
 SHORT = {c.name: c.short or c.label for c in CONDITIONS}
