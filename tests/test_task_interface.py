@@ -285,7 +285,7 @@ def test_sb3_env_reports_each_reward_terms_episode_sum():
 
 # ---------------------------------------------------------------------------------- layering
 
-LAYERS = ["version", "errors", "files", "pilots", "deploy", "kernels", "dynamics", "tasks", "scene", "envs", "models",
+LAYERS = ["version", "errors", "files", "pilots", "deploy", "kernels", "dynamics", "tasks", "scene", "envs", "control", "models",
           "evaluation", "export", "training", "figures", "cli"]  # fmt: skip
 """Bottom to top: a part may import only parts listed before it (imports inside functions too)."""
 

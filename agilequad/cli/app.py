@@ -20,8 +20,8 @@ from agilequad.cli.common import (
     check_output_folder,
     flight_options,
     key_value,
+    load_flier,
     positive_int,
-    resolve_model,
     task_names,
     task_type,
 )
@@ -81,11 +81,10 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
-    from agilequad.evaluation import Pilot, evaluate, evaluate_single
+    from agilequad.evaluation import evaluate, evaluate_single
 
     check_output_file(args.json, "--json")
-    path = resolve_model(args.task, args.model, args.pilot)
-    pilot = Pilot.load(path, expect_task=args.task)
+    path, pilot = load_flier(args.task, args.model, args.pilot, args.controller, args.gains)
     env_kwargs = flight_options(args.task, dict(pilot.env_kwargs), args)
     if args.reward_variant is not None:
         env_kwargs["reward_variant"] = args.reward_variant
@@ -105,13 +104,11 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
 
 def cmd_robustness(args: argparse.Namespace) -> int:
-    from agilequad.evaluation import Pilot
     from agilequad.evaluation.robustness import meets_bar, robustness, table
 
-    path = resolve_model(args.task, args.model, args.pilot)
     for target, kind in ((args.json, "--json"), (args.plot, "--plot")):
         check_output_file(target, kind)
-    pilot = Pilot.load(path, expect_task=args.task)
+    path, pilot = load_flier(args.task, args.model, args.pilot, args.controller, args.gains)
     print(f"model: {path}; {args.episodes} episodes per condition, seeds {args.seed}..{args.seed + args.episodes - 1}")
 
     def progress(row):
@@ -409,7 +406,7 @@ def _add_judging_commands(sub) -> None:
         "success rate with a 95 % Wilson interval, the mean return and the task metrics.",
     )
     p.add_argument("task", type=task_type, help=f"task: {task_names()}")
-    add_model_args(p)
+    add_model_args(p, controllers=True)
     p.add_argument("--episodes", type=positive_int, default=100, help="number of episodes (default 100)")
     p.add_argument("--seed", type=int, default=EVAL_SEED, help=f"first episode seed (default {EVAL_SEED})")
     p.add_argument("--json", metavar="FILE", help="also write the results (with per-episode rows) to FILE")
@@ -428,7 +425,7 @@ def _add_judging_commands(sub) -> None:
         "Prints success with 95 % Wilson intervals per condition.",
     )
     p.add_argument("task", type=task_type, help=f"task: {task_names()}")
-    add_model_args(p)
+    add_model_args(p, controllers=True)
     p.add_argument("--episodes", type=positive_int, default=200, help="episodes per condition (default 200)")
     p.add_argument("--seed", type=int, default=ROBUSTNESS_SEED, help=f"first episode seed (default {ROBUSTNESS_SEED})")
     p.add_argument("--json", metavar="FILE", help="also write every condition's results to FILE")

@@ -44,11 +44,38 @@ def key_value(text: str) -> tuple[str, str]:
     return key.strip(), value
 
 
-def add_model_args(p: argparse.ArgumentParser) -> None:
-    """``--model PATH`` or ``--pilot NAME`` (default: the bundled pilot of the task)."""
+def add_model_args(p: argparse.ArgumentParser, controllers: bool = False) -> None:
+    """``--model PATH`` or ``--pilot NAME`` (default: the bundled pilot of the task), and with
+    ``controllers`` also ``--controller NAME [--gains FILE]``."""
     group = p.add_mutually_exclusive_group()
     group.add_argument("--model", help="a model zip (default: the bundled pilot of TASK)")
     group.add_argument("--pilot", help="a bundled pilot by name (`agilequad pilots` lists them)")
+    if controllers:
+        add_controller_args(p, group)
+
+
+CONTROLLER_HELP = "fly a classical controller instead of a trained pilot: cascade or geometric (docs/baselines.md)"
+GAINS_HELP = "with --controller: a YAML/JSON file of gains over the controller's defaults for TASK"
+
+
+def add_controller_args(p: argparse.ArgumentParser, group=None) -> None:
+    (group or p).add_argument("--controller", metavar="NAME", help=CONTROLLER_HELP)
+    p.add_argument("--gains", metavar="FILE", help=GAINS_HELP)
+
+
+def load_flier(task: str, model: str | None, pilot: str | None, controller: str | None = None, gains=None):
+    """What flies: (a label for output, the pilot or controller). A controller's label is
+    ``controller NAME``; a model's, its path."""
+    if gains is not None and controller is None:
+        raise CLIError("--gains goes with --controller NAME")
+    if controller is not None:
+        from agilequad.control import controller_pilot
+
+        return f"controller {controller}", controller_pilot(controller, task, gains)
+    from agilequad.evaluation import Pilot
+
+    path = resolve_model(task, model, pilot)
+    return str(path), Pilot.load(path, expect_task=task)
 
 
 def resolve_model(task: str, model: str | None, pilot: str | None = None) -> Path:

@@ -14,21 +14,21 @@ from agilequad.cli.common import (
     check_output_file,
     check_output_folder,
     flight_options,
+    load_flier,
     positive_int,
-    resolve_model,
     task_type,
 )
 
 
-def _fly(task: str, model, seed: int, max_steps: int | None = None, flight=None, pilot=None):
-    """Fly one deterministic episode of the pilot (``flight``: the parsed ``--course`` and
-    ``--aggressiveness``, or None); returns (pilot path, result, Episode, dt)."""
+def _fly(task: str, model, seed: int, max_steps: int | None = None, flight=None, pilot=None, controller=None,
+         gains=None):  # fmt: skip
+    """Fly one deterministic episode of the pilot or controller (``flight``: the parsed
+    ``--course`` and ``--aggressiveness``, or None); returns (its label, result, Episode, dt)."""
     from agilequad.envs import make_batch
-    from agilequad.evaluation import Pilot, evaluate
+    from agilequad.evaluation import evaluate
     from agilequad.tasks.presentation import Episode
 
-    path = resolve_model(task, model, pilot)
-    pilot = Pilot.load(path, expect_task=task)
+    path, pilot = load_flier(task, model, pilot, controller, gains)
     env_kwargs = dict(pilot.env_kwargs) if flight is None else flight_options(task, dict(pilot.env_kwargs), flight)
     if max_steps is not None:
         env_kwargs["max_episode_steps"] = max_steps
@@ -62,7 +62,8 @@ def cmd_plot(args) -> int:
         from agilequad.evaluation.optimal import load_solution
 
         optimal = load_solution(Path(args.optimal))  # before flying: a missing file is named at once
-    path, result, ep, _ = _fly(args.task, args.model, args.seed, flight=args, pilot=args.pilot)
+    path, result, ep, _ = _fly(args.task, args.model, args.seed, flight=args, pilot=args.pilot,
+                               controller=args.controller, gains=args.gains)  # fmt: skip
     files = plot_episode(ep, Path(args.out))
     if optimal is not None:
         from agilequad.evaluation.agility import AGILITY_METRIC
@@ -95,7 +96,8 @@ def cmd_video(args) -> int:
 
     check_output_file(args.out, "--out", VIDEO_SUFFIXES)
     _quiet_pybullet()
-    path, result, ep, dt = _fly(args.task, args.model, args.seed, args.max_steps, args, args.pilot)
+    path, result, ep, dt = _fly(args.task, args.model, args.seed, args.max_steps, args, args.pilot, args.controller,
+                                args.gains)  # fmt: skip
     w, h = args.size
     out = write_video(episode_frames(ep, dt, w, h, not args.no_overlay), Path(args.out), 1.0 / dt)
     print(f"model: {path}; {len(ep.states)} frames at {1 / dt:.0f} fps; success {result.successes == 1}")
@@ -116,15 +118,19 @@ def cmd_replay(args) -> int:
 
     check_output_file(args.out, "--out", (".html",))
     sources = [("model", m) for m in args.model or []] + [("pilot", p) for p in args.pilot or []]
+    sources += [("controller", c) for c in args.controller or []]
     if not sources:
         sources = [("pilot", None)]
+    if args.gains is not None and not args.controller:
+        raise CLIError("--gains goes with --controller NAME")
     records = []
     for kind, value in sources:
-        model, pilot = (value, None) if kind == "model" else (None, value)
+        model, pilot, controller = (value if kind == k else None for k in ("model", "pilot", "controller"))
         for k in range(args.episodes):
             seed = args.seed + k
-            path, result, ep, _ = _fly(args.task, model, seed, args.max_steps, args, pilot)
-            label = Path(path).stem if kind == "model" else (pilot or args.task)
+            gains = args.gains if controller else None
+            path, result, ep, _ = _fly(args.task, model, seed, args.max_steps, args, pilot, controller, gains)
+            label = {"model": Path(path).stem, "controller": path}.get(kind, pilot or args.task)
             if len(sources) > 1 and kind == "model" and sum(s[0] == "model" for s in sources) > 1:
                 label = str(Path(path).parent.name + "/" + Path(path).stem)
             records.append(
@@ -198,7 +204,7 @@ def add_commands(sub) -> None:
     p = sub.add_parser("plot", help="plot one episode of a pilot",
                        description="Fly one evaluation episode and save the report's figures as PNGs.")  # fmt: skip
     p.add_argument("task", type=task_type, help=names)
-    add_model_args(p)
+    add_model_args(p, controllers=True)
     p.add_argument("--out", default="plots", help="output folder (default ./plots)")
     p.add_argument("--seed", type=int, default=EVAL_SEED, help="episode seed")
     add_flight_args(p)
@@ -216,7 +222,7 @@ def add_commands(sub) -> None:
     p = sub.add_parser("video", help="render an episode to MP4 or GIF",
                        description="Render one episode with pybullet (headless) at real-time frame rate.")  # fmt: skip
     p.add_argument("task", type=task_type, help=names)
-    add_model_args(p)
+    add_model_args(p, controllers=True)
     p.add_argument("--out", required=True, help="output file, .mp4 or .gif")
     p.add_argument("--seed", type=int, default=EVAL_SEED, help="episode seed")
     p.add_argument("--size", type=_size, default=(480, 360), help="frame size WIDTHxHEIGHT (default 480x360)")
@@ -234,6 +240,13 @@ def add_commands(sub) -> None:
     p.add_argument("task", type=task_type, help=names)
     p.add_argument("--model", action="append", help="a model zip (repeatable)")
     p.add_argument("--pilot", action="append", help="a bundled pilot by name (repeatable; default: TASK's)")
+    p.add_argument(
+        "--controller",
+        action="append",
+        metavar="NAME",
+        help="a classical controller (repeatable): cascade or geometric (docs/baselines.md)",
+    )
+    p.add_argument("--gains", metavar="FILE", help="with --controller: a YAML/JSON file of gains")
     p.add_argument("--out", required=True, help="output file, .html")
     p.add_argument("--seed", type=int, default=EVAL_SEED, help="first episode seed")
     p.add_argument("--episodes", type=positive_int, default=1, help="episodes per pilot (seeds SEED, SEED+1, ...)")

@@ -55,6 +55,13 @@ def mix_ctbr(cmd, x, c, out) -> None:
     tx = c[C_IXX] * c[C_GAIN_P] * (cmd[CMD_P] - wp) + (wq * jz - wr * jy)
     ty = c[C_IYY] * c[C_GAIN_Q] * (cmd[CMD_Q] - wq) + (wr * jx - wp * jz)
     tz = c[C_IZZ] * c[C_GAIN_R] * (cmd[CMD_R] - wr) + (wp * jy - wq * jx)
+    mix_wrench(cmd[CMD_COLLECTIVE], tx, ty, tz, c, out)
+
+
+@nb.njit(cache=True, inline="always")
+def mix_wrench(collective, tx, ty, tz, c, out) -> None:
+    """Motor commands ``out`` (4,) N, action order, for a collective thrust (N) and a body torque
+    (N m): the inverse of body_torques, saturated with attitude first (the module's step 3)."""
     fmax = c[C_MAX_THRUST]
     # Per-motor parts of each torque (inverse of body_torques); order FR, RL, FL, RR.
     bx = tx / (4.0 * c[C_HALF_ARM])
@@ -73,11 +80,30 @@ def mix_ctbr(cmd, x, c, out) -> None:
     u_fr, u_rl, u_fl, u_rr = d_fr - bz, d_rl - bz, d_fl + bz, d_rr + bz
     lo = -min(min(u_fr, u_rl), min(u_fl, u_rr))
     hi = fmax - max(max(u_fr, u_rl), max(u_fl, u_rr))
-    a = min(max(0.25 * cmd[CMD_COLLECTIVE], lo), hi)
+    a = min(max(0.25 * collective, lo), hi)
     out[FR] = min(max(a + u_fr, 0.0), fmax)
     out[RL] = min(max(a + u_rl, 0.0), fmax)
     out[FL] = min(max(a + u_fl, 0.0), fmax)
     out[RR] = min(max(a + u_rr, 0.0), fmax)
 
 
-__all__ = ["CMD_COLLECTIVE", "CMD_P", "CMD_Q", "CMD_R", "N_CONTROL", "mix_ctbr", "pack_controller"]
+@nb.njit(cache=True)
+def mix_wrenches(wrenches, controls, out) -> None:
+    """:func:`mix_wrench` for a batch: ``wrenches`` (N, 4) collective thrust and body torque,
+    ``controls`` (N, N_CONTROL), motor commands into ``out`` (N, 4)."""
+    for i in range(wrenches.shape[0]):
+        w = wrenches[i]
+        mix_wrench(w[0], w[1], w[2], w[3], controls[i], out[i])
+
+
+__all__ = [
+    "CMD_COLLECTIVE",
+    "CMD_P",
+    "CMD_Q",
+    "CMD_R",
+    "N_CONTROL",
+    "mix_ctbr",
+    "mix_wrench",
+    "mix_wrenches",
+    "pack_controller",
+]

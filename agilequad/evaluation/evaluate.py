@@ -118,7 +118,9 @@ def evaluate(
 ) -> EvalResult | tuple[EvalResult, dict[str, np.ndarray]]:
     """Fly ``episodes`` drones at once, drone i reset with seed ``seed + i``, one episode each.
 
-    ``pilot`` maps observations (N, obs_dim) to thrusts (N, 4) in newtons. With ``record``,
+    ``pilot`` maps observations (N, obs_dim) to thrusts (N, 4) in newtons (or the env's actions
+    in its action mode), or has ``bind(sim)`` that makes such a map for the batch just reset (a
+    controller, agilequad.control.ControllerPilot). With ``record``,
     also returns the trajectories: states (T+1, N, 13), thrusts (T, N, 4), task states
     (T+1, N, K), time (T+1,), each episode's length, its episode data (course, target, ...) and
     vehicle; entries past a drone's length are after its episode ended and mean nothing.
@@ -129,6 +131,8 @@ def evaluate(
     sim = make_batch(task, episodes, **env_kwargs)
     sim.seed([seed + i for i in range(episodes)])
     sim.reset()
+    if hasattr(pilot, "bind"):  # a controller (agilequad.control), made for this batch's episodes
+        pilot = pilot.bind(sim)
     active = np.ones(episodes, dtype=bool)
     returns = np.zeros(episodes)
     lengths = np.zeros(episodes, dtype=np.int64)
@@ -181,9 +185,10 @@ def evaluate_single(
     returns, lengths, success, rows = [], [], [], []
     for i in range(episodes):
         obs, _ = env.reset(seed=seed + i)
+        fly = pilot.bind(env.unwrapped.sim) if hasattr(pilot, "bind") else pilot
         total, n = 0.0, 0
         while True:
-            obs, r, term, trunc, info = env.step(pilot(obs[None])[0].astype(np.float32))
+            obs, r, term, trunc, info = env.step(fly(obs[None])[0].astype(np.float32))
             total += r
             n += 1
             if term or trunc:

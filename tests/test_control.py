@@ -1,0 +1,102 @@
+"""The classical controllers (agilequad.control): their parts, and that they fly the tasks."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from agilequad.control import CONTROLLERS, controller_pilot
+from agilequad.control.base import ControllerError, read_state, rotations
+from agilequad.control.minsnap import MinimumSnap
+from agilequad.control.references import Descent, trapezoid
+from agilequad.envs import make_batch
+from agilequad.evaluation import evaluate
+
+
+def test_minimum_snap_passes_its_waypoints_at_their_velocities_and_starts_at_rest():
+    points = np.array([[0.0, 0.0], [10.0, 5.0], [20.0, 0.0], [30.0, 5.0]])
+    velocities = np.array([[0.0, 0.0], [5.0, 0.0], [5.0, 0.0], [5.0, 0.0]])
+    path = MinimumSnap(points, velocities, np.array([4.0, 2.5, 2.5]))
+    for t, p in zip(path.starts, points):
+        assert np.allclose(path.sample(t)[0], p, atol=1e-8)
+    assert np.allclose(path.sample(path.starts[2])[1], velocities[2], atol=1e-8)
+    eps = 1e-6
+    for t in path.starts[1:-1]:  # acceleration continuous across an inner waypoint
+        assert np.allclose(path.sample(t - eps)[2], path.sample(t + eps)[2], atol=1e-4)
+    assert np.allclose(path.sample(1e-9)[1], 0.0, atol=1e-6) and np.allclose(path.sample(1e-9)[2], 0.0, atol=1e-5)
+
+
+def test_minimum_snap_along_a_line_at_constant_speed_does_not_swing_back():
+    """With the velocities fixed the curve cannot oscillate as the position-only spline does."""
+    points = np.array([[0.0], [15.0], [30.0], [45.0], [60.0], [75.0], [79.0]])
+    velocities = np.array([[0.0], [5.0], [5.0], [5.0], [5.0], [5.0], [5.0]])
+    path = MinimumSnap(points, velocities, np.array([6.0, 3.0, 3.0, 3.0, 3.0, 0.8]))
+    ts = np.linspace(0.0, path.duration, 400)
+    assert (np.diff([path.sample(t)[0][0] for t in ts]) >= -1e-9).all()
+
+
+def test_the_descent_is_the_trapezoid_and_ends_at_rest_on_the_target():
+    t1, t2, t3, peak = trapezoid(19.0, 6.0, 9.0, 12.0)
+    assert peak <= 12.0 and t2 == 0.0  # 19 m is too short to reach 12 m/s
+    assert 0.5 * 6 * t1**2 + peak * t2 + peak * t3 - 0.5 * 9 * t3**2 == pytest.approx(19.0)
+    ref = Descent(np.array([[0.0, 0.0, 20.0]]), np.array([[0.0, 0.0, 1.0]]), 6.0, 9.0, 12.0)
+    p, v, _ = ref.at(t1 + t2 + t3 + 1.0)
+    assert np.allclose(p, [[0, 0, 1]]) and np.allclose(v, 0.0)
+
+
+def test_the_controllers_read_the_flips_angles_as_the_true_attitude():
+    for options in ({}, {"axis": "pitch"}):
+        sim = make_batch("flip", 8, **options)
+        sim.seed(list(range(8)))
+        sim.reset()
+        sim.states[:, 6:10] = np.random.default_rng(0).normal(size=(8, 4))
+        sim.states[:, 6:10] /= np.linalg.norm(sim.states[:, 6:10], axis=1, keepdims=True)
+        sim.step(np.full((8, 4), sim.hover_thrusts[0]))
+        _, _, R, _ = read_state("flip", sim.obs, options.get("axis") == "pitch")
+        assert np.allclose(R, rotations(sim.states[:, 6:10]), atol=1e-6)
+
+
+@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+@pytest.mark.parametrize("task", ["dive", "flip", "slalom"])
+def test_each_controller_flies_the_task_on_the_nominal_vehicle(name, task):
+    pilot = controller_pilot(name, task)
+    result = evaluate(task, pilot, 10, env_kwargs=pilot.env_kwargs)
+    assert result.success_rate == 1.0
+
+
+@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+def test_each_controller_holds_the_hover(name):
+    pilot = controller_pilot(name, "hover")
+    assert evaluate("hover", pilot, 20, env_kwargs=pilot.env_kwargs).success_rate >= 0.85
+
+
+def test_a_gains_file_changes_what_the_controller_flies(tmp_path):
+    fast = tmp_path / "fast.yaml"
+    fast.write_text("speed: 9.0\n")
+    times = []
+    for gains in (None, fast):
+        pilot = controller_pilot("cascade", "slalom", gains)
+        times.append(evaluate("slalom", pilot, 2, env_kwargs=pilot.env_kwargs).metrics["course_time_s"])
+    assert times[1] < times[0] - 2.0
+
+
+def test_bad_controllers_and_gains_are_one_line(tmp_path):
+    with pytest.raises(ControllerError, match="unknown controller 'pid'"):
+        controller_pilot("pid", "dive")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("k_x: 1\nspeeed: 3\n")
+    with pytest.raises(ControllerError, match="unknown gain 'speeed'"):
+        controller_pilot("geometric", "slalom", bad)
+    bad.write_text("k_x: fast\n")
+    with pytest.raises(ControllerError, match="must be a number"):
+        controller_pilot("geometric", "slalom", bad)
+
+
+def test_the_cli_evaluates_a_controller_and_refuses_gains_alone():
+    run = [sys.executable, "-m", "agilequad.cli", "eval", "dive"]
+    ok = subprocess.run([*run, "--controller", "geometric", "--episodes", "3"], capture_output=True, text=True)
+    assert ok.returncode == 0, ok.stderr
+    assert "controller geometric" in ok.stdout and "success rate         100.0 %" in ok.stdout
+    bad = subprocess.run([*run, "--gains", "g.yaml"], capture_output=True, text=True)
+    assert bad.returncode == 2 and bad.stderr.strip().count("\n") == 0 and "--controller" in bad.stderr
