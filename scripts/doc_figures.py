@@ -11,9 +11,12 @@ Sections (between ``<!-- NAME:start -->`` and ``<!-- NAME:end -->``):
 - README ``time-to-skill``: seeds at 95 % and how fast, from docs/time_to_success.json
   (benchmarks/time_to_success.py);
 - docs/TASK.md ``results``: each pilot of the task, with the command, seed, env-steps and
-  wall-clock that made it;
+  wall-clock that made it; docs/track.md ``figure8``: the figure-eight at 1 and 2 m/s, from
+  docs/track_figure8.json (benchmarks/track_figure8.py);
 - docs/robustness.md ``robustness-table``: every pilot under every condition; docs/deployment.md
-  ``ctbr-robustness``: the flight-controller pilots'.
+  ``ctbr-robustness``: the flight-controller pilots';
+- docs/baselines.md ``controller-gains`` (from the controllers' declarations) and
+  ``controller-robustness`` (from docs/leaderboard.json, `agilequad leaderboard`).
 """
 
 from __future__ import annotations
@@ -230,6 +233,61 @@ def robustness_table(names: tuple[str, ...] | None = None) -> str:
     return "\n".join(lines)
 
 
+# -------------------------------------------------------------------------------- controllers
+
+
+def controller_gains() -> str:
+    """Each controller's gains per task, from their declarations (agilequad.control)."""
+    import dataclasses
+
+    from agilequad.control import CONTROLLERS
+
+    tasks = ("hover", "dive", "flip", "slalom")
+    out = []
+    for name, cls in CONTROLLERS.items():
+        per_task = {task: cls.default_gains(task) for task in tasks}
+        out += [f"**`{name}`** ({cls.summary}; env options per task: "
+                + ", ".join(f"{t} `{cls.env_kwargs(t)}`" for t in tasks) + ")", "",
+                "| gain | " + " | ".join(tasks) + " | meaning |", "| --- |" + " --- |" * (len(tasks) + 1)]  # fmt: skip
+        for field in dataclasses.fields(per_task["hover"]):
+            values = " | ".join(f"{getattr(per_task[t], field.name):g}" for t in tasks)
+            out.append(f"| `{field.name}` | {values} | {field.metadata.get('doc', '')} |")
+        out.append("")
+    return "\n".join(out).rstrip()
+
+
+def controller_robustness() -> str:
+    """Success per robustness condition of each controller on each task, from docs/leaderboard.json."""
+    data = json.loads((DOCS / "leaderboard.json").read_text())
+    columns = [(task, r) for task, entry in data["tasks"].items() for r in entry["rows"] if r["kind"] == "controller"]
+    conditions = list(columns[0][1]["robustness"])
+    lines = [
+        "| condition | " + " | ".join(f"{task}: {r['method'].split('`')[1]}" for task, r in columns) + " |",
+        "| --- |" + " --- |" * len(columns),
+    ]
+    for c in conditions:
+        lines.append(f"| {SHORT.get(c, c)} | " + " | ".join(pct(r["robustness"][c]) for _, r in columns) + " |")
+    return (
+        "\n".join(lines)
+        + f"\n\nMeasured {data['date']} (`agilequad leaderboard --json docs/leaderboard.json --markdown docs/leaderboard.md`)."
+    )
+
+
+def track_figure8() -> str:
+    """The figure-eight at 1 and 2 m/s, from docs/track_figure8.json (benchmarks/track_figure8.py)."""
+    data = json.loads((DOCS / "track_figure8.json").read_text())
+    lines = [
+        "| method | speed | vehicle | success | RMS error [m] | max error [m] |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in data["rows"]:
+        vehicle = "nominal" if r["realism"] == "none" else f"`{r['realism']}`"
+        lines.append(f"| {r['method']} | {r['speed_mps']:g} m/s | {vehicle} | {pct(r['success'])} | "
+                     f"{r['rms_error_m']:.3f} | {r['max_error_m']:.3f} |")  # fmt: skip
+    return "\n".join(lines) + (f"\n\n{data['episodes']} episodes per row (the evaluation seeds), measured {data['date']} "
+                                f"(commit {data['commit']}; `{data['command']}`).")  # fmt: skip
+
+
 def pages() -> dict[Path, dict[str, str]]:
     out = {
         ROOT / "README.md": {
@@ -240,9 +298,15 @@ def pages() -> dict[Path, dict[str, str]]:
         DOCS / "robustness.md": {"robustness-table": robustness_table()},
         DOCS / "deployment.md": {"ctbr-robustness": robustness_table(("dive-ctbr", "flip-ctbr", "double-flip"))},
     }
-    for task in ("flip", "dive", "slalom", "hover"):
+    for task in sorted({card.task for card in cards()}):  # every task that ships a pilot has a page
         out[DOCS / f"{task}.md"] = {"results": task_results(task)}
+    if (DOCS / "track_figure8.json").exists():
+        out[DOCS / "track.md"]["figure8"] = track_figure8()
     out[DOCS / "slalom.md"]["racer-courses"] = racer_courses()
+    out[DOCS / "baselines.md"] = {
+        "controller-gains": controller_gains(),
+        "controller-robustness": controller_robustness(),
+    }
     return out
 
 

@@ -100,3 +100,40 @@ def test_the_cli_evaluates_a_controller_and_refuses_gains_alone():
     assert "controller geometric" in ok.stdout and "success rate         100.0 %" in ok.stdout
     bad = subprocess.run([*run, "--gains", "g.yaml"], capture_output=True, text=True)
     assert bad.returncode == 2 and bad.stderr.strip().count("\n") == 0 and "--controller" in bad.stderr
+
+
+def test_the_leaderboard_page_is_its_json():
+    import json
+    from pathlib import Path
+
+    from agilequad.evaluation.leaderboard import render
+
+    docs = Path(__file__).resolve().parents[1] / "docs"
+    data = json.loads((docs / "leaderboard.json").read_text())
+    page = (docs / "leaderboard.md").read_text()
+    assert "<!-- leaderboard:start -->\n" + render(data) + "\n<!-- leaderboard:end -->" in page
+    assert set(data["tasks"]) == {"hover", "dive", "flip", "slalom"}
+    for entry in data["tasks"].values():
+        kinds = {r["kind"] for r in entry["rows"]}
+        assert kinds == {"rl", "controller"}
+
+
+@pytest.mark.slow
+def test_the_leaderboard_command_measures_the_controllers_and_keeps_other_tasks(tmp_path):
+    import json
+
+    out = tmp_path / "lb.json"
+    out.write_text(json.dumps({"tasks": {"hover": {"metric": "m", "rows": []}}}))
+    run = [sys.executable, "-m", "agilequad.cli", "leaderboard", "dive", "--json", str(out), "--episodes", "4",
+           "--robustness-episodes", "4", "--markdown", str(tmp_path / "lb.md")]  # fmt: skip
+    proc = subprocess.run(run, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(out.read_text())
+    assert list(data["tasks"]) == ["hover", "dive"]
+    rows = data["tasks"]["dive"]["rows"]
+    assert {r["method"] for r in rows if r["kind"] == "controller"} == {
+        "controller `cascade`",
+        "controller `geometric`",
+    }
+    assert all(0.0 <= r["success"] <= 1.0 and r["inference_us"] > 0 for r in rows)
+    assert "### dive" in (tmp_path / "lb.md").read_text()

@@ -1,5 +1,6 @@
-"""CLI commands about agility: ``optimal`` (a task's time-optimal manoeuvre) and ``pareto`` (a dial
-pilot's speed-safety trade-off against it)."""
+"""CLI commands that judge pilots against references: ``optimal`` (a task's time-optimal manoeuvre),
+``pareto`` (a dial pilot's speed-safety trade-off against it) and ``leaderboard`` (every pilot and
+controller of a task, side by side)."""
 
 from __future__ import annotations
 
@@ -101,6 +102,35 @@ def cmd_pareto(args) -> int:
     return 0
 
 
+def cmd_leaderboard(args) -> int:
+    import platform
+    import time
+
+    from agilequad.control import CONTROLLERS
+    from agilequad.evaluation import leaderboard
+    from agilequad.files import atomic_write_bytes, write_section
+
+    tasks = [args.task] if args.task else list(leaderboard.METRICS)
+    if args.task is not None and args.task not in leaderboard.METRICS:
+        raise CLIError(f"no leaderboard for {args.task}; tasks: {', '.join(leaderboard.METRICS)}")
+    out = Path(args.json)
+    data = json.loads(out.read_text()) if out.exists() else {"tasks": {}}
+    for task in tasks:
+        print(f"{task}: measuring {', '.join(CONTROLLERS)} and reading the pilots' cards", flush=True)
+        data["tasks"][task] = leaderboard.measure(task, tuple(CONTROLLERS), args.episodes, args.robustness_episodes)
+    data["tasks"] = {t: data["tasks"][t] for t in leaderboard.METRICS if t in data["tasks"]}
+    data["date"] = time.strftime("%Y-%m-%d")
+    data["machine"] = f"{platform.machine()}, {__import__('os').cpu_count()} CPU cores"
+    atomic_write_bytes(out, (json.dumps(leaderboard.plain(data), indent=1) + "\n").encode())
+    print(f"wrote {out}")
+    if args.markdown:
+        write_section(Path(args.markdown), "leaderboard", leaderboard.render(data))
+        print(f"wrote {args.markdown}")
+    else:
+        print(leaderboard.render(data))
+    return 0
+
+
 def add_commands(sub) -> None:
     from agilequad.cli.common import COURSE_HELP
     from agilequad.evaluation.evaluate import EVAL_SEED
@@ -131,3 +161,17 @@ def add_commands(sub) -> None:
     p.add_argument("--course", metavar="FILE", help=COURSE_HELP)
     p.add_argument("--out", help="output folder (default ./pareto/TASK)")
     p.set_defaults(func=cmd_pareto)
+
+    p = sub.add_parser(
+        "leaderboard", help="every pilot and controller of a task, side by side",
+        description="Per task, one row per method: each bundled RL pilot (at each setting of its dial), each "
+        "classical controller (measured now: 100 evaluation episodes, 200 per robustness condition). Columns: "
+        "success nominal and under `realistic`, the task's time, the worst single perturbation, training and "
+        "inference cost. Writes the JSON and, with --markdown, the page's marked section.",
+    )  # fmt: skip
+    p.add_argument("task", nargs="?", help="one task (default: hover, dive, flip and slalom); others keep their rows")
+    p.add_argument("--json", default="leaderboard.json", help="the data, read and updated (default ./leaderboard.json)")
+    p.add_argument("--markdown", metavar="FILE", help="write the tables into FILE's <!-- leaderboard --> section")
+    p.add_argument("--episodes", type=positive_int, default=100, help="controllers' evaluation episodes (default 100)")
+    p.add_argument("--robustness-episodes", type=positive_int, default=200, help="per condition (default 200)")
+    p.set_defaults(func=cmd_leaderboard)

@@ -92,6 +92,11 @@ def heading(R: np.ndarray) -> np.ndarray:
     return np.arctan2(R[:, 1, 0], R[:, 0, 0])
 
 
+def gain(default: float, doc: str = ""):
+    """A field of a controller's gains dataclass, with what it means (docs/baselines.md shows it)."""
+    return dataclasses.field(default=default, metadata={"doc": doc})
+
+
 def load_gains(cls, task: str, path: str | Path | None):
     """The controller's gains for ``task``: its defaults, then a YAML or JSON file's values."""
     gains = cls.default_gains(task)
@@ -125,7 +130,7 @@ class Controller:
 
     name: str = ""
     summary: str = ""
-    tasks: tuple[str, ...] = ("hover", "dive", "slalom", "flip")
+    tasks: tuple[str, ...] = ("hover", "dive", "slalom", "flip", "track")
 
     @classmethod
     def default_gains(cls, task: str):
@@ -137,7 +142,7 @@ class Controller:
         raise NotImplementedError
 
     def __init__(self, sim, task: str, gains) -> None:
-        from agilequad.control.references import reference_for
+        from agilequad.control.references import reference_for  # references build on this module
 
         self.task = task
         self.gains = gains

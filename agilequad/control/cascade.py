@@ -25,28 +25,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agilequad.control.base import Controller, desired_rotation, read_state, vee
+from agilequad.control.base import Controller, desired_rotation, gain, read_state, vee
 from agilequad.control.flip import FlipSequence
+from agilequad.control.references import ReferenceGains
 
 
 @dataclass(frozen=True)
-class CascadeGains:
-    kp_xy: float = 1.0  # 1/s, position -> velocity
-    kp_z: float = 1.5
-    kv_xy: float = 3.0  # 1/s, velocity -> acceleration
-    kv_z: float = 4.0
-    ki_v: float = 2.0  # 1/s^2, velocity error integral
-    integral_limit: float = 2.0  # m/s, each axis of the integral
-    integral_radius_m: float = 0.5  # the integral sums only this near the reference
-    max_tilt_deg: float = 40.0
-    k_att: float = 8.0  # 1/s, attitude error -> roll and pitch rate
-    k_yaw: float = 3.0  # 1/s
-    # references (agilequad.control.references)
-    descent_accel: float = 6.0  # dive, m/s^2
-    brake_accel: float = 9.0  # dive, m/s^2
-    max_speed: float = 12.0  # dive, m/s
-    speed: float = 6.0  # slalom, m/s along the legs
-    exit_m: float = 4.0  # slalom, past the last gate
+class CascadeGains(ReferenceGains):
+    kp_xy: float = gain(1.0, "1/s, position -> velocity")
+    kp_z: float = gain(1.5, "1/s, height -> vertical velocity")
+    kv_xy: float = gain(3.0, "1/s, velocity -> acceleration")
+    kv_z: float = gain(4.0, "1/s, vertical velocity -> acceleration")
+    ki_v: float = gain(2.0, "1/s^2, velocity error integral")
+    integral_limit: float = gain(2.0, "m/s, each axis of the integral")
+    integral_radius_m: float = gain(0.5, "m, the integral sums only this near the reference")
+    max_tilt_deg: float = gain(40.0, "deg, the thrust vector's tilt at most")
+    k_att: float = gain(8.0, "1/s, attitude error -> roll and pitch rate")
+    k_yaw: float = gain(3.0, "1/s, heading error -> yaw rate")
 
 
 TASK_GAINS = {

@@ -26,28 +26,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agilequad.control.base import Controller, desired_rotation, read_state, vee
+from agilequad.control.base import Controller, desired_rotation, gain, read_state, vee
 from agilequad.control.flip import FlipSequence
+from agilequad.control.references import ReferenceGains
 from agilequad.dynamics.rate_control import mix_wrenches, pack_controller
 
 
 @dataclass(frozen=True)
-class GeometricGains:
-    k_x: float = 4.0  # N/m per kg of mass: position
-    k_v: float = 3.5  # N s/m per kg: velocity
-    k_i: float = 2.0  # N/(m s) per kg: position error integral
-    integral_limit: float = 1.0  # m s, each axis of the integral
-    integral_radius_m: float = 0.5  # the integral sums only this near the reference
-    k_R: float = 144.0  # 1/s^2: attitude, per unit inertia
-    k_omega: float = 21.0  # 1/s: body rate, per unit inertia
-    max_tilt_deg: float = 45.0  # the thrust vector's tilt, limited for saturation's sake
-    flip_rate: float = 15.0  # rad/s, the spin's body-rate setpoint
-    # references (agilequad.control.references)
-    descent_accel: float = 6.0
-    brake_accel: float = 9.0
-    max_speed: float = 12.0
-    speed: float = 6.0
-    exit_m: float = 4.0
+class GeometricGains(ReferenceGains):
+    k_x: float = gain(4.0, "N/m per kg of mass: position")
+    k_v: float = gain(3.5, "N s/m per kg: velocity")
+    k_i: float = gain(2.0, "N/(m s) per kg: position error integral")
+    integral_limit: float = gain(1.0, "m s, each axis of the integral")
+    integral_radius_m: float = gain(0.5, "m, the integral sums only this near the reference")
+    k_R: float = gain(144.0, "1/s^2: attitude, per unit inertia")
+    k_omega: float = gain(21.0, "1/s: body rate, per unit inertia")
+    max_tilt_deg: float = gain(45.0, "deg, the thrust vector's tilt at most (for saturation's sake)")
+    flip_rate: float = gain(15.0, "rad/s, the spin's body-rate setpoint")
 
 
 TASK_GAINS = {

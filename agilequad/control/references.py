@@ -10,16 +10,30 @@ time for each drone, made once at the start of its episode from the task's episo
   ``exit_m`` past the last gate, its legs timed at ``speed`` m/s (Mellinger and Kumar 2011),
   crossing each gate at ``speed`` along its normal, square through the opening;
 - flip: the start's x, y at the task's target altitude, at rest (the flip itself is the rate-mode
-  sequence of agilequad.control.flip).
+  sequence of agilequad.control.flip);
+- track: the task's own reference (the figure-eight, Lissajous curve or polynomial of the episode).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
+from agilequad.control.base import gain
 from agilequad.control.minsnap import MinimumSnap
+
+
+@dataclass(frozen=True)
+class ReferenceGains:
+    """What every controller's gains hold for its references."""
+
+    descent_accel: float = gain(6.0, "dive, m/s², downward at first")
+    brake_accel: float = gain(9.0, "dive, m/s², braking")
+    max_speed: float = gain(12.0, "dive, m/s, at most")
+    speed: float = gain(6.0, "slalom, m/s, along the legs and through each gate")
+    exit_m: float = gain(4.0, "slalom, m, the path's end past the last gate")
 
 
 class Reference:
@@ -109,6 +123,25 @@ class GatePath(Reference):
         return tuple(np.array([s[k] for s in samples]) for k in range(3))
 
 
+class Tracked(Reference):
+    """The track task's own references (episode data ``reference``), with the acceleration by
+    central differences of the velocity."""
+
+    def __init__(self, refs: np.ndarray, duration: float) -> None:
+        self.refs, self.duration = np.asarray(refs, np.float64).copy(), duration
+
+    def at(self, t: float):
+        from agilequad.tasks.track import references_at
+
+        h = 1e-3
+        p, v = references_at(self.refs, t, self.duration)
+        a = (
+            references_at(self.refs, t + h, self.duration)[1]
+            - references_at(self.refs, max(t - h, 0.0), self.duration)[1]
+        )
+        return p, v, a / (t + h - max(t - h, 0.0))
+
+
 def reference_for(task: str, sim, gains) -> Reference:
     """The reference of every drone of the batch ``sim``, just reset."""
     starts = np.asarray(sim.obs[:, 0:3], np.float64)  # where the sensors put the start
@@ -118,6 +151,8 @@ def reference_for(task: str, sim, gains) -> Reference:
         return Descent(starts, sim.episode["target"], gains.descent_accel, gains.brake_accel, gains.max_speed)
     if task == "slalom":
         return GatePath(starts, sim.episode["gates"], sim.episode["n_gates"], gains.speed, gains.exit_m)
+    if task == "track":
+        return Tracked(sim.episode["reference"], sim.task.episode_s)
     if task == "flip":
         points = starts.copy()
         points[:, 2] = sim.task.options.target_altitude_m

@@ -26,6 +26,7 @@ OWN_TASKS = {
     "flip": "agilequad.tasks.flip:FlipTask",
     "hover": "agilequad.tasks.hover:HoverTask",
     "slalom": "agilequad.tasks.slalom:SlalomTask",
+    "track": "agilequad.tasks.track:TrackTask",
 }
 """The package's own tasks, as pyproject.toml registers them (and as a source tree that was never
 installed, so has no entry points, still finds them)."""

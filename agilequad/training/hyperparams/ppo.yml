@@ -303,3 +303,32 @@ agilequad/Hover-v0:
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000
+
+agilequad/Track-v0:
+  default:
+    # Speeds of 0.5-2 m/s on figure-eights, Lissajous curves and random polynomials; the hover's
+    # approach (the ideal vehicle first at lr 1e-3 with thrust changes not charged, then `mild`,
+    # then `realistic` with the charge), with the last two commands in the observation.
+    n_timesteps: 24_000_000
+    n_envs: 256
+    policy: agilequad.training.policy:BoundedMeanPolicy
+    learning_rate: 3.0e-4
+    n_steps: 64
+    batch_size: 2048
+    n_epochs: 5
+    gamma: 0.99
+    gae_lambda: 0.95
+    ent_coef: 0.0
+    clip_range: 0.2
+    max_grad_norm: 0.5
+    normalize: true
+    reward_variant: default
+    realism: realistic
+    policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
+    env_kwargs: {action_history: 2, speed_mps: 1.25, speed_spread_mps: 0.75, reward_weights: {thrust_change: -0.5}}
+    curriculum:
+      - {until: 4_000_000, realism: none, learning_rate: 1.0e-3, env_kwargs: {reward_weights: {thrust_change: 0.0}}}
+      - {until: 8_000_000, realism: mild}
+    eval_freq: 250_000
+    eval_episodes: 100
+    checkpoint_freq: 500_000
