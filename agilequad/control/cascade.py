@@ -48,6 +48,7 @@ TASK_GAINS = {
     "slalom": {"max_tilt_deg": 55.0, "kp_xy": 2.0, "kv_xy": 4.0},
     "dive": {"kp_xy": 1.5},
     "hover": {"kp_xy": 1.5, "kp_z": 2.0},
+    "track": {"kp_xy": 2.5, "kp_z": 2.5, "kv_xy": 5.0, "kv_z": 5.0},
 }
 
 

@@ -48,6 +48,7 @@ class GeometricGains(ReferenceGains):
 TASK_GAINS = {
     "slalom": {"max_tilt_deg": 55.0, "k_x": 8.0, "k_v": 5.0},
     "hover": {"k_x": 8.0, "k_v": 5.0, "k_i": 6.0},
+    "track": {"k_x": 12.0, "k_v": 7.0},
 }
 
 

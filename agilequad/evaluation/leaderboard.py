@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import statistics
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -41,6 +42,9 @@ manoeuvres, the pitch and double flips, are not the same task)."""
 
 
 TASK_OPTIONS = {"track": {"speed_mps": 1.25, "speed_spread_mps": 0.75}}
+GAINS_FILES = {"slalom": (None, "docs/gains/slalom-fast.yaml")}
+"""Per task, the controllers' settings: their defaults (None) and gains files (relative to the
+repository), as a dial pilot has its settings."""
 """Task options every method of a task's leaderboard flies (the track pilot's speeds)."""
 
 
@@ -62,12 +66,14 @@ def _worst(rows: list[dict[str, Any]]) -> tuple[str, float]:
     return SHORT.get(worst["condition"], worst["condition"]), worst["success_rate"]
 
 
-def controller_row(name: str, task: str, episodes: int = 100, robustness_episodes: int = 200) -> dict[str, Any]:
+def controller_row(name: str, task: str, episodes: int = 100, robustness_episodes: int = 200,
+                   gains: str | None = None) -> dict[str, Any]:  # fmt: skip
     """Measure a controller: the evaluation (nominal), every robustness condition, inference cost."""
     from agilequad.control import controller_pilot
     from agilequad.envs import make_batch
 
-    pilot = controller_pilot(name, task)
+    pilot = controller_pilot(name, task, gains)
+    flags = f" --gains {gains}" if gains else ""
     key, _ = METRICS[task]
     env_kwargs = {**TASK_OPTIONS.get(task, {}), **pilot.env_kwargs}
     result = evaluate(task, pilot, episodes, env_kwargs=env_kwargs)
@@ -78,8 +84,9 @@ def controller_row(name: str, task: str, episodes: int = 100, robustness_episode
     sim.reset()
     worst = _worst(rows)
     return {
-        "method": f"controller `{name}`", "kind": "controller", "setting": "-",
-        "command": f"agilequad eval {task} --controller {name}; agilequad robustness {task} --controller {name}",
+        "method": f"controller `{name}`", "kind": "controller", "setting": Path(gains).stem if gains else "-",
+        "command": f"agilequad eval {task} --controller {name}{flags}; "
+                   f"agilequad robustness {task} --controller {name}{flags}",
         "success": result.success_rate, "realistic": by_name["realistic"]["success_rate"],  # the bar's preset
         "value": result.metrics.get(key, math.nan), "worst": worst[0], "worst_success": worst[1],
         "env_steps": None, "wall_clock_s": None,
@@ -126,7 +133,14 @@ def pilot_rows(name: str, task: str) -> list[dict[str, Any]]:
 def measure(task: str, controllers: tuple[str, ...], episodes: int = 100, robustness_episodes: int = 200) -> dict:
     """Every row of ``task``'s leaderboard."""
     rows = [row for name in PILOTS[task] for row in pilot_rows(name, task)]
-    rows += [controller_row(name, task, episodes, robustness_episodes) for name in controllers]
+    root = Path(__file__).resolve().parents[2]
+    for name in controllers:
+        for gains in GAINS_FILES.get(task, (None,)):
+            path = None if gains is None else str(root / gains)
+            row = controller_row(name, task, episodes, robustness_episodes, path)
+            if gains is not None:
+                row["command"] = row["command"].replace(path, gains)
+            rows.append(row)
     return {"metric": METRICS[task][1], "rows": rows, "episodes": episodes, "robustness_episodes": robustness_episodes}
 
 
@@ -182,7 +196,7 @@ def render(data: dict) -> str:
         out += [
             f"### {task}",
             "",
-            f"| method | dial | success | `realistic` | {entry['metric']} | worst perturbation | env-steps | "
+            f"| method | dial or gains | success | `realistic` | {entry['metric']} | worst perturbation | env-steps | "
             "training | µs per step |",
             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
         ]
@@ -190,6 +204,8 @@ def render(data: dict) -> str:
             steps = "–" if r["env_steps"] is None else f"{r['env_steps'] / 1e6:.1f} M"
             wall = "–" if r["wall_clock_s"] is None else f"{r['wall_clock_s'] / 60:.1f} min"
             worst = "–" if r["worst"] == "-" else f"{_pct(r['worst_success'])} ({r['worst']})"
+            if r["worst"] != "-" and r["worst_success"] == 1.0:
+                worst = "100 % (every one)"
             out.append(f"| {r['method']} | {r['setting']} | {_pct(r['success'])} | {_pct(r['realistic'])} | "
                        f"{_num(r['value'], '{:.3g}')} | {worst} | {steps} | {wall} | {_num(r['inference_us'], '{:.0f}')} |")  # fmt: skip
         out += ["", f"In words: {verdict(task, entry)}", ""]

@@ -1,8 +1,9 @@
 """Track: follow a time-parameterised reference, the standard test of a low-level flight policy.
 
 Each episode draws its reference: a figure-eight, a Lissajous curve (frequency ratios 1-3 per
-axis, random phases) or a random smooth polynomial (a quartic in time through five random points
-of a box), with speed as an option (the mean speed along the reference). The drone starts on the
+axis, random phases) or a random smooth polynomial (a quartic from rest at the centre through a
+random point of a box to another, at rest), with speed as an option (the mean speed along the
+reference). The drone starts on the
 reference, moving with it (slightly perturbed), and is observed against the next few reference
 points. Success: no crash and an RMS position error over the whole episode below
 ``tolerance_rms_m``.
@@ -59,12 +60,13 @@ C_TIME, C_ERR, C_SUMSQ, C_RMS, C_MAX, C_CRASHED, C_PREV_F = slots(
     COLUMNS, "time_s", "error_m", "sum_sq_error", "rms_error_m", "max_error_m", "crashed", "prev_thrust_0"
 )
 
-# The reference of one drone (episode data ``reference``, 16 values): its kind, then
+# The reference of one drone (episode data ``reference``, 20 values): its kind, then
 # Lissajous: centre (3), amplitudes (3), frequency multiples (3), phases (3), omega;
-# polynomial: start (3), then per axis the coefficients of tau, tau^2, tau^3, tau^4 (12), tau = t / T.
+# polynomial: start (3), per axis the coefficients of tau, ..., tau^5 (15), and the rate of tau
+# (1/s): tau = min(1, rate t).
 R_KIND, R_CENTRE, R_AMP, R_FREQ, R_PHASE, R_OMEGA = 0, 1, 4, 7, 10, 13
-R_COEF = 4
-N_REF = 16
+R_COEF, R_RATE = 4, 19
+N_REF = 20
 KIND_LISSAJOUS, KIND_POLYNOMIAL = 0.0, 1.0
 
 CONFIG = PackedConfig(
@@ -108,13 +110,14 @@ def _reference_at(r, t, duration, k):
         w = r[R_OMEGA] * r[R_FREQ + k]
         arg = w * t + r[R_PHASE + k]
         return r[R_CENTRE + k] + r[R_AMP + k] * math.sin(arg), r[R_AMP + k] * w * math.cos(arg)
-    tau = min(t, duration) / duration
+    rate = r[R_RATE]
+    tau = min(1.0, rate * t)
     p, dp = r[R_CENTRE + k], 0.0
-    for j in range(4):
-        c = r[R_COEF + 4 * k + j]
+    for j in range(5):
+        c = r[R_COEF + 5 * k + j]
         p += c * tau ** (j + 1)
-        dp += (j + 1) * c * tau**j / duration
-    return p, (dp if t < duration else 0.0)
+        dp += (j + 1) * c * tau**j * rate
+    return p, (dp if tau < 1.0 else 0.0)
 
 
 @nb.njit(cache=True)
@@ -219,21 +222,31 @@ def _lissajous(u: np.ndarray, figure8: np.ndarray, speeds: np.ndarray, o: TrackO
     return r
 
 
-def _polynomial(points: np.ndarray, duration: float, speeds: np.ndarray) -> np.ndarray:
-    """References (M, 16): quartics in tau through five points (M, 5, 3) at tau = 0, 1/4, ..., 1,
-    stretched about the first point so that the mean speed is the episode's."""
+def _polynomial(points: np.ndarray, speeds: np.ndarray) -> np.ndarray:
+    """References (M, 20): per axis the quartic in tau from the first of ``points`` (M, 3, 3) at
+    rest through the second at tau = 1/2 to the third at rest, flown at the episode's mean speed
+    (tau's rate is speed / the curve's length; the tau^5 coefficients are 0). Its peak speed is
+    about 1.7 times the mean (a quintic also starting with no acceleration: 2 times)."""
     m = len(points)
-    taus = np.linspace(0.0, 1.0, 5)
-    V = np.vander(taus, 5, increasing=True)  # (5, 5): columns 1, tau, ..., tau^4
-    coef = np.linalg.solve(V, points)  # (M, 5, 3)
-    fine = np.linspace(0.0, 1.0, 201)
-    path = np.einsum("tk,mkd->mtd", np.vander(fine, 5, increasing=True), coef)
+    A = np.array([
+        [1.0, 0.0, 0.0, 0.0, 0.0],  # p(0)
+        [0.0, 1.0, 0.0, 0.0, 0.0],  # p'(0) = 0
+        [0.5**k for k in range(5)],  # p(1/2)
+        [1.0] * 5,  # p(1)
+        [0.0, 1.0, 2.0, 3.0, 4.0],  # p'(1) = 0
+    ])  # fmt: skip
+    rhs = np.zeros((m, 5, 3))
+    rhs[:, 0], rhs[:, 2], rhs[:, 3] = points[:, 0], points[:, 1], points[:, 2]
+    coef = np.zeros((m, 6, 3))
+    coef[:, :5] = np.linalg.solve(A, rhs)
+    fine = np.linspace(0.0, 1.0, 401)
+    path = np.einsum("tk,mkd->mtd", np.vander(fine, 6, increasing=True), coef)
     length = np.linalg.norm(np.diff(path, axis=1), axis=2).sum(axis=1)
-    scale = speeds * duration / np.maximum(length, 1e-9)
     r = np.zeros((m, N_REF))
     r[:, R_KIND] = KIND_POLYNOMIAL
     r[:, R_CENTRE : R_CENTRE + 3] = coef[:, 0, :]
-    r[:, R_COEF:] = (scale[:, None, None] * coef[:, 1:, :]).transpose(0, 2, 1).reshape(m, 12)
+    r[:, R_COEF : R_COEF + 15] = coef[:, 1:, :].transpose(0, 2, 1).reshape(m, 15)
+    r[:, R_RATE] = speeds / np.maximum(length, 1e-9)
     return r
 
 
@@ -296,12 +309,12 @@ class TrackTask(Task):
         poly = kinds == 2
         if poly.any():
             box = np.array([o.size_m, o.size_m, o.size_m / 3.0])
-            corners = np.array([rng.random((4, 3)) for rng, p in zip(rngs, poly) if p]).reshape(-1, 4, 3)
-            points = np.zeros((poly.sum(), 5, 3))
+            corners = np.array([rng.random((2, 3)) for rng, p in zip(rngs, poly) if p]).reshape(-1, 2, 3)
+            points = np.zeros((poly.sum(), 3, 3))
             points[:, 1:] = box * (2.0 * corners - 1.0)
             points[:, :, 2] += o.height_m
             points[:, 0, 2] = o.height_m
-            refs[poly] = _polynomial(points, self.episode_s, speeds[poly])
+            refs[poly] = _polynomial(points, speeds[poly])
         states = np.zeros((m, 13))
         rows = np.zeros((m, len(COLUMNS)))
         p, v = references_at(refs, 0.0, self.episode_s)
