@@ -9,6 +9,7 @@ onnxruntime (one thread) and the C header compiled with ``cc -O2``. Prints a mar
 from __future__ import annotations
 
 import argparse
+import json
 import platform
 import subprocess
 import sys
@@ -18,9 +19,14 @@ from pathlib import Path
 
 import numpy as np
 
-import agilequad
-from agilequad.deploy import NumpyPilot
-from agilequad.export import export_pilot, policy_arrays
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import git_rev, machine  # noqa: E402
+
+import agilequad  # noqa: E402
+from agilequad.deploy import NumpyPilot  # noqa: E402
+from agilequad.export import export_pilot, policy_arrays  # noqa: E402
+
+LOG = Path(__file__).resolve().parents[1] / "docs" / "export_inference.json"
 
 C_TIMER = r"""
 #define _POSIX_C_SOURCE 199309L
@@ -52,6 +58,7 @@ def per_call_us(fn, obs, repeats=20000) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--pilot", default="dive")
+    parser.add_argument("--no-write", action="store_true", help="print only; do not update docs/export_inference.json")
     args = parser.parse_args()
     import onnxruntime as ort
 
@@ -95,6 +102,13 @@ def main() -> None:
     print(
         f"\nMachine: {platform.machine()}, {platform.processor() or 'CPU'}, Python {sys.version.split()[0]}; nothing else running."
     )
+    if not args.no_write:  # scripts/doc_figures.py writes docs/deployment.md's table from it
+        log = json.loads(LOG.read_text()) if LOG.exists() else {}
+        log[args.pilot] = {"layers": widths, "parameters": params, "date": time.strftime("%Y-%m-%d"),
+                           "machine": machine(), "commit": git_rev(),
+                           "rows": [{"format": name, "bytes": size, "us": us} for name, size, us in rows]}  # fmt: skip
+        LOG.write_text(json.dumps(log, indent=1) + "\n")
+        print(f"wrote {LOG}")
 
 
 if __name__ == "__main__":

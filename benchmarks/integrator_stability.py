@@ -11,6 +11,9 @@ energy, so docs/benchmarks.md can state the stable range next to the accuracy fi
 from __future__ import annotations
 
 import argparse
+import json
+import math
+from pathlib import Path
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -47,20 +50,29 @@ def row(rate: float) -> tuple[float, float, float, float]:
         ref = sol.y[:, -1]
         ref[6:10] /= np.linalg.norm(ref[6:10])
         if not np.isfinite(x).all():
-            return rate * DT, float("inf"), float("inf"), float("inf")
+            return rate * DT, math.inf, math.inf, math.inf
         worst_w = max(worst_w, float(np.linalg.norm(x[0, 10:13] - ref[10:13]) / rate))
         worst_q = max(worst_q, attitude_error_deg(x[0, 6:10], ref[6:10]))
     return rate * DT, worst_w, worst_q, abs(energy(x[0]) / energy(x0) - 1.0)
 
 
-def main() -> None:
-    print("| body rate [rad/s] | ω h [rad] | max rel. error in ω | max attitude error [deg] | energy drift |")
-    print("| --- | --- | --- | --- | --- |")
+LOG = Path(__file__).resolve().parents[1] / "docs" / "integrator_stability.json"
+
+
+def main(write: bool) -> None:
+    rows = []
     for rate in RATES:
         wh, ew, eq, de = row(rate)
-        print(f"| {rate:g} | {wh:.2f} | {ew:.1e} | {eq:.3g} | {de:.1e} |")
+        diverged = not math.isfinite(ew)  # stored as null
+        rows.append({"rate_radps": rate, "omega_h": wh, "rel_error_omega": None if diverged else ew,
+                     "attitude_error_deg": None if diverged else eq, "energy_drift": None if diverged else de})  # fmt: skip
+        print(rows[-1], flush=True)
+    if write:  # scripts/doc_figures.py writes the table into docs/reliability.md
+        LOG.write_text(json.dumps({"dt_s": DT, "seconds": SECONDS, "rows": rows}, indent=1) + "\n")
+        print(f"wrote {LOG}")
 
 
 if __name__ == "__main__":
-    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
-    main()
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--no-write", action="store_true", help="print only; do not update docs/integrator_stability.json")
+    main(not parser.parse_args().no_write)

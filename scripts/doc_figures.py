@@ -15,6 +15,8 @@ Sections (between ``<!-- NAME:start -->`` and ``<!-- NAME:end -->``):
   docs/track_figure8.json (benchmarks/track_figure8.py);
 - docs/robustness.md ``robustness-table``: every pilot under every condition; docs/deployment.md
   ``ctbr-robustness``: the flight-controller pilots';
+- docs/reliability.md ``integrator``: RK4 against DOP853, from docs/integrator_stability.json
+  (benchmarks/integrator_stability.py);
 - docs/baselines.md ``controller-gains`` (from the controllers' declarations) and
   ``controller-robustness`` (from docs/leaderboard.json, `agilequad leaderboard`).
 """
@@ -288,6 +290,34 @@ def track_figure8() -> str:
                                 f"(commit {data['commit']}; `{data['command']}`).")  # fmt: skip
 
 
+def integrator_table() -> str:
+    """RK4's accuracy against the body rate, from docs/integrator_stability.json."""
+    data = json.loads((DOCS / "integrator_stability.json").read_text())
+    lines = [
+        "| body rate [rad/s] | ω h [rad] | max rel. error in ω | max attitude error [deg] | energy drift |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for r in data["rows"]:
+        if r["rel_error_omega"] is None:
+            lines.append(f"| {r['rate_radps']:g} | {r['omega_h']:.2f} | diverged | | |")
+            break
+        lines.append(f"| {r['rate_radps']:g} | {r['omega_h']:.2f} | {r['rel_error_omega']:.1e} | "
+                     f"{r['attitude_error_deg']:.3g} | {r['energy_drift']:.1e} |")  # fmt: skip
+    return "\n".join(lines)
+
+
+def export_table() -> str:
+    """File size and time per inference of each export format, from docs/export_inference.json."""
+    data = json.loads((DOCS / "export_inference.json").read_text())
+    out = []
+    for pilot, entry in data.items():
+        out += [f"`--pilot {pilot}` ({' → '.join(map(str, entry['layers']))}, {entry['parameters']:,} parameters):", "",
+                "| format | file size | time per inference (one observation) |", "| --- | --- | --- |"]  # fmt: skip
+        out += [f"| {r['format']} | {r['bytes'] / 1024:.0f} KiB | {r['us']:.1f} µs |" for r in entry["rows"]]
+        out += ["", f"Measured {entry['date']} on {entry['machine']}, commit {entry['commit']}, nothing else running.", ""]
+    return "\n".join(out).rstrip()
+
+
 def pages() -> dict[Path, dict[str, str]]:
     out = {
         ROOT / "README.md": {
@@ -296,7 +326,11 @@ def pages() -> dict[Path, dict[str, str]]:
             "time-to-skill": readme_time_to_skill(),
         },
         DOCS / "robustness.md": {"robustness-table": robustness_table()},
-        DOCS / "deployment.md": {"ctbr-robustness": robustness_table(("dive-ctbr", "flip-ctbr", "double-flip"))},
+        DOCS / "reliability.md": {"integrator": integrator_table()},
+        DOCS / "deployment.md": {
+            "ctbr-robustness": robustness_table(("dive-ctbr", "flip-ctbr", "double-flip")),
+            "export": export_table(),
+        },
     }
     for task in sorted({card.task for card in cards()}):  # every task that ships a pilot has a page
         out[DOCS / f"{task}.md"] = {"results": task_results(task)}

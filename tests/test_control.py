@@ -112,7 +112,7 @@ def test_the_leaderboard_page_is_its_json():
     data = json.loads((docs / "leaderboard.json").read_text())
     page = (docs / "leaderboard.md").read_text()
     assert "<!-- leaderboard:start -->\n" + render(data) + "\n<!-- leaderboard:end -->" in page
-    assert set(data["tasks"]) == {"hover", "dive", "flip", "slalom"}
+    assert set(data["tasks"]) == {"hover", "dive", "flip", "slalom", "track"}
     for entry in data["tasks"].values():
         kinds = {r["kind"] for r in entry["rows"]}
         assert kinds == {"rl", "controller"}

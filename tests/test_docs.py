@@ -81,7 +81,7 @@ def test_the_readme_types_no_measured_figure_by_hand():
     assert typed == []
 
 
-@pytest.mark.parametrize("task", ["flip", "dive", "slalom", "hover"])
+@pytest.mark.parametrize("task", ["flip", "dive", "slalom", "hover", "track"])
 def test_a_task_pages_results_are_all_generated(task):
     text = (ROOT / "docs" / f"{task}.md").read_text()
     results = text.split("## Results", 1)[1].split("\n## ", 1)[0]

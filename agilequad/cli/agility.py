@@ -103,6 +103,7 @@ def cmd_pareto(args) -> int:
 
 
 def cmd_leaderboard(args) -> int:
+    import os
     import platform
     import time
 
@@ -115,13 +116,14 @@ def cmd_leaderboard(args) -> int:
         raise CLIError(f"no leaderboard for {args.task}; tasks: {', '.join(leaderboard.METRICS)}")
     out = Path(args.json)
     data = json.loads(out.read_text()) if out.exists() else {"tasks": {}}
+    data["machine"] = f"{platform.machine()}, {os.cpu_count()} CPU cores"
     for task in tasks:
         print(f"{task}: measuring {', '.join(CONTROLLERS)} and reading the pilots' cards", flush=True)
         data["tasks"][task] = leaderboard.measure(task, tuple(CONTROLLERS), args.episodes, args.robustness_episodes)
-    data["tasks"] = {t: data["tasks"][t] for t in leaderboard.METRICS if t in data["tasks"]}
-    data["date"] = time.strftime("%Y-%m-%d")
-    data["machine"] = f"{platform.machine()}, {__import__('os').cpu_count()} CPU cores"
-    atomic_write_bytes(out, (json.dumps(leaderboard.plain(data), indent=1) + "\n").encode())
+        data["tasks"] = {t: data["tasks"][t] for t in leaderboard.METRICS if t in data["tasks"]}
+        data["date"] = time.strftime("%Y-%m-%d")
+        # after every task, so that an interrupted measurement keeps what it measured
+        atomic_write_bytes(out, (json.dumps(leaderboard.plain(data), indent=1) + "\n").encode())
     print(f"wrote {out}")
     if args.markdown:
         write_section(Path(args.markdown), "leaderboard", leaderboard.render(data))

@@ -36,12 +36,15 @@ PILOTS = {
     "dive": ("dive", "dive-ctbr"),
     "flip": ("flip", "flip-ctbr"),
     "slalom": ("slalom", "racer"),
+    "track": ("track",),
 }
 """The bundled pilots that fly each task as its leaderboard poses it (the variants with other
 manoeuvres, the pitch and double flips, are not the same task)."""
 
 
 TASK_OPTIONS = {"track": {"speed_mps": 1.25, "speed_spread_mps": 0.75}}
+"""Task options every method of a task's leaderboard flies (the track pilot's speeds)."""
+
 GAINS_FILES = {"slalom": (None, "docs/gains/slalom-fast.yaml")}
 """Per task, the controllers' settings: their defaults (None) and gains files (relative to the
 repository), as a dial pilot has its settings."""
@@ -161,8 +164,11 @@ def _pct(x) -> str:
     return "–" if _missing(x) else f"{100 * x:.1f}".rstrip("0").rstrip(".") + " %"
 
 
-def _num(x, fmt="{:.2f}") -> str:
-    return "–" if _missing(x) else fmt.format(x)
+def _num(x, fmt=None) -> str:
+    """A value as the tables show it: times to the hundredth, errors under 1 m to the millimetre."""
+    if _missing(x):
+        return "–"
+    return (fmt or ("{:.3f}" if abs(x) < 1.0 else "{:.2f}")).format(x)
 
 
 def verdict(task: str, entry: dict) -> str:
@@ -172,8 +178,16 @@ def verdict(task: str, entry: dict) -> str:
     rl = [r for r in good if r["kind"] == "rl"]
     ctl = [r for r in good if r["kind"] == "controller"]
     if not rl or not ctl:
-        side = "no controller" if not ctl else "no RL pilot"
-        return f"{side} keeps 95 % nominal here."
+        side = "no method" if not (rl or ctl) else "no controller" if not ctl else "no RL pilot"
+        best = {
+            kind: max((r for r in rows if r["kind"] == kind), key=lambda r: r["success"])
+            for kind in ("rl", "controller")
+        }
+        return (f"{side} keeps 95 % nominal here; the most successful RL pilot, {best['rl']['method']}, "
+                f"{_pct(best['rl']['success'])} at {_num(best['rl']['value'])}, the most successful controller, "
+                f"{best['controller']['method']}, {_pct(best['controller']['success'])} at "
+                f"{_num(best['controller']['value'])}; under `realistic` {_pct(best['rl']['realistic'])} against "
+                f"{_pct(best['controller']['realistic'])}.")  # fmt: skip
     fast_rl, fast_ctl = min(rl, key=lambda r: r["value"]), min(ctl, key=lambda r: r["value"])
     faster = fast_rl if fast_rl["value"] <= fast_ctl["value"] else fast_ctl
     slower = fast_ctl if faster is fast_rl else fast_rl
@@ -183,7 +197,7 @@ def verdict(task: str, entry: dict) -> str:
     return (
         f"best {entry['metric'].split(' [')[0]} at ≥ 95 % nominal: {faster['method']}"
         + (f" (setting {faster['setting']})" if faster["setting"] != "-" else "")
-        + f", {_num(faster['value'], '{:.3g}')} against {_num(slower['value'], '{:.3g}')} for the best of the other side"
+        + f", {_num(faster['value'])} against {_num(slower['value'])} for the best of the other side"
         f" ({slower['method']}); under `realistic` {robust} holds more: best RL {_pct(real_rl)}, best controller"
         f" {_pct(real_ctl)}."
     )
@@ -207,7 +221,7 @@ def render(data: dict) -> str:
             if r["worst"] != "-" and r["worst_success"] == 1.0:
                 worst = "100 % (every one)"
             out.append(f"| {r['method']} | {r['setting']} | {_pct(r['success'])} | {_pct(r['realistic'])} | "
-                       f"{_num(r['value'], '{:.3g}')} | {worst} | {steps} | {wall} | {_num(r['inference_us'], '{:.0f}')} |")  # fmt: skip
+                       f"{_num(r['value'])} | {worst} | {steps} | {wall} | {_num(r['inference_us'], '{:.0f}')} |")  # fmt: skip
         out += ["", f"In words: {verdict(task, entry)}", ""]
         out += [
             "Commands: " + "; ".join(sorted({f"`{c}`" for r in entry["rows"] for c in r["command"].split("; ")})),

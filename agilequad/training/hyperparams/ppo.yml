@@ -308,7 +308,9 @@ agilequad/Track-v0:
   default:
     # Speeds of 0.5-2 m/s on figure-eights, Lissajous curves and random polynomials; the hover's
     # approach (the ideal vehicle first at lr 1e-3 with thrust changes not charged, then `mild`,
-    # then `realistic` with the charge), with the last two commands in the observation.
+    # then `realistic` with the charge), with the last two commands in the observation. From `mild`
+    # on the error costs 5 per metre and tolerance pays 2 (with the defaults' 2 and 1 it plateaued
+    # at 80-82 % nominal, with these at 84 %; docs/notebook/track.md).
     n_timesteps: 24_000_000
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
@@ -325,7 +327,8 @@ agilequad/Track-v0:
     reward_variant: default
     realism: realistic
     policy_kwargs: {log_std_init: -1.0, net_arch: [128, 128]}
-    env_kwargs: {action_history: 2, speed_mps: 1.25, speed_spread_mps: 0.75, reward_weights: {thrust_change: -0.5}}
+    env_kwargs: {action_history: 2, speed_mps: 1.25, speed_spread_mps: 0.75,
+                 reward_weights: {thrust_change: -0.2, position_error: -5.0, in_tolerance: 2.0}}
     curriculum:
       - {until: 4_000_000, realism: none, learning_rate: 1.0e-3, env_kwargs: {reward_weights: {thrust_change: 0.0}}}
       - {until: 8_000_000, realism: mild}
