@@ -74,5 +74,7 @@ def main(write: bool) -> None:
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--no-write", action="store_true", help="print only; do not update docs/integrator_stability.json")
+    parser.add_argument(
+        "--no-write", action="store_true", help="print only; do not update docs/integrator_stability.json"
+    )
     main(not parser.parse_args().no_write)

@@ -314,7 +314,11 @@ def export_table() -> str:
         out += [f"`--pilot {pilot}` ({' → '.join(map(str, entry['layers']))}, {entry['parameters']:,} parameters):", "",
                 "| format | file size | time per inference (one observation) |", "| --- | --- | --- |"]  # fmt: skip
         out += [f"| {r['format']} | {r['bytes'] / 1024:.0f} KiB | {r['us']:.1f} µs |" for r in entry["rows"]]
-        out += ["", f"Measured {entry['date']} on {entry['machine']}, commit {entry['commit']}, nothing else running.", ""]
+        out += [
+            "",
+            f"Measured {entry['date']} on {entry['machine']}, commit {entry['commit']}, nothing else running.",
+            "",
+        ]
     return "\n".join(out).rstrip()
 
 
