@@ -87,6 +87,16 @@ def desired_rotation(force: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     return np.stack([b1, b2, b3], axis=2)
 
 
+def limit_tilt(force: np.ndarray, max_tilt_deg: float, min_up: float) -> np.ndarray:
+    """The thrust vectors ``force`` (N, 3), in place: at least ``min_up`` upward, and their tilt at
+    most ``max_tilt_deg``, by shortening the horizontal part (altitude first, as PX4 does)."""
+    force[:, 2] = np.maximum(force[:, 2], min_up)
+    horizontal = np.linalg.norm(force[:, 0:2], axis=1)
+    limit = force[:, 2] * np.tan(np.radians(max_tilt_deg))
+    force[:, 0:2] *= np.minimum(1.0, limit / np.maximum(horizontal, 1e-9))[:, None]
+    return force
+
+
 def heading(R: np.ndarray) -> np.ndarray:
     """Yaw (N,) of body x projected on the horizontal plane."""
     return np.arctan2(R[:, 1, 0], R[:, 0, 0])

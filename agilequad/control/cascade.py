@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agilequad.control.base import Controller, desired_rotation, gain, read_state, vee
+from agilequad.control.base import Controller, desired_rotation, gain, limit_tilt, read_state, vee
 from agilequad.control.flip import FlipSequence
 from agilequad.control.references import ReferenceGains
 
@@ -98,10 +98,7 @@ class Cascade(Controller):
             self.integral[free] + error_v[free] * self.dt, -g.integral_limit, g.integral_limit
         )
         force = m * (a_d + kv * error_v + g.ki_v * self.integral + np.array([0.0, 0.0, grav]))
-        force[:, 2] = np.maximum(force[:, 2], 0.1 * m * grav)
-        horizontal = np.linalg.norm(force[:, 0:2], axis=1)
-        limit = force[:, 2] * np.tan(np.radians(g.max_tilt_deg))
-        force[:, 0:2] *= np.minimum(1.0, limit / np.maximum(horizontal, 1e-9))[:, None]
+        limit_tilt(force, g.max_tilt_deg, 0.1 * m * grav)
         R_d = desired_rotation(force, self.yaw)
         out = np.empty((len(obs), 4))
         out[:, 0] = np.einsum("ni,ni->n", force, R[:, :, 2])

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agilequad.control.base import Controller, desired_rotation, gain, read_state, vee
+from agilequad.control.base import Controller, desired_rotation, gain, limit_tilt, read_state, vee
 from agilequad.control.flip import FlipSequence
 from agilequad.control.references import ReferenceGains
 from agilequad.dynamics.rate_control import mix_wrenches, pack_controller
@@ -85,10 +85,7 @@ class Geometric(Controller):
             free &= ~self.flip.busy(obs)
         self.integral[free] = np.clip(self.integral[free] + e_x[free] * self.dt, -g.integral_limit, g.integral_limit)
         force = m * (-g.k_x * e_x - g.k_v * (v - v_d) - g.k_i * self.integral + a_d + np.array([0.0, 0.0, grav]))
-        force[:, 2] = np.maximum(force[:, 2], 0.1 * m * grav)
-        horizontal = np.linalg.norm(force[:, 0:2], axis=1)
-        limit = force[:, 2] * np.tan(np.radians(g.max_tilt_deg))
-        force[:, 0:2] *= np.minimum(1.0, limit / np.maximum(horizontal, 1e-9))[:, None]
+        limit_tilt(force, g.max_tilt_deg, 0.1 * m * grav)
         R_d = desired_rotation(force, self.yaw)
         e_R = 0.5 * vee(np.transpose(R_d, (0, 2, 1)) @ R - np.transpose(R, (0, 2, 1)) @ R_d)
         wrench = np.empty((len(obs), 4))

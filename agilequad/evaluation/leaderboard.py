@@ -174,6 +174,8 @@ def _num(x, fmt=None) -> str:
 def verdict(task: str, entry: dict) -> str:
     """Where RL wins and where a controller does, in words, from the rows."""
     rows = entry["rows"]
+    if {r["kind"] for r in rows} != {"rl", "controller"}:
+        return "not every kind of method was measured for this task."
     good = [r for r in rows if r["success"] >= 0.95]
     rl = [r for r in good if r["kind"] == "rl"]
     ctl = [r for r in good if r["kind"] == "controller"]

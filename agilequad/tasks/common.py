@@ -80,3 +80,15 @@ def uniform_hover_start(rngs, centre) -> np.ndarray:
     states[:, 6:10] = euler_to_quaternion(np.deg2rad(3.0) * u[:, 6:9])
     states[:, 10:13] = 0.1 * u[:, 9:12]
     return states
+
+
+@nb.njit(cache=True, inline="always")
+def thrust_change(s, first, thrusts):
+    """‖F − F_prev‖ over the four thrusts (N): the previous ones are ``s[first:first + 4]`` (NaN
+    before an episode's first step, which then counts 0), and these become them."""
+    change = 0.0
+    for j in range(4):
+        if s[first + j] == s[first + j]:  # not NaN: a step before this one
+            change += (thrusts[j] - s[first + j]) ** 2
+        s[first + j] = thrusts[j]
+    return math.sqrt(change)

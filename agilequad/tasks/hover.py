@@ -18,7 +18,7 @@ import numpy as np
 from agilequad.dynamics.rotations import euler_to_quaternion
 from agilequad.kernels import BatchedKernel
 from agilequad.tasks.base import Reset, Task
-from agilequad.tasks.common import cos_tilt, norm3, weighted_sum
+from agilequad.tasks.common import cos_tilt, norm3, thrust_change, weighted_sum
 from agilequad.tasks.layout import PackedConfig, slots
 from agilequad.tasks.options import TaskOptions, boolean, option, positive
 from agilequad.tasks.presentation import Camera, Line, MarkerShape, PathPlot, Presentation, Reference, TimePlot
@@ -180,12 +180,7 @@ def _score(states, thrusts, ts, weights, cfg, setpoints, dt, obs, reward, terms,
         t[T_TILT] = 1.0 - c
         t[T_IN_TOL] = 1.0 if inside else 0.0
         t[T_CRASH] = 1.0 if crashed else 0.0
-        change = 0.0
-        for j in range(4):
-            if s[C_PREV_F + j] == s[C_PREV_F + j]:  # not NaN: a step before this one
-                change += (thrusts[i, j] - s[C_PREV_F + j]) ** 2
-            s[C_PREV_F + j] = thrusts[i, j]
-        t[T_DTHRUST] = math.sqrt(change)
+        t[T_DTHRUST] = thrust_change(s, C_PREV_F, thrusts[i])
         terminated[i] = crashed
         success[i] = (not crashed) and s[C_HOLD] >= hold_needed
         reward[i] = weighted_sum(t, weights)

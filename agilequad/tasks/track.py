@@ -21,7 +21,7 @@ import numpy as np
 from agilequad.dynamics.rotations import euler_to_quaternion
 from agilequad.kernels import BatchedKernel
 from agilequad.tasks.base import Reset, Task
-from agilequad.tasks.common import norm3, weighted_sum
+from agilequad.tasks.common import norm3, thrust_change, weighted_sum
 from agilequad.tasks.layout import PackedConfig, slots
 from agilequad.tasks.options import TaskOptions, option, positive
 from agilequad.tasks.presentation import Camera, Line, PathPlot, Presentation, Reference, TimePlot
@@ -167,12 +167,7 @@ def _score(states, thrusts, ts, weights, cfg, refs, preview, dt, obs, reward, te
         t[T_ANG] = norm3(x[10], x[11], x[12])
         t[T_IN_TOL] = 1.0 if err < cfg[K_TOL] else 0.0
         t[T_CRASH] = 1.0 if crashed else 0.0
-        change = 0.0
-        for j in range(4):
-            if s[C_PREV_F + j] == s[C_PREV_F + j]:  # not NaN: a step before this one
-                change += (thrusts[i, j] - s[C_PREV_F + j]) ** 2
-            s[C_PREV_F + j] = thrusts[i, j]
-        t[T_DTHRUST] = math.sqrt(change)
+        t[T_DTHRUST] = thrust_change(s, C_PREV_F, thrusts[i])
         terminated[i] = crashed
         finished = s[C_TIME] >= duration - 0.5 * dt
         success[i] = (not crashed) and finished and s[C_RMS] < cfg[K_TOL_RMS]
