@@ -133,6 +133,16 @@ def pilot_rows(name: str, task: str) -> list[dict[str, Any]]:
     return rows
 
 
+def optimum_s(task: str, episodes: int = 100) -> float | None:
+    """The mean time-optimal time of the evaluation episodes' starts (agilequad.evaluation.agility;
+    the full dynamics), for the tasks that have one, else None."""
+    from agilequad.evaluation.agility import AGILITY_METRIC, reference_times
+
+    if task not in AGILITY_METRIC:
+        return None
+    return float(np.nanmean(reference_times(task, {}, episodes)))
+
+
 def measure(task: str, controllers: tuple[str, ...], episodes: int = 100, robustness_episodes: int = 200) -> dict:
     """Every row of ``task``'s leaderboard."""
     rows = [row for name in PILOTS[task] for row in pilot_rows(name, task)]
@@ -144,7 +154,8 @@ def measure(task: str, controllers: tuple[str, ...], episodes: int = 100, robust
             if gains is not None:
                 row["command"] = row["command"].replace(path, gains)
             rows.append(row)
-    return {"metric": METRICS[task][1], "rows": rows, "episodes": episodes, "robustness_episodes": robustness_episodes}
+    return {"metric": METRICS[task][1], "rows": rows, "episodes": episodes, "robustness_episodes": robustness_episodes,
+            "optimum_s": optimum_s(task, episodes)}  # fmt: skip
 
 
 def plain(value):
@@ -209,12 +220,23 @@ def render(data: dict) -> str:
     """The page's tables (docs/leaderboard.md), from what :func:`measure` returned per task."""
     out = []
     for task, entry in data["tasks"].items():
+        best = entry.get("optimum_s")
         out += [
             f"### {task}",
             "",
-            f"| method | dial or gains | success | `realistic` | {entry['metric']} | worst perturbation | env-steps | "
-            "training | µs per step |",
-            "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+            *(
+                [
+                    f"The vehicle's time-optimal reference: {best:.3f} s (full dynamics, the mean over the evaluation "
+                    f"episodes' starts; `agilequad optimal {task}`, [agility.md](agility.md)).",
+                    "",
+                ]
+                if best
+                else []
+            ),
+            f"| method | dial or gains | success | `realistic` | {entry['metric']} |"
+            + (" × optimum |" if best else "")
+            + " worst perturbation | env-steps | training | µs per step |",
+            "| --- | --- | --- | --- | --- |" + (" --- |" if best else "") + " --- | --- | --- | --- |",
         ]
         for r in entry["rows"]:
             steps = "–" if r["env_steps"] is None else f"{r['env_steps'] / 1e6:.1f} M"
@@ -222,8 +244,9 @@ def render(data: dict) -> str:
             worst = "–" if r["worst"] == "-" else f"{_pct(r['worst_success'])} ({r['worst']})"
             if r["worst"] != "-" and r["worst_success"] == 1.0:
                 worst = "100 % (every one)"
+            ratio = f" {_num(r['value'] / best if not _missing(r['value']) else None, '{:.2f}×')} |" if best else ""
             out.append(f"| {r['method']} | {r['setting']} | {_pct(r['success'])} | {_pct(r['realistic'])} | "
-                       f"{_num(r['value'])} | {worst} | {steps} | {wall} | {_num(r['inference_us'], '{:.0f}')} |")  # fmt: skip
+                       f"{_num(r['value'])} |{ratio} {worst} | {steps} | {wall} | {_num(r['inference_us'], '{:.0f}')} |")  # fmt: skip
         out += ["", f"In words: {verdict(task, entry)}", ""]
         out += [
             "Commands: " + "; ".join(sorted({f"`{c}`" for r in entry["rows"] for c in r["command"].split("; ")})),
