@@ -244,7 +244,7 @@ def controller_gains() -> str:
 
     from agilequad.control import CONTROLLERS
 
-    tasks = ("hover", "dive", "flip", "slalom")
+    tasks = ("hover", "dive", "flip", "slalom", "track")
     out = []
     for name, cls in CONTROLLERS.items():
         per_task = {task: cls.default_gains(task) for task in tasks}
@@ -264,7 +264,12 @@ def controller_robustness() -> str:
     columns = [(task, r) for task, entry in data["tasks"].items() for r in entry["rows"] if r["kind"] == "controller"]
     conditions = list(columns[0][1]["robustness"])
     lines = [
-        "| condition | " + " | ".join(f"{task}: {r['method'].split('`')[1]}" for task, r in columns) + " |",
+        "| condition | "
+        + " | ".join(
+            f"{task}: {r['method'].split('`')[1]}" + (f" ({r['setting']})" if r["setting"] != "-" else "")
+            for task, r in columns
+        )
+        + " |",
         "| --- |" + " --- |" * len(columns),
     ]
     for c in conditions:
