@@ -97,6 +97,11 @@ def limit_tilt(force: np.ndarray, max_tilt_deg: float, min_up: float) -> np.ndar
     return force
 
 
+def attitude_error(R: np.ndarray, R_d: np.ndarray) -> np.ndarray:
+    """e_R = ½ vee(R_dᵀ R − Rᵀ R_d) (N, 3), Lee et al.'s attitude error on SO(3)."""
+    return 0.5 * vee(np.transpose(R_d, (0, 2, 1)) @ R - np.transpose(R, (0, 2, 1)) @ R_d)
+
+
 def heading(R: np.ndarray) -> np.ndarray:
     """Yaw (N,) of body x projected on the horizontal plane."""
     return np.arctan2(R[:, 1, 0], R[:, 0, 0])
@@ -160,8 +165,28 @@ class Controller:
         self.dt = sim.dt
         self.steps = 0
         self.reference = reference_for(task, sim, gains)
-        _, _, R, _ = read_state(task, sim.obs, self.pitch_axis(sim))
+        self.pitch = self.pitch_axis(sim)
+        _, _, R, _ = read_state(task, sim.obs, self.pitch)
         self.yaw = heading(R)  # the heading held throughout: the start's
+        self.integral = np.zeros((sim.n, 3))
+        self.flip = None
+        if task == "flip":
+            from agilequad.control.flip import FlipSequence
+
+            self.flip = FlipSequence(sim)
+            self.level = desired_rotation(
+                np.tile([0.0, 0.0, 1.0], (sim.n, 1)), self.yaw
+            )  # upright, the start's heading
+
+    def sum_integral(self, error: np.ndarray, distance: np.ndarray, phase) -> None:
+        """Add ``error`` (N, 3) dt to the integral where the drone is within the gains'
+        ``integral_radius_m`` of its reference (no wind-up on the way there) and, in a flip, not in
+        the sequence's climb or spin (``phase``); each axis clamped to ``integral_limit``."""
+        g = self.gains
+        free = distance < g.integral_radius_m
+        if phase is not None:
+            free &= ~(phase.climbing | phase.spinning)
+        self.integral[free] = np.clip(self.integral[free] + error[free] * self.dt, -g.integral_limit, g.integral_limit)
 
     @staticmethod
     def pitch_axis(sim) -> bool:

@@ -26,7 +26,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from agilequad.control.base import Controller, desired_rotation, gain, limit_tilt, read_state, vee
-from agilequad.control.flip import FlipSequence
 from agilequad.control.references import ReferenceGains
 
 
@@ -76,11 +75,8 @@ class Cascade(Controller):
 
     def __init__(self, sim, task: str, gains: CascadeGains) -> None:
         super().__init__(sim, task, gains)
-        self.pitch = self.pitch_axis(sim)
-        self.integral = np.zeros((sim.n, 3))
         self.max_rates = np.asarray(sim.ctbr_max_rates, np.float64)
         self.max_collective = 4.0 * sim.max_thrust
-        self.flip = FlipSequence(sim) if task == "flip" else None
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         g = self.gains
@@ -91,29 +87,24 @@ class Cascade(Controller):
         kp = np.array([g.kp_xy, g.kp_xy, g.kp_z])
         kv = np.array([g.kv_xy, g.kv_xy, g.kv_z])
         error_v = v_d + kp * (p_d - p) - v
-        free = np.linalg.norm(p_d - p, axis=1) < g.integral_radius_m  # no wind-up on the way there
-        if self.flip is not None:
-            free &= ~self.flip.busy(obs)
-        self.integral[free] = np.clip(
-            self.integral[free] + error_v[free] * self.dt, -g.integral_limit, g.integral_limit
-        )
+        phase = None if self.flip is None else self.flip.phases(obs)
+        self.sum_integral(error_v, np.linalg.norm(p_d - p, axis=1), phase)
         force = m * (a_d + kv * error_v + g.ki_v * self.integral + np.array([0.0, 0.0, grav]))
         limit_tilt(force, g.max_tilt_deg, 0.1 * m * grav)
         R_d = desired_rotation(force, self.yaw)
         out = np.empty((len(obs), 4))
         out[:, 0] = np.einsum("ni,ni->n", force, R[:, :, 2])
         out[:, 1:] = attitude_rates(R, R_d, g.k_att, g.k_yaw)
-        if self.flip is not None:
-            self._fly_flip(obs, R, out)
+        if phase is not None:
+            self._fly_flip(phase, R, out)
         out[:, 0] = np.clip(out[:, 0], 0.0, self.max_collective)
         out[:, 1:] = np.clip(out[:, 1:], -self.max_rates, self.max_rates)
         return out
 
-    def _fly_flip(self, obs: np.ndarray, R: np.ndarray, out: np.ndarray) -> None:
+    def _fly_flip(self, phase, R: np.ndarray, out: np.ndarray) -> None:
         """Climb level, then spin at the full rate: the sequence's phases override the cascade."""
-        seq, phase = self.flip, self.flip.phases(obs)
-        level = desired_rotation(np.tile([0.0, 0.0, 1.0], (len(obs), 1)), self.yaw)
-        hold = attitude_rates(R, level, self.gains.k_att, self.gains.k_yaw)
+        seq = self.flip
+        hold = attitude_rates(R, self.level[: len(R)], self.gains.k_att, self.gains.k_yaw)
         climb = phase.climbing
         out[climb, 0] = seq.climb_g * seq.mass * seq.g
         out[climb, 1:] = hold[climb]

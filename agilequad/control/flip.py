@@ -54,11 +54,6 @@ class FlipSequence:
         self.climb_g, self.spin_g = climb_g, spin_g
         self.spin_kz, self.spin_kv = spin_kz, spin_kv
 
-    def busy(self, obs: np.ndarray) -> np.ndarray:
-        """(N,) True while the sequence flies (climbing or spinning), not the controller."""
-        phase = self.phases(obs)
-        return phase.climbing | phase.spinning
-
     def phases(self, obs: np.ndarray) -> FlipPhases:
         z, vz = obs[:, 2], obs[:, 5]
         turned = self.sign * obs[:, 16]

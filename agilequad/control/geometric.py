@@ -26,8 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agilequad.control.base import Controller, desired_rotation, gain, limit_tilt, read_state, vee
-from agilequad.control.flip import FlipSequence
+from agilequad.control.base import Controller, attitude_error, desired_rotation, gain, limit_tilt, read_state
 from agilequad.control.references import ReferenceGains
 from agilequad.dynamics.rate_control import mix_wrenches, pack_controller
 
@@ -67,11 +66,8 @@ class Geometric(Controller):
 
     def __init__(self, sim, task: str, gains: GeometricGains) -> None:
         super().__init__(sim, task, gains)
-        self.pitch = self.pitch_axis(sim)
         self.J = np.array([self.params.ixx, self.params.iyy, self.params.izz])
         self.controls = np.tile(pack_controller(self.params), (sim.n, 1))
-        self.flip = FlipSequence(sim) if task == "flip" else None
-        self.integral = np.zeros((sim.n, 3))
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         g = self.gains
@@ -80,29 +76,25 @@ class Geometric(Controller):
         x_d, v_d, a_d = self.reference.at(self.steps * self.dt)
         self.steps += 1
         e_x = x - x_d
-        free = np.linalg.norm(e_x, axis=1) < g.integral_radius_m  # no wind-up on the way there
-        if self.flip is not None:
-            free &= ~self.flip.busy(obs)
-        self.integral[free] = np.clip(self.integral[free] + e_x[free] * self.dt, -g.integral_limit, g.integral_limit)
+        phase = None if self.flip is None else self.flip.phases(obs)
+        self.sum_integral(e_x, np.linalg.norm(e_x, axis=1), phase)
         force = m * (-g.k_x * e_x - g.k_v * (v - v_d) - g.k_i * self.integral + a_d + np.array([0.0, 0.0, grav]))
         limit_tilt(force, g.max_tilt_deg, 0.1 * m * grav)
         R_d = desired_rotation(force, self.yaw)
-        e_R = 0.5 * vee(np.transpose(R_d, (0, 2, 1)) @ R - np.transpose(R, (0, 2, 1)) @ R_d)
+        e_R = attitude_error(R, R_d)
         wrench = np.empty((len(obs), 4))
         wrench[:, 0] = np.einsum("ni,ni->n", force, R[:, :, 2])
         wrench[:, 1:] = self.J * (-g.k_R * e_R - g.k_omega * omega) + np.cross(omega, self.J * omega)
-        if self.flip is not None:
-            self._fly_flip(obs, R, omega, wrench)
+        if phase is not None:
+            self._fly_flip(phase, R, omega, wrench)
         thrusts = np.empty((len(obs), 4))
         mix_wrenches(wrench, self.controls[: len(obs)], thrusts)
         return thrusts
 
-    def _fly_flip(self, obs, R, omega, wrench) -> None:
+    def _fly_flip(self, phase, R, omega, wrench) -> None:
         """Climb level, then spin: the sequence's phases override the tracking controller."""
-        seq, phase = self.flip, self.flip.phases(obs)
-        g = self.gains
-        level = desired_rotation(np.tile([0.0, 0.0, 1.0], (len(obs), 1)), self.yaw)
-        e_R = 0.5 * vee(np.transpose(level, (0, 2, 1)) @ R - np.transpose(R, (0, 2, 1)) @ level)
+        seq, g = self.flip, self.gains
+        e_R = attitude_error(R, self.level[: len(R)])
         hold = self.J * (-g.k_R * e_R - g.k_omega * omega) + np.cross(omega, self.J * omega)
         climb = phase.climbing
         wrench[climb, 0] = seq.climb_g * seq.mass * seq.g
