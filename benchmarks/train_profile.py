@@ -22,7 +22,7 @@ from stable_baselines3.common.buffers import RolloutBuffer
 from agilequad.envs.sb3 import QuadRotorSB3VecEnv
 from agilequad.evaluation import EVAL_SEED, Pilot, evaluate
 from agilequad.models import normalisation_state
-from agilequad.training.config import load_profile, ppo_kwargs
+from agilequad.training.config import algorithm_kwargs, load_profile
 from agilequad.training.learner import FastPPO
 from agilequad.training.train import (
     keep_freed_memory,
@@ -71,7 +71,7 @@ def main() -> None:
     QuadRotorSB3VecEnv.step_wait = timed("simulator (env step, autoreset, infos)", QuadRotorSB3VecEnv.step_wait)
     RolloutBuffer.compute_returns_and_advantage = timed("advantages (GAE)", RolloutBuffer.compute_returns_and_advantage)
     algorithm = FastPPO if args.learner == "fast" else PPO
-    model = algorithm(env=venv, seed=0, device="cpu", verbose=0, **ppo_kwargs({**hp, **stage}))
+    model = algorithm(env=venv, seed=0, device="cpu", verbose=0, **algorithm_kwargs({**hp, **stage}))
     use_fused_adam(model)  # as agilequad train does
     model.collect_rollouts = timed("rollout, in all", model.collect_rollouts)
     model.train = timed("update (5 epochs of minibatch SGD)", model.train)

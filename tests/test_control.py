@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from agilequad.control import CONTROLLERS, controller_pilot
+from agilequad.control import controller_pilot
 from agilequad.control.base import ControllerError, read_state, rotations
 from agilequad.control.minsnap import MinimumSnap
 from agilequad.control.references import Descent, trapezoid
@@ -57,7 +57,12 @@ def test_the_controllers_read_the_flips_angles_as_the_true_attitude():
         assert np.allclose(R, rotations(sim.states[:, 6:10]), atol=1e-6)
 
 
-@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+FEEDBACK = ["cascade", "geometric"]
+"""The controllers cheap enough to fly ten episodes of every task in the fast tier (the MPC
+solves a program per drone per step: its own tests fly fewer)."""
+
+
+@pytest.mark.parametrize("name", FEEDBACK)
 @pytest.mark.parametrize("task", ["dive", "flip", "slalom"])
 def test_each_controller_flies_the_task_on_the_nominal_vehicle(name, task):
     pilot = controller_pilot(name, task)
@@ -65,7 +70,30 @@ def test_each_controller_flies_the_task_on_the_nominal_vehicle(name, task):
     assert result.success_rate == 1.0
 
 
-@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+@pytest.mark.parametrize(
+    "task", ["hover", "dive", "flip", *(pytest.param(t, marks=pytest.mark.slow) for t in ("track", "slalom"))]
+)
+def test_the_mpc_flies_every_task_on_the_nominal_vehicle(task):
+    pytest.importorskip("casadi", reason="the mpc controller needs CasADi (agilequad[optimal])")
+    pilot = controller_pilot("mpc", task)
+    assert evaluate(task, pilot, 3, env_kwargs=pilot.env_kwargs).success_rate == 1.0
+
+
+def test_the_mpc_first_move_is_the_programs_and_the_guess_moves_on():
+    pytest.importorskip("casadi", reason="the mpc controller needs CasADi (agilequad[optimal])")
+    from agilequad.control.mpc import advance, quaternions
+    from agilequad.dynamics.rotations import quaternion_to_rotation_matrix
+
+    q = np.random.default_rng(0).normal(size=(20, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q[q[:, 0] < 0] *= -1
+    R = np.stack([quaternion_to_rotation_matrix(row) for row in q])
+    assert np.allclose(quaternions(R), q, atol=1e-9)
+    nodes = np.array([[0.0, 1.0, 2.0, 3.0]])
+    assert np.allclose(advance(nodes, 0.25), [[0.25, 1.25, 2.25, 3.0]])
+
+
+@pytest.mark.parametrize("name", FEEDBACK)
 def test_each_controller_holds_the_hover(name):
     pilot = controller_pilot(name, "hover")
     assert evaluate("hover", pilot, 20, env_kwargs=pilot.env_kwargs).success_rate >= 0.85
@@ -134,6 +162,7 @@ def test_the_leaderboard_command_measures_the_controllers_and_keeps_other_tasks(
     assert {r["method"] for r in rows if r["kind"] == "controller"} == {
         "controller `cascade`",
         "controller `geometric`",
+        "controller `mpc`",
     }
     assert all(0.0 <= r["success"] <= 1.0 and r["inference_us"] > 0 for r in rows)
     assert "### dive" in (tmp_path / "lb.md").read_text()

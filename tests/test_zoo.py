@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from agilequad.tasks import TASKS
-from agilequad.training.config import ppo_keys
+from agilequad.training.config import algorithm_keys
 from tests.helpers import run_cli
 
 ZOO_KEYS = {"n_timesteps", "n_envs", "normalize", "env_kwargs", "env_wrapper", "policy"}
@@ -21,7 +21,7 @@ def test_every_task_has_a_zoo_entry_with_only_keys_zoo_knows(tmp_path):
     table = yaml.safe_load(out.read_text())
     assert set(table) == {f"agilequad/{name}-v0" for name in (TASKS[t].env_name for t in TASKS)}
     for entry in table.values():
-        assert set(entry) - ZOO_KEYS <= ppo_keys()
+        assert set(entry) - ZOO_KEYS <= algorithm_keys("ppo")
         assert entry["policy"] == "agilequad.training.policy.BoundedMeanPolicy"
     assert "curriculum stages dropped" in out.read_text()  # the flip's and slalom's, said in a comment
     assert table["agilequad/Dive-v0"]["env_kwargs"]["realism"] == "realistic"

@@ -26,6 +26,7 @@ from agilequad.cli.common import (
     task_type,
 )
 from agilequad.errors import UserError
+from agilequad.models.algorithms import ALGORITHMS
 from agilequad.training.config import PROFILES
 
 # ---------------------------------------------------------------------------------------- train
@@ -58,6 +59,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             stop_at_success=args.stop_at_success,
             keep_checkpoints=args.keep_checkpoints,
             init_from=args.init_from,
+            algo=args.algo,
         )
     except Interrupted as stop:
         name = signal.Signals(stop.signum).name
@@ -230,6 +232,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         task=args.task, seeds=parse_seeds(args.seeds or "0"), grid=parse_grid(args.hp), out=args.out,
         timesteps=args.timesteps, profile=args.profile, n_envs=args.n_envs, address=args.address,
         resume=args.resume, stop_at_success=args.stop_at_success, cpus_per_trial=args.cpus_per_trial or 1,
+        algo=args.algo,
     )  # fmt: skip
     print((out / "summary.md").read_text(), end="")
     print(f"wrote {out / 'summary.json'}, {out / 'summary.md'}, {out / 'summary.png'}"
@@ -337,8 +340,8 @@ def build_parser() -> argparse.ArgumentParser:
 def _add_train_command(sub) -> None:
     p = sub.add_parser(
         "train",
-        help="train a pilot with PPO",
-        description="Train a PPO pilot. Writes a run folder with config, command, TensorBoard logs, "
+        help="train a pilot with PPO (or SAC, TD3)",
+        description="Train a pilot (PPO by default; --algo sac or td3). Writes a run folder with config, command, TensorBoard logs, "
         "checkpoints, model.zip and eval.json. Ctrl-C saves a checkpoint; --resume continues it.",
     )
     p.add_argument("task", nargs="?", type=task_type, help=f"task to learn: {task_names()}")
@@ -349,6 +352,8 @@ def _add_train_command(sub) -> None:
         help="hyperparameter profile: 'default' (batched, tuned), 'report' (the report's setup), 'ctbr' "
         "(collective thrust + body rates at 50 Hz; the dive) or 'racer' (the slalom on any course)",
     )
+    p.add_argument("--algo", default="ppo", choices=tuple(ALGORITHMS),
+                   help="the algorithm: ppo (default; every bundled pilot's), sac or td3 (hover, dive, track)")  # fmt: skip
     p.add_argument("--timesteps", type=positive_int, help="env-steps to train (with --resume: how many more to train)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the run (default 0)")
     p.add_argument("--n-envs", type=positive_int, help="number of batched drones (overrides the profile)")
@@ -480,6 +485,7 @@ def _add_sweep_command(sub) -> None:
                    help="a hyperparameter and its values, e.g. --hp learning_rate=1e-4,3e-4 (repeatable)")  # fmt: skip
     p.add_argument("--timesteps", type=positive_int, help="env-steps per trial (default: the profile's)")
     p.add_argument("--profile", default="default", choices=PROFILES, help="training profile")
+    p.add_argument("--algo", default="ppo", choices=tuple(ALGORITHMS), help="the algorithm every trial trains")
     p.add_argument("--n-envs", type=positive_int, help="batched drones per trial (default: the profile's)")
     p.add_argument("--out", type=Path, help="sweep folder (default sweeps/TASK)")
     p.add_argument("--address", help="a running Ray cluster's address (default: Ray on this machine)")

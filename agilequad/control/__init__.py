@@ -1,5 +1,6 @@
 """Classical controllers that fly the tasks as pilots do (docs/baselines.md): ``cascade`` (the
-PX4/Crazyflie cascade) and ``geometric`` (Lee, Leok and McClamroch's SE(3) tracking controller)."""
+PX4/Crazyflie cascade), ``geometric`` (Lee, Leok and McClamroch's SE(3) tracking controller) and
+``mpc`` (a nonlinear model-predictive controller with the full model)."""
 
 from __future__ import annotations
 
@@ -8,8 +9,9 @@ from pathlib import Path
 from agilequad.control.base import Controller, ControllerError, ControllerPilot
 from agilequad.control.cascade import Cascade
 from agilequad.control.geometric import Geometric
+from agilequad.control.mpc import MPC
 
-CONTROLLERS: dict[str, type[Controller]] = {c.name: c for c in (Cascade, Geometric)}
+CONTROLLERS: dict[str, type[Controller]] = {c.name: c for c in (Cascade, Geometric, MPC)}
 
 
 def controller_pilot(name: str, task: str, gains: str | Path | None = None) -> ControllerPilot:

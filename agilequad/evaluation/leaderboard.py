@@ -48,7 +48,6 @@ TASK_OPTIONS = {"track": {"speed_mps": 1.25, "speed_spread_mps": 0.75}}
 GAINS_FILES = {"slalom": (None, "docs/gains/slalom-fast.yaml")}
 """Per task, the controllers' settings: their defaults (None) and gains files (relative to the
 repository), as a dial pilot has its settings."""
-"""Task options every method of a task's leaderboard flies (the track pilot's speeds)."""
 
 
 def inference_us(fly, obs: np.ndarray, calls: int = 2000) -> float:

@@ -27,6 +27,7 @@ import numpy as np
 
 from agilequad.dynamics.params import VehicleParams
 from agilequad.dynamics.rigid_body import INTEGRATORS, integrate_inplace
+from agilequad.dynamics.symbolic import rk4_step
 from agilequad.errors import UserError
 
 OPTIMAL_TASKS = ("hover", "flip", "dive", "slalom")
@@ -141,55 +142,6 @@ def _casadi():
     return casadi
 
 
-def _dynamics(ca, params: VehicleParams, motor_tau_s: float = 0.0):
-    """The CasADi function (x, u, h) -> x after ``RK4_SUBSTEPS`` RK4 steps of h / RK4_SUBSTEPS,
-    of the equations in docs/conventions.md ("Dynamics").
-
-    With ``motor_tau_s`` > 0 the four thrusts are states too (x[13:17]), following the commands u
-    as a first-order lag of that time constant, rising and falling alike (the realism model's
-    lag with tau_up = tau_down)."""
-    m, g = params.mass_kg, params.gravity_mps2
-    ixx, iyy, izz = params.ixx, params.iyy, params.izz
-    half_l, k = params.rotor_spacing_m / 2.0, params.torque_ratio_m
-    lagged = motor_tau_s > 0.0
-    x = ca.SX.sym("x", 17 if lagged else 13)
-    u = ca.SX.sym("u", 4)
-    h = ca.SX.sym("h")
-
-    def f(s):
-        qw, qx, qy, qz = s[6], s[7], s[8], s[9]
-        p, q, r = s[10], s[11], s[12]
-        motors = s[13:17] if lagged else u
-        f_fr, f_rl, f_fl, f_rr = motors[0], motors[1], motors[2], motors[3]
-        thrust = (f_fr + f_rl + f_fl + f_rr) / m
-        # Third column of R(q): where body z points in the world frame.
-        ax = thrust * 2.0 * (qx * qz + qw * qy)
-        ay = thrust * 2.0 * (qy * qz - qw * qx)
-        az = thrust * (1.0 - 2.0 * (qx * qx + qy * qy)) - g
-        tx = half_l * (f_rl + f_fl - f_fr - f_rr)
-        ty = half_l * (f_rl + f_rr - f_fr - f_fl)
-        tz = k * (f_fl + f_rr - f_fr - f_rl)
-        dp = (tx - (q * izz * r - r * iyy * q)) / ixx
-        dq = (ty - (r * ixx * p - p * izz * r)) / iyy
-        dr = (tz - (p * iyy * q - q * ixx * p)) / izz
-        dqw = 0.5 * (-qx * p - qy * q - qz * r)
-        dqx = 0.5 * (qw * p + qy * r - qz * q)
-        dqy = 0.5 * (qw * q + qz * p - qx * r)
-        dqz = 0.5 * (qw * r + qx * q - qy * p)
-        rigid = [s[3], s[4], s[5], ax, ay, az, dqw, dqx, dqy, dqz, dp, dq, dr]
-        return ca.vertcat(*rigid, (u - motors) / motor_tau_s) if lagged else ca.vertcat(*rigid)
-
-    s = x
-    step = h / RK4_SUBSTEPS
-    for _ in range(RK4_SUBSTEPS):
-        k1 = f(s)
-        k2 = f(s + step / 2 * k1)
-        k3 = f(s + step / 2 * k2)
-        k4 = f(s + step * k3)
-        s = s + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ca.Function("rk4", [x, u, h], [s])
-
-
 @dataclass
 class _Phase:
     intervals: int
@@ -212,7 +164,7 @@ class _Program:
         self.X = opti.variable(17 if motor_tau_s > 0.0 else 13, K + 1)
         self.U = opti.variable(4, K)
         self.T = opti.variable(len(phases))
-        step = _dynamics(ca, params, motor_tau_s)
+        step = rk4_step(ca, params, motor_tau_s, RK4_SUBSTEPS)
         if motor_tau_s > 0.0:
             opti.subject_to(self.X[13:17, 0] == params.hover_thrust_n)
             opti.set_initial(self.X[13:17, :], params.hover_thrust_n)
@@ -340,7 +292,7 @@ def solve_flip(params: VehicleParams | None = None, *, altitude_m: float = 2.0, 
     (tilt, body rate, altitude), inside the 1-3 m band throughout; with ``may_spin`` it only has to
     have turned 360° (still rolling, anywhere in the band).
 
-    ``motor_tau_s`` lags the motors (see :func:`_dynamics`). ``duration_s`` fixes the time instead
+    ``motor_tau_s`` lags the motors (see :func:`agilequad.dynamics.symbolic.rk4_step`). ``duration_s`` fixes the time instead
     of minimising it: with ``intervals`` set to duration / control period, the program asks whether
     a pilot commanding at that period can fly the flip in that time (:func:`held_flip_time`).
 

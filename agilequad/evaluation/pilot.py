@@ -1,4 +1,4 @@
-"""A trained pilot: a saved PPO policy that maps raw observations to the env's actions (thrusts in
+"""A trained pilot: a saved policy (PPO, SAC or TD3) that maps raw observations to the env's actions (thrusts in
 newtons, or collective thrust and body rates in the ctbr action mode)."""
 
 from __future__ import annotations
@@ -120,18 +120,24 @@ class Pilot:
             # Right after an update, SB3 keeps the last minibatch's action distribution (and with
             # gSDE its exploration matrices), whose tensors are in a graph and cannot be
             # deep-copied; the deterministic copy needs none of them.
-            dist = getattr(getattr(self.policy, "action_dist", None), "__dict__", {})
+            acting = getattr(self.policy, "actor", self.policy)  # SAC's and TD3's actor; PPO's whole policy
+            dist = getattr(getattr(acting, "action_dist", None), "__dict__", {})
             skip = {
                 id(v): None
                 for v in dist.values()
                 if isinstance(v, torch.distributions.Distribution) or (torch.is_tensor(v) and not v.is_leaf)
             }
-            self._net = copy.deepcopy(self.policy, memo=skip).double()
+            self._net = copy.deepcopy(acting, memo=skip).double()
             self._net.set_training_mode(False)
         net = self._net
         x = torch.as_tensor(self.normalise(np.asarray(obs, np.float32)))
-        with torch.no_grad():  # the Gaussian's mean: what SB3's deterministic predict returns
-            mean = net.action_net(net.mlp_extractor.forward_actor(net.pi_features_extractor(x)))
+        with torch.no_grad():  # what SB3's deterministic predict returns (its layers, not its float32 preprocessing)
+            if hasattr(net, "mlp_extractor"):  # PPO's Gaussian mean
+                mean = net.action_net(net.mlp_extractor.forward_actor(net.pi_features_extractor(x)))
+            elif hasattr(net, "latent_pi"):  # SAC's squashed Gaussian: its tanh'd mean
+                mean = torch.tanh(net.mu(net.latent_pi(net.features_extractor(x))))
+            else:  # TD3's actor, tanh its last layer
+                mean = net.mu(net.features_extractor(x))
         return mean.numpy().reshape(-1, 4)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:

@@ -37,6 +37,8 @@ SERIALIZED = ":serialized:"
 POLICY_CLASSES = {
     "stable_baselines3.common.policies ActorCriticPolicy": "stable_baselines3.common.policies:ActorCriticPolicy",
     "agilequad.training.policy BoundedMeanPolicy": "agilequad.training.policy:BoundedMeanPolicy",
+    "stable_baselines3.sac.policies SACPolicy": "stable_baselines3.sac.policies:SACPolicy",
+    "stable_baselines3.td3.policies TD3Policy": "stable_baselines3.td3.policies:TD3Policy",
 }
 """The policy classes a model file may name (as a pickle's import), and where each is defined."""
 
@@ -59,8 +61,15 @@ DATA_GLOBALS = frozenset(
         "collections deque",
         "collections OrderedDict",
         *(f"stable_baselines3.common.utils {n}" for n in ("FloatSchedule", "ConstantSchedule", "LinearSchedule")),
-        "stable_baselines3.common.buffers RolloutBuffer",
-        "stable_baselines3.common.buffers DictRolloutBuffer",
+        *(
+            f"stable_baselines3.common.buffers {n}"
+            for n in ("RolloutBuffer", "DictRolloutBuffer", "ReplayBuffer", "DictReplayBuffer")
+        ),
+        # an off-policy algorithm's train_freq and TD3's exploration noise
+        *(f"stable_baselines3.common.type_aliases {n}" for n in ("TrainFreq", "TrainFrequencyUnit")),
+        *(f"stable_baselines3.common.noise {n}" for n in ("NormalActionNoise", "VectorizedActionNoise")),
+        "numpy float32",
+        "numpy float64",
         *POLICY_CLASSES,
     }
 )

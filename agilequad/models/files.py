@@ -18,6 +18,7 @@ import numpy as np
 
 from agilequad.errors import ModelFileError
 from agilequad.files import atomic_write
+from agilequad.models.algorithms import Algorithm, algorithm_of, attribute
 from agilequad.models.archive import META_ENTRY, POLICY_CLASSES, SERIALIZED, Archive, open_archive
 
 __all__ = [
@@ -109,7 +110,8 @@ _OPTIMIZERS = {
 }
 _POLICY_KWARGS = {"net_arch", "activation_fn", "ortho_init", "log_std_init", "full_std", "use_expln", "squash_output",
                   "share_features_extractor", "normalize_images", "optimizer_class", "optimizer_kwargs",
-                  "mean_grad_floor", "plain_load_warning", "features_extractor_class"}  # fmt: skip
+                  "mean_grad_floor", "plain_load_warning", "features_extractor_class", "clip_mean", "n_critics",
+                  "use_sde"}  # fmt: skip
 
 
 def _class_name(text: str) -> str:
@@ -180,10 +182,6 @@ def build_policy(archive: Archive, observation_space, action_space):
     return policy
 
 
-_SETTINGS = ("n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "ent_coef", "vf_coef", "max_grad_norm",
-             "normalize_advantage", "target_kl", "use_sde", "sde_sample_freq", "clip_range_vf")  # fmt: skip
-
-
 def _schedule_value(archive: Archive, key: str, fallback: str) -> float | None:
     """A constant setting SB3 saves as a pickled schedule (``clip_range``), from its readable
     ``"ConstantSchedule(val=0.2)"``, or else the plain ``fallback`` entry (``learning_rate``)."""
@@ -195,10 +193,23 @@ def _schedule_value(archive: Archive, key: str, fallback: str) -> float | None:
     return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
 
 
-def algorithm_settings(archive: Archive) -> dict[str, Any]:
-    """The PPO settings a model zip saved, from its plain JSON values (schedules as their constant)."""
-    settings = {k: archive.data[k] for k in _SETTINGS if k in archive.data and not isinstance(archive.data[k], dict)}
+_NOT_SETTINGS = {"policy", "policy_kwargs", "learning_rate", "clip_range"}
+"""Constructor arguments not read from ``data``'s plain values (the last two are schedules)."""
+
+
+def algorithm_settings(archive: Archive, algo: Algorithm | None = None) -> dict[str, Any]:
+    """The settings of ``algo`` (default: the one the file names) a model zip saved, from its
+    plain JSON values (schedules as their constant; what SB3 pickled, such as an off-policy
+    ``train_freq``, from the run's configuration where the file has one, else the default)."""
+    algo = algo or algorithm_of(archive.meta or {})
+    keys = algo.keys() - _NOT_SETTINGS
+    settings = {k: v for k, v in archive.data.items() if k in keys and not isinstance(v, dict)}
+    if not algo.on_policy:
+        hp = ((archive.meta or {}).get("config") or {}).get("hyperparams", {})
+        settings.update(algo.kwargs({k: v for k, v in hp.items() if k in keys}))
     for key, fallback in (("learning_rate", "learning_rate"), ("clip_range", "clip_range")):
+        if key not in algo.keys():
+            continue
         value = _schedule_value(archive, "lr_schedule" if key == "learning_rate" else key, fallback)
         if value is not None:
             settings[key] = value
@@ -206,25 +217,27 @@ def algorithm_settings(archive: Archive) -> dict[str, Any]:
 
 
 def load_model(path: str | Path, env=None, device: str = "cpu", algorithm=None, **changes: Any):
-    """Load a model zip as (PPO model, metadata) without unpickling anything: the algorithm is
-    built anew from the file's plain settings and policy (:func:`policy_spec`), then given its
-    weights, optimizer state and step counters. ``changes`` replace saved PPO settings (e.g.
-    ``n_epochs``); ``algorithm``: the class to build (SB3's ``PPO`` or a subclass such as the
-    trainer's ``FastPPO``); ``env``: the env to train it on (optional)."""
+    """Load a model zip as (SB3 model, metadata) without unpickling anything: the algorithm (PPO,
+    SAC or TD3, as its configuration says) is built anew from the file's plain settings and policy
+    (:func:`policy_spec`), then given its weights, optimizer state and step counters. ``changes``
+    replace saved settings (e.g. ``n_epochs``); ``algorithm``: the class to build (SB3's own or a
+    subclass such as the trainer's ``FastPPO``); ``env``: the env to train it on (optional)."""
     from gymnasium import spaces
-    from stable_baselines3 import PPO
 
     archive = open_archive(path)
+    algo = algorithm_of(archive.meta)
     policy, policy_kwargs = policy_spec(archive)
-    kwargs = {**algorithm_settings(archive), **changes}
+    kwargs = {**algorithm_settings(archive, algo), **changes}
     kwargs.update(device=device, seed=archive.data.get("seed"), policy_kwargs=policy_kwargs)
     if not kwargs.get("use_sde"):
         kwargs.pop("use_sde", None)
+    policy_kwargs.pop("use_sde", None)  # the algorithm's setting, passed on to the policy
+    cls = algorithm or algo.cls()
     try:
         if env is not None:
-            model = (algorithm or PPO)(policy, env, **kwargs)
+            model = cls(policy, env, **kwargs)
         else:
-            model = (algorithm or PPO)(policy, None, _init_setup_model=False, **kwargs)
+            model = cls(policy, None, _init_setup_model=False, **kwargs)
             boxes = [read_box(archive, key) for key in ("observation_space", "action_space")]
             if any(box is None or "low" not in box for box in boxes):
                 raise ModelFileError(
@@ -242,18 +255,27 @@ def load_model(path: str | Path, env=None, device: str = "cpu", algorithm=None, 
         if isinstance(exc, ModelFileError):
             raise
         raise ModelFileError(f"cannot load model {path}: {type(exc).__name__}: {exc}") from None
-    restore_training_state(model, archive)
+    restore_training_state(model, archive, algo)
     return model, archive.meta
 
 
-def restore_training_state(model, archive: Archive) -> None:
-    """Put a saved run's weights, optimizer state and counters into ``model``, a new algorithm
-    built with the run's settings (what ``PPO.load`` restores, read without unpickling; the
-    last observations are not restored: the resumed run resets its new envs)."""
+def restore_training_state(model, archive: Archive, algo: Algorithm | None = None) -> None:
+    """Put a saved run's weights, optimizer states, entropy coefficient and counters into
+    ``model``, a new algorithm built with the run's settings (what SB3's ``load`` restores, read
+    without unpickling; the last observations are not restored: the resumed run resets its new
+    envs, and an off-policy run's replay buffer starts empty)."""
+    algo = algo or algorithm_of(archive.meta or {})
     try:
         model.policy.load_state_dict(archive.tensors["policy"])
-        if "policy.optimizer" in archive.tensors:
-            model.policy.optimizer.load_state_dict(archive.tensors["policy.optimizer"])
+        for name in algo.optimizers:
+            optimizer = attribute(model, name)
+            if name in archive.tensors and optimizer is not None:
+                optimizer.load_state_dict(archive.tensors[name])
+        saved = archive.tensors.get("pytorch_variables") or {}
+        for name in algo.variables:
+            tensor = getattr(model, name, None)
+            if name in saved and tensor is not None:
+                tensor.data.copy_(saved[name])
     except (KeyError, RuntimeError, ValueError) as exc:
         raise ModelFileError(f"{archive.path}: its weights do not fit this run's network ({exc})") from None
     for key in ("num_timesteps", "_n_updates", "_episode_num"):

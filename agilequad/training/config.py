@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-import importlib
 import inspect
 from importlib import resources
 from pathlib import Path
@@ -13,13 +12,14 @@ import yaml
 
 from agilequad.envs.realism import Realism
 from agilequad.errors import ConfigError, OptionError
+from agilequad.models.algorithms import algorithm
 from agilequad.tasks.registry import env_id, task_class
 
 PROFILES = ("default", "report", "ctbr", "racer")
 """``ctbr``: collective thrust and body rates at 50 Hz, for a flight controller's rate loop;
 ``racer``: the slalom on any course."""
 
-# Our own keys; everything else must be a PPO constructor argument.
+# Our own keys; everything else must be an argument of the algorithm's constructor.
 RUN_KEYS = {
     "n_timesteps": "total env-steps to train",
     "n_envs": "number of batched drones",
@@ -32,6 +32,7 @@ RUN_KEYS = {
     "eval_episodes": "episodes per evaluation",
     "checkpoint_freq": "env-steps between checkpoints",
     "pretrain": "behaviour cloning from a scripted teacher before PPO: {teacher: NAME, steps: N, ...}",
+    "normalize_reward": "with normalize: normalise rewards too (default true; SAC's and TD3's profiles: false)",
 }
 PRETRAIN_KEYS = {
     "teacher": "name of a scripted teacher (agilequad.training.teachers.TEACHERS)",
@@ -46,7 +47,6 @@ PRETRAIN_KEYS = {
 }
 PRETRAIN_DEFAULTS = {"teacher_kwargs": {}, "epochs": 20, "batch_size": 4096, "learning_rate": 1e-3,
                      "dagger_rounds": 0, "dagger_epochs": 5}  # fmt: skip
-_EXCLUDED_PPO_ARGS = {"self", "env", "seed", "device", "tensorboard_log", "verbose", "_init_setup_model"}
 
 __all__ = [
     "PRETRAIN_KEYS",
@@ -56,16 +56,15 @@ __all__ = [
     "ConfigError",
     "apply_overrides",
     "load_profile",
-    "ppo_keys",
+    "algorithm_keys",
+    "algorithm_kwargs",
     "stages",
 ]
 
 
-def ppo_keys() -> set[str]:
-    """PPO's constructor arguments a profile may set (SB3 is imported here, not at module load)."""
-    from stable_baselines3 import PPO
-
-    return set(inspect.signature(PPO.__init__).parameters) - _EXCLUDED_PPO_ARGS
+def algorithm_keys(algo: str = "ppo") -> set[str]:
+    """The constructor arguments of ``algo`` a profile may set (SB3 is imported here, not at module load)."""
+    return algorithm(algo).keys()
 
 
 def env_id_for(task: str) -> str:
@@ -82,8 +81,14 @@ def load_profile(task: str, profile: str = "default", algo: str = "ppo") -> dict
     if profile not in PROFILES:
         raise ConfigError(f"unknown profile {profile!r}; choose one of {', '.join(PROFILES)}")
     text = resources.files("agilequad.training").joinpath(f"hyperparams/{algo}.yml").read_text()
-    entry = yaml.safe_load(text).get(env_id_for(task))
+    profiles = yaml.safe_load(text)
+    entry = profiles.get(env_id_for(task))
     where = f"hyperparams/{algo}.yml"
+    if entry is None and algo != "ppo":
+        have = ", ".join(name.split("/")[1].removesuffix("-v0").lower() for name in profiles)
+        raise ConfigError(
+            f"{task} has no {algo.upper()} profile; {algo.upper()} has profiles for {have} (PPO for every task)"
+        )
     if entry is None:
         entry, where = _task_profiles(task)
     if profile not in entry:
@@ -125,13 +130,13 @@ def parse_value(text: str) -> Any:
     return value
 
 
-def apply_overrides(config: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
+def apply_overrides(config: dict[str, Any], overrides: dict[str, Any], algo: str = "ppo") -> dict[str, Any]:
     out = copy.deepcopy(config)
-    ppo = ppo_keys()
+    own = algorithm_keys(algo)
     for key, value in overrides.items():
-        if key not in ppo and key not in RUN_KEYS:
+        if key not in own and key not in RUN_KEYS:
             raise ConfigError(
-                f"unknown hyperparameter {key!r}; PPO takes {', '.join(sorted(ppo))} and runs take "
+                f"unknown hyperparameter {key!r}; {algo.upper()} takes {', '.join(sorted(own))} and runs take "
                 f"{', '.join(sorted(RUN_KEYS))}"
             )
         out[key] = value
@@ -140,15 +145,19 @@ def apply_overrides(config: dict[str, Any], overrides: dict[str, Any]) -> dict[s
         out["curriculum"] = [{k: v for k, v in st.items() if k != "learning_rate"} for st in out.get("curriculum", [])]
         if not out["curriculum"]:
             out.pop("curriculum")
-    validate(out)
+    validate(out, algo)
     return out
 
 
-def validate(config: dict[str, Any]) -> None:
-    ppo = ppo_keys()
+def validate(config: dict[str, Any], algo: str = "ppo") -> None:
+    own = algorithm_keys(algo)
     for key in config:
-        if key not in ppo and key not in RUN_KEYS:
-            raise ConfigError(f"unknown hyperparameter {key!r}")
+        if key not in own and key not in RUN_KEYS:
+            raise ConfigError(f"unknown hyperparameter {key!r} for {algo.upper()}")
+    if algo != "ppo" and "pretrain" in config:
+        raise ConfigError(
+            f"pretrain (behaviour cloning into PPO's policy) is PPO's; {algo.upper()} starts from scratch"
+        )
     for key in ("n_timesteps", "n_envs", "eval_freq", "eval_episodes", "checkpoint_freq", "n_steps", "batch_size"):
         if key in config:
             value = config[key]
@@ -255,18 +264,9 @@ def stages(config: dict[str, Any]) -> list[dict[str, Any]]:
     return out
 
 
-def ppo_kwargs(config: dict[str, Any]) -> dict[str, Any]:
-    """PPO's keyword arguments from a configuration's hyperparameters (a profile or a run's
-    config.yaml: the user's own files). A ``policy`` written ``"module:Class"``, as in Gymnasium
-    entry points, is imported. A model file's network is built by ``models.load_model`` instead,
-    from one of the classes a file may name."""
-    ppo = ppo_keys()
-    out = {k: v for k, v in config.items() if k in ppo}
-    policy = out.get("policy")
-    if isinstance(policy, str) and ":" in policy:
-        module, name = policy.split(":", 1)
-        try:
-            out["policy"] = getattr(importlib.import_module(module), name)
-        except (ImportError, AttributeError):
-            raise ConfigError(f"cannot import policy {policy!r}") from None
-    return out
+def algorithm_kwargs(config: dict[str, Any], algo: str = "ppo") -> dict[str, Any]:
+    """The keyword arguments of ``algo``'s constructor from a configuration's hyperparameters (a
+    profile or a run's config.yaml: the user's own files). A ``policy`` written ``"module:Class"``,
+    as in Gymnasium entry points, is imported. A model file's network is built by
+    ``models.load_model`` instead, from one of the classes a file may name."""
+    return algorithm(algo).kwargs(config)

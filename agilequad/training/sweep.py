@@ -88,7 +88,8 @@ def _trial(config: dict[str, Any]) -> None:
     if plan.get("n_envs"):
         overrides["n_envs"] = int(plan["n_envs"])
     report = lambda row: tune.report({"timesteps": row["timesteps"], "success_rate": row["success_rate"]})  # noqa: E731
-    command = ["agilequad", "train", plan["task"], "--profile", plan["profile"], "--seed", str(trial["seed"]),
+    algo = plan.get("algo", "ppo")
+    command = ["agilequad", "train", plan["task"], "--algo", algo, "--profile", plan["profile"], "--seed", str(trial["seed"]),
                *[f"--hp={k}={v}" for k, v in overrides.items()], "--out", str(folder), "--threads", str(cpus)]  # fmt: skip
     stop = plan.get("stop_at_success")
     if stop is not None:
@@ -97,7 +98,7 @@ def _trial(config: dict[str, Any]) -> None:
         train(resume=folder, progress=False, torch_threads=cpus, command=command, on_eval=report, stop_at_success=stop)
     else:
         train(plan["task"], plan["profile"], overrides=overrides, seed=trial["seed"], out=folder, progress=False,
-              torch_threads=cpus, command=command, on_eval=report, stop_at_success=stop)  # fmt: skip
+              torch_threads=cpus, command=command, on_eval=report, stop_at_success=stop, algo=algo)  # fmt: skip
     final = json.loads((folder / "eval.json").read_text())
     tune.report({"timesteps": final["num_timesteps"], "success_rate": final["success_rate"], "done": True})
 
@@ -119,13 +120,14 @@ def run_sweep(
     resume: Path | None = None,
     stop_at_success: float | None = None,
     cpus_per_trial: int = 1,
+    algo: str = "ppo",
 ) -> Path:
     """Run (or, with ``resume``, finish) a sweep; returns its folder.
 
     ``stop_at_success``: each trial ends at its first in-training evaluation at or above this rate
     (``agilequad train --stop-at-success``): a time-to-skill sweep then costs the time to skill, not
     the whole budget; the trial's final evaluation is of the model that stopped. ``cpus_per_trial``:
-    CPUs Ray reserves for each trial, and its torch threads.
+    CPUs Ray reserves for each trial, and its torch threads. ``algo``: the algorithm every trial trains.
     """
     if resume is not None:
         out = Path(resume).resolve()
@@ -145,8 +147,8 @@ def run_sweep(
             raise ConfigError(f"--cpus-per-trial must be at least 1, got {cpus_per_trial}")
         for trial in plan_trials(seeds or [0], grid or {}):  # bad keys or values fail here, before Ray starts
             overrides = dict(trial["hp"], **({"n_timesteps": timesteps} if timesteps else {}))
-            resolve_config(task, profile, overrides=overrides, seed=trial["seed"])
-        plan = {"task": task, "profile": profile, "seeds": seeds or [0], "grid": grid or {}, "timesteps": timesteps,
+            resolve_config(task, profile, overrides=overrides, seed=trial["seed"], algo=algo)
+        plan = {"task": task, "algo": algo, "profile": profile, "seeds": seeds or [0], "grid": grid or {}, "timesteps": timesteps,
                 "n_envs": n_envs, "stop_at_success": stop_at_success,
                 "cpus_per_trial": cpus_per_trial, "out": str(out), "trials": plan_trials(seeds or [0], grid or {})}  # fmt: skip
         out.mkdir(parents=True, exist_ok=True)
@@ -228,7 +230,7 @@ def summarise(out: Path) -> Path:
     best = max(finished, key=lambda r: (r["final_success"], -(r["steps_to_95"] or float("inf"))), default=None)
     if best is not None:
         shutil.copyfile(out / "trials" / best["trial"] / "model.zip", out / "best_model.zip")
-    summary = {"task": plan["task"], "profile": plan["profile"], "trials": rows, "best": best and best["trial"],
+    summary = {"task": plan["task"], "algo": plan.get("algo", "ppo"), "profile": plan["profile"], "trials": rows, "best": best and best["trial"],
                "reached_95": sum(r["steps_to_95"] is not None for r in rows), "of": len(rows)}  # fmt: skip
     atomic_write(out / "summary.json", lambda tmp: Path(tmp).write_text(json.dumps(summary, indent=1)))
     atomic_write(out / "summary.md", lambda tmp: Path(tmp).write_text(summary_table(summary)))

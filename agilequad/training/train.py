@@ -26,6 +26,7 @@ from agilequad.envs.sb3 import BatchVecNormalize, QuadRotorSB3VecEnv
 from agilequad.evaluation.evaluate import EVAL_SEED, evaluate
 from agilequad.evaluation.pilot import Pilot
 from agilequad.files import atomic_write_bytes
+from agilequad.models.algorithms import algorithm, attribute
 from agilequad.models.files import (
     ModelFileError,
     load_model,
@@ -39,11 +40,11 @@ from agilequad.tasks.registry import task_class
 from agilequad.training.callbacks import Checkpoints, PeriodicEval, ProgressBar, RewardTermLogger, StopOnSignal
 from agilequad.training.config import (
     ConfigError,
+    algorithm_kwargs,
     apply_overrides,
     check_stop_rate,
     env_id_for,
     load_profile,
-    ppo_kwargs,
     stages,
 )
 from agilequad.training.learner import FastPPO
@@ -69,17 +70,24 @@ class Interrupted(Exception):
         self.checkpoint, self.timesteps, self.signum = checkpoint, timesteps, signum
 
 
-def resolve_config(task: str, profile: str, *, overrides: dict[str, Any], seed: int) -> dict[str, Any]:
-    config = apply_overrides(load_profile(task, profile), overrides)
+def resolve_config(
+    task: str, profile: str, *, overrides: dict[str, Any], seed: int, algo: str = "ppo"
+) -> dict[str, Any]:
+    config = apply_overrides(load_profile(task, profile, algo), overrides, algo)
     check_task_settings(task, config)
     return {
         "task": task,
         "env_id": env_id_for(task),
         "profile": profile,
         "seed": seed,
-        "algo": "ppo",
+        "algo": algo,
         "hyperparams": config,
     }
+
+
+def trainer_class(algo: str) -> type:
+    """The class a run of ``algo`` trains: :class:`FastPPO` for PPO, SB3's own for the others."""
+    return FastPPO if algo == "ppo" else algorithm(algo).cls()
 
 
 def check_task_settings(task: str, hp: dict[str, Any]) -> None:
@@ -100,10 +108,11 @@ def check_task_settings(task: str, hp: dict[str, Any]) -> None:
             raise ConfigError(str(exc)) from None
 
 
-def effective_end(hp: dict[str, Any], start: int) -> int:
-    """Where training really ends: SB3 trains whole rollouts (n_envs x n_steps env-steps), so each
-    stage ends at the first rollout boundary at or past its ``until``."""
-    rollout = hp["n_envs"] * hp.get("n_steps", 2048)
+def effective_end(hp: dict[str, Any], start: int, algo: str = "ppo") -> int:
+    """Where training really ends: SB3 trains whole rollouts (PPO's n_envs x n_steps env-steps,
+    an off-policy algorithm's n_envs x train_freq), so each stage ends at the first rollout
+    boundary at or past its ``until``."""
+    rollout = algorithm(algo).rollout(hp)
     t = start
     for stage in stages(hp):
         if stage["until"] > t:
@@ -127,7 +136,7 @@ def make_train_env(
     venv.seed(seed)
     venv = VecMonitor(venv)
     if hp.get("normalize", False):
-        venv = BatchVecNormalize(venv, gamma=hp.get("gamma", 0.99))
+        venv = BatchVecNormalize(venv, gamma=hp.get("gamma", 0.99), norm_reward=hp.get("normalize_reward", True))
         if normalisation is not None:
             restore_normalisation(venv, normalisation)
     return venv
@@ -193,10 +202,16 @@ class TrainRequest:
     keep_checkpoints: int = DEFAULT_KEEP_CHECKPOINTS
     init_from: str | Path | None = None
     on_eval: Callable[[dict], None] | None = None
+    algo: str = "ppo"
 
     def check(self) -> None:
         if self.init_from is not None and self.resume is not None:
             raise ConfigError("--init-from starts a new run; it cannot be combined with --resume")
+        algorithm(self.algo)
+        if self.algo != "ppo" and self.init_from is not None:
+            raise ConfigError(
+                f"--init-from starts from a PPO pilot's weights; a {self.algo.upper()} run starts from scratch"
+            )
         check_stop_rate(self.stop_at_success)
         keep = self.keep_checkpoints
         if isinstance(keep, bool) or not isinstance(keep, int) or keep < 1:
@@ -286,6 +301,7 @@ class TrainingRun:
         self.hp: dict[str, Any] = {}
         self.stage: dict[str, Any] = {}
         self.model: PPO | None = None
+        self.algo = request.algo
         self.venv = None
         self.done_steps = 0
         """Env-steps the model had when this session started."""
@@ -305,6 +321,7 @@ class TrainingRun:
             if zip_path is None:  # killed before its first checkpoint: start it again from its config
                 saved = yaml.safe_load((self.run_dir / "config.yaml").read_text())
                 task, profile, seed = saved["task"], saved["profile"], saved["seed"]
+                self.algo = saved.get("algo", "ppo")
                 overrides = {**saved["hyperparams"], **overrides}
                 print(f"agilequad: {self.run_dir} has no checkpoint yet; starting it again from its config.yaml",
                       file=sys.stderr)  # fmt: skip
@@ -314,14 +331,14 @@ class TrainingRun:
             self._resume(zip_path, task, overrides=overrides)
         else:
             self._start(task, profile, seed=seed, overrides=overrides)
-        use_fused_adam(self.model)
+        use_fused_adam(self.model, self.algo)
         (self.run_dir / "checkpoints").mkdir(exist_ok=True)
-        self.end = effective_end(self.hp, self.done_steps)
+        self.end = effective_end(self.hp, self.done_steps, self.algo)
         hp = self.hp
         if self.end != hp["n_timesteps"]:
-            rollout = hp["n_envs"] * hp.get("n_steps", 2048)
+            rollout = algorithm(self.algo).rollout(hp)
             print(f"agilequad: training to {self.end:,} env-steps: {hp['n_timesteps']:,} rounded up to whole rollouts "
-                  f"of {hp['n_envs']} drones x {hp.get('n_steps', 2048)} steps = {rollout:,}", flush=True)  # fmt: skip
+                  f"of {hp['n_envs']} drones x {rollout // hp['n_envs']} steps = {rollout:,}", flush=True)  # fmt: skip
         if self.done_steps == 0:
             self.config["n_timesteps_effective"] = self.end
             self._write_config()
@@ -338,8 +355,9 @@ class TrainingRun:
         if task is not None and task != config["task"]:
             raise ConfigError(f"{self.request.resume} is a {config['task']} run, not {task}")
         self.task = config["task"]
+        algo = self.algo = config.get("algo", "ppo")
         if overrides:
-            config["hyperparams"] = apply_overrides(config["hyperparams"], overrides)
+            config["hyperparams"] = apply_overrides(config["hyperparams"], overrides, algo)
             check_task_settings(self.task, config["hyperparams"])
         hp = self.hp = config["hyperparams"]
         fixed = {"policy", "policy_kwargs"} & set(overrides)
@@ -355,7 +373,10 @@ class TrainingRun:
         self.venv = make_train_env(
             self.task, hp, stage=self.stage, seed=config["seed"] + done, normalisation=meta["normalisation"]
         )
-        self.model, _ = load_model(zip_path, env=self.venv, algorithm=FastPPO, **ppo_kwargs(overrides))
+        self.model, _ = load_model(zip_path, env=self.venv, algorithm=trainer_class(algo),
+                                   **algorithm_kwargs(overrides, algo))  # fmt: skip
+        if not algorithm(algo).on_policy:  # its replay buffer starts empty: fill it again before updating
+            self.model.learning_starts += done
         self.model.tensorboard_log = str(self.run_dir / "tb")
         self.history = _read_history(self.run_dir)
         _append_command(self.run_dir, self.request.command)
@@ -366,7 +387,7 @@ class TrainingRun:
         if request.extra_timesteps is not None:
             overrides["n_timesteps"] = request.extra_timesteps
         self.task = task
-        config = self.config = resolve_config(task, profile, overrides=overrides, seed=seed)
+        config = self.config = resolve_config(task, profile, overrides=overrides, seed=seed, algo=self.algo)
         hp = self.hp = config["hyperparams"]
         if request.resume is None and ((run_dir / "model.zip").exists() or (run_dir / "checkpoints").exists()):
             raise ConfigError(f"{run_dir} already holds a run; choose another --out or use --resume {run_dir}")
@@ -381,9 +402,10 @@ class TrainingRun:
         if gains_dial:
             init_norm = _with_dial_statistics(init_norm)
         self.venv = make_train_env(task, hp, stage=self.stage, seed=seed, normalisation=init_norm)
-        self.model = FastPPO(
-            env=self.venv, seed=seed, device="cpu", tensorboard_log=str(run_dir / "tb"), verbose=0, **ppo_kwargs(hp)
-        )
+        self.model = trainer_class(self.algo)(
+            env=self.venv, seed=seed, device="cpu", tensorboard_log=str(run_dir / "tb"), verbose=0,
+            **algorithm_kwargs(hp, self.algo),
+        )  # fmt: skip
         if source is not None:
             _load_weights(self.model, Path(source["path"]), gains_dial=gains_dial)
         if "pretrain" in hp:
@@ -433,7 +455,7 @@ class TrainingRun:
         try:
             while True:
                 model.learn(total_timesteps=self.stage["until"] - model.num_timesteps, callback=callbacks,
-                            reset_num_timesteps=False, tb_log_name="ppo")  # fmt: skip
+                            reset_num_timesteps=False, tb_log_name=self.algo)  # fmt: skip
                 if (
                     self.stopper.received is not None
                     or self.evaluator.reached
@@ -493,15 +515,16 @@ def env_kwargs_of(config: dict[str, Any]) -> dict[str, Any]:
     return {"reward_variant": hp.get("reward_variant", "default"), **hp.get("env_kwargs", {})}
 
 
-def use_fused_adam(model: PPO) -> None:
-    """Step the policy's Adam with PyTorch's fused kernel: the same update, in one pass over all
-    parameters instead of a dozen small operations per tensor (the hover's update about a tenth
-    faster: docs/benchmarks.md). Set on the optimizer, not in ``policy_kwargs``, so that zips
-    saved without it load and resume as they are."""
-    optimizer = model.policy.optimizer
-    if isinstance(optimizer, torch.optim.Adam):
-        for group in optimizer.param_groups:
-            group.update(fused=True, foreach=None)
+def use_fused_adam(model: PPO, algo: str = "ppo") -> None:
+    """Step the algorithm's Adam optimizers with PyTorch's fused kernel: the same update, in one
+    pass over all parameters instead of a dozen small operations per tensor (the hover's update
+    about a tenth faster: docs/benchmarks.md). Set on the optimizers, not in ``policy_kwargs``, so
+    that zips saved without it load and resume as they are."""
+    for path in algorithm(algo).optimizers:
+        optimizer = attribute(model, path)
+        if isinstance(optimizer, torch.optim.Adam):
+            for group in optimizer.param_groups:
+                group.update(fused=True, foreach=None)
 
 
 def keep_freed_memory() -> None:

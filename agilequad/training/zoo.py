@@ -24,14 +24,14 @@ import yaml
 
 from agilequad.errors import ConfigError
 from agilequad.tasks.registry import env_id
-from agilequad.training.config import load_profile, ppo_keys, stages
+from agilequad.training.config import algorithm_keys, load_profile, stages
 
 
 def zoo_entry(task: str, profile: str = "default") -> tuple[dict[str, Any], list[str]]:
     """Zoo's hyperparameters for ``task`` under ``profile``, and notes on what did not carry over."""
     hp = load_profile(task, profile)
     last = stages(hp)[-1]
-    keys = ppo_keys()
+    keys = algorithm_keys("ppo")
     entry: dict[str, Any] = {"n_timesteps": int(hp["n_timesteps"]), "n_envs": int(hp.get("n_envs", 1))}
     for key, value in hp.items():
         if key in keys and key != "policy":
