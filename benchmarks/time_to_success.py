@@ -37,12 +37,12 @@ LOG = DOCS.parent / "time_to_success.json"
 PLOT = DOCS.parent / "img" / "time-to-success.png"
 
 
-def collect(task: str, seeds: str, out: Path, note: str) -> dict:
+def collect(task: str, seeds: str, out: Path, note: str, algo: str = "ppo") -> dict:
     """Run (or finish) the sweep in ``out`` and return its per-seed results."""
     if (out / PLAN).exists():
         run_sweep(resume=out)
     else:
-        run_sweep(task, parse_seeds(seeds), out=out, stop_at_success=BAR)
+        run_sweep(task, parse_seeds(seeds), out=out, stop_at_success=BAR, algo=algo)
     plan = json.loads((out / PLAN).read_text())
     summary = json.loads((out / "summary.json").read_text())
     trials = []
@@ -55,7 +55,8 @@ def collect(task: str, seeds: str, out: Path, note: str) -> dict:
             "history": [[h["timesteps"], round(h["wall_seconds"], 1), h["success_rate"]] for h in history],
         })  # fmt: skip
     stop, cpus = plan.get("stop_at_success"), plan.get("cpus_per_trial") or 1
-    command = (f"agilequad sweep {task} --seeds {seeds}" + (f" --stop-at-success {stop}" if stop else "")
+    command = (f"agilequad sweep {task} --seeds {seeds}" + (f" --algo {algo}" if algo != "ppo" else "")
+               + (f" --stop-at-success {stop}" if stop else "")
                + (f" --timesteps {plan['timesteps']}" if plan.get("timesteps") else "")
                + (f" --cpus-per-trial {cpus}" if cpus != 1 else ""))  # fmt: skip
     return {"profile": plan["profile"], "cpus_per_trial": cpus, "command": command, "note": note, "commit": git_rev(), "machine": machine(),
@@ -152,6 +153,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("task", nargs="?", choices=list(TASKS))
     parser.add_argument("--seeds", default="0-7", help="seeds, e.g. 0-7 (default)")
+    parser.add_argument("--algo", default="ppo", help="the algorithm (ppo, sac, td3); its rows are TASK-ALGO")
     parser.add_argument("--out", type=Path, help="sweep folder (default sweeps/TASK)")
     parser.add_argument("--note", default="", help="free text, e.g. what else ran on the machine")
     parser.add_argument("--rewrite", action="store_true", help="only re-render the docs from docs/time_to_success.json")
@@ -161,11 +163,12 @@ def main() -> None:
         parser.error("name a task, or pass --rewrite")
     log = json.loads(LOG.read_text()) if LOG.exists() else {}
     if args.task:
-        entry = collect(args.task, args.seeds, args.out or Path("sweeps") / args.task, args.note)
+        key = args.task if args.algo == "ppo" else f"{args.task}-{args.algo}"
+        entry = collect(args.task, args.seeds, args.out or Path("sweeps") / key, args.note, args.algo)
         if args.no_write:
-            print(json.dumps({args.task: entry}, indent=1))
+            print(json.dumps({key: entry}, indent=1))
             return
-        log[args.task] = entry
+        log[key] = entry
         log = dict(sorted(log.items()))
         LOG.write_text(json.dumps(log, indent=1) + "\n")
     write_section("time-to-success", render(log))

@@ -22,6 +22,7 @@ from _common import git_rev, machine  # noqa: E402
 
 from agilequad.control import CONTROLLERS, controller_pilot  # noqa: E402
 from agilequad.evaluation import evaluate  # noqa: E402
+from agilequad.evaluation.leaderboard import FEWER  # noqa: E402
 from agilequad.evaluation.pilot import load_pilot  # noqa: E402
 
 LOG = Path(__file__).resolve().parents[1] / "docs" / "track_figure8.json"
@@ -40,7 +41,7 @@ def flights(method: str, pilot, env_kwargs: dict, episodes: int) -> list[dict]:
                 "realism": realism,
             }
             r = evaluate("track", pilot, episodes, env_kwargs=kw)
-            rows.append({"method": method, "speed_mps": speed, "realism": realism, "success": r.success_rate,
+            rows.append({"method": method, "episodes": episodes, "speed_mps": speed, "realism": realism, "success": r.success_rate,
                          "rms_error_m": r.metrics["rms_error_m"], "max_error_m": r.metrics["max_error_m"]})  # fmt: skip
             print(rows[-1], flush=True)
     return rows
@@ -57,7 +58,8 @@ def main() -> None:
     rows = flights("pilot `track`", pilot, options, args.episodes)
     for name in CONTROLLERS:
         controller = controller_pilot(name, "track")
-        rows += flights(f"controller `{name}`", controller, controller.env_kwargs, args.episodes)
+        episodes = min(args.episodes, FEWER.get(name, args.episodes))  # the MPC's: a program per drone and step
+        rows += flights(f"controller `{name}`", controller, controller.env_kwargs, episodes)
     record = {"rows": rows, "episodes": args.episodes, "date": time.strftime("%Y-%m-%d"), "machine": machine(),
               "commit": git_rev(), "command": "python benchmarks/track_figure8.py"}  # fmt: skip
     if not args.no_write:

@@ -121,7 +121,9 @@ def readme_time_to_skill() -> str:
             row += (f" {statistics.median(steps) / 1e6:.2f} M / {max(steps) / 1e6:.2f} M |"
                     f" {statistics.median(secs) / 60:.1f} / {max(secs) / 60:.1f} |")  # fmt: skip
         else:
-            row += " – | – |"
+            steps = max(t["env_steps"] for t in entry["trials"])
+            secs = max(t["wall_seconds"] for t in entry["trials"])
+            row += f" none by {steps / 1e6:.2f} M | none in {secs / 60:.0f} |"
         lines.append(row)
     return "\n".join(lines)
 
@@ -289,7 +291,10 @@ def track_figure8() -> str:
     ]
     for r in data["rows"]:
         vehicle = "nominal" if r["realism"] == "none" else f"`{r['realism']}`"
-        lines.append(f"| {r['method']} | {r['speed_mps']:g} m/s | {vehicle} | {pct(r['success'])} | "
+        method = r["method"] + (
+            f" ({r['episodes']} episodes)" if r.get("episodes", data["episodes"]) != data["episodes"] else ""
+        )
+        lines.append(f"| {method} | {r['speed_mps']:g} m/s | {vehicle} | {pct(r['success'])} | "
                      f"{r['rms_error_m']:.3f} | {r['max_error_m']:.3f} |")  # fmt: skip
     return "\n".join(lines) + (f"\n\n{data['episodes']} episodes per row (the evaluation seeds), measured {data['date']} "
                                 f"(commit {data['commit']}; `{data['command']}`).")  # fmt: skip

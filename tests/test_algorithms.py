@@ -19,7 +19,7 @@ SMALL = {"n_envs": 8, "learning_starts": 200, "batch_size": 64, "gradient_steps"
          "eval_episodes": 4, "checkpoint_freq": 400, "buffer_size": 5_000, "policy_kwargs": {"net_arch": [16, 16]}, "curriculum": []}  # fmt: skip
 
 
-@pytest.fixture(scope="module", params=["sac", "td3"])
+@pytest.fixture(scope="module", params=["sac", pytest.param("td3", marks=pytest.mark.slow)])  # TD3: test-all
 def run(request, tmp_path_factory):
     out = tmp_path_factory.mktemp(request.param) / "run"
     train("hover", algo=request.param, overrides=dict(SMALL, n_timesteps=800), seed=3, out=out, progress=False)
@@ -97,3 +97,15 @@ def test_every_off_policy_profile_builds(task, algo, tmp_path):
 
     config = resolve_config(task, "default", overrides={}, seed=0, algo=algo)
     assert config["algo"] == algo and config["hyperparams"]["normalize_reward"] is False
+
+
+def test_the_leaderboard_has_a_row_per_off_policy_run(tmp_path):
+    from agilequad.evaluation.leaderboard import algorithm_rows
+
+    (tmp_path / "docs").mkdir()
+    trial = {"seed": 0, "final_success": 0.25, "env_steps": 1000, "wall_seconds": 60.0}
+    log = {"hover": {"trials": []}, "hover-sac": {"command": "agilequad train hover --algo sac", "trials": [trial]},
+           "dive-td3": {"command": "c", "trials": [trial]}}  # fmt: skip
+    (tmp_path / "docs" / "time_to_success.json").write_text(json.dumps(log))
+    rows = algorithm_rows("hover", tmp_path)
+    assert [(r["method"], r["success"], r["env_steps"]) for r in rows] == [("SAC, seed 0", 0.25, 1000)]

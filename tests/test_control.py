@@ -71,7 +71,7 @@ def test_each_controller_flies_the_task_on_the_nominal_vehicle(name, task):
 
 
 @pytest.mark.parametrize(
-    "task", ["hover", "dive", "flip", *(pytest.param(t, marks=pytest.mark.slow) for t in ("track", "slalom"))]
+    "task", ["dive", "flip", *(pytest.param(t, marks=pytest.mark.slow) for t in ("hover", "track", "slalom"))]
 )
 def test_the_mpc_flies_every_task_on_the_nominal_vehicle(task):
     pytest.importorskip("casadi", reason="the mpc controller needs CasADi (agilequad[optimal])")

@@ -11,6 +11,7 @@ controllers' are measured here, by the same evaluation and robustness functions.
 
 from __future__ import annotations
 
+import json
 import math
 import statistics
 import time
@@ -27,7 +28,7 @@ METRICS = {
     "dive": ("time_to_target_s", "time to target [s]"),
     "flip": ("flip_time_s", "time to 360° [s]"),
     "slalom": ("course_time_s", "course time, the report's course [s]"),
-    "track": ("rms_error_m", "RMS position error, 0.5-2 m/s [m]"),
+    "track": ("rms_error_m", "RMS position error, 0.5-1.5 m/s [m]"),
 }
 """Each task's figure of merit, lower is better: a time, or the track's error."""
 
@@ -42,8 +43,12 @@ PILOTS = {
 manoeuvres, the pitch and double flips, are not the same task)."""
 
 
-TASK_OPTIONS = {"track": {"speed_mps": 1.25, "speed_spread_mps": 0.75}}
+TASK_OPTIONS = {"track": {"speed_mps": 1.0, "speed_spread_mps": 0.5}}
 """Task options every method of a task's leaderboard flies (the track pilot's speeds)."""
+
+FEWER = {"mpc": 20}
+"""Controllers measured on fewer episodes (this many, nominal and per robustness condition): the
+MPC solves a program per drone and step, some 7 ms each on this machine."""
 
 GAINS_FILES = {"slalom": (None, "docs/gains/slalom-fast.yaml")}
 """Per task, the controllers' settings: their defaults (None) and gains files (relative to the
@@ -78,6 +83,9 @@ def controller_row(name: str, task: str, episodes: int = 100, robustness_episode
     flags = f" --gains {gains}" if gains else ""
     key, _ = METRICS[task]
     env_kwargs = {**TASK_OPTIONS.get(task, {}), **pilot.env_kwargs}
+    if name in FEWER:
+        episodes = robustness_episodes = min(episodes, FEWER[name])
+        flags += f" --episodes {episodes}"
     result = evaluate(task, pilot, episodes, env_kwargs=env_kwargs)
     rows = [r.to_dict() for r in robustness(task, pilot, env_kwargs, robustness_episodes)]
     by_name = {r["condition"]: r for r in rows}
@@ -93,7 +101,7 @@ def controller_row(name: str, task: str, episodes: int = 100, robustness_episode
         "value": result.metrics.get(key, math.nan), "worst": worst[0], "worst_success": worst[1],
         "env_steps": None, "wall_clock_s": None,
         "inference_us": inference_us(pilot.bind(sim), sim.obs[:1]),
-        "robustness": {r["condition"]: r["success_rate"] for r in rows},
+        "robustness": {r["condition"]: r["success_rate"] for r in rows}, "episodes": episodes,
     }  # fmt: skip
 
 
@@ -132,6 +140,26 @@ def pilot_rows(name: str, task: str) -> list[dict[str, Any]]:
     return rows
 
 
+def algorithm_rows(task: str, root: Path) -> list[dict[str, Any]]:
+    """The other algorithms' runs of ``task`` (SAC, TD3: docs/time_to_success.json's TASK-ALGO
+    entries): their final success on 100 fresh seeds and what they cost to train."""
+    path = root / "docs" / "time_to_success.json"
+    log = json.loads(path.read_text()) if path.exists() else {}
+    rows = []
+    for key, entry in log.items():
+        if not key.startswith(f"{task}-"):
+            continue
+        algo = key.split("-", 1)[1]
+        for t in entry["trials"]:
+            rows.append({
+                "method": f"{algo.upper()}, seed {t['seed']}", "kind": "rl", "setting": "-",
+                "command": entry["command"], "success": t["final_success"], "realistic": math.nan, "value": math.nan,
+                "worst": "-", "worst_success": math.nan, "env_steps": t["env_steps"], "wall_clock_s": t["wall_seconds"],
+                "inference_us": None,
+            })  # fmt: skip
+    return rows
+
+
 def optimum_s(task: str, episodes: int = 100) -> float | None:
     """The mean time-optimal time of the evaluation episodes' starts (agilequad.evaluation.agility;
     the full dynamics), for the tasks that have one, else None."""
@@ -144,8 +172,8 @@ def optimum_s(task: str, episodes: int = 100) -> float | None:
 
 def measure(task: str, controllers: tuple[str, ...], episodes: int = 100, robustness_episodes: int = 200) -> dict:
     """Every row of ``task``'s leaderboard."""
-    rows = [row for name in PILOTS[task] for row in pilot_rows(name, task)]
     root = Path(__file__).resolve().parents[2]
+    rows = [row for name in PILOTS[task] for row in pilot_rows(name, task)] + algorithm_rows(task, root)
     for name in controllers:
         for gains in GAINS_FILES.get(task, (None,)):
             path = None if gains is None else str(root / gains)
@@ -244,9 +272,19 @@ def render(data: dict) -> str:
             if r["worst"] != "-" and r["worst_success"] == 1.0:
                 worst = "100 % (every one)"
             ratio = f" {_num(r['value'] / best if not _missing(r['value']) else None, '{:.2f}×')} |" if best else ""
-            out.append(f"| {r['method']} | {r['setting']} | {_pct(r['success'])} | {_pct(r['realistic'])} | "
+            method = r["method"] + (
+                f" ({r['episodes']} episodes)" if r.get("episodes", entry["episodes"]) != entry["episodes"] else ""
+            )
+            out.append(f"| {method} | {r['setting']} | {_pct(r['success'])} | {_pct(r['realistic'])} | "
                        f"{_num(r['value'])} |{ratio} {worst} | {steps} | {wall} | {_num(r['inference_us'], '{:.0f}')} |")  # fmt: skip
-        out += ["", f"In words: {verdict(task, entry)}", ""]
+        others = [r for r in entry["rows"] if r["method"].startswith(("SAC", "TD3"))]
+        trained = "".join(f" {r['method']}: {_pct(r['success'])} after {r['env_steps'] / 1e6:.2f} M env-steps "
+                          f"({r['wall_clock_s'] / 60:.0f} min)." for r in others)  # fmt: skip
+        out += [
+            "",
+            f"In words: {verdict(task, entry)}" + (f" Other algorithms, same drones:{trained}" if others else ""),
+            "",
+        ]
         out += [
             "Commands: " + "; ".join(sorted({f"`{c}`" for r in entry["rows"] for c in r["command"].split("; ")})),
             "",

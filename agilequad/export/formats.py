@@ -39,7 +39,9 @@ def policy_arrays(pilot: Pilot) -> dict[str, Any]:
         raise UserError("this pilot acts in the env's units (an imported plain-SB3 model); only pilots that act "
                         "in [-1, 1] can be exported")  # fmt: skip
     if "action_net.0.weight" not in state:
-        raise UserError("only BoundedMeanPolicy pilots (agilequad's default profile) can be exported")
+        algo = (pilot.meta.get("config") or {}).get("algo", "ppo").upper()
+        raise UserError(f"only BoundedMeanPolicy pilots (agilequad's PPO profiles) can be exported; this is a {algo} "
+                        f"pilot with {type(pilot.policy).__name__}")  # fmt: skip
     if pilot._norm is None:
         mean, std, clip = np.zeros(pilot.obs_dim), np.ones(pilot.obs_dim), np.inf
     else:

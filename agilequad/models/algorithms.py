@@ -12,7 +12,7 @@ Each has its profiles in ``hyperparams/<name>.yml``. A model file records its al
 A resumed off-policy run restores its networks, optimizers, entropy coefficient and counters, not
 its replay buffer (a million transitions of the hover's 37 observations are some 300 MB, too
 much to write atomically every checkpoint): it refills ``learning_starts`` transitions with the
-restored policy before it updates again (docs/training.md).
+restored policy before it updates again (docs/baselines.md, "Other RL algorithms").
 """
 
 from __future__ import annotations
