@@ -217,10 +217,11 @@ def cmd_export(args: argparse.Namespace) -> int:
 def cmd_sweep(args: argparse.Namespace) -> int:
     if args.resume is None and args.task is None:
         raise CLIError(f"name a task ({task_names()}), or pass --resume SWEEP_DIR")
-    planned = (args.task, args.hp, args.seeds, args.timesteps, args.stop_at_success, args.cpus_per_trial)
+    planned = (args.task, args.hp, args.seeds, args.timesteps, args.stop_at_success, args.cpus_per_trial,
+               args.algo != "ppo")  # fmt: skip
     if args.resume is not None and any(planned):
         raise CLIError("--resume continues a sweep as it was planned; give no task, --seeds, --hp, --timesteps, "
-                       "--stop-at-success or --cpus-per-trial")  # fmt: skip
+                       "--stop-at-success, --cpus-per-trial or --algo")  # fmt: skip
     check_output_folder(args.out, "--out")
     try:
         import ray  # noqa: F401

@@ -18,7 +18,10 @@ It is solved as a real-time iteration (Diehl, Bock and Schlöder 2005): one step
 method (its ``qrqp`` QP solver, the exact Hessian) from the last solution moved on by a control
 step (a drone's first step takes five). Its first move is flown. (Compiling the program's
 functions with gcc, CasADi's ``jit``, halved the iteration's time but took over two minutes per
-program: not worth it for an evaluation.) The flip's climb and spin are the rate-mode
+program: not worth it for an evaluation.) Integral action, as the other two have, moves the
+reference against the position error's integral (``k_shift`` times the geometric controller's
+integral, summed only near the reference), so that a steady wind or a wrong mass leaves no
+offset. The flip's climb and spin are the rate-mode
 sequence of agilequad.control.flip, flown as the geometric controller flies it; the MPC takes
 over for the recovery.
 """
@@ -44,6 +47,7 @@ class MPCGains(GeometricGains):
     w_rate: float = gain(1.0, "s²: body rates")
     w_thrust: float = gain(0.1, "1/N²: each thrust's distance from hover")
     w_terminal: float = gain(10.0, "the last node's weight, times the others'")
+    k_shift: float = gain(0.5, "1/s: the reference moved against the position error's integral")
 
 
 MPC_TASK_GAINS = {"track": {"w_position": 200.0}}
@@ -93,7 +97,7 @@ def _build(params: VehicleParams, weights: tuple, steps: int, h: float):
     for k in range(steps):
         opti.subject_to(X[k + 1] == step(X[k], F[k], h))
         opti.subject_to(opti.bounded(0.0, F[k], params.max_thrust_n))
-    options = {"expand": True, "qpsol": "qrqp", "max_iter": 1, "print_time": False, "print_header": False,
+    options = {"expand": True, "qpsol": "qrqp", "max_iter": 1, "print_time": False, "print_header": False, "show_eval_warnings": False,
                "print_iteration": False, "print_status": False, "error_on_fail": False,
                "qpsol_options": {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False}}  # fmt: skip
     opti.solver("sqpmethod", options)
@@ -159,20 +163,28 @@ class MPC(Geometric):
         state = np.concatenate([x, v, quaternions(R), omega], axis=1)
         h = float(self.gains.interval_s)
         ref = np.empty((len(obs), 6, self.horizon + 1))
+        shift = self.gains.k_shift * self.integral[: len(obs)]  # integral action: no offset under a steady force
         for k in range(self.horizon + 1):
             p_ref, v_ref, _ = self.reference.at(t + k * h)
-            ref[:, 0:3, k], ref[:, 3:6, k] = p_ref[: len(obs)], v_ref[: len(obs)]
+            ref[:, 0:3, k], ref[:, 3:6, k] = p_ref[: len(obs)] - shift, v_ref[: len(obs)]
         if self.X is None:
             self.X = np.repeat(state[:, :, None], self.horizon + 1, axis=2)
         for i in np.flatnonzero(fly):
             X, F = self.X[i], self.F[i]
             X[:, 0] = state[i]
-            for _ in range(1 if self.solved[i] else FIRST_ITERATIONS):
-                X, F = (np.asarray(a) for a in self.solve(state[i], ref[i], X, F))
-            if np.all(np.isfinite(F)):
+            try:
+                for _ in range(1 if self.solved[i] else FIRST_ITERATIONS):
+                    X, F = (np.asarray(a) for a in self.solve(state[i], ref[i], X, F))
+            except RuntimeError:  # the iteration diverged (an infinite state): start again from the state
+                X = F = np.full(1, np.nan)
+            if np.all(np.isfinite(F)) and np.all(np.isfinite(X)):
                 thrusts[i] = np.clip(F[:, 0], 0.0, self.params.max_thrust_n)
                 self.X[i], self.F[i] = advance(X, self.dt / h), advance(F, self.dt / h)
                 self.solved[i] = True
+            else:  # this step the geometric controller's thrusts; the next starts afresh
+                self.X[i] = np.repeat(state[i][:, None], self.horizon + 1, axis=1)
+                self.F[i] = self.params.hover_thrust_n
+                self.solved[i] = False
         return thrusts
 
 
