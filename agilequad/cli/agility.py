@@ -117,6 +117,8 @@ def cmd_leaderboard(args) -> int:
     out = Path(args.json)
     data = json.loads(out.read_text()) if out.exists() else {"tasks": {}}
     data["machine"] = f"{platform.machine()}, {os.cpu_count()} CPU cores"
+    if args.note is not None:
+        data["note"] = args.note
     for task in tasks:
         print(f"{task}: measuring {', '.join(CONTROLLERS)} and reading the pilots' cards", flush=True)
         data["tasks"][task] = leaderboard.measure(task, tuple(CONTROLLERS), args.episodes, args.robustness_episodes)
@@ -167,13 +169,15 @@ def add_commands(sub) -> None:
     p = sub.add_parser(
         "leaderboard", help="every pilot and controller of a task, side by side",
         description="Per task, one row per method: each bundled RL pilot (at each setting of its dial), each "
-        "classical controller (measured now: 100 evaluation episodes, 200 per robustness condition). Columns: "
+        "classical controller (measured now: 100 evaluation episodes, 200 per robustness condition; the MPC 20 "
+        "and 20), each SAC or TD3 run of docs/time_to_success.json. Columns: "
         "success nominal and under `realistic`, the task's time, the worst single perturbation, training and "
         "inference cost. Writes the JSON and, with --markdown, the page's marked section.",
     )  # fmt: skip
-    p.add_argument("task", nargs="?", help="one task (default: hover, dive, flip and slalom); others keep their rows")
+    p.add_argument("task", nargs="?", help="one task (default: every task of the leaderboard); others keep their rows")
     p.add_argument("--json", default="leaderboard.json", help="the data, read and updated (default ./leaderboard.json)")
     p.add_argument("--markdown", metavar="FILE", help="write the tables into FILE's <!-- leaderboard --> section")
     p.add_argument("--episodes", type=positive_int, default=100, help="controllers' evaluation episodes (default 100)")
     p.add_argument("--robustness-episodes", type=positive_int, default=200, help="per condition (default 200)")
+    p.add_argument("--note", help="what else ran on the machine meanwhile, printed under the tables")
     p.set_defaults(func=cmd_leaderboard)

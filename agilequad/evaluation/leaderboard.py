@@ -289,5 +289,6 @@ def render(data: dict) -> str:
             "Commands: " + "; ".join(sorted({f"`{c}`" for r in entry["rows"] for c in r["command"].split("; ")})),
             "",
         ]
-    out.append(f"Measured {data['date']} on {data['machine']}; the pilots' rows are their cards'.")
+    note = f" {data['note']}" if data.get("note") else ""
+    out.append(f"Measured {data['date']} on {data['machine']}; the pilots' rows are their cards'.{note}")
     return "\n".join(out)
