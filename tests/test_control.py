@@ -93,6 +93,21 @@ def test_the_mpc_first_move_is_the_programs_and_the_guess_moves_on():
     assert np.allclose(advance(nodes, 0.25), [[0.25, 1.25, 2.25, 3.0]])
 
 
+def test_the_mpc_gives_a_diverged_drone_hover_thrust_and_flies_the_rest():
+    pytest.importorskip("casadi", reason="the mpc controller needs CasADi (agilequad[optimal])")
+    from agilequad.envs import make_batch
+
+    pilot = controller_pilot("mpc", "track")
+    sim = make_batch("track", 3, **pilot.env_kwargs)
+    sim.seed([0, 1, 2])
+    sim.reset()
+    obs = sim.obs.copy()
+    obs[1, 6:10], obs[1, 10:13] = 0.0, -1e6  # what the env leaves of a diverged drone's observation
+    thrusts = pilot.bind(sim)(obs)
+    assert np.all(np.isfinite(thrusts)) and np.allclose(thrusts[1], sim.params.hover_thrust_n)
+    assert not np.allclose(thrusts[0], sim.params.hover_thrust_n)
+
+
 @pytest.mark.parametrize("name", FEEDBACK)
 def test_each_controller_holds_the_hover(name):
     pilot = controller_pilot(name, "hover")

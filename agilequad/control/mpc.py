@@ -152,15 +152,21 @@ class MPC(Geometric):
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         t = self.steps * self.dt
-        thrusts = super().__call__(obs)  # the flip's sequence (and the step count)
+        with np.errstate(invalid="ignore", divide="ignore"):  # an ended drone's zeroed quaternion
+            thrusts = super().__call__(obs)  # the flip's sequence (and the step count)
         fly = np.ones(len(obs), bool)
         if self.flip is not None:
             phase = self.flip.phases(obs)
             fly &= ~(phase.climbing | phase.spinning)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            x, v, R, omega = read_state(self.task, obs, self.pitch)
+            state = np.concatenate([x, v, quaternions(R), omega], axis=1)
+        # A drone whose state diverged has ended (the env zeroed its observation): hover thrust, no program.
+        ended = ~np.isfinite(state).all(axis=1) | ~np.isfinite(thrusts).all(axis=1)
+        thrusts[ended] = self.params.hover_thrust_n
+        fly &= ~ended
         if not fly.any():
             return thrusts
-        x, v, R, omega = read_state(self.task, obs, self.pitch)
-        state = np.concatenate([x, v, quaternions(R), omega], axis=1)
         h = float(self.gains.interval_s)
         ref = np.empty((len(obs), 6, self.horizon + 1))
         shift = self.gains.k_shift * self.integral[: len(obs)]  # integral action: no offset under a steady force
