@@ -179,5 +179,6 @@ def test_the_leaderboard_command_measures_the_controllers_and_keeps_other_tasks(
         "controller `geometric`",
         "controller `mpc`",
     }
-    assert all(0.0 <= r["success"] <= 1.0 and r["inference_us"] > 0 for r in rows)
+    assert all(0.0 <= r["success"] <= 1.0 for r in rows)
+    assert all(r["inference_us"] > 0 for r in rows if not r["method"].startswith(("SAC", "TD3")))  # runs, not pilots
     assert "### dive" in (tmp_path / "lb.md").read_text()
