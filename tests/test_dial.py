@@ -81,12 +81,40 @@ def test_a_diverged_drone_is_charged_its_own_dial_s_failure_weight():
         ({"aggressiveness": [0.8, 0.2]}, "aggressiveness must be a number in [0, 1]"),
         ({"aggressiveness": True}, "aggressiveness must be a number in [0, 1]"),
         ({"fast_weights": {"tme": -1.0}}, "unknown reward terms ['tme']"),
+        ({"dial_narrows_realism": True}, "dial_narrows_realism needs the speed-safety dial"),
     ],
 )
 def test_bad_dial_options_are_refused_in_one_line(kwargs, message):
     with pytest.raises(OptionError, match=None) as err:
         make_batch("dive", 1, **kwargs)
     assert message in str(err.value)
+
+
+def test_the_dial_can_narrow_the_vehicle_spread_for_training_and_a_pilot_never_flies_it_so():
+    n = 64
+    whole = make_batch("flip", n, aggressiveness="random", realism="realistic")
+    narrowed = make_batch("flip", n, aggressiveness="random", realism="realistic", dial_narrows_realism=True)
+    for sim in (whole, narrowed):
+        sim.seed(list(range(n)))
+        sim.reset()
+    np.testing.assert_array_equal(narrowed.dial, whole.dial)  # the same draws, in the same order
+    np.testing.assert_array_equal(narrowed.states, whole.states)
+    a = whole.dial
+    mass = whole._packed_params[:, 0] / whole.params.mass_kg
+    mass_narrowed = narrowed._packed_params[:, 0] / whole.params.mass_kg
+    np.testing.assert_allclose(mass_narrowed - 1.0, (1.0 - a) * (mass - 1.0), rtol=0, atol=1e-12)
+    lag, lag_narrowed = whole._real.actuation, narrowed._real.actuation
+    np.testing.assert_allclose(lag_narrowed[:, 4:8], (1.0 - a[:, None]) * lag[:, 4:8], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(narrowed._real.wind, (1.0 - a[:, None]) * whole._real.wind, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(narrowed._real.gust_sigma, (1.0 - a) * whole._real.gust_sigma, rtol=0, atol=1e-12)
+    fixed = make_batch("flip", 4, aggressiveness=1.0, realism="realistic", dial_narrows_realism=True)
+    fixed.seed(list(range(4)))
+    fixed.reset()
+    np.testing.assert_allclose(fixed._packed_params, np.tile(fixed.params.packed(), (4, 1)), rtol=0, atol=1e-12)
+
+    from agilequad.evaluation.pilot import TRAINING_AIDS
+
+    assert "dial_narrows_realism" in TRAINING_AIDS  # Pilot.env_kwargs leaves it out: evaluations fly the whole spread
 
 
 def test_hover_has_no_dial():

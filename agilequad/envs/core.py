@@ -59,6 +59,7 @@ class QuadBatch:
         self.action_history = action_history
         self.observation_history = observation_history
         self._set_up_dial(o.aggressiveness)
+        self.dial_narrows_realism = o.dial_narrows_realism
         self.obs_dim = task.obs_dim * (1 + observation_history) + 4 * action_history + (self.dial_range is not None)
         """The task's observation, the last ``action_history`` commanded thrusts (N, newest first), then
         the task's observations of the ``observation_history`` steps before this one (newest first),
@@ -195,8 +196,13 @@ class QuadBatch:
             self.episode[name][idx] = values
         self.prev_states[idx] = self.states[idx]
         real = self._real
-        if real is not None and self.realism.enabled:
-            real.sample([self.rngs[i] for i in idx], idx, self._packed_params, self.hover_thrusts)
+        draws = real.draw([self.rngs[i] for i in idx]) if real is not None and self.realism.enabled else None
+        if self.dial_range is not None:  # drawn after the rest, so that a seed's start is the same without the dial
+            low, high = self.dial_range
+            self.dial[idx] = [low if low == high else self.rngs[i].uniform(low, high) for i in idx]
+        if draws is not None:
+            narrow = self.dial[idx] if self.dial_narrows_realism else None
+            real.apply(draws, idx, self._packed_params, self.hover_thrusts, narrow)
         self.thrusts[idx] = self.hover_thrusts[idx, None]
         if self.ctbr:  # the pilot "sent" a hover command before the episode, and the motors obey it
             collective = 4.0 * self.hover_thrusts[idx] / real.actuation[idx, :4].mean(axis=1)
@@ -205,9 +211,7 @@ class QuadBatch:
             real.motors[idx] = self.hover_thrusts[idx, None]
         self.steps[idx] = 0
         self.divergence[idx] = 0
-        if self.dial_range is not None:  # drawn last, so that the rest of a seed's start is the same
-            low, high = self.dial_range
-            self.dial[idx] = [low if low == high else self.rngs[i].uniform(low, high) for i in idx]
+        if self.dial_range is not None:
             task = self.task
             self._dial_weights[idx] = task.weights + self.dial[idx, None] * (task.weights_fast - task.weights)
             self.obs[idx, -1] = self.dial[idx]

@@ -230,18 +230,33 @@ class RealismState:
         self._low = np.array([lo for lo, _ in bounds])
         self._span = np.array([hi - lo for lo, hi in bounds])
 
-    def sample(self, rngs, idx: np.ndarray, packed: np.ndarray, hover: np.ndarray) -> None:
-        """Draw drones ``idx``'s vehicle and disturbances; writes their rows of ``packed`` (N, P)."""
-        u = np.array([rng.random(N_DRAWS) for rng in rngs]).reshape(len(idx), N_DRAWS)
-        # The last draw seeds the drone's noise stream (53 random bits; one generator call per drone).
+    def draw(self, rngs) -> np.ndarray:
+        """Each drone's uniform draws (n, N_DRAWS), one generator call per drone."""
+        return np.array([rng.random(N_DRAWS) for rng in rngs]).reshape(len(rngs), N_DRAWS)
+
+    def apply(
+        self, u: np.ndarray, idx: np.ndarray, packed: np.ndarray, hover: np.ndarray, narrow: np.ndarray | None = None
+    ) -> None:
+        """Drones ``idx``'s vehicle and disturbances from their draws ``u``; writes their rows of
+        ``packed`` (N, P). ``narrow`` (n,) in [0, 1] scales each drawn deviation from the ideal
+        vehicle (and the gusts) by 1 - narrow: 1 flies the ideal vehicle."""
+        # The last draw seeds the drone's noise stream (53 random bits).
         seeds = (u[:, -1] * 2.0**53).astype(np.uint64) + np.uint64(1)
         d = self._low + self._span * u[:, : len(self._low)]  # (n, 19) every ranged value at once
+        if narrow is not None:
+            keep = (1.0 - np.asarray(narrow, dtype=np.float64))[:, None]
+            d = _IDEAL + keep * (d - _IDEAL)
+            self.gust_sigma[idx] = self.realism.gust_mps2 * keep[:, 0]
         heading = 2.0 * np.pi * u[:, N_DRAWS - 2]
         _apply_draws(
             d, seeds, np.cos(heading), np.sin(heading), np.asarray(idx, dtype=np.int64), self._nominal, packed, hover,
             self.actuation, self.lags, self.wind, self.gusts, self.sigma, self.rng_state, self.motors, self.history,
             self.dt, self.substeps,
         )  # fmt: skip
+
+    def sample(self, rngs, idx: np.ndarray, packed: np.ndarray, hover: np.ndarray) -> None:
+        """Draw drones ``idx``'s vehicle and disturbances; writes their rows of ``packed`` (N, P)."""
+        self.apply(self.draw(rngs), idx, packed, hover)
 
 
 # Columns of the reset draws (RealismState.sample): the ranged values (by name), then the inertia
@@ -253,6 +268,8 @@ class RealismState:
                  "noise_rate_radps")
 )  # fmt: skip
 _INERTIA0, _GAIN0 = len(_RANGED), len(_RANGED) + 3
+# The ideal vehicle's value of each draw column: scales and gains 1, lags, latency, wind, drag and noise 0.
+_IDEAL = np.array([1.0 if name.endswith("_scale") else 0.0 for name in _RANGED] + [1.0] * 7)
 
 
 @nb.njit(cache=True)

@@ -62,9 +62,11 @@ class QuadRotor(gym.Env):
         aggressiveness: the speed-safety dial (docs/agility.md): a number in [0, 1], ``"random"``
             or a range; the last observation entry. None: no dial.
         fast_weights: single weights of the dial's fast end.
+        dial_narrows_realism: a training aid: the dial also scales the drawn realism's deviations
+            from the ideal vehicle by 1 - aggressiveness.
         **options: the task's declared options (docs/conventions.md lists them per task).
 
-    The keywords from ``reward_variant`` to ``fast_weights`` are the fields of
+    The keywords from ``reward_variant`` to ``dial_narrows_realism`` are the fields of
     :class:`~agilequad.envs.options.SimOptions`, in its order (tests/test_envs.py checks it).
     """
 
@@ -93,6 +95,7 @@ class QuadRotor(gym.Env):
         observation_history: int = 0,
         aggressiveness: float | str | tuple[float, float] | None = None,
         fast_weights: dict[str, float] | None = None,
+        dial_narrows_realism: bool = False,
         normalize_actions: bool = False,
         **options: Any,
     ) -> None:

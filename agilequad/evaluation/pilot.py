@@ -39,6 +39,10 @@ def action_bounds(meta: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
     return np.zeros(4), np.full(4, max_thrust)
 
 
+TRAINING_AIDS = frozenset({"dial_narrows_realism"})
+"""Env options a pilot was trained with that its evaluations do not fly: it meets the realism it is given whole."""
+
+
 class Pilot:
     """Deterministic policy of a saved model, with its observation normalisation and action mapping.
 
@@ -56,7 +60,7 @@ class Pilot:
         self.policy = policy
         self.meta = meta
         self.task = meta["task"]
-        self.env_kwargs = dict(meta.get("env_kwargs", {}))
+        self.env_kwargs = {k: v for k, v in meta.get("env_kwargs", {}).items() if k not in TRAINING_AIDS}
         self.dial = "aggressiveness" in self.env_kwargs
         """True for a dial pilot (trained with the speed-safety dial as its last observation entry)."""
         if self.dial and not isinstance(self.env_kwargs["aggressiveness"], (int, float)):
