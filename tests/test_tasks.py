@@ -433,6 +433,25 @@ def test_flip_variants_count_turns_about_their_axis(axis, direction, turns):
     assert sim.task.named_metrics(sim.task_state[0])["flip_time_s"] == pytest.approx(turns, abs=1e-9)
 
 
+@pytest.mark.parametrize("axis, direction", [("roll", 1), ("pitch", -1)])
+def test_the_turn_time_is_when_360_degrees_was_crossed_within_the_step(axis, direction):
+    crossing = 0.63  # s: a uniform turn, so phi_cum is linear within each step and the crossing exact
+    sim = make_batch("flip", 1, axis=axis, direction=direction, max_episode_steps=10_000)
+    sim.reset()
+    sim.states[0] = 0.0
+    sim.states[0, 2], sim.states[0, 6] = 2.0, 1.0
+    sim.task_state[0, 0] = sim.task_state[0, 1] = 0.0
+    k = ("roll", "pitch").index(axis)
+    for step in range(1, 20):
+        sim.prev_states[:] = sim.states
+        half = direction * np.pi * step * sim.dt / crossing
+        sim.states[0, 6], sim.states[0, 7 + k] = np.cos(half), np.sin(half)
+        sim.score_states()
+    metrics = sim.task.named_metrics(sim.task_state[0])
+    assert metrics["flip_time_s"] == pytest.approx(0.65, abs=1e-9)  # the end of the step that reached it
+    assert metrics["turn_time_s"] == pytest.approx(crossing, abs=1e-9)
+
+
 @pytest.mark.parametrize("axis", ["roll", "pitch"])
 def test_the_observed_attitude_turns_smoothly_through_the_flip(axis):
     # The angle about the flip axis spans (-180°, 180°] and the other two stay at zero: Z-Y-X for a

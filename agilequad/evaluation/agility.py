@@ -22,9 +22,10 @@ DIAL_SETTINGS = (0.0, 0.25, 0.5, 0.75, 1.0)
 """The settings ``agilequad pareto`` flies."""
 CONDITIONS = ("nominal", "realistic")
 """The vehicle as designed, and realism's ``realistic`` preset (docs/robustness.md)."""
-AGILITY_METRIC = {"dive": "time_to_target_s", "flip": "flip_time_s", "slalom": "course_time_s"}
-"""The time each dial task is judged on: the dive's to the success set, the flip's to 360°, the
-slalom's through the last gate."""
+AGILITY_METRIC = {"dive": "time_to_target_s", "flip": "turn_time_s", "slalom": "course_time_s"}
+"""The time each dial task is judged on: the dive's to the success set, the flip's to 360° (when
+φ_cum crossed it, within the control step: the optimum's time is continuous), the slalom's
+through the last gate."""
 
 
 def _reference_starts(task: str, env_kwargs: dict[str, Any], episodes: int, seed: int) -> list[dict[str, Any]]:

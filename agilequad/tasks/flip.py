@@ -115,6 +115,7 @@ COLUMNS = (
     "max_hold_steps",  # longest level hold after the roll so far
     "turns_done",  # whole turns completed in the flip's direction so far (at most `turns`)
     "rate_after_flip",  # ||omega|| at the last step once phi_cum has reached 360°, 0 before
+    "turn_time_s",  # time phi_cum crossed 360°, linear in phi_cum within the step; NaN before
 )
 (C_PHI, C_PREV_ROLL, C_FLIPPED, C_HOLD, C_RECOVERED, C_ALT_OK) = slots(
     COLUMNS, "phi_cum", "prev_roll", "flipped", "hold_steps", "recovered", "altitude_ok"
@@ -129,7 +130,9 @@ COLUMNS = (
     "crashed",
     "report_flip_success",
 )
-C_MAX_HOLD, C_TURNS_DONE, C_RATE_AFTER = slots(COLUMNS, "max_hold_steps", "turns_done", "rate_after_flip")
+C_MAX_HOLD, C_TURNS_DONE, C_RATE_AFTER, C_TURN_TIME = slots(
+    COLUMNS, "max_hold_steps", "turns_done", "rate_after_flip", "turn_time_s"
+)
 
 # Packed config: the options as the kernels read them.
 AXES = ("roll", "pitch")
@@ -279,13 +282,16 @@ _observe = BatchedKernel(_observe)
 
 
 @nb.njit(cache=True, inline="always")
-def _turn_and_band(s, cfg, z, speed, sign, goal, band_stop):
+def _turn_and_band(s, cfg, z, speed, sign, goal, band_stop, phi_prev, dt):
     """The turn's and the band's bookkeeping for one step: (the turn completed on this step, a
-    crash, whole turns newly completed inside the band)."""
+    crash, whole turns newly completed inside the band). ``phi_prev``: phi_cum before the step."""
     just_flipped = s[C_FLIPPED] == 0.0 and sign * s[C_PHI] >= goal
     if just_flipped:
         s[C_FLIPPED] = 1.0
         s[C_FLIP_TIME] = s[C_TIME]
+        turned = sign * (s[C_PHI] - phi_prev)  # > 0: the step crossed the goal from below
+        within = (goal - sign * phi_prev) / turned if turned > 0.0 else 1.0
+        s[C_TURN_TIME] = s[C_TIME] - dt * (1.0 - min(1.0, max(0.0, within)))
     crashed = z < cfg[K_MIN_Z] or z > cfg[K_MAX_Z] or speed > cfg[K_MAX_SPEED]
     if z < cfg[K_BAND_LO] or z > cfg[K_BAND_HI]:
         s[C_ALT_OK] = 0.0
@@ -352,6 +358,7 @@ def _score(states, thrusts, ts, weights, cfg, dt, obs, reward, terms, terminated
         roll, pitch, yaw = zyx_angles(x)
         angle = turn_angle(x, axis)
         gain_prev = min(cap, max(0.0, sign * s[C_PHI] / unit))
+        phi_prev = s[C_PHI]
         s[C_PHI] += wrap_angle(angle - s[C_PREV_ROLL])
         s[C_PREV_ROLL] = angle
         s[C_TIME] += dt
@@ -362,7 +369,7 @@ def _score(states, thrusts, ts, weights, cfg, dt, obs, reward, terms, terminated
         rates = norm3(x[10], x[11], x[12])
         tilt = math.acos(min(1.0, max(-1.0, cos_tilt(x))))
 
-        just_flipped, crashed, new_turns = _turn_and_band(s, cfg, z, speed, sign, goal, band_stop)
+        just_flipped, crashed, new_turns = _turn_and_band(s, cfg, z, speed, sign, goal, band_stop, phi_prev, dt)
         s[C_MAX_ALT] = max(s[C_MAX_ALT], alt_err)
         off_axis = _off_axis(x, s, pitch, yaw, axis)
         recovering = recover and s[C_FLIPPED] == 1.0 and s[C_RECOVERED] == 0.0
@@ -489,6 +496,7 @@ class FlipTask(Task):
         "max_abs_pitch_deg",
         "max_abs_yaw_deg",
         "flip_time_s",
+        "turn_time_s",
         "time_s",
         "crashed",
         "report_flip_success",
@@ -549,7 +557,7 @@ class FlipTask(Task):
         rows[:, C_PREV_ROLL] = angle
         rows[:, C_TURNS_DONE] = np.floor(np.maximum(0.0, self.options.direction * rows[:, C_PHI]) / TWO_PI + 1e-9)
         rows[:, C_ALT_OK] = 1.0
-        rows[:, C_FLIP_TIME] = np.nan
+        rows[:, C_FLIP_TIME] = rows[:, C_TURN_TIME] = np.nan
         return Reset(states, rows, {})
 
     def _start_rolled(self, rngs, states) -> np.ndarray:
@@ -633,6 +641,7 @@ class FlipTask(Task):
                 "max_altitude_error_m": "max altitude error [m]",
                 **off_axis,
                 "flip_time_s": "flip time [s]",
+                "turn_time_s": "time 360° was crossed [s]",
             },
             key_metric=("flip_time_s", "flip time {:.2f} s"),
             overlay=lambda ep, k: _overlay(ep, k, o.axis, target),
