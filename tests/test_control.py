@@ -182,3 +182,25 @@ def test_the_leaderboard_command_measures_the_controllers_and_keeps_other_tasks(
     assert all(0.0 <= r["success"] <= 1.0 for r in rows)
     assert all(r["inference_us"] > 0 for r in rows if not r["method"].startswith(("SAC", "TD3")))  # runs, not pilots
     assert "### dive" in (tmp_path / "lb.md").read_text()
+
+
+def test_the_leaderboard_reads_the_pilots_cards_again_and_keeps_the_measured_rows(tmp_path):
+    import json
+
+    from pathlib import Path
+
+    data = json.loads((Path(__file__).resolve().parents[1] / "docs" / "leaderboard.json").read_text())
+    entry = data["tasks"]["dive"]
+    kept = next(r for r in entry["rows"] if r["method"] == "controller `geometric`")
+    stale = {**next(r for r in entry["rows"] if r["method"] == "pilot `dive`"), "success": 0.1}
+    out = tmp_path / "lb.json"
+    out.write_text(json.dumps({"tasks": {"dive": {**entry, "rows": [stale, kept]}}}))
+    run = [sys.executable, "-m", "agilequad.cli", "leaderboard", "dive", "--json", str(out), "--cards-only"]
+    proc = subprocess.run(run, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    rows = json.loads(out.read_text())["tasks"]["dive"]["rows"]
+    assert kept in rows and stale not in rows
+    assert {r["method"] for r in rows} == {"pilot `dive`", "pilot `dive-ctbr`", "controller `geometric`"}
+    missing = subprocess.run([*run[:4], "flip", *run[5:]], capture_output=True, text=True, timeout=300)
+    assert missing.returncode != 0 and "no measured flip leaderboard" in missing.stderr
+    assert missing.stderr.strip().count("\n") == 0

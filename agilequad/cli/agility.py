@@ -120,8 +120,14 @@ def cmd_leaderboard(args) -> int:
     if args.note is not None:
         data["note"] = args.note
     for task in tasks:
-        print(f"{task}: measuring {', '.join(CONTROLLERS)} and reading the pilots' cards", flush=True)
-        data["tasks"][task] = leaderboard.measure(task, tuple(CONTROLLERS), args.episodes, args.robustness_episodes)
+        if args.cards_only:
+            if task not in data["tasks"]:
+                raise CLIError(f"--cards-only: {out} has no measured {task} leaderboard to keep; measure it first")
+            print(f"{task}: reading the pilots' cards, keeping the other rows of {out}", flush=True)
+            data["tasks"][task] = leaderboard.refresh_pilots(task, data["tasks"][task])
+        else:
+            print(f"{task}: measuring {', '.join(CONTROLLERS)} and reading the pilots' cards", flush=True)
+            data["tasks"][task] = leaderboard.measure(task, tuple(CONTROLLERS), args.episodes, args.robustness_episodes)
         data["tasks"] = {t: data["tasks"][t] for t in leaderboard.METRICS if t in data["tasks"]}
         data["date"] = time.strftime("%Y-%m-%d")
         # after every task, so that an interrupted measurement keeps what it measured
@@ -180,4 +186,7 @@ def add_commands(sub) -> None:
     p.add_argument("--episodes", type=positive_int, default=100, help="controllers' evaluation episodes (default 100)")
     p.add_argument("--robustness-episodes", type=positive_int, default=200, help="per condition (default 200)")
     p.add_argument("--note", help="what else ran on the machine meanwhile, printed under the tables")
+    p.add_argument("--cards-only", action="store_true",
+                   help="measure nothing: read the pilots' rows from their cards again (after a pilot ships) and "
+                   "keep the JSON's other rows as they were measured")  # fmt: skip
     p.set_defaults(func=cmd_leaderboard)

@@ -221,13 +221,14 @@ agilequad/Slalom-v0:
     # gate 1 or 2; hovering halfway only, two of eight waited at gate 2 (docs/notebook/results.md). The ideal-vehicle
     # stage trains at lr 1e-3 (95 % at 2.25 and 3.75 M env-steps on seeds 0 and 1, against 7.25 and
     # 7.0 M at 3e-4); the randomised stages at 3e-4.
-    # The dial's two ends are alike (the speed cap, no time charge) until the course is learnt
-    # under "realistic", at 24 M env-steps; the trade-off is learnt from there (docs/agility.md).
+    # The dial's fast end (no speed cap, a time charge) is learnt from the first rollout, beside
+    # the safe end: a pilot that first learnt the course under the speed cap stayed near 6 m/s when
+    # fine-tuned for speed (13.65 s at the fast end), while this one flies it in 9-10 s
+    # (docs/notebook/agility.md).
     curriculum:
-      - {until: 9_000_000, realism: none, env_kwargs: {start_gate: through, fast_weights: {overspeed: -5.0, time: 0.0}},
-         learning_rate: 1.0e-3}
-      - {until: 13_000_000, realism: mild, env_kwargs: {fast_weights: {overspeed: -5.0, time: 0.0}}}
-      - {until: 24_000_000, env_kwargs: {fast_weights: {overspeed: -5.0, time: 0.0}}}
+      - {until: 9_000_000, realism: none, env_kwargs: {start_gate: through}, learning_rate: 1.0e-3}
+      - {until: 13_000_000, realism: mild}
+      - {until: 24_000_000}  # no change of its own: the bundled slalom was trained with this boundary
     eval_freq: 250_000
     eval_episodes: 100
     checkpoint_freq: 500_000
