@@ -186,7 +186,6 @@ def test_the_leaderboard_command_measures_the_controllers_and_keeps_other_tasks(
 
 def test_the_leaderboard_reads_the_pilots_cards_again_and_keeps_the_measured_rows(tmp_path):
     import json
-
     from pathlib import Path
 
     data = json.loads((Path(__file__).resolve().parents[1] / "docs" / "leaderboard.json").read_text())
