@@ -100,15 +100,13 @@ def test_the_dial_can_narrow_the_vehicle_spread_for_training_and_a_pilot_never_f
     np.testing.assert_array_equal(narrowed.dial, whole.dial)  # the same draws, in the same order
     np.testing.assert_array_equal(narrowed.states, whole.states)
     a = whole.dial
-    keep = np.minimum(1.0, 2.0 * (1.0 - a))  # the whole spread up to 0.5, none at 1
-    assert (a < 0.5).any() and (a > 0.5).any()
     mass = whole._packed_params[:, 0] / whole.params.mass_kg
     mass_narrowed = narrowed._packed_params[:, 0] / whole.params.mass_kg
-    np.testing.assert_allclose(mass_narrowed - 1.0, keep * (mass - 1.0), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(mass_narrowed - 1.0, (1.0 - a) * (mass - 1.0), rtol=0, atol=1e-12)
     lag, lag_narrowed = whole._real.actuation, narrowed._real.actuation
-    np.testing.assert_allclose(lag_narrowed[:, 4:8], keep[:, None] * lag[:, 4:8], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(narrowed._real.wind, keep[:, None] * whole._real.wind, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(narrowed._real.gust_sigma, keep * whole._real.gust_sigma, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(lag_narrowed[:, 4:8], (1.0 - a[:, None]) * lag[:, 4:8], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(narrowed._real.wind, (1.0 - a[:, None]) * whole._real.wind, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(narrowed._real.gust_sigma, (1.0 - a) * whole._real.gust_sigma, rtol=0, atol=1e-12)
     fixed = make_batch("flip", 4, aggressiveness=1.0, realism="realistic", dial_narrows_realism=True)
     fixed.seed(list(range(4)))
     fixed.reset()

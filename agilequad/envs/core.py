@@ -201,8 +201,7 @@ class QuadBatch:
             low, high = self.dial_range
             self.dial[idx] = [low if low == high else self.rngs[i].uniform(low, high) for i in idx]
         if draws is not None:
-            # the whole spread up to the dial's middle, then narrowed linearly to none at its fast end
-            narrow = np.clip(2.0 * self.dial[idx] - 1.0, 0.0, 1.0) if self.dial_narrows_realism else None
+            narrow = self.dial[idx] if self.dial_narrows_realism else None
             real.apply(draws, idx, self._packed_params, self.hover_thrusts, narrow)
         self.thrusts[idx] = self.hover_thrusts[idx, None]
         if self.ctbr:  # the pilot "sent" a hover command before the episode, and the motors obey it

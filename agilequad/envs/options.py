@@ -91,7 +91,7 @@ class SimOptions:
     observation_history: int = option(0, "then append the task's observations of the K steps before this one (K × the task's length, newest first), as the sensors saw them; at reset they are the first observation", "steps")  # fmt: skip
     aggressiveness: Any = option(None, "the speed-safety dial ([The speed-safety dial](#the-speed-safety-dial)): a number in [0, 1], `random` (U(0, 1) per drone at every reset) or a range `[low, high]`; appended as the last observation entry; flip, dive and slalom")  # fmt: skip
     fast_weights: dict[str, float] | None = option(None, "single weights of the dial's fast end over the task's, e.g. `{\"time\": -5}`")  # fmt: skip
-    dial_narrows_realism: bool = option(False, "a training aid: at aggressiveness a, each deviation of `realism` from the ideal vehicle that a drone draws (vehicle, motors, latency, wind, gusts, noise) is scaled by min(1, 2 (1 − a)), so the dial's fast end learns the nominal vehicle and its safe half the whole spread; a pilot is always evaluated under the realism it is given, whole")  # fmt: skip
+    dial_narrows_realism: bool = option(False, "a training aid: at aggressiveness a, each deviation of `realism` from the ideal vehicle that a drone draws (vehicle, motors, latency, wind, gusts, noise) is scaled by 1 − a, so the dial's fast end learns the nominal vehicle and its safe end the whole spread; a pilot is always evaluated under the realism it is given, whole")  # fmt: skip
 
     def __post_init__(self) -> None:
         if self.action_mode not in ACTION_MODES:

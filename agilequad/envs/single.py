@@ -63,7 +63,7 @@ class QuadRotor(gym.Env):
             or a range; the last observation entry. None: no dial.
         fast_weights: single weights of the dial's fast end.
         dial_narrows_realism: a training aid: the dial also scales the drawn realism's deviations
-            from the ideal vehicle by min(1, 2 (1 - aggressiveness)).
+            from the ideal vehicle by 1 - aggressiveness.
         **options: the task's declared options (docs/conventions.md lists them per task).
 
     The keywords from ``reward_variant`` to ``dial_narrows_realism`` are the fields of
