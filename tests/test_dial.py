@@ -112,9 +112,13 @@ def test_the_dial_can_narrow_the_vehicle_spread_for_training_and_a_pilot_never_f
     fixed.reset()
     np.testing.assert_allclose(fixed._packed_params, np.tile(fixed.params.packed(), (4, 1)), rtol=0, atol=1e-12)
 
-    from agilequad.evaluation.pilot import TRAINING_AIDS
+    from agilequad.evaluation import load_pilot
+    from agilequad.models import read_meta
+    from agilequad.pilots import pilot_path
 
-    assert "dial_narrows_realism" in TRAINING_AIDS  # Pilot.env_kwargs leaves it out: evaluations fly the whole spread
+    # The bundled flip was trained with it; its evaluations fly the realism they are given whole.
+    assert read_meta(pilot_path("flip"))["env_kwargs"]["dial_narrows_realism"] is True
+    assert "dial_narrows_realism" not in load_pilot("flip").env_kwargs
 
 
 def test_hover_has_no_dial():

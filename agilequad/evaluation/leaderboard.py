@@ -26,7 +26,7 @@ from agilequad.evaluation.robustness import BAR, SHORT, robustness
 METRICS = {
     "hover": ("first_in_tolerance_s", "first within tolerance [s]"),
     "dive": ("time_to_target_s", "time to target [s]"),
-    "flip": ("flip_time_s", "time to 360° [s]"),
+    "flip": ("turn_time_s", "time to 360° [s]"),
     "slalom": ("course_time_s", "course time, the report's course [s]"),
     "track": ("rms_error_m", "RMS position error, 0.5-1.5 m/s [m]"),
 }
