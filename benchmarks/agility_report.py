@@ -143,7 +143,7 @@ def main() -> None:
             fig.savefig(IMG / f"agility_{task}.png", dpi=100)
     if not args.no_write:
         write_table("where-the-time-goes", lines, "agility_report.py",
-                    "episode seed 1,000,000, nominal vehicle; nothing else running", (AGILITY,))  # fmt: skip
+                    "episode seed 1,000,000, nominal vehicle; the table holds no timings", (AGILITY,))  # fmt: skip
 
 
 if __name__ == "__main__":

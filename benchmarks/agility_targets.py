@@ -62,7 +62,7 @@ def main() -> None:
             if dial is not None and result.success_rate < 0.95 and dial > 0.25:
                 settings.append(dial - 0.25)  # below 95 %: the fastest setting that keeps it is the one to quote
     if not args.no_write:
-        write_table("targets", lines, "agility_targets.py", "nominal vehicle; nothing else running", (AGILITY,))
+        write_table("targets", lines, "agility_targets.py", "nominal vehicle; the table holds no timings", (AGILITY,))
 
 
 if __name__ == "__main__":
