@@ -59,7 +59,6 @@ class QuadBatch:
         self.action_history = action_history
         self.observation_history = observation_history
         self._set_up_dial(o.aggressiveness)
-        self.dial_narrows_realism = o.dial_narrows_realism
         self.obs_dim = task.obs_dim * (1 + observation_history) + 4 * action_history + (self.dial_range is not None)
         """The task's observation, the last ``action_history`` commanded thrusts (N, newest first), then
         the task's observations of the ``observation_history`` steps before this one (newest first),
@@ -201,7 +200,7 @@ class QuadBatch:
             low, high = self.dial_range
             self.dial[idx] = [low if low == high else self.rngs[i].uniform(low, high) for i in idx]
         if draws is not None:
-            narrow = self.dial[idx] if self.dial_narrows_realism else None
+            narrow = self.dial[idx] if self.options.dial_narrows_realism else None
             real.apply(draws, idx, self._packed_params, self.hover_thrusts, narrow)
         self.thrusts[idx] = self.hover_thrusts[idx, None]
         if self.ctbr:  # the pilot "sent" a hover command before the episode, and the motors obey it

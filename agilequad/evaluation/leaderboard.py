@@ -188,8 +188,8 @@ def measure(task: str, controllers: tuple[str, ...], episodes: int = 100, robust
 def refresh_pilots(task: str, entry: dict) -> dict:
     """``task``'s measured leaderboard ``entry`` with its pilots' rows read again from their cards
     (after a pilot ships); the controllers' and the other algorithms' rows are kept as measured."""
-    names = {f"pilot `{name}`" for name in PILOTS[task]} | {"pilot `racer` (any course)"}
     pilots = [row for name in PILOTS[task] for row in pilot_rows(name, task)]
+    names = {row["method"] for row in pilots}
     return {**entry, "rows": pilots + [row for row in entry["rows"] if row["method"] not in names]}
 
 
