@@ -16,6 +16,7 @@ from agilequad.cli.common import (
     CLIError,
     add_flight_args,
     add_model_args,
+    add_vehicle_arg,
     check_output_file,
     check_output_folder,
     flight_options,
@@ -44,6 +45,13 @@ def cmd_train(args: argparse.Namespace) -> int:
         overrides["reward_variant"] = args.reward_variant
     if args.task is None and args.resume is None:
         raise CLIError(f"name a task ({task_names()}), or pass --resume RUN_DIR_OR_ZIP")
+    if args.vehicle is not None:
+        if args.resume is not None:
+            raise CLIError("--vehicle is for a new run; a resumed run keeps the airframe it was trained on")
+        from agilequad.training.config import load_profile
+
+        given = overrides.get("env_kwargs", load_profile(args.task, args.profile, args.algo).get("env_kwargs", {}))
+        overrides["env_kwargs"] = {**given, "vehicle": args.vehicle}
     try:
         run_dir = train(
             task=args.task,
@@ -383,6 +391,7 @@ def _add_train_command(sub) -> None:
         metavar="RATE",
         help="stop early once an evaluation during training reaches this success rate (e.g. 0.98)",
     )
+    add_vehicle_arg(p, "the airframe to train on (docs/vehicles.md; default: the report's vehicle)")
     p.add_argument(
         "--init-from",
         metavar="PILOT_OR_ZIP",

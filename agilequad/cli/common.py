@@ -176,12 +176,23 @@ def with_dial(env_kwargs: dict, aggressiveness: float | None) -> dict:
     return {**env_kwargs, "aggressiveness": aggressiveness}
 
 
+def add_vehicle_arg(p: argparse.ArgumentParser, what: str) -> None:
+    """``--vehicle NAME``: the airframe (docs/vehicles.md)."""
+    from agilequad.dynamics.vehicles import VEHICLES
+
+    p.add_argument("--vehicle", choices=tuple(VEHICLES), help=what)
+
+
 def add_flight_args(p: argparse.ArgumentParser) -> None:
-    """``--course`` and ``--aggressiveness``: what a pilot flies, beyond its own env options."""
+    """``--course``, ``--aggressiveness`` and ``--vehicle``: what a pilot flies, beyond its own env options."""
     p.add_argument("--course", metavar="FILE", help=COURSE_HELP)
     p.add_argument("--aggressiveness", type=dial_setting, metavar="A", help=DIAL_HELP)
+    add_vehicle_arg(p, "fly the pilot on this airframe instead of its own (docs/vehicles.md)")
 
 
 def flight_options(task: str, env_kwargs: dict, args: argparse.Namespace) -> dict:
-    """A pilot's env options with ``--course`` and ``--aggressiveness`` applied."""
-    return with_dial(with_course(task, env_kwargs, args.course), args.aggressiveness)
+    """A pilot's env options with ``--course``, ``--aggressiveness`` and ``--vehicle`` applied."""
+    out = with_dial(with_course(task, env_kwargs, args.course), args.aggressiveness)
+    if getattr(args, "vehicle", None) is not None:
+        out = {**out, "vehicle": args.vehicle}
+    return out

@@ -38,7 +38,7 @@ class QuadBatch:
         if isinstance(num_drones, bool) or int(num_drones) != num_drones or num_drones < 1:
             raise OptionError(f"num_drones must be a positive integer, got {num_drones!r}")
         self.options = o = options if options is not None else SimOptions()
-        params, action_history, observation_history = o.params, o.action_history, o.observation_history
+        params, action_history, observation_history = o.vehicle_params, o.action_history, o.observation_history
         max_episode_steps = o.max_episode_steps
         self.ctbr_max_rates = o.ctbr_max_rates_radps
         self.max_body_rate = float(o.max_body_rate_radps)
@@ -83,7 +83,8 @@ class QuadBatch:
         self._applied = np.zeros((n, 4))  # (N, 4) N, mean motor commands of the rate loop last step
         self.set_vehicles(params)
         self.thrusts[:] = self.hover_thrusts[:, None]
-        self.realism = o.realism
+        self.airframe = o.airframe
+        self.realism = o.flown_realism
         self._actuated, self._noisy = self.realism.actuated or self.ctbr, self.realism.noisy  # checked every step
         self._real: RealismState | None = None
         if self.realism.enabled or self.ctbr:
@@ -91,7 +92,12 @@ class QuadBatch:
                 raise OptionError("realism draws each drone's vehicle itself; pass one nominal VehicleParams with it")
             loop = int(np.ceil(self.rate_loop_hz * self.dt - 1e-9)) if self.ctbr else 1
             self._real = RealismState(
-                self.realism, n, self.dt, self.params.packed(), min_substeps=max(loop, self.substeps)
+                self.realism,
+                n,
+                self.dt,
+                self.params.packed(),
+                min_substeps=max(loop, self.substeps),
+                motor_lag=self.airframe.motor_lag(),
             )
             if not self.realism.enabled:
                 self._real.motors[:] = self.hover_thrusts[:, None]
@@ -400,6 +406,7 @@ class QuadBatch:
             "rate_loop_hz": self.rate_loop_hz,
             "ctbr_max_rates_radps": list(self.ctbr_max_rates),
             "vehicle": self.params.to_dict(),
+            **({"airframe": self.options.vehicle} if self.options.vehicle is not None else {}),
         }
 
 

@@ -15,7 +15,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
+from agilequad.dynamics.params import VehicleParams
 from agilequad.dynamics.rigid_body import INTEGRATORS
+from agilequad.dynamics.vehicles import Airframe, airframe
 from agilequad.envs.realism import Realism
 from agilequad.errors import OptionError
 from agilequad.tasks.options import option
@@ -92,6 +94,7 @@ class SimOptions:
     aggressiveness: Any = option(None, "the speed-safety dial ([The speed-safety dial](#the-speed-safety-dial)): a number in [0, 1], `random` (U(0, 1) per drone at every reset) or a range `[low, high]`; appended as the last observation entry; flip, dive and slalom")  # fmt: skip
     fast_weights: dict[str, float] | None = option(None, "single weights of the dial's fast end over the task's, e.g. `{\"time\": -5}`")  # fmt: skip
     dial_narrows_realism: bool = option(False, "a training aid: at aggressiveness a, each deviation of `realism` from the ideal vehicle that a drone draws (vehicle, motors, latency, wind, gusts, noise) is scaled by 1 − a, so the dial's fast end learns the nominal vehicle and its safe end the whole spread; a pilot is always evaluated under the realism it is given, whole")  # fmt: skip
+    vehicle: str | None = option(None, "the airframe ([vehicles.md](vehicles.md)): `report` (the report's 0.5 kg vehicle, ideal motors), `crazyflie` or `racer5`; its mass, inertia, rotors, thrust limit and motor lag (added to the realism's); None: `report`. `params` given as a dict changes single fields of it")  # fmt: skip
 
     def __post_init__(self) -> None:
         if self.action_mode not in ACTION_MODES:
@@ -128,6 +131,7 @@ class SimOptions:
         if steps and not (_whole(steps) and steps >= 1):  # None or 0: the task's own length
             raise OptionError(f"max_episode_steps must be positive, got {steps!r}")
         object.__setattr__(self, "realism", Realism.coerce(self.realism))
+        airframe(self.vehicle)  # a bad name fails here, in one line
         if dial_range(self.aggressiveness) is None and self.dial_narrows_realism:
             raise OptionError("dial_narrows_realism needs the speed-safety dial (give aggressiveness)")
         if not isinstance(self.dial_narrows_realism, bool):
@@ -160,6 +164,29 @@ class SimOptions:
     @property
     def ctbr(self) -> bool:
         return self.action_mode == "ctbr"
+
+    @property
+    def airframe(self) -> Airframe:
+        """The airframe flown (``vehicle``; the report's by default)."""
+        return airframe(self.vehicle)
+
+    @property
+    def vehicle_params(self) -> VehicleParams | list | None:
+        """``params`` over the airframe's: with a ``vehicle``, None gives the airframe's rigid body
+        and a dict changes single fields of it; without one, ``params`` as given."""
+        if self.vehicle is None:
+            return self.params
+        base = self.airframe.params()
+        if self.params is None:
+            return base
+        if isinstance(self.params, dict):
+            return VehicleParams.coerce({**base.to_dict(), **self.params})
+        return self.params
+
+    @property
+    def flown_realism(self) -> Realism:
+        """``realism`` on the airframe: its motor time constants added to the realism's."""
+        return self.realism.with_motor_lag(*self.airframe.motor_lag())
 
     @property
     def dial(self) -> tuple[float, float] | None:

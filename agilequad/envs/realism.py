@@ -104,6 +104,18 @@ class Realism:
     def to_dict(self) -> dict[str, Any]:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
+    def with_motor_lag(self, tau_up_s: float, tau_down_s: float) -> Realism:
+        """This realism on an airframe whose own motors lag by ``tau_up_s`` / ``tau_down_s``: the
+        drawn time constants are the airframe's plus this realism's (docs/vehicles.md)."""
+        if tau_up_s == 0.0 and tau_down_s == 0.0:
+            return self
+        up, down = self.motor_tau_up_s, self.motor_tau_down_s
+        return replace(
+            self,
+            motor_tau_up_s=(up[0] + tau_up_s, up[1] + tau_up_s),
+            motor_tau_down_s=(down[0] + tau_down_s, down[1] + tau_down_s),
+        )
+
     @classmethod
     def coerce(cls, value: Realism | str | dict | None) -> Realism:
         """A Realism from itself, a preset name, or a dict (a ``"preset"`` key plus changes)."""
@@ -206,8 +218,20 @@ N_DRAWS = len(_RANGED) + 3 + 4 + 1 + 1  # + inertia per axis, gain per motor, wi
 class RealismState:
     """Per-drone arrays of a batch flying ``realism`` (all drone-first)."""
 
-    def __init__(self, realism: Realism, n: int, dt: float, nominal_packed: np.ndarray, min_substeps: int = 1):
+    def __init__(
+        self,
+        realism: Realism,
+        n: int,
+        dt: float,
+        nominal_packed: np.ndarray,
+        min_substeps: int = 1,
+        motor_lag: tuple[float, float] = (0.0, 0.0),
+    ):
         self.realism = realism
+        # The nominal vehicle's value of each draw column (the dial's narrowing moves towards it):
+        # the ideal vehicle's, with the airframe's own motor lag.
+        self._ideal = _IDEAL.copy()
+        self._ideal[[_TAU_UP, _TAU_DOWN]] = motor_lag
         self.substeps = max(min_substeps, round(realism.physics_hz * dt) if realism.actuated else 1)
         self.history = np.zeros((n, int(realism.latency_s[1] / dt + 1e-9) + 2, 4))  # (N, H, 4) commands, newest first
         self.motors = np.zeros((n, 4))  # (N, 4) N, actual motor thrusts
@@ -238,14 +262,15 @@ class RealismState:
         self, u: np.ndarray, idx: np.ndarray, packed: np.ndarray, hover: np.ndarray, narrow: np.ndarray | None = None
     ) -> None:
         """Drones ``idx``'s vehicle and disturbances from their draws ``u``; writes their rows of
-        ``packed`` (N, P). ``narrow`` (n,) in [0, 1] scales each drawn deviation from the ideal
-        vehicle (and the gusts) by 1 - narrow: 1 flies the ideal vehicle."""
+        ``packed`` (N, P). ``narrow`` (n,) in [0, 1] scales each drawn deviation from the nominal
+        vehicle (and the gusts) by 1 - narrow: 1 flies the nominal vehicle (the ideal one, with
+        the airframe's own motor lag)."""
         # The last draw seeds the drone's noise stream (53 random bits).
         seeds = (u[:, -1] * 2.0**53).astype(np.uint64) + np.uint64(1)
         d = self._low + self._span * u[:, : len(self._low)]  # (n, 19) every ranged value at once
         if narrow is not None:
             keep = (1.0 - np.asarray(narrow, dtype=np.float64))[:, None]
-            d = _IDEAL + keep * (d - _IDEAL)
+            d = self._ideal + keep * (d - self._ideal)
             self.gust_sigma[idx] = self.realism.gust_mps2 * keep[:, 0]
         heading = 2.0 * np.pi * u[:, N_DRAWS - 2]
         _apply_draws(

@@ -64,9 +64,11 @@ class QuadRotor(gym.Env):
         fast_weights: single weights of the dial's fast end.
         dial_narrows_realism: a training aid: the dial also scales the drawn realism's deviations
             from the ideal vehicle by 1 - aggressiveness.
+        vehicle: the airframe, ``"report"`` (None), ``"crazyflie"`` or ``"racer5"``
+            (docs/vehicles.md); ``params`` as a dict changes single fields of it.
         **options: the task's declared options (docs/conventions.md lists them per task).
 
-    The keywords from ``reward_variant`` to ``dial_narrows_realism`` are the fields of
+    The keywords from ``reward_variant`` to ``vehicle`` are the fields of
     :class:`~agilequad.envs.options.SimOptions`, in its order (tests/test_envs.py checks it).
     """
 
@@ -96,6 +98,7 @@ class QuadRotor(gym.Env):
         aggressiveness: float | str | tuple[float, float] | None = None,
         fast_weights: dict[str, float] | None = None,
         dial_narrows_realism: bool = False,
+        vehicle: str | None = None,
         normalize_actions: bool = False,
         **options: Any,
     ) -> None:

@@ -1,0 +1,109 @@
+"""The airframe presets (docs/vehicles.md): hover thrust, thrust-to-weight, motor lag, and the
+report's vehicle unchanged."""
+
+import math
+
+import numpy as np
+import pytest
+
+from agilequad.dynamics.params import VehicleParams
+from agilequad.dynamics.vehicles import VEHICLES, airframe
+from agilequad.envs import make_batch
+from agilequad.envs.options import SimOptions
+from agilequad.errors import OptionError
+
+# What docs/vehicles.md states for each preset: (mass kg, thrust-to-weight, motor time constant s).
+STATED = {"report": (0.5, 3.0, 0.0), "crazyflie": (0.027, 1.966, 0.072), "racer5": (0.73, 6.268, 0.05)}
+
+
+@pytest.mark.parametrize("name", sorted(VEHICLES))
+def test_hover_thrust_and_thrust_to_weight(name):
+    a = airframe(name)
+    mass, thrust_to_weight, tau = STATED[name]
+    assert a.mass_kg == mass
+    assert a.thrust_to_weight == pytest.approx(thrust_to_weight, abs=5e-4)
+    assert a.motor_lag() == (tau, tau)
+    # The thrust curve at the hover command lifts exactly the weight, and the env flies that.
+    hover = a.thrust(a.command(a.hover_thrust_n))
+    assert 4.0 * hover == pytest.approx(mass * 9.81, rel=1e-12)
+    batch = make_batch("hover", 1, SimOptions(vehicle=name))
+    assert batch.hover_thrusts[0] == pytest.approx(a.hover_thrust_n, rel=1e-12)
+    assert batch.max_thrusts[0] == pytest.approx(a.max_thrust_n, rel=1e-12)
+
+
+def _at_rest(batch):
+    batch.reset()
+    batch.states[:] = 0.0
+    batch.states[:, 2] = 10.0
+    batch.states[:, 6] = 1.0
+
+
+@pytest.mark.parametrize("name", ["crazyflie", "racer5"])
+def test_motor_step_response_has_the_stated_time_constant(name):
+    """All four motors stepped from hover to full thrust at t = 0: one control step of exactly τ
+    later each motor is 1 - 1/e of the way, and the climb speed is the integral of that
+    exponential, (4 / m) ΔF (τ - τ (1 - e^-1)) (the body feels the lag, not only the motor)."""
+    a = airframe(name)
+    tau = a.motor_tau_up_s
+    batch = make_batch("hover", 1, SimOptions(vehicle=name, control_rate_hz=1.0 / tau))
+    _at_rest(batch)
+    hover, full = a.hover_thrust_n, a.max_thrust_n
+    batch.step(np.full((1, 4), full))
+    motors = batch._real.motors[0].copy()
+    assert motors == pytest.approx(np.full(4, hover + (full - hover) * (1.0 - math.exp(-1.0))), rel=1e-9)
+    climb = 4.0 * (full - hover) / a.mass_kg * (tau - tau * (1.0 - math.exp(-1.0)))
+    assert batch.states[0, 5] == pytest.approx(climb, rel=1e-6)
+    # And back down: falling, the same time constant.
+    batch.step(np.full((1, 4), hover))
+    back = hover + (motors[0] - hover) * math.exp(-1.0)
+    assert batch._real.motors[0] == pytest.approx(np.full(4, back), rel=1e-9)
+
+
+def test_report_vehicle_is_the_default_bit_for_bit():
+    """``vehicle="report"`` flies exactly what no vehicle flies (every shipped pilot's numbers)."""
+    runs = []
+    for options in (SimOptions(realism="realistic"), SimOptions(realism="realistic", vehicle="report")):
+        batch = make_batch("hover", 4, options)
+        batch.seed(range(4))
+        batch.reset()
+        rng = np.random.default_rng(0)
+        for _ in range(30):
+            batch.step(rng.uniform(0.0, batch.max_thrust, (4, 4)))
+        runs.append((batch.states.copy(), batch.reward.copy()))
+    assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
+    assert airframe("report").params() == VehicleParams()
+
+
+def test_realism_around_an_airframe_adds_its_motor_lag():
+    """``realistic`` on the Crazyflie: its drawn time constants are the airframe's 72 ms plus the
+    preset's 10-40 ms (rising) and 10-60 ms (falling); its other spreads are relative already."""
+    batch = make_batch("hover", 64, SimOptions(vehicle="crazyflie", realism="realistic"))
+    batch.seed(range(64))
+    batch.reset()
+    act = batch._real.actuation
+    up, down = act[:, 4], act[:, 5]
+    assert up.min() >= 0.082 and up.max() <= 0.112 and np.ptp(up) > 0.02
+    assert down.min() >= 0.082 and down.max() <= 0.132
+    masses = [batch.vehicle(i).mass_kg for i in range(64)]
+    assert 0.8 * 0.027 <= min(masses) and max(masses) <= 1.2 * 0.027
+
+
+def test_params_change_single_fields_of_the_airframe():
+    batch = make_batch("hover", 1, SimOptions(vehicle="crazyflie", params={"mass_kg": 0.030}))
+    assert batch.params.mass_kg == 0.030
+    assert batch.params.ixx == airframe("crazyflie").inertia_kgm2[0]
+    assert batch.config()["airframe"] == "crazyflie"
+
+
+def test_unknown_vehicle_is_one_line():
+    with pytest.raises(OptionError, match="unknown vehicle 'cf3'; choose one of report, crazyflie, racer5"):
+        SimOptions(vehicle="cf3")
+
+
+def test_thrust_curve_inverts_and_never_pulls():
+    for a in VEHICLES.values():
+        u = np.linspace(0.0, 1.0, 11)
+        t = a.thrust(u)
+        assert (t >= 0.0).all() and t[-1] == pytest.approx(a.max_thrust_n)
+        positive = t > 0.0
+        assert a.command(t[positive]) == pytest.approx(u[positive], abs=1e-12)
