@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from agilequad.dynamics.params import VehicleParams
-from agilequad.dynamics.vehicles import VEHICLES, airframe
+from agilequad.dynamics.vehicles import HELD_OUT, VEHICLES, airframe
 from agilequad.envs import make_batch
 from agilequad.envs.options import SimOptions
 from agilequad.errors import OptionError
@@ -96,7 +96,7 @@ def test_params_change_single_fields_of_the_airframe():
 
 
 def test_unknown_vehicle_is_one_line():
-    with pytest.raises(OptionError, match="unknown vehicle 'cf3'; choose one of report, crazyflie, racer5"):
+    with pytest.raises(OptionError, match="unknown vehicle 'cf3'; choose one of report, crazyflie, racer5, any"):
         SimOptions(vehicle="cf3")
 
 
@@ -107,3 +107,45 @@ def test_thrust_curve_inverts_and_never_pulls():
         assert (t >= 0.0).all() and t[-1] == pytest.approx(a.max_thrust_n)
         positive = t > 0.0
         assert a.command(t[positive]) == pytest.approx(u[positive], abs=1e-12)
+
+
+def test_command_mode_goes_through_the_thrust_curve():
+    a = airframe("racer5")
+    batch = make_batch("hover", 1, SimOptions(vehicle="racer5", action_mode="command", action_history=1))
+    batch.reset()
+    hover_u = float(a.command(a.hover_thrust_n))
+    assert batch.obs[0, -4:] == pytest.approx(np.full(4, hover_u))  # the history starts at the hover command
+    u = np.array([[0.0, 0.3, 0.7, 1.0]])
+    batch.step(u)
+    assert batch.thrusts[0] == pytest.approx(a.thrust(u[0]), rel=1e-12)
+    assert batch.obs[0, -4:] == pytest.approx(u[0])  # the commands, not newtons
+    assert list(batch.action_high) == [1.0] * 4
+
+
+def test_any_vehicle_draws_an_airframe_per_drone_and_a_batch_is_its_singles():
+    options = SimOptions(vehicle="any", action_mode="command", realism="realistic", control_rate_hz=100)
+    batch = make_batch("hover", 6, options)
+    batch.seed(range(6))
+    batch.reset()
+    masses = [batch.vehicle(i).mass_kg for i in range(6)]
+    assert len(set(masses)) == 6 and 0.025 * 0.8 <= min(masses) and max(masses) <= 1.5 * 1.2
+    rng = np.random.default_rng(1)
+    actions = rng.uniform(0.3, 0.8, (20, 6, 4))
+    for a in actions:
+        batch.step(a)
+    for i in (0, 4):
+        single = make_batch("hover", 1, options)
+        single.seed([i])
+        single.reset()
+        for a in actions:
+            single.step(a[i : i + 1])
+        assert np.array_equal(single.states[0], batch.states[i])
+    with pytest.raises(OptionError, match="action_mode='command'"):
+        SimOptions(vehicle="any")
+
+
+def test_held_out_airframes_fly_by_name():
+    for name, a in HELD_OUT.items():
+        batch = make_batch("hover", 1, SimOptions(vehicle=name, action_mode="command"))
+        assert batch.params.mass_kg == pytest.approx(a.mass_kg)
+        assert 1.7 <= a.thrust_to_weight <= 6.0

@@ -123,14 +123,14 @@ class Airframe:
         """The numbers a reader compares airframes by (docs/vehicles.md's table)."""
         return {
             "vehicle": self.name,
-            "mass_kg": self.mass_kg,
-            "arm_m": round(self.arm_m, 5),
+            "mass_kg": round(float(self.mass_kg), 5),
+            "arm_m": round(float(self.arm_m), 5),
             "thrust_to_weight": round(self.thrust_to_weight, 3),
             "max_thrust_per_motor_n": round(self.max_thrust_n, 5),
-            "motor_tau_up_s": self.motor_tau_up_s,
-            "motor_tau_down_s": self.motor_tau_down_s,
+            "motor_tau_up_s": float(self.motor_tau_up_s),
+            "motor_tau_down_s": float(self.motor_tau_down_s),
             "max_body_rate_radps": self.max_body_rate_radps,
-            "size_m": round(self.size_m, 4),
+            "size_m": round(float(self.size_m), 4),
         }
 
 
@@ -214,6 +214,91 @@ VEHICLES: dict[str, Airframe] = {
     ),
 }
 DEFAULT_VEHICLE = "report"
+ANY_VEHICLE = "any"
+"""``vehicle="any"``: every drone draws its airframe from :data:`GENERALIST` at every reset."""
+
+
+@dataclass(frozen=True)
+class AirframeDistribution:
+    """Airframes of every size, scaled consistently (docs/vehicles.md): mass log-uniform; the
+    arm grows with mass as through the Crazyflie and the 5-inch racer (arm ∝ m^0.442), times a
+    spread; inertia k m arm^2 with k log-uniform; thrust-to-weight, yaw torque ratio, motor time
+    constant and the thrust curve's shape (T(u) = T_max (α u^2 + (1 - α) u)) uniform."""
+
+    mass_kg: tuple[float, float] = (0.025, 1.5)
+    thrust_to_weight: tuple[float, float] = (1.7, 6.0)
+    arm_spread: tuple[float, float] = (0.8, 1.25)
+    inertia_k: tuple[float, float] = (0.2, 1.4)
+    izz_over_ixx: tuple[float, float] = (1.5, 2.0)
+    torque_ratio_m: tuple[float, float] = (0.005, 0.025)
+    motor_tau_s: tuple[float, float] = (0.02, 0.1)
+    quadratic_share: tuple[float, float] = (0.5, 1.0)
+
+    N_DRAWS = 9
+
+    def airframe(self, u: np.ndarray) -> Airframe:
+        """The airframe of 9 uniform draws ``u`` in [0, 1)."""
+
+        def uniform(r, x):
+            return r[0] + (r[1] - r[0]) * x
+
+        def log_uniform(r, x):
+            return math.exp(uniform((math.log(r[0]), math.log(r[1])), x))
+
+        mass = log_uniform(self.mass_kg, u[0])
+        arm = 0.0396 * (mass / 0.027) ** 0.442 * uniform(self.arm_spread, u[1])
+        ixx = log_uniform(self.inertia_k, u[2]) * mass * arm * arm
+        iyy = ixx * uniform((0.9, 1.1), u[3])
+        izz = ixx * uniform(self.izz_over_ixx, u[4])
+        t_max = uniform(self.thrust_to_weight, u[5]) * mass * GRAVITY_MPS2 / 4.0
+        share = uniform(self.quadratic_share, u[6])
+        tau = uniform(self.motor_tau_s, u[7])
+        return Airframe(
+            name="any", description="drawn from the generalist's distribution", mass_kg=mass,
+            inertia_kgm2=(ixx, iyy, izz), rotor_spacing_m=arm * math.sqrt(2.0),
+            thrust_curve=(0.0, t_max * (1.0 - share), t_max * share),
+            torque_ratio_m=uniform(self.torque_ratio_m, u[8]), motor_tau_up_s=tau, motor_tau_down_s=tau,
+            max_body_rate_radps=35.0, propeller_radius_m=0.6 * arm,
+        )  # fmt: skip
+
+    def at(self, name: str, description: str, mass_kg: float, thrust_to_weight: float, inertia_k: float,
+           motor_tau_s: float, arm_spread: float = 1.0, quadratic_share: float = 0.75,
+           torque_ratio_m: float = 0.015) -> Airframe:  # fmt: skip
+        """The airframe of the distribution's rules at these values (Iyy = Ixx, Izz = 1.75 Ixx)."""
+
+        def inverse(r, x):
+            return (x - r[0]) / (r[1] - r[0])
+
+        def log_inverse(r, x):
+            return math.log(x / r[0]) / math.log(r[1] / r[0])
+
+        u = np.array([
+            log_inverse(self.mass_kg, mass_kg), inverse(self.arm_spread, arm_spread),
+            log_inverse(self.inertia_k, inertia_k), 0.5, 0.5, inverse(self.thrust_to_weight, thrust_to_weight),
+            inverse(self.quadratic_share, quadratic_share), inverse(self.motor_tau_s, motor_tau_s),
+            inverse(self.torque_ratio_m, torque_ratio_m),
+        ])  # fmt: skip
+        a = self.airframe(u)
+        return Airframe(**{**{f: getattr(a, f) for f in a.__dataclass_fields__}, "name": name,
+                           "description": description})  # fmt: skip
+
+
+GENERALIST = AirframeDistribution()
+
+HELD_OUT: dict[str, Airframe] = {
+    a.name: a
+    for a in (
+        GENERALIST.at("held-out-micro", "35 g, thrust-to-weight 1.8, slow motors (90 ms)", 0.035, 1.8, 0.3, 0.09),
+        GENERALIST.at("held-out-whoop", "80 g, thrust-to-weight 3, 30 ms motors", 0.08, 3.0, 0.6, 0.03, 0.85),
+        GENERALIST.at("held-out-250", "300 g, thrust-to-weight 4.5, 40 ms motors", 0.3, 4.5, 0.5, 0.04),
+        GENERALIST.at(
+            "held-out-camera", "1 kg, thrust-to-weight 2.2, 80 ms motors, heavy inertia", 1.0, 2.2, 1.2, 0.08, 1.2
+        ),
+        GENERALIST.at("held-out-heavy-racer", "1.4 kg, thrust-to-weight 5.5, 25 ms motors", 1.4, 5.5, 0.3, 0.025),
+    )
+}
+"""Five airframes of the distribution's rules the generalist never trained on (a drawn airframe
+equals one of them with probability 0); with the three presets, what it is judged on."""
 
 
 def airframe(name: str | Airframe | None) -> Airframe:
@@ -222,6 +307,8 @@ def airframe(name: str | Airframe | None) -> Airframe:
         return VEHICLES[DEFAULT_VEHICLE]
     if isinstance(name, Airframe):
         return name
+    if isinstance(name, str) and name in HELD_OUT:
+        return HELD_OUT[name]
     if not isinstance(name, str) or name not in VEHICLES:
-        raise OptionError(f"unknown vehicle {name!r}; choose one of {', '.join(VEHICLES)}")
+        raise OptionError(f"unknown vehicle {name!r}; choose one of {', '.join(VEHICLES)}, any or a held-out airframe")
     return VEHICLES[name]

@@ -11,6 +11,7 @@ from agilequad.dynamics.actuation import integrate_actuated, sense
 from agilequad.dynamics.params import P_GRAVITY, P_MASS, VehicleParams
 from agilequad.dynamics.rate_control import C_GAIN_P, C_GAIN_R, N_CONTROL, pack_controller
 from agilequad.dynamics.rigid_body import DIVERGENCE_REASONS, INTEGRATORS, STATE_DIM, integrate_inplace
+from agilequad.dynamics.vehicles import ANY_VEHICLE, GENERALIST
 from agilequad.envs.options import SimOptions, dial_range
 from agilequad.envs.realism import RealismState
 from agilequad.errors import OptionError
@@ -78,6 +79,10 @@ class QuadBatch:
         self._all = np.arange(n)
         self.action_mode = o.action_mode
         self.ctbr = o.ctbr
+        self.commanded = o.action_mode == "command"  # normalised motor commands through each drone's thrust curve
+        self.any_vehicle = o.vehicle == ANY_VEHICLE  # each drone draws its airframe at every reset
+        self._curves = np.tile(o.airframe.thrust_curve, (n, 1))  # (N, 3) each drone's thrust curve c0, c1, c2
+        self._sent = np.zeros((n, 4))  # (N, 4) the last motor commands in [0, 1] (command mode)
         self.rate_loop_hz = float(o.rate_loop_hz)
         self._control = np.zeros((n, N_CONTROL))  # (N, C) the on-board rate loop's tuning, per drone
         self._applied = np.zeros((n, 4))  # (N, 4) N, mean motor commands of the rate loop last step
@@ -85,9 +90,11 @@ class QuadBatch:
         self.thrusts[:] = self.hover_thrusts[:, None]
         self.airframe = o.airframe
         self.realism = o.flown_realism
-        self._actuated, self._noisy = self.realism.actuated or self.ctbr, self.realism.noisy  # checked every step
+        self._actuated = self.realism.actuated or self.ctbr or self.any_vehicle  # checked every step
+        self._noisy = self.realism.noisy
+        self._draws = self.realism.enabled or self.any_vehicle  # reset draws each drone's vehicle
         self._real: RealismState | None = None
-        if self.realism.enabled or self.ctbr:
+        if self._draws or self.ctbr:
             if self.realism.enabled and len({tuple(v.packed()) for v in self.vehicles}) > 1:
                 raise OptionError("realism draws each drone's vehicle itself; pass one nominal VehicleParams with it")
             loop = int(np.ceil(self.rate_loop_hz * self.dt - 1e-9)) if self.ctbr else 1
@@ -99,7 +106,7 @@ class QuadBatch:
                 min_substeps=max(loop, self.substeps),
                 motor_lag=self.airframe.motor_lag(),
             )
-            if not self.realism.enabled:
+            if not self._draws:
                 self._real.motors[:] = self.hover_thrusts[:, None]
             self.substeps = self._real.substeps  # the lag table is worked out for it
         self._inputs = StepInputs(self.prev_states, self.states, self.thrusts, self.task_state, self.episode, self.dt)
@@ -172,14 +179,14 @@ class QuadBatch:
         """Lower action bounds (4,) of the nominal vehicle: 0 N per motor, or (0 N, -rates) in ctbr."""
         if self.ctbr:
             return np.array([0.0, *(-r for r in self.ctbr_max_rates)])
-        return np.zeros(4)
+        return np.zeros(4)  # thrusts or motor commands
 
     @property
     def action_high(self) -> np.ndarray:
-        """Upper action bounds (4,): max thrust per motor, or (4 x max thrust, rates) in ctbr."""
+        """Upper action bounds (4,): max thrust per motor, (4 x max thrust, rates) in ctbr, 1 in command."""
         if self.ctbr:
             return np.array([4.0 * self.max_thrust, *self.ctbr_max_rates])
-        return np.full(4, self.max_thrust)
+        return np.full(4, 1.0 if self.commanded else self.max_thrust)
 
     # --------------------------------------------------------------------------- simulation
 
@@ -201,7 +208,9 @@ class QuadBatch:
             self.episode[name][idx] = values
         self.prev_states[idx] = self.states[idx]
         real = self._real
-        draws = real.draw([self.rngs[i] for i in idx]) if real is not None and self.realism.enabled else None
+        if self.any_vehicle:
+            self._draw_airframes(idx)
+        draws = real.draw([self.rngs[i] for i in idx]) if self._draws else None
         if self.dial_range is not None:  # drawn after the rest, so that a seed's start is the same without the dial
             low, high = self.dial_range
             self.dial[idx] = [low if low == high else self.rngs[i].uniform(low, high) for i in idx]
@@ -221,8 +230,13 @@ class QuadBatch:
             self._dial_weights[idx] = task.weights + self.dial[idx, None] * (task.weights_fast - task.weights)
             self.obs[idx, -1] = self.dial[idx]
         self.task.observe(self._observed(idx), self.thrusts, self.task_state, self.episode, self.obs, idx)
+        if self.commanded:  # the pilot "sent" the hover command before the episode
+            self._sent[idx] = self._hover_commands(idx)[:, None]
         if self.action_history:
-            self._commands[idx] = real.history[idx, :1] if self.ctbr else self.thrusts[idx, None, :]
+            if self.ctbr:
+                self._commands[idx] = real.history[idx, :1]
+            else:
+                self._commands[idx] = (self._sent if self.commanded else self.thrusts)[idx, None, :]
             self.obs[idx, self.task.obs_dim : self._past_start] = self._commands[idx].reshape(len(idx), -1)
         if self.observation_history:  # before the first step, the earlier observations are the first one
             self._past[idx] = self.obs[idx, None, : self.task.obs_dim]
@@ -276,7 +290,7 @@ class QuadBatch:
         or the realism model's motors, latency and wind, or the ctbr rate loop), the task's score,
         the dial's per-drone weights, sensor noise, the two histories, and the episode ends."""
         real = self._real
-        self._command = self._clip_ctbr if self.ctbr else self._clip_thrusts
+        self._command = self._clip_ctbr if self.ctbr else self._curve_thrusts if self.commanded else self._clip_thrusts
         stages = [self._integrate_actuated if real is not None and self._actuated else self._integrate_ideal]
         if self.observation_history:
             stages.append(self._shift_past_observations)
@@ -294,6 +308,28 @@ class QuadBatch:
 
     def _clip_thrusts(self, a: np.ndarray) -> np.ndarray:
         return np.clip(a, 0.0, self.max_thrusts[:, None], out=self.thrusts)
+
+    def _curve_thrusts(self, a: np.ndarray) -> np.ndarray:
+        """Motor commands (N, 4) in [0, 1] -> thrusts by each drone's thrust curve."""
+        u = np.clip(a, 0.0, 1.0, out=self._sent)
+        c = self._curves
+        thrust = c[:, 0:1] + u * (c[:, 1:2] + c[:, 2:3] * u)
+        return np.clip(thrust, 0.0, self.max_thrusts[:, None], out=self.thrusts)
+
+    def _hover_commands(self, idx: np.ndarray) -> np.ndarray:
+        """The motor command (n,) at which drones ``idx``'s nominal motors give their hover thrust."""
+        c0, c1, c2 = self._curves[idx].T
+        target = self.hover_thrusts[idx] - c0
+        quadratic = c2 > 0.0
+        root = np.sqrt(np.maximum(c1 * c1 + 4.0 * c2 * target, 0.0))
+        return np.where(quadratic, (root - c1) / np.where(quadratic, 2.0 * c2, 1.0), target / np.maximum(c1, 1e-300))
+
+    def _draw_airframes(self, idx: np.ndarray) -> None:
+        """Drones ``idx`` draw their airframes (``vehicle="any"``), before the realism's draws."""
+        frames = [GENERALIST.airframe(self.rngs[i].random(GENERALIST.N_DRAWS)) for i in idx]
+        self.set_vehicles([a.params() for a in frames], idx)
+        self._curves[idx] = [a.thrust_curve for a in frames]
+        self._real.set_nominal(idx, self._packed_params[idx], np.array([a.motor_lag() for a in frames]))
 
     def _clip_ctbr(self, a: np.ndarray) -> np.ndarray:
         high = np.broadcast_to(self.action_high, a.shape).copy()
@@ -342,7 +378,7 @@ class QuadBatch:
 
     def _append_commands(self, commands: np.ndarray) -> None:
         self._commands[:, 1:] = self._commands[:, :-1]
-        self._commands[:, 0] = commands
+        self._commands[:, 0] = self._sent if self.commanded else commands
         self.obs[:, self.task.obs_dim : self._past_start] = self._commands.reshape(self.n, -1)
 
     def _append_past_observations(self, commands: np.ndarray) -> None:

@@ -17,16 +17,18 @@ from typing import Any
 
 from agilequad.dynamics.params import VehicleParams
 from agilequad.dynamics.rigid_body import INTEGRATORS
-from agilequad.dynamics.vehicles import Airframe, airframe
+from agilequad.dynamics.vehicles import ANY_VEHICLE, Airframe, airframe
 from agilequad.envs.realism import Realism
 from agilequad.errors import OptionError
 from agilequad.tasks.options import option
 
 DT_S = 0.05
 """Control step of every task by default (report): 20 Hz."""
-ACTION_MODES = ("thrust", "ctbr")
+ACTION_MODES = ("thrust", "ctbr", "command")
 """``thrust``: four motor thrusts, N (the report's); ``ctbr``: collective thrust, N, and body rates
-p, q, r, rad/s, which an on-board rate loop turns into motor thrusts at ``rate_loop_hz``."""
+p, q, r, rad/s, which an on-board rate loop turns into motor thrusts at ``rate_loop_hz``;
+``command``: four normalised motor commands in [0, 1], which each drone's airframe turns into
+thrust by its thrust curve (docs/vehicles.md), as a firmware does: the same action on any airframe."""
 DEFAULT_ACTION_MODE = ACTION_MODES[0]
 CTBR_MAX_RATES_RADPS = (15.0, 15.0, 5.0)
 """Default body-rate setpoint bounds of the ctbr mode, rad/s (roll, pitch, yaw): about 860 and
@@ -85,8 +87,8 @@ class SimOptions:
     max_episode_steps: int | None = option(None, "time limit (truncation); None: the task's episode time × the control rate", "steps")  # fmt: skip
     max_body_rate_radps: float = option(MAX_BODY_RATE_RADPS, "gyro limit: a faster spin (or a state no longer finite) ends the episode as the task's failure", "rad/s")  # fmt: skip
     realism: Any = option(None, "the vehicle as it really flies, drawn per drone at every reset: a preset (`none`, `mild`, `realistic`, `hard`), a dict or a `Realism` ([robustness.md](robustness.md)); motor lag and latency are solved exactly in time")  # fmt: skip
-    action_history: int = option(0, "append the last K commanded actions (4 K values, newest first: thrusts in N in action order, or ctbr commands) to the task's observation; at reset they are the hover command", "steps")  # fmt: skip
-    action_mode: str = option(DEFAULT_ACTION_MODE, "`thrust` (four motor thrusts, N) or `ctbr` (collective thrust and body rates through the on-board rate loop)")  # fmt: skip
+    action_history: int = option(0, "append the last K commanded actions (4 K values, newest first: thrusts in N in action order, ctbr commands, or motor commands in [0, 1]) to the task's observation; at reset they are the hover command", "steps")  # fmt: skip
+    action_mode: str = option(DEFAULT_ACTION_MODE, "`thrust` (four motor thrusts, N), `ctbr` (collective thrust and body rates through the on-board rate loop) or `command` (four normalised motor commands in [0, 1] through the airframe's thrust curve)")  # fmt: skip
     control_rate_hz: float | None = option(None, "control steps per second (None: 20); times stay in seconds ([Control rate](#control-rate))", "Hz")  # fmt: skip
     rate_loop_hz: float = option(RATE_LOOP_HZ, "rate of the ctbr mode's rate loop (its physics substep)", "Hz")
     ctbr_max_rates_radps: tuple[float, float, float] = option(CTBR_MAX_RATES_RADPS, "the ctbr mode's body-rate setpoint bounds (p, q, r)", "rad/s")  # fmt: skip
@@ -94,7 +96,7 @@ class SimOptions:
     aggressiveness: Any = option(None, "the speed-safety dial ([The speed-safety dial](#the-speed-safety-dial)): a number in [0, 1], `random` (U(0, 1) per drone at every reset) or a range `[low, high]`; appended as the last observation entry; flip, dive and slalom")  # fmt: skip
     fast_weights: dict[str, float] | None = option(None, "single weights of the dial's fast end over the task's, e.g. `{\"time\": -5}`")  # fmt: skip
     dial_narrows_realism: bool = option(False, "a training aid: at aggressiveness a, each deviation of `realism` from the ideal vehicle that a drone draws (vehicle, motors, latency, wind, gusts, noise) is scaled by 1 − a, so the dial's fast end learns the nominal vehicle and its safe end the whole spread; a pilot is always evaluated under the realism it is given, whole")  # fmt: skip
-    vehicle: str | None = option(None, "the airframe ([vehicles.md](vehicles.md)): `report` (the report's 0.5 kg vehicle, ideal motors), `crazyflie` or `racer5`; its mass, inertia, rotors, thrust limit and motor lag (added to the realism's); None: `report`. `params` given as a dict changes single fields of it")  # fmt: skip
+    vehicle: str | None = option(None, "the airframe ([vehicles.md](vehicles.md)): `report` (the report's 0.5 kg vehicle, ideal motors), `crazyflie` or `racer5`; its mass, inertia, rotors, thrust limit and motor lag (added to the realism's); `any`: each drone draws an airframe from the generalist's distribution at every reset (with `action_mode` `command`); None: `report`. `params` given as a dict changes single fields of it")  # fmt: skip
 
     def __post_init__(self) -> None:
         if self.action_mode not in ACTION_MODES:
@@ -131,7 +133,13 @@ class SimOptions:
         if steps and not (_whole(steps) and steps >= 1):  # None or 0: the task's own length
             raise OptionError(f"max_episode_steps must be positive, got {steps!r}")
         object.__setattr__(self, "realism", Realism.coerce(self.realism))
-        airframe(self.vehicle)  # a bad name fails here, in one line
+        if self.vehicle == ANY_VEHICLE:
+            if self.action_mode != "command":
+                raise OptionError("vehicle='any' flies airframes of every size: give it action_mode='command'")
+            if self.params is not None:
+                raise OptionError("vehicle='any' draws each drone's airframe; it takes no params")
+        else:
+            airframe(self.vehicle)  # a bad name fails here, in one line
         if dial_range(self.aggressiveness) is None and self.dial_narrows_realism:
             raise OptionError("dial_narrows_realism needs the speed-safety dial (give aggressiveness)")
         if not isinstance(self.dial_narrows_realism, bool):
@@ -167,14 +175,15 @@ class SimOptions:
 
     @property
     def airframe(self) -> Airframe:
-        """The airframe flown (``vehicle``; the report's by default)."""
-        return airframe(self.vehicle)
+        """The airframe flown (``vehicle``; the report's by default; with ``any``, the nominal one
+        a batch starts from before each drone draws its own)."""
+        return airframe(None if self.vehicle == ANY_VEHICLE else self.vehicle)
 
     @property
     def vehicle_params(self) -> VehicleParams | list | None:
         """``params`` over the airframe's: with a ``vehicle``, None gives the airframe's rigid body
         and a dict changes single fields of it; without one, ``params`` as given."""
-        if self.vehicle is None:
+        if self.vehicle in (None, ANY_VEHICLE):
             return self.params
         base = self.airframe.params()
         if self.params is None:

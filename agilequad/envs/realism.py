@@ -247,12 +247,19 @@ class RealismState:
         self.gust_tau = np.full(n, realism.gust_tau_s)
         self.rng_state = np.zeros(n, dtype=np.uint64)  # (N,) per-drone noise stream
         self.sensed = np.zeros((n, 13))  # (N, 13) the states as the sensors see them
-        self._nominal = np.asarray(nominal_packed, dtype=np.float64)
+        self._nominal = np.tile(np.asarray(nominal_packed, dtype=np.float64), (n, 1))  # (N, P) each drone's nominal
+        self._base_lag = np.zeros((n, 2))  # (N, 2) s, each drone's own motor lag (rising, falling), added to the draws
         # Columns of the reset draws: the ranged values, inertia per axis, gain per motor (then the
         # wind's heading and the noise stream's seed).
         bounds = [getattr(realism, name) for name in _RANGED] + [realism.inertia_scale] * 3 + [realism.motor_gain] * 4
         self._low = np.array([lo for lo, _ in bounds])
         self._span = np.array([hi - lo for lo, hi in bounds])
+
+    def set_nominal(self, idx: np.ndarray, packed: np.ndarray, motor_lag: np.ndarray) -> None:
+        """Drones ``idx`` fly airframes of their own: their nominal vehicles (n, P) and motor lags
+        (n, 2), which this episode's draws are taken around."""
+        self._nominal[idx] = packed
+        self._base_lag[idx] = motor_lag
 
     def draw(self, rngs) -> np.ndarray:
         """Each drone's uniform draws (n, N_DRAWS), one generator call per drone."""
@@ -274,9 +281,9 @@ class RealismState:
             self.gust_sigma[idx] = self.realism.gust_mps2 * keep[:, 0]
         heading = 2.0 * np.pi * u[:, N_DRAWS - 2]
         _apply_draws(
-            d, seeds, np.cos(heading), np.sin(heading), np.asarray(idx, dtype=np.int64), self._nominal, packed, hover,
-            self.actuation, self.lags, self.wind, self.gusts, self.sigma, self.rng_state, self.motors, self.history,
-            self.dt, self.substeps,
+            d, seeds, np.cos(heading), np.sin(heading), np.asarray(idx, dtype=np.int64), self._nominal, self._base_lag,
+            packed, hover, self.actuation, self.lags, self.wind, self.gusts, self.sigma, self.rng_state, self.motors,
+            self.history, self.dt, self.substeps,
         )  # fmt: skip
 
     def sample(self, rngs, idx: np.ndarray, packed: np.ndarray, hover: np.ndarray) -> None:
@@ -298,15 +305,15 @@ _IDEAL = np.array([1.0 if name.endswith("_scale") else 0.0 for name in _RANGED] 
 
 
 @nb.njit(cache=True)
-def _apply_draws(d, seeds, cos_h, sin_h, idx, nominal, packed, hover, actuation, lags, wind, gusts, sigma, rng_state,
-                 motors, history, dt, substeps):  # fmt: skip
+def _apply_draws(d, seeds, cos_h, sin_h, idx, nominal, base_lag, packed, hover, actuation, lags, wind, gusts, sigma,
+                 rng_state, motors, history, dt, substeps):  # fmt: skip
     """Drones ``idx``'s vehicle, actuation, wind, noise and stream from their draws ``d`` (n, 19)."""
     for r in range(idx.shape[0]):
         i = idx[r]
         v = d[r]
         p = packed[i]
-        for j in range(nominal.shape[0]):
-            p[j] = nominal[j]
+        for j in range(nominal.shape[1]):
+            p[j] = nominal[i, j]
         p[P_MASS] *= v[_MASS]
         p[P_IXX] *= v[_INERTIA0]
         p[P_IYY] *= v[_INERTIA0 + 1]
@@ -318,8 +325,8 @@ def _apply_draws(d, seeds, cos_h, sin_h, idx, nominal, packed, hover, actuation,
         act[:] = 0.0
         for j in range(4):
             act[A_GAIN0 + j] = v[_GAIN0 + j]
-        act[A_TAU_UP] = v[_TAU_UP]
-        act[A_TAU_DOWN] = v[_TAU_DOWN]
+        act[A_TAU_UP] = v[_TAU_UP] + base_lag[i, 0]
+        act[A_TAU_DOWN] = v[_TAU_DOWN] + base_lag[i, 1]
         act[A_LATENCY] = v[_LATENCY]
         act[A_DRAG] = v[_DRAG]
         lag_row(act, dt, substeps, lags[i])

@@ -30,7 +30,9 @@ def load_policy():
     try:
         from foundation_policy import QuadrotorPolicy
     except ImportError:
-        raise UserError("the RAPTOR policy needs the foundation-policy package: pip install 'agilequad[raptor]'") from None
+        raise UserError(
+            "the RAPTOR policy needs the foundation-policy package: pip install 'agilequad[raptor]'"
+        ) from None
     return QuadrotorPolicy()
 
 
@@ -56,7 +58,9 @@ def raptor_observation(obs: np.ndarray, previous: np.ndarray, heading: np.ndarra
     if heading is not None:
         c, s = np.cos(heading), np.sin(heading)
         zero, one = np.zeros(n), np.ones(n)
-        to_target = np.stack([np.stack([c, s, zero], -1), np.stack([-s, c, zero], -1), np.stack([zero, zero, one], -1)], -2)
+        to_target = np.stack(
+            [np.stack([c, s, zero], -1), np.stack([-s, c, zero], -1), np.stack([zero, zero, one], -1)], -2
+        )
         position = np.einsum("nij,nj->ni", to_target, position)
         velocity = np.einsum("nij,nj->ni", to_target, velocity)
         R = to_target @ R
@@ -77,7 +81,9 @@ class RaptorFlier:
         self.policy = policy
         self.policy.reset()
         self.previous = np.zeros((sim.n, 4))
-        self.heading = heading(rotations(sim.obs[:, 6:10]))  # the start's heading is the target's, as for our controllers
+        self.heading = heading(
+            rotations(sim.obs[:, 6:10])
+        )  # the start's heading is the target's, as for our controllers
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         action = np.clip(self.policy.evaluate_step(raptor_observation(obs, self.previous, self.heading)), -1.0, 1.0)

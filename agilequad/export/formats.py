@@ -18,6 +18,10 @@ FORMATS = {"npz": ".npz", "c": ".h", "onnx": ".onnx"}
 OUTPUTS = {
     "thrust": ("thrusts", "4 thrusts in newtons, order FR, RL, FL, RR"),
     "ctbr": ("ctbr", "collective thrust in newtons, then body rates p, q, r in rad/s about body x, y, z"),
+    "command": (
+        "commands",
+        "4 normalised motor commands in [0, 1], order FR, RL, FL, RR (the airframe's thrust curve makes them thrust)",
+    ),
 }
 """Per action mode: the output's name (ONNX output, C argument) and what it holds."""
 

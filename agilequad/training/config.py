@@ -15,9 +15,9 @@ from agilequad.errors import ConfigError, OptionError
 from agilequad.models.algorithms import algorithm
 from agilequad.tasks.registry import env_id, task_class
 
-PROFILES = ("default", "report", "ctbr", "racer")
+PROFILES = ("default", "report", "ctbr", "racer", "generalist")
 """``ctbr``: collective thrust and body rates at 50 Hz, for a flight controller's rate loop;
-``racer``: the slalom on any course."""
+``racer``: the slalom on any course; ``generalist``: the hover on any airframe (docs/vehicles.md)."""
 
 # Our own keys; everything else must be an argument of the algorithm's constructor.
 RUN_KEYS = {

@@ -305,6 +305,39 @@ agilequad/Hover-v0:
     eval_episodes: 100
     checkpoint_freq: 500_000
 
+  # One pilot for every airframe (docs/vehicles.md): each drone draws an airframe from 25 g to
+  # 1.5 kg and thrust-to-weight 1.7 to 6 at every reset (vehicle: any), and flies it by normalised
+  # motor commands through that airframe's thrust curve, at RAPTOR's 100 Hz. It has no vehicle
+  # parameters to read: it infers them from the last 16 commands and the 4 observations before
+  # this one (action and observation histories), as RAPTOR infers them in its recurrent state.
+  # thrust_change is in newtons, so it is not charged: a newton is 1/50 of a big drone's thrust
+  # and 8 times a Crazyflie's.
+  generalist:
+    n_timesteps: 40_000_000
+    n_envs: 256
+    policy: agilequad.training.policy:BoundedMeanPolicy
+    learning_rate: 3.0e-4
+    n_steps: 64
+    batch_size: 4096
+    n_epochs: 5
+    gamma: 0.995
+    gae_lambda: 0.95
+    ent_coef: 0.0
+    clip_range: 0.2
+    max_grad_norm: 0.5
+    normalize: true
+    reward_variant: default
+    realism: realistic
+    policy_kwargs: {log_std_init: -1.0, net_arch: [256, 256]}
+    env_kwargs: {vehicle: any, action_mode: command, control_rate_hz: 100, action_history: 16,
+                 observation_history: 4, error_integral: true, reward_weights: {in_tolerance: 5.0}}
+    curriculum:
+      - {until: 6_000_000, realism: none, learning_rate: 1.0e-3, env_kwargs: {error_integral_radius_m: 1.0}}
+      - {until: 12_000_000, realism: mild}
+    eval_freq: 500_000
+    eval_episodes: 100
+    checkpoint_freq: 1_000_000
+
 agilequad/Track-v0:
   default:
     # Speeds of 0.5-2 m/s on figure-eights, Lissajous curves and random polynomials; the hover's
