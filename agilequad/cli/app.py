@@ -212,8 +212,9 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     pilot = load_pilot(args.pilot if args.pilot is not None else args.model)
     out = export_pilot(pilot, args.format, args.out)
-    what = ("collective thrust N and body rates p, q, r rad/s (ctbr)" if pilot.action_mode == "ctbr"
-            else "4 thrusts in newtons (FR, RL, FL, RR)")  # fmt: skip
+    from agilequad.export.formats import OUTPUTS
+
+    what = "the firmware's motor commands M1-M4" if args.format == "crazyflie" else OUTPUTS[pilot.action_mode][1]
     print(f"wrote {out} ({out.stat().st_size / 1024:.0f} KiB): {pilot.task} pilot, observation ({pilot.obs_dim},) "
           f"raw as the env gives it -> {what}")  # fmt: skip
     return 0
@@ -475,7 +476,8 @@ def _add_pilot_commands(sub) -> None:
     )
     p.add_argument("--pilot", help="a bundled pilot's name (see `agilequad pilots`)")
     p.add_argument("--model", help="a model zip from `agilequad train`")
-    p.add_argument("--format", required=True, choices=("onnx", "npz", "c"), help="onnx, npz or c (a .h header)")
+    p.add_argument("--format", required=True, choices=("onnx", "npz", "c", "crazyflie"),
+                   help="onnx, npz, c (a .h header) or crazyflie (a firmware out-of-tree controller, .c; hover pilots)")  # fmt: skip
     p.add_argument("--out", required=True, help="output file: .onnx, .npz or .h")
     p.set_defaults(func=cmd_export)
 

@@ -13,7 +13,7 @@ from agilequad.errors import UserError
 from agilequad.evaluation.pilot import Pilot
 from agilequad.files import atomic_write_bytes
 
-FORMATS = {"npz": ".npz", "c": ".h", "onnx": ".onnx"}
+FORMATS = {"npz": ".npz", "c": ".h", "onnx": ".onnx", "crazyflie": ".c"}
 
 OUTPUTS = {
     "thrust": ("thrusts", "4 thrusts in newtons, order FR, RL, FL, RR"),
@@ -205,7 +205,11 @@ WRITERS = {"npz": _npz, "c": _c_header, "onnx": _onnx}
 
 
 def export_pilot(pilot: Pilot, fmt: str, out: str | Path) -> Path:
-    """Write ``pilot`` as ``fmt`` (npz, c, onnx) to ``out``, atomically; returns the path."""
+    """Write ``pilot`` as ``fmt`` (npz, c, onnx, crazyflie) to ``out``, atomically; returns the path."""
+    if fmt == "crazyflie":
+        from agilequad.export.crazyflie import crazyflie_source
+
+        return atomic_write_bytes(out, crazyflie_source(pilot, _c_header(policy_arrays(pilot))))
     if fmt not in WRITERS:
-        raise UserError(f"unknown export format {fmt!r}; choose one of {', '.join(WRITERS)}")
+        raise UserError(f"unknown export format {fmt!r}; choose one of {', '.join(FORMATS)}")
     return atomic_write_bytes(out, WRITERS[fmt](policy_arrays(pilot)))

@@ -1,0 +1,192 @@
+"""``agilequad export --format crazyflie``: a hover pilot as a Crazyflie firmware out-of-tree
+controller, one C99 file (docs/deployment.md).
+
+The file holds the pilot's network (the C header of ``--format c``) and the glue the firmware
+calls, ``controllerOutOfTreeInit``, ``controllerOutOfTreeTest`` and ``controllerOutOfTree``
+(src/modules/interface/controller/controller.h of bitcraze/crazyflie-firmware):
+
+- at the pilot's control rate (the firmware's main loop runs at 1000 Hz; the pilot's rate must
+  divide it), it builds the hover observation of docs/conventions.md from the state estimate
+  (``state_t``: position m, velocity m/s, attitude quaternion, all in the firmware's world frame,
+  x forward, y left, z up, as ours) and the gyro (``sensorData_t``, deg/s, body frame as ours),
+  and the commander's ``setpoint_t`` position: the state, setpoint - position, the error integral
+  (the task's rule), the action and observation histories;
+- it runs the network and turns its output into the firmware's per-motor commands, ``control_t``
+  in ``controlModeForce``. Those ``normalizedForces`` are PWM ratios in [0, 1] (the power
+  distribution multiplies them by 65535). A ``command`` pilot's output is that ratio already. A
+  ``thrust`` pilot's newtons go through the airframe's thrust curve inverted, so it must have
+  been trained on the Crazyflie (``vehicle: crazyflie``);
+- our motor order (FR, RL, FL, RR) becomes the firmware's M1 (front right), M2 (rear right), M3
+  (rear left) and M4 (front left);
+- between the pilot's steps the commands are held.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from agilequad.dynamics.vehicles import airframe
+from agilequad.errors import UserError
+from agilequad.evaluation.pilot import Pilot
+
+FIRMWARE_ORDER = (0, 3, 1, 2)
+"""The firmware's M1..M4 (FR, RR, RL, FL) as indices of our motor order (FR, RL, FL, RR)."""
+MAIN_LOOP_HZ = 1000
+
+
+def _number(x: float) -> str:
+    return f"{float(x)!r}f"
+
+
+def crazyflie_source(pilot: Pilot, header: bytes) -> bytes:
+    """The out-of-tree controller (one C99 file) for ``pilot``, around its C ``header``."""
+    kw: dict[str, Any] = pilot.env_kwargs
+    if pilot.task != "hover":
+        raise UserError(f"--format crazyflie exports hover pilots (position hold to the setpoint); this is a {pilot.task} pilot")  # fmt: skip
+    mode = pilot.action_mode
+    if mode == "ctbr":
+        raise UserError("--format crazyflie exports per-motor pilots (action modes thrust or command); this is a ctbr pilot")  # fmt: skip
+    vehicle = kw.get("vehicle")
+    if mode == "thrust" and vehicle != "crazyflie":
+        raise UserError(f"a thrust pilot's newtons are the Crazyflie's only if it was trained on it (vehicle: crazyflie); this one flies {vehicle or 'report'}")  # fmt: skip
+    if kw.get("aggressiveness") is not None:
+        raise UserError("--format crazyflie exports pilots without the speed-safety dial")
+    rate = float(kw.get("control_rate_hz") or 20.0)
+    if abs(MAIN_LOOP_HZ / rate - round(MAIN_LOOP_HZ / rate)) > 1e-9:
+        raise UserError(f"the pilot's control rate {rate:g} Hz must divide the firmware's {MAIN_LOOP_HZ} Hz main loop")
+    integral = bool(kw.get("error_integral", False))
+    task_dim = 19 if integral else 16
+    k_actions = int(kw.get("action_history", 0))
+    k_past = int(kw.get("observation_history", 0))
+    if task_dim * (1 + k_past) + 4 * k_actions != pilot.obs_dim:
+        raise UserError(f"the pilot's observation ({pilot.obs_dim}) is not the hover layout its options give")
+    curve = airframe("crazyflie").thrust_curve
+    order = ", ".join(str(i) for i in FIRMWARE_ORDER)
+    glue = f"""
+/* ---- the Crazyflie glue: agilequad export --format crazyflie (docs/deployment.md) ---------------- */
+#include <stdbool.h>
+#include <stdint.h>
+#include <string.h>
+#include "controller.h"
+
+#define AQ_RATE_HZ {int(round(rate))}
+#define AQ_DT {_number(1.0 / rate)}
+#define AQ_TASK_DIM {task_dim}
+#define AQ_ACTIONS {k_actions}
+#define AQ_PAST {k_past}
+#define AQ_INTEGRAL {int(integral)}
+#define AQ_COMMANDS {int(mode == "command")} /* 1: the network's outputs are motor commands; 0: newtons */
+static const float aq_integral_radius = {_number(kw.get("error_integral_radius_m", 0.3))};
+static const float aq_integral_limit = {_number(kw.get("error_integral_limit_ms", 1.0))};
+static const float aq_curve[3] = {{{", ".join(_number(c) for c in curve)}}}; /* thrust N = c0 + c1 u + c2 u^2 */
+static const int aq_firmware_order[4] = {{{order}}}; /* M1..M4 from FR, RL, FL, RR */
+
+static float aq_obs[AGILEQUAD_OBS_DIM];
+static float aq_task[AQ_TASK_DIM];
+static float aq_out[4];
+static float aq_forces[4]; /* held between the pilot's steps, firmware order */
+static float aq_integral[3];
+#if AQ_ACTIONS > 0
+static float aq_history[AQ_ACTIONS][4]; /* newest first, our order, in the network's units */
+#endif
+#if AQ_PAST > 0
+static float aq_past[AQ_PAST][AQ_TASK_DIM]; /* newest first */
+#endif
+static bool aq_started;
+
+/* the motor command u in [0, 1] at which a Crazyflie motor gives thrust t (the curve inverted) */
+static float aq_command_of(float t) {{
+    float c0 = aq_curve[0], c1 = aq_curve[1], c2 = aq_curve[2];
+    float top = c0 + c1 + c2;
+    float u;
+    if (t <= 0.0f) return 0.0f;
+    if (t >= top) return 1.0f;
+    if (c2 == 0.0f) u = (t - c0) / c1;
+    else u = (-c1 + sqrtf(c1 * c1 + 4.0f * c2 * (t - c0))) / (2.0f * c2);
+    return u < 0.0f ? 0.0f : (u > 1.0f ? 1.0f : u);
+}}
+
+void controllerOutOfTreeInit(void) {{
+    aq_started = false;
+    memset(aq_integral, 0, sizeof aq_integral);
+    memset(aq_forces, 0, sizeof aq_forces);
+}}
+
+bool controllerOutOfTreeTest(void) {{ return true; }}
+
+static void aq_observe(const setpoint_t *setpoint, const sensorData_t *sensors, const state_t *state) {{
+    const float deg = 0.017453292519943295f;
+    float e0 = setpoint->position.x - state->position.x;
+    float e1 = setpoint->position.y - state->position.y;
+    float e2 = setpoint->position.z - state->position.z;
+    aq_task[0] = state->position.x; aq_task[1] = state->position.y; aq_task[2] = state->position.z;
+    aq_task[3] = state->velocity.x; aq_task[4] = state->velocity.y; aq_task[5] = state->velocity.z;
+    aq_task[6] = state->attitudeQuaternion.w; aq_task[7] = state->attitudeQuaternion.x;
+    aq_task[8] = state->attitudeQuaternion.y; aq_task[9] = state->attitudeQuaternion.z;
+    aq_task[10] = sensors->gyro.x * deg; aq_task[11] = sensors->gyro.y * deg; aq_task[12] = sensors->gyro.z * deg;
+    aq_task[13] = e0; aq_task[14] = e1; aq_task[15] = e2;
+#if AQ_INTEGRAL
+    /* after each step within the radius, the integral adds (setpoint - position) dt, clamped */
+    if (aq_started && sqrtf(e0 * e0 + e1 * e1 + e2 * e2) < aq_integral_radius) {{
+        float e[3] = {{e0, e1, e2}};
+        for (int j = 0; j < 3; ++j) {{
+            float v = aq_integral[j] + e[j] * AQ_DT;
+            aq_integral[j] = v > aq_integral_limit ? aq_integral_limit : (v < -aq_integral_limit ? -aq_integral_limit : v);
+        }}
+    }}
+    aq_task[16] = aq_integral[0]; aq_task[17] = aq_integral[1]; aq_task[18] = aq_integral[2];
+#endif
+}}
+
+void controllerOutOfTree(control_t *control, const setpoint_t *setpoint, const sensorData_t *sensors,
+                         const state_t *state, const stabilizerStep_t stabilizerStep) {{
+    control->controlMode = controlModeForce;
+    if (aq_started && (stabilizerStep % ({MAIN_LOOP_HZ} / AQ_RATE_HZ)) != 0) {{
+        for (int m = 0; m < 4; ++m) control->normalizedForces[m] = aq_forces[m];
+        return;
+    }}
+#if AQ_PAST > 0
+    if (aq_started) {{ /* the observation this step replaces becomes the newest earlier one */
+        memmove(aq_past[1], aq_past[0], sizeof(float) * AQ_TASK_DIM * (AQ_PAST - 1));
+        memcpy(aq_past[0], aq_task, sizeof aq_task);
+    }}
+#endif
+    aq_observe(setpoint, sensors, state);
+    if (!aq_started) {{ /* the episode's start: the hover command sent, the earlier observations this one */
+        float hover = {_number(airframe("crazyflie").hover_thrust_n)};
+        float h = AQ_COMMANDS ? aq_command_of(hover) : hover;
+#if AQ_ACTIONS > 0
+        for (int k = 0; k < AQ_ACTIONS; ++k) for (int j = 0; j < 4; ++j) aq_history[k][j] = h;
+#endif
+#if AQ_PAST > 0
+        for (int k = 0; k < AQ_PAST; ++k) memcpy(aq_past[k], aq_task, sizeof aq_task);
+#endif
+        (void)h;
+        aq_started = true;
+    }}
+    memcpy(aq_obs, aq_task, sizeof aq_task);
+#if AQ_ACTIONS > 0
+    memcpy(aq_obs + AQ_TASK_DIM, aq_history, sizeof aq_history);
+#endif
+#if AQ_PAST > 0
+    memcpy(aq_obs + AQ_TASK_DIM + 4 * AQ_ACTIONS, aq_past, sizeof aq_past);
+#endif
+    agilequad_policy(aq_obs, aq_out);
+#if AQ_ACTIONS > 0
+    memmove(aq_history[1], aq_history[0], sizeof(float) * 4 * (AQ_ACTIONS - 1));
+    memcpy(aq_history[0], aq_out, sizeof aq_out);
+#endif
+    for (int m = 0; m < 4; ++m) {{
+        float v = aq_out[aq_firmware_order[m]];
+        aq_forces[m] = AQ_COMMANDS ? (v < 0.0f ? 0.0f : (v > 1.0f ? 1.0f : v)) : aq_command_of(v);
+        control->normalizedForces[m] = aq_forces[m];
+    }}
+}}
+"""
+    text = header.decode()
+    text = text.replace("/* agilequad pilot, exported by `agilequad export --format c` (C99).",
+                        "/* agilequad pilot as a Crazyflie out-of-tree controller: `agilequad export --format crazyflie` (C99).", 1)  # fmt: skip
+    return (text + glue).encode()
+
+
+__all__ = ["FIRMWARE_ORDER", "crazyflie_source"]
