@@ -181,14 +181,16 @@ def cmd_pilots(args: argparse.Namespace) -> int:
 
     rows = []
     for card in cards():
-        options = ", ".join(f"{k}={v}" for k, v in card.options.items()) or "-"
-        rows.append((card.name, card.task, options, card.evaluation["success_rate"], card.worst_perturbed()[1],
+        vehicle = card.options.get("vehicle") or "report"
+        options = ", ".join(f"{k}={v}" for k, v in card.options.items() if k != "vehicle") or "-"
+        rows.append((card.name, card.task, vehicle, options, card.evaluation["success_rate"], card.worst_perturbed()[1],
                      card.condition("combined"), card.condition("realistic"), card.meets_bar))  # fmt: skip
-    print(f"{'pilot':<11} {'task':<7} {'success':>7} {'worst perturbed':>15} {'combined':>8} {'realistic':>9}  robust  "
-          "options")  # fmt: skip
-    for name, task, options, nominal, worst, combined, realistic, robust in rows:
-        print(f"{name:<11} {task:<7} {100 * nominal:>6.0f}% {100 * worst:>14.0f}% {100 * combined:>7.0f}% "
-              f"{100 * realistic:>8.0f}%  {'yes' if robust else 'no':<6}  {options}")  # fmt: skip
+    width = max(11, *(len(r[0]) + 1 for r in rows))
+    print(f"{'pilot':<{width}} {'task':<7} {'vehicle':<10} {'success':>7} {'worst perturbed':>15} {'combined':>8} "
+          f"{'realistic':>9}  robust  options")  # fmt: skip
+    for name, task, vehicle, options, nominal, worst, combined, realistic, robust in rows:
+        print(f"{name:<{width}} {task:<7} {vehicle:<10} {100 * nominal:>6.0f}% {100 * worst:>14.0f}% "
+              f"{100 * combined:>7.0f}% {100 * realistic:>8.0f}%  {'yes' if robust else 'no':<6}  {options}")  # fmt: skip
     print(
         "\nsuccess: 100 fresh episodes of the ideal vehicle; perturbed: 200 episodes per condition "
         "(`agilequad robustness TASK`); robust: >= 95 % nominal and >= 90 % under each perturbation alone and "
