@@ -80,6 +80,27 @@ def pareto_section(task: str, name: str, pilot: Pilot, episodes: int) -> dict:
     }
 
 
+def airframes_section(task: str, name: str, pilot: Pilot, episodes: int) -> dict:
+    """A pilot that flies any airframe (``vehicle: any``): success on each preset and held-out
+    airframe of docs/vehicles.md, nominal and under ``realistic``."""
+    from agilequad.dynamics.vehicles import HELD_OUT, VEHICLES
+
+    rows = []
+    for vehicle in (*VEHICLES, *HELD_OUT):
+        for realism in (None, "realistic"):
+            kwargs = {**pilot.env_kwargs, "vehicle": vehicle, **({"realism": realism} if realism else {})}
+            r = evaluate(task, pilot, episodes, EVAL_SEED, kwargs)
+            rows.append({"vehicle": vehicle, "held_out": vehicle in HELD_OUT, "condition": realism or "nominal",
+                         "success_rate": r.success_rate, "success_ci95": list(r.success_ci95),
+                         "metrics": r.to_dict()["metrics"]})  # fmt: skip
+            print(f"  {vehicle} {realism or 'nominal'}: {100 * r.success_rate:.0f} %", flush=True)
+    bar = all(r["success_rate"] >= (0.95 if r["condition"] == "nominal" else 0.90) for r in rows)
+    return {"command": f"agilequad eval {task} --pilot {name} --vehicle V (nominal); under realistic: "
+                       "evaluate(task, pilot, episodes, seed, {**pilot.env_kwargs, 'vehicle': V, 'realism': 'realistic'})",
+            "seed": EVAL_SEED,
+            "episodes": episodes, "meets_bar": bar, "rows": rows}  # fmt: skip
+
+
 def write_card(name: str, card: dict) -> None:
     atomic_write_bytes(card_path(name), (json.dumps(card, indent=1) + "\n").encode())
 
@@ -125,6 +146,8 @@ def main() -> None:
     extra["robustness"] = robustness_section(task, name, pilot, args.robustness_episodes)
     if pilot.dial:
         extra["pareto"] = pareto_section(task, name, pilot, args.episodes)
+    if pilot.env_kwargs.get("vehicle") == "any":
+        extra["airframes"] = airframes_section(task, name, pilot, args.episodes)
     timing = json.loads((run / "timing.json").read_text())
     pretrain = json.loads((run / "pretrain.json").read_text()) if (run / "pretrain.json").exists() else None
     if pretrain is not None:  # behaviour cloning before PPO: its env-steps and seconds count too
