@@ -1,9 +1,10 @@
-"""RAPTOR and our generalist side by side: position hold on every airframe, the same starts, 100 Hz.
+"""RAPTOR (and a pilot of ours) on every airframe: position hold, the same starts, 100 Hz.
 
-    python benchmarks/raptor.py [--pilot ZIP] [--episodes 100] [--no-write]
+    python benchmarks/raptor.py [--pilot NAME|ZIP] [--episodes 100] [--no-write]
 
-Flies the RAPTOR foundation policy (PyPI foundation-policy, agilequad.evaluation.raptor) and our
-``generalist`` pilot (or ``--pilot ZIP``) on the hover task of docs/conventions.md, at 100 Hz,
+Flies the RAPTOR foundation policy (PyPI foundation-policy, agilequad.evaluation.raptor), and
+beside it a pilot of ours (``--pilot NAME|ZIP``, e.g. a generalist), on the hover task of
+docs/conventions.md, at 100 Hz,
 on the three presets and the five held-out airframes of docs/vehicles.md. Each flies the same
 episodes: seeds 1,000,000 onwards, the hover's starts (1 m from the setpoint, 1 m/s, 30° tilt,
 1 rad/s), on the nominal airframe and under ``realistic``. Per row:
@@ -80,14 +81,15 @@ def fly(pilot, vehicle: str, condition: str, episodes: int, env_kwargs: dict) ->
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--pilot", default="generalist", help="our pilot: a bundled name or a model zip")
+    parser.add_argument("--pilot", help="our pilot beside it: a bundled name or a model zip (default: RAPTOR alone)")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
     raptor = RaptorPilot()
-    ours = load_pilot(args.pilot)
-    fliers = (("RAPTOR", raptor, dict(raptor.env_kwargs)),
-              (f"ours ({args.pilot})", ours, {k: v for k, v in ours.env_kwargs.items() if k != "vehicle"}))  # fmt: skip
+    fliers = [("RAPTOR", raptor, dict(raptor.env_kwargs))]
+    if args.pilot is not None:
+        ours = load_pilot(args.pilot)
+        fliers.append((f"ours ({args.pilot})", ours, {k: v for k, v in ours.env_kwargs.items() if k != "vehicle"}))
     rows = []
     for vehicle in (*VEHICLES, *HELD_OUT):
         for condition in CONDITIONS:
@@ -114,7 +116,8 @@ def main() -> None:
         )
     write_table(
         "raptor", lines, "raptor.py",
-        f"{policy_version()}; {args.episodes} episodes per row from seed {EVAL_SEED:,}; our pilot `{args.pilot}`",
+        f"{policy_version()}; {args.episodes} episodes per row from seed {EVAL_SEED:,}"
+        + (f"; our pilot `{args.pilot}`" if args.pilot else "; RAPTOR alone"),
         pages=(PAGE,),
     )  # fmt: skip
 

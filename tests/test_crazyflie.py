@@ -44,17 +44,18 @@ int main(int argc, char **argv) {
 """
 
 
-@pytest.fixture(scope="module", params=["command", "thrust"])
+@pytest.fixture(scope="module", params=["command", pytest.param("thrust", marks=pytest.mark.slow)])
 def exported(request, tmp_path_factory):
     """A tiny hover pilot (the generalist's profile in command mode, or a thrust pilot trained on
-    the Crazyflie), its flight in the simulator, and its export."""
+    the Crazyflie), its flight in the simulator on the Crazyflie, and its export."""
     import agilequad
     from agilequad.evaluation import evaluate
 
     folder = tmp_path_factory.mktemp(f"cf-{request.param}")
     args = ["--profile", "generalist"] if request.param == "command" else ["--vehicle", "crazyflie"]
     run_cli("train", "hover", *args, "--out", str(folder / "run"), *TINY, check=True)
-    pilot = agilequad.load_pilot(str(folder / "run" / "model.zip"))
+    model = folder / "run" / "model.zip"
+    pilot = agilequad.load_pilot(str(model))
     kwargs = {**pilot.env_kwargs, "vehicle": "crazyflie"}
     _, traj = evaluate("hover", pilot, 1, env_kwargs=kwargs, record=True)
     steps = min(40, int(traj["lengths"][0]))  # a tiny pilot may crash early: what it flew
@@ -72,8 +73,7 @@ def exported(request, tmp_path_factory):
         assert np.allclose(sim.states[0], traj["states"][k + 1, 0])
         expected.append(sim._sent[0].copy() if sim.commanded else sim.airframe.command(sim.thrusts[0]))
     out = folder / "controller.c"
-    run_cli("export", "--model", str(folder / "run" / "model.zip"), "--format", "crazyflie", "--out", str(out),
-            check=True)  # fmt: skip
+    run_cli("export", "--model", str(model), "--format", "crazyflie", "--out", str(out), check=True)
     rate = float(kwargs.get("control_rate_hz") or 20.0)
     ticks = np.arange(steps) * (1000.0 / rate)
     rows = np.concatenate([states, np.tile(setpoint, (steps, 1)), ticks[:, None]], axis=1)

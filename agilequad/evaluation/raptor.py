@@ -6,7 +6,8 @@ its orientation as the body-to-world rotation matrix flattened row by row (9), i
 velocity (3, world) and body rates (3, body frame, x forward, y left, z up) and its previous
 action (4). It writes four motor commands in [-1, 1], in its rotor order front-right,
 rear-right, rear-left, front-left, which the airframe's firmware turns into rotor speeds:
-u = (a + 1) / 2 of the full range, thrust T(u) by the airframe's thrust curve. Our frames are its
+u = (a + 1) / 2 of the full range, thrust T(u) by the airframe's thrust curve (our action mode
+``command``, which applies each drone's curve). Our frames are its
 frames; only the rotor order and the command's scale differ. Our hover task's observation holds
 the state and setpoint - position, so the pilot needs nothing but the observation.
 """
@@ -75,9 +76,10 @@ class RaptorFlier:
             raise UserError(f"RAPTOR flies the hover task (position hold), not {sim.task.name}")
         if abs(sim.dt * RAPTOR_HZ - 1.0) > 1e-9:
             raise UserError(f"RAPTOR runs at {RAPTOR_HZ:g} Hz; fly it with control_rate_hz={RAPTOR_HZ:g}")
+        if not sim.commanded:
+            raise UserError("RAPTOR sends motor commands: fly it with action_mode='command'")
         from agilequad.control.base import heading, rotations
 
-        self.airframe = sim.airframe
         self.policy = policy
         self.policy.reset()
         self.previous = np.zeros((sim.n, 4))
@@ -88,8 +90,7 @@ class RaptorFlier:
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         action = np.clip(self.policy.evaluate_step(raptor_observation(obs, self.previous, self.heading)), -1.0, 1.0)
         self.previous = action
-        commands = 0.5 * (action[:, FROM_RAPTOR] + 1.0)
-        return self.airframe.thrust(commands)
+        return 0.5 * (action[:, FROM_RAPTOR] + 1.0)  # motor commands: each drone's thrust curve makes them thrust
 
 
 class RaptorPilot:
@@ -99,8 +100,8 @@ class RaptorPilot:
     name = "raptor"
     dial = False
     clips = False
-    action_mode = "thrust"
-    env_kwargs = {"control_rate_hz": RAPTOR_HZ}
+    action_mode = "command"
+    env_kwargs = {"control_rate_hz": RAPTOR_HZ, "action_mode": "command"}
 
     def __init__(self) -> None:
         self._policy = load_policy()
