@@ -25,6 +25,16 @@ from agilequad.errors import OptionError
 GRAVITY_MPS2 = 9.81
 
 
+def curve_command(curves: np.ndarray, thrust_n: np.ndarray) -> np.ndarray:
+    """The command u at which thrust curves ``curves`` (..., 3) of c0, c1, c2 give ``thrust_n``
+    (...): the root of c0 + c1 u + c2 u^2 = thrust (no clipping)."""
+    c0, c1, c2 = np.moveaxis(np.asarray(curves, dtype=np.float64), -1, 0)
+    target = np.asarray(thrust_n, dtype=np.float64) - c0
+    quadratic = c2 > 0.0
+    root = np.sqrt(np.maximum(c1 * c1 + 4.0 * c2 * target, 0.0))
+    return np.where(quadratic, (root - c1) / np.where(quadratic, 2.0 * c2, 1.0), target / np.where(c1 > 0.0, c1, 1.0))
+
+
 @dataclass(frozen=True)
 class Airframe:
     """A quadrotor in X configuration, SI units. Rotor i sits at (±L/2, ±L/2) in the body frame
@@ -100,11 +110,8 @@ class Airframe:
     def command(self, thrust_n: np.ndarray | float) -> np.ndarray:
         """The normalised command in [0, 1] that gives ``thrust_n`` (the thrust curve inverted,
         clipped to what the motor can do)."""
-        c0, c1, c2 = self.thrust_curve
         t = np.clip(np.asarray(thrust_n, dtype=np.float64), self.thrust(0.0), self.max_thrust_n)
-        if c2 == 0.0:
-            return (t - c0) / c1
-        return (-c1 + np.sqrt(c1 * c1 + 4.0 * c2 * (t - c0))) / (2.0 * c2)
+        return curve_command(np.asarray(self.thrust_curve), t)
 
     def params(self) -> VehicleParams:
         """The rigid body and thrust limit the simulator flies."""

@@ -11,7 +11,7 @@ from agilequad.dynamics.actuation import integrate_actuated, sense
 from agilequad.dynamics.params import P_GRAVITY, P_MASS, VehicleParams
 from agilequad.dynamics.rate_control import C_GAIN_P, C_GAIN_R, N_CONTROL, pack_controller
 from agilequad.dynamics.rigid_body import DIVERGENCE_REASONS, INTEGRATORS, STATE_DIM, integrate_inplace
-from agilequad.dynamics.vehicles import ANY_VEHICLE, GENERALIST
+from agilequad.dynamics.vehicles import ANY_VEHICLE, GENERALIST, curve_command
 from agilequad.envs.options import SimOptions, dial_range
 from agilequad.envs.realism import RealismState
 from agilequad.errors import OptionError
@@ -318,11 +318,7 @@ class QuadBatch:
 
     def _hover_commands(self, idx: np.ndarray) -> np.ndarray:
         """The motor command (n,) at which drones ``idx``'s nominal motors give their hover thrust."""
-        c0, c1, c2 = self._curves[idx].T
-        target = self.hover_thrusts[idx] - c0
-        quadratic = c2 > 0.0
-        root = np.sqrt(np.maximum(c1 * c1 + 4.0 * c2 * target, 0.0))
-        return np.where(quadratic, (root - c1) / np.where(quadratic, 2.0 * c2, 1.0), target / np.maximum(c1, 1e-300))
+        return curve_command(self._curves[idx], self.hover_thrusts[idx])
 
     def _draw_airframes(self, idx: np.ndarray) -> None:
         """Drones ``idx`` draw their airframes (``vehicle="any"``), before the realism's draws."""
