@@ -149,3 +149,13 @@ def test_held_out_airframes_fly_by_name():
         batch = make_batch("hover", 1, SimOptions(vehicle=name, action_mode="command"))
         assert batch.params.mass_kg == pytest.approx(a.mass_kg)
         assert 1.7 <= a.thrust_to_weight <= 6.0
+
+
+def test_cli_flies_a_controller_on_another_airframe_but_not_a_pilot_of_newtons():
+    from tests.helpers import run_cli
+
+    bad = run_cli("eval", "hover", "--pilot", "hover", "--vehicle", "crazyflie", "--episodes", 2)
+    assert bad.returncode != 0 and "only a pilot of motor commands" in bad.stderr
+    assert len(bad.stderr.strip().splitlines()) == 1
+    ok = run_cli("eval", "hover", "--controller", "geometric", "--vehicle", "crazyflie", "--episodes", 10, check=True)
+    assert "100.0 %" in ok.stdout

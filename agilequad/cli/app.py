@@ -95,7 +95,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
     check_output_file(args.json, "--json")
     path, pilot = load_flier(args.task, args.model, args.pilot, args.controller, args.gains)
-    env_kwargs = flight_options(args.task, dict(pilot.env_kwargs), args)
+    env_kwargs = flight_options(args.task, dict(pilot.env_kwargs), args, pilot)
     if args.reward_variant is not None:
         env_kwargs["reward_variant"] = args.reward_variant
     fn = evaluate_single if args.single else evaluate
@@ -125,7 +125,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
         lo, hi = row.result.success_ci95
         print(f"  {row.label}: {100 * row.result.success_rate:.1f} % [{100 * lo:.1f}-{100 * hi:.1f} %]", flush=True)
 
-    env_kwargs = flight_options(args.task, dict(pilot.env_kwargs), args)
+    env_kwargs = flight_options(args.task, dict(pilot.env_kwargs), args, pilot)
     rows = robustness(args.task, pilot, env_kwargs, args.episodes, args.seed, progress=progress)
     print()
     print(table(rows))

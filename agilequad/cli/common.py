@@ -178,9 +178,10 @@ def with_dial(env_kwargs: dict, aggressiveness: float | None) -> dict:
 
 def add_vehicle_arg(p: argparse.ArgumentParser, what: str) -> None:
     """``--vehicle NAME``: the airframe (docs/vehicles.md)."""
-    from agilequad.dynamics.vehicles import VEHICLES
+    from agilequad.dynamics.vehicles import HELD_OUT, VEHICLES
 
-    p.add_argument("--vehicle", choices=tuple(VEHICLES), help=what)
+    p.add_argument("--vehicle", choices=(*VEHICLES, *HELD_OUT), metavar="NAME",
+                   help=f"{what}: {', '.join(VEHICLES)} or a held-out airframe ({', '.join(HELD_OUT)})")  # fmt: skip
 
 
 def add_flight_args(p: argparse.ArgumentParser) -> None:
@@ -190,9 +191,15 @@ def add_flight_args(p: argparse.ArgumentParser) -> None:
     add_vehicle_arg(p, "fly the pilot on this airframe instead of its own (docs/vehicles.md)")
 
 
-def flight_options(task: str, env_kwargs: dict, args: argparse.Namespace) -> dict:
-    """A pilot's env options with ``--course``, ``--aggressiveness`` and ``--vehicle`` applied."""
+def flight_options(task: str, env_kwargs: dict, args: argparse.Namespace, flier=None) -> dict:
+    """A pilot's env options with ``--course``, ``--aggressiveness`` and ``--vehicle`` applied. A
+    controller (``flier`` with ``bind``) reads the airframe it is given, so it flies any."""
     out = with_dial(with_course(task, env_kwargs, args.course), args.aggressiveness)
-    if getattr(args, "vehicle", None) is not None:
-        out = {**out, "vehicle": args.vehicle}
+    vehicle = getattr(args, "vehicle", None)
+    if vehicle is not None:
+        own = env_kwargs.get("vehicle") or "report"
+        if vehicle != own and env_kwargs.get("action_mode") != "command" and not hasattr(flier, "bind"):
+            raise CLIError(f"--vehicle {vehicle}: this pilot's actions are for the {own} airframe (newtons or body "
+                           "rates); only a pilot of motor commands (action mode command) flies another one")  # fmt: skip
+        out = {**out, "vehicle": vehicle}
     return out

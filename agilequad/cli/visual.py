@@ -29,7 +29,9 @@ def _fly(task: str, model, seed: int, max_steps: int | None = None, flight=None,
     from agilequad.tasks.presentation import Episode
 
     path, pilot = load_flier(task, model, pilot, controller, gains)
-    env_kwargs = dict(pilot.env_kwargs) if flight is None else flight_options(task, dict(pilot.env_kwargs), flight)
+    env_kwargs = (
+        dict(pilot.env_kwargs) if flight is None else flight_options(task, dict(pilot.env_kwargs), flight, pilot)
+    )
     if max_steps is not None:
         env_kwargs["max_episode_steps"] = max_steps
     result, traj = evaluate(task, pilot, 1, seed, env_kwargs, record=True)
