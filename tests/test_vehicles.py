@@ -159,3 +159,43 @@ def test_cli_flies_a_controller_on_another_airframe_but_not_a_pilot_of_newtons()
     assert len(bad.stderr.strip().splitlines()) == 1
     ok = run_cli("eval", "hover", "--controller", "geometric", "--vehicle", "crazyflie", "--episodes", 10, check=True)
     assert "100.0 %" in ok.stdout
+
+
+@pytest.mark.parametrize("course", ["report", "random"])
+def test_courses_scale_with_the_airframes_size(course):
+    """A course's lengths scale by the airframe's tip-to-tip size over the report vehicle's; its
+    normals and its gate count stay, and the same seed draws the same (scaled) random course."""
+    flown = {}
+    for vehicle in ("report", "crazyflie", "racer5"):
+        batch = make_batch("slalom", 3, vehicle=vehicle, course=course)
+        batch.seed(range(3))
+        batch.reset()
+        flown[vehicle] = batch
+    report = flown["report"]
+    for vehicle in ("crazyflie", "racer5"):
+        batch = flown[vehicle]
+        s = airframe(vehicle).size_m / airframe("report").size_m
+        assert batch.task.scale == pytest.approx(s)
+        gates, base = batch.episode["gates"], report.episode["gates"]
+        np.testing.assert_allclose(gates[..., [0, 1, 2, 5, 6, 7]], s * base[..., [0, 1, 2, 5, 6, 7]])
+        np.testing.assert_array_equal(gates[..., 3:5], base[..., 3:5])
+        np.testing.assert_array_equal(batch.episode["n_gates"], report.episode["n_gates"])
+        np.testing.assert_allclose(batch.episode["bounds"], s * report.episode["bounds"])
+        # the start: its lengths scale, the small start perturbations (±0.1 m) do not
+        assert np.abs(batch.states[:, :3] - s * np.asarray(report.task.start)).max() <= 0.1 + 1e-12
+    assert report.task.scale == 1.0
+
+
+def test_a_course_says_which_airframe_it_is_for_and_course_scale_overrides(tmp_path):
+    path = tmp_path / "small.yaml"
+    path.write_text("vehicle: crazyflie\ngates:\n  - {center: [0.5, 4.0, 0.8], size: [0.6, 0.6]}\nstart: [0, 0, 0.8]\n")
+    own = make_batch("slalom", 1, vehicle="crazyflie", course=str(path))
+    assert own.task.scale == 1.0 and own.task.gates[0, 6] == 0.3
+    other = make_batch("slalom", 1, vehicle="report", course=str(path))
+    assert other.task.scale == pytest.approx(airframe("report").size_m / airframe("crazyflie").size_m)
+    fixed = make_batch("slalom", 1, vehicle="racer5", course="report", course_scale=0.5)
+    assert fixed.task.scale == 0.5 and fixed.task.start == (0.0, 0.0, 1.0)
+    with pytest.raises(OptionError, match="course_scale"):
+        make_batch("slalom", 1, course_scale=-1.0)
+    with pytest.raises(OptionError, match="course_vehicle"):
+        make_batch("slalom", 1, course_vehicle="blimp")

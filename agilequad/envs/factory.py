@@ -23,6 +23,7 @@ def make_batch(task: str, num_drones: int = 1, options: SimOptions | None = None
     t = task_class(task)(
         reward_variant=sim.reward_variant, reward_weights=sim.reward_weights, fast_weights=sim.fast_weights, **own
     )
+    t.fit_vehicle(sim.airframe)
     ensure_compiled(make_batch)  # after the task's options are checked: a mistake is named at once
     return QuadBatch(t, num_drones, sim)
 

@@ -238,6 +238,11 @@ class Task(ABC):
     def named_metrics(self, task_state_row: np.ndarray) -> dict[str, float]:
         return {name: float(task_state_row[j]) for name, j in zip(self.metric_names, self.metric_idx)}
 
+    def fit_vehicle(self, flown) -> None:
+        """Fit the task's geometry to the airframe ``flown`` (an ``Airframe``); the env calls it
+        once, before the first reset. Courses scale with the airframe's size; the hover box, the
+        flip's tolerances and the dive's 20 m do not, so by default nothing changes."""
+
     def options_config(self) -> dict[str, Any]:
         """The options as plain data (JSON/YAML), accepted back as keywords."""
         return {f.name: _plain(getattr(self.options, f.name)) for f in fields(self.options)}

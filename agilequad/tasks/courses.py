@@ -7,6 +7,8 @@ File format (docs/conventions.md)::
         yaw_deg: 0.0              # gate normal: world +y rotated about world z; optional, default 0
         size: [2.0, 2.0]          # opening width and height, m; optional, default 2 x 2
     start: [0.0, 0.0, 2.0]        # optional, default (0, 0, 2)
+    vehicle: report               # optional: the airframe these lengths are for, default report;
+                                  # another airframe flies them scaled by its size (docs/vehicles.md)
 
 A course's flight box follows from it (:func:`course_bounds`), except the report's course, which
 keeps the report's box.
@@ -41,7 +43,7 @@ RANDOM_HEIGHT_M = (1.0, 4.0)
 
 COURSE_NAMES = ("random", "report")
 """Courses given by name: a new random course per drone and episode, or the report's five gates."""
-COURSE_KEYS = ("gates", "start")
+COURSE_KEYS = ("gates", "start", "vehicle")
 GATE_KEYS = ("center", "centre", "yaw_deg", "size", "normal", "width_m", "height_m", "frame_m")
 MIN_START_Z_M = 0.5
 """The least start height: the ground ends an episode at z < GROUND_Z, and a start must leave room."""
@@ -168,8 +170,9 @@ def _segment_distance(a0, a1, b0, b1) -> float:
     return min(point(a0, b0, b1), point(a1, b0, b1), point(b0, a0, a1), point(b1, a0, a1))
 
 
-def read_course(value: Any) -> tuple[list[dict], tuple[float, float, float] | None]:
-    """(gates as checked dicts, start or None) from a file path, a mapping with ``gates``, or a list."""
+def read_course(value: Any) -> tuple[list[dict], tuple[float, float, float] | None, str | None]:
+    """(gates as checked dicts, start or None, vehicle or None) from a file path, a mapping with
+    ``gates``, or a list."""
     data = value
     source = "course"
     if isinstance(value, (str, Path)):
@@ -184,19 +187,19 @@ def read_course(value: Any) -> tuple[list[dict], tuple[float, float, float] | No
         except yaml.YAMLError as exc:
             raise OptionError(f"cannot read course file {path}: {exc}".splitlines()[0]) from None
         source = f"course file {path}"
-    start = None
+    start = vehicle = None
     if isinstance(data, dict):
         check_keys(data, COURSE_KEYS, source)
         if "gates" not in data:
             raise OptionError(f"{source} needs 'gates': a list of gates, each with 'center'")
-        start = data.get("start")
+        start, vehicle = data.get("start"), data.get("vehicle")
         data = data["gates"]
     if not isinstance(data, (list, tuple)) or not data:
         raise OptionError(f"{source} needs a non-empty list of gates, got {data!r}")
     gates = [check_gate(g, f"{source}, gate {k}") for k, g in enumerate(data, 1)]
     if start is not None:
         start = check_start(start, f"{source} start")
-    return gates, start
+    return gates, start, vehicle
 
 
 def course_bounds(gates: np.ndarray, start) -> np.ndarray:

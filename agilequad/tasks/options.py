@@ -29,6 +29,10 @@ def positive(value) -> str | None:
     return None if ok else "must be a positive finite number"
 
 
+def optional_positive(value) -> str | None:
+    return None if value is None else positive(value)
+
+
 def non_negative(value) -> str | None:
     ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value >= 0
     return None if ok else "must be a finite number >= 0"

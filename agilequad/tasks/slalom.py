@@ -10,6 +10,7 @@ from pathlib import Path
 import numba as nb
 import numpy as np
 
+from agilequad.dynamics.vehicles import VEHICLES, airframe
 from agilequad.errors import OptionError
 from agilequad.kernels import BatchedKernel
 from agilequad.tasks.base import Reset, Task
@@ -25,7 +26,16 @@ from agilequad.tasks.courses import (
     read_course,
 )
 from agilequad.tasks.layout import PackedConfig, slots
-from agilequad.tasks.options import TaskOptions, boolean, count, non_negative, one_of, option, positive
+from agilequad.tasks.options import (
+    TaskOptions,
+    boolean,
+    count,
+    non_negative,
+    one_of,
+    option,
+    optional_positive,
+    positive,
+)
 from agilequad.tasks.presentation import Camera, GateShape, Line, PathPlot, Presentation, Reference, TimePlot
 
 
@@ -127,6 +137,19 @@ class SlalomOptions(TaskOptions):
         "as `start_height_spread_m`, but moved by U(-h, h) horizontally across the leg towards the gate",
         "m",
         non_negative,
+    )
+    course_vehicle: str = option(
+        "report",
+        "the airframe the course's lengths are drawn for (a course file's `vehicle`; the report's and random "
+        "courses are the report vehicle's)",
+        check=one_of(*VEHICLES),
+    )
+    course_scale: float | None = option(
+        None,
+        "every length of the course (gate centres, openings and frames, random legs, the start, the flight box) "
+        "times this; None: the flying airframe's tip-to-tip size over the course vehicle's (docs/vehicles.md), "
+        "so 1 for the report vehicle",
+        check=optional_positive,
     )
 
 
@@ -409,21 +432,39 @@ class SlalomTask(Task):
         super().__init__(reward_variant, reward_weights, options, fast_weights, **option_values)
         o = self.options
         self.random = o.course == "random"
-        self.start = tuple(o.start) if o.start is not None else DEFAULT_START
+        self._drawn_start = tuple(o.start) if o.start is not None else DEFAULT_START  # in the course's lengths
         if self.random:
-            self.course, self.gates = None, None
+            self.course, self._drawn_gates = None, None
             self._max_gates = RANDOM_MAX_GATES
         else:
             self.course = o.course or report_course()
-            self.gates = pack_course(self.course)
-            """(G, 8) packed gate rows of the course (None for random courses)."""
-            self._max_gates = len(self.gates)
+            self._drawn_gates = pack_course(self.course)
+            self._max_gates = len(self._drawn_gates)
         if o.bounds is not None:
-            self._bounds = o.bounds.row()
+            self._drawn_bounds = o.bounds.row()
         elif o.course is None:
-            self._bounds = Bounds().row()
+            self._drawn_bounds = Bounds().row()
         else:
-            self._bounds = None if self.random else course_bounds(self.gates, self.start)
+            self._drawn_bounds = None if self.random else course_bounds(self._drawn_gates, self._drawn_start)
+        self.scale_course(1.0 if o.course_scale is None else o.course_scale)
+
+    def scale_course(self, scale: float) -> None:
+        """Fly the course with every length times ``scale`` (docs/vehicles.md, "Courses and
+        airframes"): gate centres, openings and frames, the start and the flight box; the gates'
+        normals stay."""
+        self.scale = float(scale)
+        """What the course's lengths are multiplied by (1: as drawn)."""
+        self.start = tuple(self.scale * c for c in self._drawn_start)
+        """Where the drones start, m."""
+        self.gates = None if self._drawn_gates is None else _scaled_rows(self._drawn_gates, self.scale)
+        """(G, 8) packed gate rows of the course as flown (None for random courses)."""
+        self._bounds = None if self._drawn_bounds is None else self.scale * self._drawn_bounds
+
+    def fit_vehicle(self, flown) -> None:
+        """Scale the course to the airframe ``flown`` unless ``course_scale`` is given: by its
+        tip-to-tip size over that of the airframe the course was drawn for."""
+        if self.options.course_scale is None:
+            self.scale_course(flown.size_m / airframe(self.options.course_vehicle).size_m)
 
     @classmethod
     def coerce_options(cls, values):
@@ -439,9 +480,11 @@ class SlalomTask(Task):
                     f"course must be a list of gates, a course file, 'random' or 'report', got {course!r}"
                 )
             if isinstance(course, (str, dict)):
-                gates, start = read_course(course)
+                gates, start, vehicle = read_course(course)
                 if start is not None and values.get("start") is None:
                     values["start"] = start
+                if vehicle is not None and values.get("course_vehicle") is None:
+                    values["course_vehicle"] = vehicle
             else:
                 gates = list(course)
             values["course"] = tuple(g if isinstance(g, Gate) else Gate.from_dict(g, f"gate {k}") for k, g in enumerate(gates, 1))  # fmt: skip
@@ -481,10 +524,10 @@ class SlalomTask(Task):
         states = uniform_hover_start(rngs, self.start)
         m = len(rngs)
         if self.random:  # drawn after the start, from the same generator: a seed gives one course
-            drawn = [random_course(rng, self.start) for rng in rngs]
-            gates = np.array([g for g, _ in drawn]).reshape(m, RANDOM_MAX_GATES, 8)
+            drawn = [random_course(rng, self._drawn_start) for rng in rngs]
+            gates = _scaled_rows(np.array([g for g, _ in drawn]).reshape(m, RANDOM_MAX_GATES, 8), self.scale)
             n_gates = np.array([float(n) for _, n in drawn])
-            bounds = np.array([course_bounds(g[:n], self.start) for g, n in drawn]).reshape(m, 6)
+            bounds = self.scale * np.array([course_bounds(g[:n], self._drawn_start) for g, n in drawn]).reshape(m, 6)
             if self._bounds is not None:
                 bounds[:] = self._bounds
         else:
@@ -582,6 +625,15 @@ class SlalomTask(Task):
                 f"gates {int(ep.column('gates_passed')[k])}/{int(ep.data['n_gates'])}  speed {ep.speed[k]:4.1f} m/s"
             ),  # fmt: skip
         )
+
+
+def _scaled_rows(rows: np.ndarray, scale: float) -> np.ndarray:
+    """Packed gate rows (..., 8) with their lengths (centre, half sizes, frame) times ``scale``."""
+    if scale == 1.0:
+        return rows
+    out = rows * scale
+    out[..., [G_NX, G_NY]] = rows[..., [G_NX, G_NY]]
+    return out
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
