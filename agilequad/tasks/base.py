@@ -242,6 +242,7 @@ class Task(ABC):
         """Fit the task's geometry to the airframe ``flown`` (an ``Airframe``); the env calls it
         once, before the first reset. Courses scale with the airframe's size; the hover box, the
         flip's tolerances and the dive's 20 m do not, so by default nothing changes."""
+        return None
 
     def options_config(self) -> dict[str, Any]:
         """The options as plain data (JSON/YAML), accepted back as keywords."""
