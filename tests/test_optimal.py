@@ -52,6 +52,20 @@ def test_the_flip_turns_a_full_roll_and_ends_level(flip):
     assert spinning.success and spinning.time_s < flip.time_s  # stopping the spin takes time
 
 
+def test_every_airframe_flips_about_its_roll_axis():
+    """The Crazyflie's inertias are near equal and its yaw torque strong: without the roll-axis
+    bound the program "flipped" it about a pitched and yawed axis, which the quaternion's sign
+    accepts; the turn must be the roll the flip task counts (docs/vehicles.md)."""
+    from agilequad.dynamics.vehicles import airframe
+
+    frame = airframe("crazyflie")
+    s = optimal.solve_flip(frame.params(), motor_tau_s=min(frame.motor_lag()), intervals=24)
+    assert s.success
+    assert np.abs(s.states[:, 8:10]).max() <= optimal.ROLL_AXIS_SLACK + 1e-6
+    assert s.details["turn_360_s"] == pytest.approx(s.time_s, abs=0.02)
+    assert s.time_s >= 2 * math.pi / frame.max_body_rate_radps  # never faster than the gyro limit allows
+
+
 def test_lagging_motors_and_held_commands_only_slow_the_flip(flip):
     lagged = optimal.solve_flip(motor_tau_s=0.04)
     assert lagged.success and lagged.time_s > flip.time_s + 0.02  # 40 ms of lag costs more than 20 ms

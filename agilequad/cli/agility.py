@@ -10,6 +10,7 @@ from pathlib import Path
 from agilequad.cli.common import (
     CLIError,
     add_model_args,
+    add_vehicle_arg,
     check_output_folder,
     positive_int,
     resolve_model,
@@ -18,9 +19,12 @@ from agilequad.cli.common import (
 )
 
 
-def solve_task(task: str, course: str | None, seed: int | None):
+def solve_task(task: str, course: str | None, seed: int | None, vehicle: str | None = None):
     """The time-optimal solution of ``task`` (hover: from episode ``seed``'s start; dive: from
-    that start, or from rest at 20 m; slalom: ``course``, drawn for ``seed`` if random)."""
+    that start, or from rest at 20 m; slalom: ``course``, drawn for ``seed`` if random, scaled to
+    the airframe) for ``vehicle``'s airframe: its rigid body, thrust limit, gyro limit and motor
+    lag (the faster of rising and falling, so that the time stays a bound)."""
+    from agilequad.dynamics.vehicles import airframe
     from agilequad.evaluation import optimal
     from agilequad.evaluation.evaluate import EVAL_SEED
     from agilequad.tasks.registry import TASKS
@@ -29,31 +33,38 @@ def solve_task(task: str, course: str | None, seed: int | None):
         raise CLIError(f"no time-optimal problem for {task}; tasks: {', '.join(optimal.OPTIMAL_TASKS)}")
     if course is not None:
         with_course(task, {}, course)  # refuses --course for tasks without courses, and missing files
+    flown = airframe(vehicle)
+    vehicle_kw = {
+        "params": flown.params(),
+        "max_rate": flown.max_body_rate_radps,
+        "motor_tau_s": min(flown.motor_lag()),
+    }
     if task == "hover" or (task == "dive" and seed is not None):
         from agilequad.envs import make_batch
 
-        sim = make_batch(task, 1)
+        sim = make_batch(task, 1, vehicle=vehicle)
         sim.seed([EVAL_SEED if seed is None else seed])
         sim.reset()
         if task == "hover":
             o = TASKS["hover"].Options()
             return optimal.solve_hover(sim.states[0].copy(), sim.episode["setpoint"][0], tolerance_m=o.tolerance_m,
                                        tolerance_speed_mps=o.tolerance_speed_mps,
-                                       tolerance_tilt_deg=o.tolerance_tilt_deg, ground_m=o.ground_altitude_m)  # fmt: skip
-        return optimal.solve_dive(float(sim.states[0, 2]), start_xy=tuple(sim.states[0, :2]))
+                                       tolerance_tilt_deg=o.tolerance_tilt_deg, ground_m=o.ground_altitude_m,
+                                       **vehicle_kw)  # fmt: skip
+        return optimal.solve_dive(float(sim.states[0, 2]), start_xy=tuple(sim.states[0, :2]), **vehicle_kw)
     if task == "dive":
-        return optimal.solve_dive()
+        return optimal.solve_dive(**vehicle_kw)
     if task == "flip":
-        return optimal.solve_flip()
+        return optimal.solve_flip(**vehicle_kw)
     resolved = None if course in (None, "report") else (course if course == "random" else str(Path(course).resolve()))
-    gates, start = optimal.course_of(resolved, EVAL_SEED if seed is None else seed)
-    return optimal.solve_course(gates, start)
+    gates, start = optimal.course_of(resolved, EVAL_SEED if seed is None else seed, vehicle)
+    return optimal.solve_course(gates, start, **vehicle_kw)
 
 
 def cmd_optimal(args) -> int:
     check_output_folder(args.out, "--out")
     out = Path(args.out or f"optimal/{args.task}")
-    solution = solve_task(args.task, args.course, args.seed)
+    solution = solve_task(args.task, args.course, args.seed, args.vehicle)
     d = solution.details
     print(f"{args.task}: time-optimal {solution.time_s:.3f} s ({solution.status}; IPOPT {solution.iterations} "
           f"iterations, {solution.solve_s:.1f} s; {len(solution.thrusts)} intervals)")  # fmt: skip
@@ -157,6 +168,7 @@ def add_commands(sub) -> None:
     p.add_argument("--seed", type=int, help="hover, dive and random courses: the start (and course) of this "
                    f"episode seed (default {EVAL_SEED}; the dive without it: from rest at 20 m)")  # fmt: skip
     p.add_argument("--out", help="output folder (default ./optimal/TASK)")
+    add_vehicle_arg(p, "the airframe whose time-optimal manoeuvre is solved (default: report)")
     p.set_defaults(func=cmd_optimal)
 
     p = sub.add_parser(

@@ -234,14 +234,14 @@ def _level(n: int, p0, p1) -> np.ndarray:
 
 def solve_hover(start: np.ndarray, setpoint, params: VehicleParams | None = None, *, tolerance_m: float = 0.1,
                 tolerance_speed_mps: float = 0.2, tolerance_tilt_deg: float = 10.0, ground_m: float = 0.1,
-                max_rate: float = 35.0, intervals: int = 40) -> Solution:  # fmt: skip
+                max_rate: float = 35.0, intervals: int = 40, motor_tau_s: float = 0.0) -> Solution:  # fmt: skip
     """From ``start`` (13,) into the hover's tolerance box around ``setpoint``: within
     ``tolerance_m``, slower than ``tolerance_speed_mps``, tilted less than ``tolerance_tilt_deg``."""
     params = VehicleParams.coerce(params)
-    prog = _Program(params, [_Phase(intervals, 1.0)], max_rate)
+    prog = _Program(params, [_Phase(intervals, 1.0)], max_rate, motor_tau_s)
     opti, ca, X = prog.opti, prog.ca, prog.X
     sp = np.asarray(setpoint, float)
-    opti.subject_to(X[:, 0] == start)
+    opti.subject_to(X[:13, 0] == start)
     end = X[:, -1]
     opti.subject_to(ca.sumsqr(end[0:3] - sp) <= tolerance_m**2)
     opti.subject_to(ca.sumsqr(end[3:6]) <= tolerance_speed_mps**2)
@@ -255,7 +255,8 @@ def solve_hover(start: np.ndarray, setpoint, params: VehicleParams | None = None
 
 def solve_dive(start_z: float = 20.0, target=(0.0, 0.0, 1.0), params: VehicleParams | None = None, *,
                zone_half_height_m: float = 0.5, zone_radius_m: float = 1.5, max_vertical_speed_mps: float = 1.0,
-               ground_m: float = 0.5, max_rate: float = 35.0, intervals: int = 50, start_xy=(0.0, 0.0)) -> Solution:  # fmt: skip
+               ground_m: float = 0.5, max_rate: float = 35.0, intervals: int = 50, start_xy=(0.0, 0.0),
+               motor_tau_s: float = 0.0) -> Solution:  # fmt: skip
     """From rest, level, at ``(start_xy, start_z)`` into the dive's success set around ``target``."""
     params = VehicleParams.coerce(params)
     target = np.asarray(target, float)
@@ -263,11 +264,11 @@ def solve_dive(start_z: float = 20.0, target=(0.0, 0.0, 1.0), params: VehiclePar
     g = params.gravity_mps2
     closed = descent_time(start_z - target[2], t_w, g)
     into_set = descent_time(start_z - target[2] - zone_half_height_m, t_w, g, max_vertical_speed_mps)
-    prog = _Program(params, [_Phase(intervals, closed)], max_rate)
+    prog = _Program(params, [_Phase(intervals, closed)], max_rate, motor_tau_s)
     opti, ca, X = prog.opti, prog.ca, prog.X
     start = np.zeros(13)
     start[:2], start[2], start[6] = start_xy, start_z, 1.0
-    opti.subject_to(X[:, 0] == start)
+    opti.subject_to(X[:13, 0] == start)
     end = X[:, -1]
     opti.subject_to(opti.bounded(-zone_half_height_m, end[2] - target[2], zone_half_height_m))
     opti.subject_to(ca.sumsqr(end[0:2] - target[:2]) <= zone_radius_m**2)
@@ -316,6 +317,9 @@ def solve_flip(params: VehicleParams | None = None, *, altitude_m: float = 2.0, 
         opti.subject_to(opti.bounded(-recover_altitude_band_m, end[2] - altitude_m, recover_altitude_band_m))
     opti.subject_to(opti.bounded(band[0], X[2, :], band[1]))
     opti.subject_to(ca.sum1(X[3:6, :] ** 2) <= max_speed_mps**2)
+    # a roll: turned about the body x axis, so q_y and q_z stay small (an airframe of similar
+    # inertias and strong yaw torque otherwise "flips" about a tilted axis the quaternion's sign alone accepts)
+    opti.subject_to(opti.bounded(-ROLL_AXIS_SLACK, X[8:10, :], ROLL_AXIS_SLACK))
     guess = _level(intervals + 1, start[:3], start[:3])
     angle = direction * np.linspace(0.0, 2 * np.pi, intervals + 1)
     guess[:, 6], guess[:, 7] = np.cos(angle / 2), np.sin(angle / 2)
@@ -324,6 +328,10 @@ def solve_flip(params: VehicleParams | None = None, *, altitude_m: float = 2.0, 
     solution = prog.solve("flip", {"may_spin": may_spin, "motor_tau_s": motor_tau_s})
     solution.details["turn_360_s"] = turn_time(solution.t, solution.states)
     return solution
+
+
+ROLL_AXIS_SLACK = 0.2
+"""|q_y|, |q_z| along the flip's path at most this (the axis of the turn within some 12° of body x)."""
 
 
 def held_flip_time(control_period_s: float = 0.05, params: VehicleParams | None = None, *, first_steps: int = 8,
@@ -431,7 +439,8 @@ def _attitude_along(thrust: np.ndarray) -> np.ndarray:
 
 
 def solve_course(gates: np.ndarray, start, params: VehicleParams | None = None, *, ground_m: float = 0.2,
-                 max_rate: float = 35.0, intervals_per_gate: int = 20, margin_m: float | None = None) -> Solution:  # fmt: skip
+                 max_rate: float = 35.0, intervals_per_gate: int = 20, margin_m: float | None = None,
+                 motor_tau_s: float = 0.0) -> Solution:  # fmt: skip
     """From hover at ``start`` through each gate's opening in order (less the drone's radius,
     ``margin_m``), crossing each plane along its normal; ``gates`` are the slalom's packed rows
     (centre xyz, unit normal xy, half width, half height, frame). Started from the point mass's
@@ -445,11 +454,11 @@ def solve_course(gates: np.ndarray, start, params: VehicleParams | None = None, 
     point_mass = solve_point_mass(gates, start, params.max_thrust_factor, params.gravity_mps2, ground_m=ground_m,
                                   intervals_per_gate=intervals_per_gate, margin_m=margin)  # fmt: skip
     legs = np.asarray(point_mass["leg_s"])
-    prog = _Program(params, [_Phase(intervals_per_gate, d, max_s=20.0) for d in legs], max_rate)
+    prog = _Program(params, [_Phase(intervals_per_gate, d, max_s=20.0) for d in legs], max_rate, motor_tau_s)
     opti, X = prog.opti, prog.X
     x0 = np.zeros(13)
     x0[:3], x0[6] = start, 1.0
-    opti.subject_to(X[:, 0] == x0)
+    opti.subject_to(X[:13, 0] == x0)
     opti.subject_to(X[2, :] >= ground_m)
     for k, j in enumerate(prog.ends):
         _gate_constraints(opti, X[0:3, j], X[3:6, j], gates[k], inner[k])
@@ -470,12 +479,13 @@ def solve_course(gates: np.ndarray, start, params: VehicleParams | None = None, 
     return prog.solve("slalom", details)
 
 
-def course_of(course: Any = None, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def course_of(course: Any = None, seed: int = 0, vehicle: str | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The packed gates (G, 8) and start (3,) the slalom flies with ``course`` (None: the report's;
-    ``"random"``: the course the slalom draws for episode ``seed``; a file or gate list)."""
+    ``"random"``: the course the slalom draws for episode ``seed``; a file or gate list), scaled
+    to ``vehicle`` as the env scales it (docs/vehicles.md)."""
     from agilequad.envs.factory import make_batch
 
-    sim = make_batch("slalom", 1, course=course)
+    sim = make_batch("slalom", 1, course=course, vehicle=vehicle)
     sim.seed([seed])
     sim.reset()
     n = int(sim.episode["n_gates"][0]) if "n_gates" in sim.episode else len(sim.episode["gates"][0])
