@@ -38,6 +38,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--courses", type=int, default=20)
     parser.add_argument("--no-write", action="store_true")
+    parser.add_argument("--note", default="nothing else running", help="what else ran meanwhile")
     args = parser.parse_args()
     rows = []
 
@@ -88,7 +89,7 @@ def main() -> None:
         "Wall time includes building the program; the course's includes its point-mass start.",
     ]
     if not args.no_write:
-        write_table("optimal", lines, "optimal_solves.py", f"{machine()}; nothing else running", (AGILITY, DOCS))
+        write_table("optimal", lines, "optimal_solves.py", f"{machine()}; {args.note}", (AGILITY, DOCS))
 
 
 if __name__ == "__main__":
