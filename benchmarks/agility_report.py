@@ -36,7 +36,7 @@ IMG = ROOT / "docs" / "img"
 
 def reference(task: str, pilot, start: np.ndarray, data: dict) -> optimal.Solution:
     if task == "dive":
-        return optimal.solve_dive(float(start[2]), start_xy=tuple(start[:2]))
+        return optimal.solve_dive(float(start[2]), start_xy=tuple(start[:2]), inverted=False)  # the ratios' reference
     if task == "flip":
         return optimal.solve_flip()
     n = int(data["n_gates"])

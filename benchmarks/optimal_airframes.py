@@ -38,7 +38,11 @@ def main() -> None:
             s = solve_task(task, None, None, name)
             wall = time.perf_counter() - start
             ok = "" if s.success else f", {s.status}"
-            cells.append(f"{s.time_s:.3f} s ({wall:.1f} s{ok})")
+            if task == "dive":  # both local optima: upright, and rolled over (the faster)
+                cells.append(f"{s.details['upright_s']:.3f} s upright, {s.details['inverted_s']:.3f} s rolled over "
+                             f"({wall:.1f} s{ok})")  # fmt: skip
+            else:
+                cells.append(f"{s.time_s:.3f} s ({wall:.1f} s{ok})")
             print(f"{name} {task}: {s.time_s:.3f} s, {s.status}, {wall:.1f} s", flush=True)
         lag = f"{1000 * min(frame.motor_lag()):.0f} ms"
         rows.append(f"| `{name}` | {frame.thrust_to_weight:.2f} | {lag} | " + " | ".join(cells) + " |")

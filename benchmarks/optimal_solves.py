@@ -57,11 +57,17 @@ def main() -> None:
     add("flip: 360°, level within the recovery tolerances", s, wall, f"360° at {s.details['turn_360_s']:.3f} s")
     s, wall = timed(optimal.solve_flip, may_spin=True)
     add("flip: 360°, still spinning", s, wall)
-    s, wall = timed(optimal.solve_dive)
-    add("dive from rest at 20 m into the success set", s, wall,
+    s, wall = timed(optimal.solve_dive, inverted=False)
+    add("dive from rest at 20 m into the success set, upright", s, wall,
         f"1-D closed form {s.details['closed_form_into_set_s']:.3f} s")  # fmt: skip
-    s, wall = timed(optimal.solve_dive, zone_half_height_m=1e-4, max_vertical_speed_mps=1e-4, zone_radius_m=1e-3)
-    add("dive from rest at 20 m to rest at 1 m", s, wall, f"1-D closed form {optimal.descent_time(19.0):.3f} s")
+    s, wall = timed(optimal.solve_dive, inverted=True)
+    add("dive from rest at 20 m into the success set, rolled over", s, wall,
+        f"max tilt {np.degrees(np.arccos(np.clip(1 - 2 * (s.states[:, 7:9] ** 2).sum(axis=1), -1, 1))).max():.0f}°")  # fmt: skip
+    s, wall = timed(optimal.solve_dive, zone_half_height_m=1e-4, max_vertical_speed_mps=1e-4, zone_radius_m=1e-3,
+                    inverted=False)  # fmt: skip
+    add(
+        "dive from rest at 20 m to rest at 1 m, upright", s, wall, f"1-D closed form {optimal.descent_time(19.0):.3f} s"
+    )
     gates, start = optimal.course_of(None)
     pm, wall = timed(optimal.solve_point_mass, gates, start, margin_m=optimal.drone_radius_m(optimal.VehicleParams()))
     rows.append(f"| the report's course, point mass (openings less 0.18 m) | {pm['time_s']:.3f} s | | {pm['status']} "

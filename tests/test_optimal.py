@@ -33,12 +33,26 @@ def test_descent_closed_form_is_the_bang_bang_time():
 
 def test_full_dynamics_dive_to_rest_equals_the_closed_form():
     # A success set shrunk to a point at rest: the full dynamics can do no better than upright bang-bang.
-    s = optimal.solve_dive(20.0, zone_half_height_m=1e-4, max_vertical_speed_mps=1e-4, zone_radius_m=1e-3)
+    s = optimal.solve_dive(20.0, zone_half_height_m=1e-4, max_vertical_speed_mps=1e-4, zone_radius_m=1e-3,
+                           inverted=False)  # fmt: skip
     assert s.success
     assert s.time_s == pytest.approx(optimal.descent_time(19.0), abs=2e-3)
-    into = optimal.solve_dive(20.0)
+    into = optimal.solve_dive(20.0, inverted=False)
     assert into.success and into.time_s == pytest.approx(into.details["closed_form_into_set_s"], abs=1e-3)
     assert into.time_s >= into.details["closed_form_into_set_s"] - 1e-6
+
+
+def test_rolling_over_beats_the_upright_dive_and_replays():
+    """At T/W 3 thrusting downwards, inverted, then rolling back to brake reaches the success set
+    sooner than free fall and braking upright; the solved thrusts replay open-loop in the
+    simulator to the solved states, within the gyro limit."""
+    best = optimal.solve_dive(20.0)
+    assert best.success and best.details["guess"] == "inverted"
+    assert best.time_s < best.details["upright_s"] - 0.3  # 1.93 s against 2.33 s
+    assert best.time_s == best.details["inverted_s"]
+    tilt = np.degrees(np.arccos(np.clip(1 - 2 * (best.states[:, 7] ** 2 + best.states[:, 8] ** 2), -1, 1)))
+    assert tilt.max() > 150.0 and np.linalg.norm(best.states[:, 10:13], axis=1).max() <= 35.0 + 1e-6
+    assert np.abs(optimal.replay(best)[:, :3] - best.states[:, :3]).max() < 1e-3
 
 
 def test_the_flip_turns_a_full_roll_and_ends_level(flip):
@@ -132,7 +146,10 @@ def test_the_thrusts_replayed_open_loop_follow_the_solved_states(which, flip, co
 def test_cli_writes_the_solution_and_plot_draws_it_beside_a_pilot(tmp_path):
     out = tmp_path / "opt"
     proc = run_cli("optimal", "dive", "--out", out, check=True)
-    assert "time-optimal 2.329 s" in proc.stdout and "closed form" in proc.stdout
+    assert "time-optimal 1.934 s" in proc.stdout and "closed form" in proc.stdout
+    assert "upright (free fall, then braking): 2.329 s" in proc.stdout
+    upright = run_cli("optimal", "dive", "--upright", "--out", tmp_path / "up", check=True)
+    assert "time-optimal 2.329 s" in upright.stdout
     summary = json.loads((out / "optimal.json").read_text())
     assert summary["solver_status"] == "Solve_Succeeded" and summary["solve_s"] > 0
     rows = (out / "optimal.csv").read_text().splitlines()

@@ -19,12 +19,12 @@ from agilequad.cli.common import (
 )
 
 
-def solve_task(task: str, course: str | None, seed: int | None, vehicle: str | None = None):
+def solve_task(task: str, course: str | None, seed: int | None, vehicle: str | None = None, upright: bool = False):
     """The time-optimal solution of ``task`` (hover: from episode ``seed``'s start; dive: from
     that start, or from rest at 20 m; slalom: ``course``, drawn for ``seed`` if random, scaled to
     the airframe) for ``vehicle``'s airframe: its rigid body, thrust limit, gyro limit and motor
-    lag (the faster of rising and falling, so that the time stays a bound)."""
-    from agilequad.dynamics.vehicles import airframe
+    lag (the faster of rising and falling, so that the time stays a bound). The dive is solved
+    upright and rolled over, and the faster kept, unless ``upright``."""
     from agilequad.evaluation import optimal
     from agilequad.evaluation.evaluate import EVAL_SEED
     from agilequad.tasks.registry import TASKS
@@ -33,12 +33,8 @@ def solve_task(task: str, course: str | None, seed: int | None, vehicle: str | N
         raise CLIError(f"no time-optimal problem for {task}; tasks: {', '.join(optimal.OPTIMAL_TASKS)}")
     if course is not None:
         with_course(task, {}, course)  # refuses --course for tasks without courses, and missing files
-    flown = airframe(vehicle)
-    vehicle_kw = {
-        "params": flown.params(),
-        "max_rate": flown.max_body_rate_radps,
-        "motor_tau_s": min(flown.motor_lag()),
-    }
+    vehicle_kw = optimal.airframe_options(vehicle)
+    dive_kw = {"inverted": False} if upright else {}
     if task == "hover" or (task == "dive" and seed is not None):
         from agilequad.envs import make_batch
 
@@ -51,9 +47,9 @@ def solve_task(task: str, course: str | None, seed: int | None, vehicle: str | N
                                        tolerance_speed_mps=o.tolerance_speed_mps,
                                        tolerance_tilt_deg=o.tolerance_tilt_deg, ground_m=o.ground_altitude_m,
                                        **vehicle_kw)  # fmt: skip
-        return optimal.solve_dive(float(sim.states[0, 2]), start_xy=tuple(sim.states[0, :2]), **vehicle_kw)
+        return optimal.solve_dive(float(sim.states[0, 2]), start_xy=tuple(sim.states[0, :2]), **dive_kw, **vehicle_kw)
     if task == "dive":
-        return optimal.solve_dive(**vehicle_kw)
+        return optimal.solve_dive(**dive_kw, **vehicle_kw)
     if task == "flip":
         return optimal.solve_flip(**vehicle_kw)
     resolved = None if course in (None, "report") else (course if course == "random" else str(Path(course).resolve()))
@@ -64,13 +60,18 @@ def solve_task(task: str, course: str | None, seed: int | None, vehicle: str | N
 def cmd_optimal(args) -> int:
     check_output_folder(args.out, "--out")
     out = Path(args.out or f"optimal/{args.task}")
-    solution = solve_task(args.task, args.course, args.seed, args.vehicle)
+    if args.upright and args.task != "dive":
+        raise CLIError("--upright is for the dive: the other tasks have one optimum to find")
+    solution = solve_task(args.task, args.course, args.seed, args.vehicle, args.upright)
     d = solution.details
     print(f"{args.task}: time-optimal {solution.time_s:.3f} s ({solution.status}; IPOPT {solution.iterations} "
           f"iterations, {solution.solve_s:.1f} s; {len(solution.thrusts)} intervals)")  # fmt: skip
     if "closed_form_into_set_s" in d:
         print(f"  1-D closed form from {d['start_z_m']:.2f} m: {d['closed_form_into_set_s']:.3f} s into the "
               f"success set, {d['closed_form_rest_s']:.3f} s to rest at the target")  # fmt: skip
+    if "inverted_s" in d:
+        print(f"  upright (free fall, then braking): {d['upright_s']:.3f} s; rolled over, thrusting downwards: "
+              f"{d['inverted_s']:.3f} s")  # fmt: skip
     if "point_mass_s" in d:
         print(f"  point mass through the same openings (less {d['margin_m']:.2f} m): {d['point_mass_s']:.3f} s")
     if "turn_360_s" in d:
@@ -169,6 +170,9 @@ def add_commands(sub) -> None:
                    f"episode seed (default {EVAL_SEED}; the dive without it: from rest at 20 m)")  # fmt: skip
     p.add_argument("--out", help="output folder (default ./optimal/TASK)")
     add_vehicle_arg(p, "the airframe whose time-optimal manoeuvre is solved (default: report)")
+    p.add_argument("--upright", action="store_true",
+                   help="the dive: only the upright descent (free fall, then braking), as its reward asks, not "
+                   "rolled over and thrusting downwards")  # fmt: skip
     p.set_defaults(func=cmd_optimal)
 
     p = sub.add_parser(

@@ -28,54 +28,72 @@ AGILITY_METRIC = {"dive": "time_to_target_s", "flip": "turn_time_s", "slalom": "
 through the last gate."""
 
 
-def _reference_starts(task: str, env_kwargs: dict[str, Any], episodes: int, seed: int) -> list[dict[str, Any]]:
-    """What each evaluation episode starts from, as the evaluation draws it (drone i: seed + i)."""
+def _reference_starts(task: str, env_kwargs: dict[str, Any], episodes: int, seed: int):
+    """What each evaluation episode starts from, as the evaluation draws it (drone i: seed + i),
+    and the task as the env built it (fitted to its airframe)."""
     from agilequad.envs import make_batch
 
     sim = make_batch(task, episodes, **{k: v for k, v in env_kwargs.items() if k not in ("realism", "aggressiveness")})
     sim.seed([seed + i for i in range(episodes)])
     sim.reset()
-    return [{"state": sim.states[i].copy(), **sim.episode_data(i)} for i in range(episodes)]
+    return [{"state": sim.states[i].copy(), **sim.episode_data(i)} for i in range(episodes)], sim.task
 
 
 def reference_times(task: str, env_kwargs: dict[str, Any], episodes: int, seed: int = EVAL_SEED) -> np.ndarray:
-    """The time-optimal time (s) of each evaluation episode's start and course.
+    """The time-optimal time (s) of each evaluation episode's start and course, for the airframe
+    of ``env_kwargs`` (its ``vehicle``; the report's without one).
 
-    - dive: the 1-D closed form into the success set from the episode's start altitude (the
-      full-dynamics solve equals it to 1e-3 s, tests/test_optimal.py);
+    - dive: upright, as its reward asks (`inverted` costs 150 a step at both ends of the dial):
+      the 1-D closed form into the success set from the episode's start altitude (the
+      full-dynamics upright solve equals it to 1e-3 s, tests/test_optimal.py); an airframe with
+      lagging motors has no closed form, so each start is solved with the full dynamics, upright.
+      Rolling over and thrusting downwards is faster (docs/agility.md: 1.93 s from 20 m);
     - flip: the full-dynamics roll, ending level within the recovery tolerances (one solve);
     - slalom: the full-dynamics course from the course's start (one solve per distinct course).
     """
     from agilequad.evaluation import optimal
     from agilequad.tasks.registry import task_class
 
-    built = task_class(task)(**task_options(env_kwargs))
-    options = built.options
-    if task == "dive":
-        starts = _reference_starts(task, env_kwargs, episodes, seed)
-        tz = options.target[2]
-        return np.array([
-            optimal.descent_time(s["state"][2] - tz - options.zone_half_height_m, end_speed_mps=options.max_vertical_speed_mps)
-            for s in starts
-        ])  # fmt: skip
+    vehicle = env_kwargs.get("vehicle")
+    frame = optimal.airframe_options(vehicle) if vehicle is not None else {}
     if task == "flip":
+        options = task_class(task)(**task_options(env_kwargs)).options
         if options.axis != "roll" or options.turns != 1:
             raise UserError("the flip's time-optimal reference is for one roll (axis roll, turns 1)")
-        return np.full(episodes, optimal.solve_flip(direction=options.direction).time_s)
-    if task == "slalom":
-        starts = _reference_starts(task, env_kwargs, episodes, seed)
-        start = np.array(built.start, float)  # the course's start; episodes hover near it
-        solved: dict[bytes, float] = {}
-        times = []
-        for s in starts:
-            gates = s["gates"][: int(s["n_gates"])]
-            key = gates.tobytes()
-            if key not in solved:
-                solution = optimal.solve_course(gates, start)
-                solved[key] = solution.time_s if solution.success else math.nan
-            times.append(solved[key])
-        return np.array(times)
-    raise UserError(f"no time-optimal reference for {task}'s pilots; the dial tasks are {', '.join(AGILITY_METRIC)}")
+        return np.full(episodes, optimal.solve_flip(direction=options.direction, **frame).time_s)
+    if task not in ("dive", "slalom"):
+        raise UserError(
+            f"no time-optimal reference for {task}'s pilots; the dial tasks are {', '.join(AGILITY_METRIC)}"
+        )
+    starts, built = _reference_starts(task, env_kwargs, episodes, seed)
+    options = built.options
+    if task == "dive":
+        tz = options.target[2]
+        if frame.get("motor_tau_s", 0.0) > 0.0:  # lagging motors: no closed form, a solve per start
+            return np.array([
+                optimal.solve_dive(s["state"][2], options.target, zone_half_height_m=options.zone_half_height_m,
+                                   zone_radius_m=options.zone_radius_m,
+                                   max_vertical_speed_mps=options.max_vertical_speed_mps,
+                                   start_xy=tuple(s["state"][:2]), inverted=False, **frame).time_s
+                for s in starts
+            ])  # fmt: skip
+        t_w = frame["params"].max_thrust_factor if frame else 3.0
+        return np.array([
+            optimal.descent_time(s["state"][2] - tz - options.zone_half_height_m, t_w,
+                                 end_speed_mps=options.max_vertical_speed_mps)
+            for s in starts
+        ])  # fmt: skip
+    start = np.array(built.start, float)  # the course's start, as flown; episodes hover near it
+    solved: dict[bytes, float] = {}
+    times = []
+    for s in starts:
+        gates = s["gates"][: int(s["n_gates"])]
+        key = gates.tobytes()
+        if key not in solved:
+            solution = optimal.solve_course(gates, start, **frame)
+            solved[key] = solution.time_s if solution.success else math.nan
+        times.append(solved[key])
+    return np.array(times)
 
 
 @dataclass

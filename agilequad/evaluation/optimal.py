@@ -43,6 +43,16 @@ def drone_radius_m(params: VehicleParams) -> float:
     return params.rotor_spacing_m * (1.0 / math.sqrt(2.0) + 0.5)
 
 
+def airframe_options(vehicle: str | None) -> dict[str, Any]:
+    """The solvers' keywords for the airframe ``vehicle`` (None: the report's): its rigid body and
+    thrust limit, its gyro limit, and its motor lag (the faster of rising and falling, so that the
+    time stays a bound; docs/vehicles.md)."""
+    from agilequad.dynamics.vehicles import airframe
+
+    flown = airframe(vehicle)
+    return {"params": flown.params(), "max_rate": flown.max_body_rate_radps, "motor_tau_s": min(flown.motor_lag())}
+
+
 def descent_time(height_m: float, thrust_to_weight: float = 3.0, g: float = 9.81, end_speed_mps: float = 0.0) -> float:
     """The 1-D minimum time to descend ``height_m`` from rest, arriving at ``end_speed_mps``
     downwards (at most the free-fall speed): free fall at g, then full thrust, braking at
@@ -256,8 +266,24 @@ def solve_hover(start: np.ndarray, setpoint, params: VehicleParams | None = None
 def solve_dive(start_z: float = 20.0, target=(0.0, 0.0, 1.0), params: VehicleParams | None = None, *,
                zone_half_height_m: float = 0.5, zone_radius_m: float = 1.5, max_vertical_speed_mps: float = 1.0,
                ground_m: float = 0.5, max_rate: float = 35.0, intervals: int = 50, start_xy=(0.0, 0.0),
-               motor_tau_s: float = 0.0) -> Solution:  # fmt: skip
-    """From rest, level, at ``(start_xy, start_z)`` into the dive's success set around ``target``."""
+               motor_tau_s: float = 0.0, inverted: bool | None = None) -> Solution:  # fmt: skip
+    """From rest, level, at ``(start_xy, start_z)`` into the dive's success set around ``target``.
+
+    IPOPT finds a local optimum near its first guess, and a strong airframe has two: upright
+    (free fall, then braking) and inverted (roll over, thrust downwards, roll back, brake), which
+    pays at a high thrust-to-weight (the 5-inch racer's 6.3). ``inverted`` True or False starts
+    from that guess only; None solves from both and keeps the faster (its ``details`` hold both)."""
+    if inverted is None:
+        both = [solve_dive(start_z, target, params, zone_half_height_m=zone_half_height_m, zone_radius_m=zone_radius_m,
+                           max_vertical_speed_mps=max_vertical_speed_mps, ground_m=ground_m, max_rate=max_rate,
+                           intervals=intervals, start_xy=start_xy, motor_tau_s=motor_tau_s, inverted=flag)
+                for flag in (False, True)]  # fmt: skip
+        solved = [x for x in both if x.success] or both
+        best = min(solved, key=lambda x: x.time_s)
+        best.details["upright_s"], best.details["inverted_s"] = (x.time_s if x.success else math.nan for x in both)
+        best.solve_s = sum(x.solve_s for x in both)
+        best.iterations = sum(x.iterations for x in both)
+        return best
     params = VehicleParams.coerce(params)
     target = np.asarray(target, float)
     t_w = params.max_thrust_factor
@@ -274,13 +300,19 @@ def solve_dive(start_z: float = 20.0, target=(0.0, 0.0, 1.0), params: VehiclePar
     opti.subject_to(ca.sumsqr(end[0:2] - target[:2]) <= zone_radius_m**2)
     opti.subject_to(opti.bounded(-max_vertical_speed_mps, end[5], max_vertical_speed_mps))
     opti.subject_to(X[2, :] >= ground_m)
-    prog.guess_states(_level(intervals + 1, start[:3], [start_xy[0], start_xy[1], target[2]]))
+    guess = _level(intervals + 1, start[:3], [start_xy[0], start_xy[1], target[2]])
+    if inverted:  # roll over in the first fifth, inverted to halfway, upright again by seven tenths
+        s = np.linspace(0.0, 1.0, intervals + 1)
+        roll = np.pi * (np.clip(s / 0.2, 0.0, 1.0) + np.clip((s - 0.5) / 0.2, 0.0, 1.0))
+        guess[:, 6], guess[:, 7] = np.cos(roll / 2), np.sin(roll / 2)
+    prog.guess_states(guess)
     details = {
         "start_z_m": start_z,
         "closed_form_rest_s": closed,
         "closed_form_into_set_s": into_set,
         "closed_form_note": "1-D: free fall at g, then full thrust (T/W - 1) g, upright; to rest at the target "
         "height, and into the success set (its top edge at the largest allowed vertical speed)",
+        "guess": "inverted" if inverted else "upright",
     }
     return prog.solve("dive", details)
 
@@ -495,6 +527,7 @@ def course_of(course: Any = None, seed: int = 0, vehicle: str | None = None) -> 
 __all__ = [
     "OPTIMAL_TASKS",
     "Solution",
+    "airframe_options",
     "course_of",
     "descent_time",
     "drone_radius_m",
