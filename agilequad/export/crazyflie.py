@@ -40,6 +40,15 @@ def _number(x: float) -> str:
 
 def crazyflie_source(pilot: Pilot, header: bytes) -> bytes:
     """The out-of-tree controller (one C99 file) for ``pilot``, around its C ``header``."""
+    text = header.decode()
+    text = text.replace("/* agilequad pilot, exported by `agilequad export --format c` (C99).",
+                        "/* agilequad pilot as a Crazyflie out-of-tree controller: `agilequad export --format crazyflie` (C99).", 1)  # fmt: skip
+    return (text + _glue(pilot.env_kwargs, *_layout(pilot))).encode()
+
+
+def _layout(pilot: Pilot) -> tuple[str, float, bool, int, int, int]:
+    """What the glue needs of ``pilot`` (action mode, control rate, error integral, task, action
+    and past-observation widths), after refusing, in one line, a pilot the firmware cannot fly."""
     kw: dict[str, Any] = pilot.env_kwargs
     if pilot.task != "hover":
         raise UserError(f"--format crazyflie exports hover pilots (position hold to the setpoint); this is a {pilot.task} pilot")  # fmt: skip
@@ -60,6 +69,13 @@ def crazyflie_source(pilot: Pilot, header: bytes) -> bytes:
     k_past = int(kw.get("observation_history", 0))
     if task_dim * (1 + k_past) + 4 * k_actions != pilot.obs_dim:
         raise UserError(f"the pilot's observation ({pilot.obs_dim}) is not the hover layout its options give")
+    return mode, rate, integral, task_dim, k_actions, k_past
+
+
+def _glue(kw: dict[str, Any], mode: str, rate: float, integral: bool, task_dim: int, k_actions: int,
+          k_past: int) -> str:  # fmt: skip
+    """The C around the network: the firmware's state and setpoint into the pilot's observation,
+    its outputs out as PWM ratios through the Crazyflie's thrust curve, at the pilot's rate."""
     curve = airframe("crazyflie").thrust_curve
     order = ", ".join(str(i) for i in FIRMWARE_ORDER)
     glue = f"""
@@ -183,10 +199,7 @@ void controllerOutOfTree(control_t *control, const setpoint_t *setpoint, const s
     }}
 }}
 """
-    text = header.decode()
-    text = text.replace("/* agilequad pilot, exported by `agilequad export --format c` (C99).",
-                        "/* agilequad pilot as a Crazyflie out-of-tree controller: `agilequad export --format crazyflie` (C99).", 1)  # fmt: skip
-    return (text + glue).encode()
+    return glue
 
 
 __all__ = ["FIRMWARE_ORDER", "crazyflie_source"]
