@@ -6,7 +6,9 @@ For each of the dive, the slalom (the report's course), the flip and the racer (
 courses): the bundled pilot at aggressiveness 1 (a pilot without the dial: as it flies), on the
 nominal vehicle, 100 evaluation episodes (seeds 1,000,000-1,000,099) for the success rate and
 the ratio to the full-dynamics optimum (agilequad.evaluation.agility); for the racer the ratio's
-median is over the first 20 of those episodes' courses, each solved. Where a dial pilot succeeds
+median is over the first 20 of those episodes' courses, each solved. The dive is judged twice:
+against the upright optimum its reward asks for, and against the faster rolled-over one, solved
+from each of the first 20 episodes' starts. Where a dial pilot succeeds
 in fewer than 95 % at 1, the settings below it (0.75, 0.5, ...) follow until one keeps 95 %.
 Writes docs/agility.md's table.
 """
@@ -25,11 +27,12 @@ from agilequad.evaluation import EVAL_SEED, evaluate, load_pilot  # noqa: E402
 from agilequad.evaluation.agility import agility_row, reference_times  # noqa: E402
 
 AGILITY = Path(__file__).resolve().parents[1] / "docs" / "agility.md"
-TARGETS = (  # pilot, task, target ratio, what the ratio is over, episodes for the ratio
-    ("dive", "dive", 1.3, "time to target", 100),
-    ("slalom", "slalom", 1.3, "course time, the report's course", 100),
-    ("flip", "flip", 1.1, "time to 360°", 100),
-    ("racer", "slalom", 1.5, "course time, median over 20 generated courses", 20),
+TARGETS = (  # pilot, task, target ratio, what the ratio is over, episodes for the ratio, upright dive
+    ("dive", "dive", 1.3, "time to target, against the upright optimum", 100, True),
+    ("dive", "dive", 1.3, "time to target, against the rolled-over optimum (first 20 starts)", 20, False),
+    ("slalom", "slalom", 1.3, "course time, the report's course", 100, True),
+    ("flip", "flip", 1.1, "time to 360°", 100, True),
+    ("racer", "slalom", 1.5, "course time, median over 20 generated courses", 20, True),
 )
 
 
@@ -41,7 +44,7 @@ def main() -> None:
         "| pilot | measured | dial | success, 100 episodes | time, s | optimum, s | ratio | target | met |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for name, task, target, what, ratio_episodes in TARGETS:
+    for name, task, target, what, ratio_episodes, upright in TARGETS:
         pilot = load_pilot(name)
         settings = [1.0] if pilot.dial else [None]
         for dial in settings:
@@ -49,7 +52,7 @@ def main() -> None:
             result = evaluate(task, pilot, 100, EVAL_SEED, kwargs)
             head = evaluate(task, pilot, ratio_episodes, EVAL_SEED, kwargs) if ratio_episodes < 100 else result
             row = agility_row(
-                task, head, reference_times(task, kwargs, ratio_episodes, EVAL_SEED), dial or 1.0, "nominal"
+                task, head, reference_times(task, kwargs, ratio_episodes, EVAL_SEED, upright), dial or 1.0, "nominal"
             )
             lo, hi = result.success_ci95
             met = result.success_rate >= 0.95 and not math.isnan(row.ratio) and row.ratio <= target

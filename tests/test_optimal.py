@@ -55,6 +55,22 @@ def test_rolling_over_beats_the_upright_dive_and_replays():
     assert np.abs(optimal.replay(best)[:, :3] - best.states[:, :3]).max() < 1e-3
 
 
+def test_the_dive_s_references_per_start_are_upright_unless_told():
+    """The agility ratios' dive references: the upright closed form from each episode's start, or
+    with ``upright=False`` each start solved both ways (the rolled-over flight, faster)."""
+    from agilequad.evaluation.agility import _reference_starts, reference_times
+
+    starts, task = _reference_starts("dive", {}, 2, 1_000_000)
+    into = task.options.target[2] + task.options.zone_half_height_m
+    closed = [
+        optimal.descent_time(s["state"][2] - into, end_speed_mps=task.options.max_vertical_speed_mps) for s in starts
+    ]
+    upright = reference_times("dive", {}, 2)
+    assert upright == pytest.approx(closed, abs=1e-12) and closed[0] != closed[1]
+    rolled = reference_times("dive", {}, 2, upright=False)
+    assert np.all(rolled < upright - 0.2)
+
+
 def test_the_flip_turns_a_full_roll_and_ends_level(flip):
     assert flip.success and 0.45 < flip.time_s < 0.7
     end = flip.states[-1]

@@ -39,7 +39,9 @@ def _reference_starts(task: str, env_kwargs: dict[str, Any], episodes: int, seed
     return [{"state": sim.states[i].copy(), **sim.episode_data(i)} for i in range(episodes)], sim.task
 
 
-def reference_times(task: str, env_kwargs: dict[str, Any], episodes: int, seed: int = EVAL_SEED) -> np.ndarray:
+def reference_times(
+    task: str, env_kwargs: dict[str, Any], episodes: int, seed: int = EVAL_SEED, upright: bool = True
+) -> np.ndarray:
     """The time-optimal time (s) of each evaluation episode's start and course, for the airframe
     of ``env_kwargs`` (its ``vehicle``; the report's without one).
 
@@ -47,7 +49,8 @@ def reference_times(task: str, env_kwargs: dict[str, Any], episodes: int, seed: 
       the 1-D closed form into the success set from the episode's start altitude (the
       full-dynamics upright solve equals it to 1e-3 s, tests/test_optimal.py); an airframe with
       lagging motors has no closed form, so each start is solved with the full dynamics, upright.
-      Rolling over and thrusting downwards is faster (docs/agility.md: 1.93 s from 20 m);
+      Rolling over and thrusting downwards is faster (docs/agility.md: 1.93 s from 20 m): with
+      ``upright=False`` each start is solved both ways and the faster kept;
     - flip: the full-dynamics roll, ending level within the recovery tolerances (one solve);
     - slalom: the full-dynamics course from the course's start (one solve per distinct course).
     """
@@ -69,12 +72,13 @@ def reference_times(task: str, env_kwargs: dict[str, Any], episodes: int, seed: 
     options = built.options
     if task == "dive":
         tz = options.target[2]
-        if frame.get("motor_tau_s", 0.0) > 0.0:  # lagging motors: no closed form, a solve per start
+        if not upright or frame.get("motor_tau_s", 0.0) > 0.0:  # no closed form: a solve per start
             return np.array([
                 optimal.solve_dive(s["state"][2], options.target, zone_half_height_m=options.zone_half_height_m,
                                    zone_radius_m=options.zone_radius_m,
                                    max_vertical_speed_mps=options.max_vertical_speed_mps,
-                                   start_xy=tuple(s["state"][:2]), inverted=False, **frame).time_s
+                                   start_xy=tuple(s["state"][:2]), inverted=False if upright else None,
+                                   **frame).time_s
                 for s in starts
             ])  # fmt: skip
         t_w = frame["params"].max_thrust_factor if frame else 3.0
