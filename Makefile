@@ -18,10 +18,11 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-# The tests CI runs: the fast tier, and two slow tests sampled by date (tests/conftest.py);
-# `make test-all` runs the whole slow tier too (minutes-long trainings, a Ray cluster).
+# The tests CI runs: the fast tier, and two slow tests sampled by date (tests/conftest.py), a
+# pytest-xdist worker per core, one test file per worker at a time (module fixtures built once);
+# `make test-all` runs the whole slow tier too (minutes-long trainings, a Ray cluster), serially.
 test: $(STAMP)
-	$(BIN)/python -m pytest -q --fast-tier --durations=15
+	$(BIN)/python -m pytest -q --fast-tier --durations=15 -n auto --dist loadfile
 
 test-all: $(STAMP)
 	$(BIN)/python -m pytest -q

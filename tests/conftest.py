@@ -35,6 +35,8 @@ def pytest_collection_modifyitems(config, items):
     seed = config.getoption("--slow-seed") or datetime.date.today().isoformat()
     sample = set(random.Random(seed).sample(candidates, min(config.getoption("--slow-sample"), len(candidates))))
     config._slow_sample = (seed, sorted(item.nodeid for item in sample))
+    if hasattr(config, "workeroutput"):  # a pytest-xdist worker: its controller prints the summary
+        config.workeroutput["slow_sample"] = config._slow_sample
     left_out = [item for item in slow if item not in sample]
     items[:] = [item for item in items if item not in left_out]
     config.hook.pytest_deselected(items=left_out)
@@ -43,6 +45,13 @@ def pytest_collection_modifyitems(config, items):
 def pytest_report_header(config):
     if config.getoption("--fast-tier"):
         return f"fast tier: slow tests left out but a sample of {config.getoption('--slow-sample')} (seed: --slow-seed or today)"
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error):
+    """Under pytest-xdist (`make test` runs a worker per core) the workers collect: take the sample they drew."""
+    if "slow_sample" in getattr(node, "workeroutput", {}):
+        node.config._slow_sample = tuple(node.workeroutput["slow_sample"])
 
 
 def pytest_terminal_summary(terminalreporter, config):
