@@ -56,7 +56,8 @@ def test_pilot_flies_as_its_card_claims(name):
         assert [e["success"] for e in result.per_episode] == expected
 
 
-ROBUST = ("flip", "dive", "slalom", "hover", "dive-ctbr", "flip-ctbr", "double-flip", "racer", "track", "dive-racer5")
+ROBUST = ("flip", "dive", "slalom", "hover", "dive-ctbr", "flip-ctbr", "double-flip", "racer", "track", "dive-racer5",
+          "flip-racer5")
 """Pilots trained to survive a real vehicle (the pitch flip: nominal and combined only, docs/flip.md)."""
 
 
