@@ -57,7 +57,7 @@ def test_pilot_flies_as_its_card_claims(name):
 
 
 ROBUST = ("flip", "dive", "slalom", "hover", "dive-ctbr", "flip-ctbr", "double-flip", "racer", "track", "dive-racer5",
-          "flip-racer5", "flip-crazyflie")
+          "flip-racer5", "flip-crazyflie", "dive-crazyflie")
 """Pilots trained to survive a real vehicle (the pitch flip: nominal and combined only, docs/flip.md)."""
 
 
