@@ -1,6 +1,10 @@
 """Tasks from other packages: a "climb" task in its own package (tests/data/climb_plugin), installed
 with pip, is found through the ``agilequad.tasks`` entry points and trained, evaluated, plotted and
-replayed by agilequad's own CLI, without a line of agilequad changed."""
+replayed by agilequad's own CLI, without a line of agilequad changed.
+
+The package is installed into a folder of its own, which only this test's processes see (on
+their PYTHONPATH): installed into the shared environment, it would show up in the other tests'
+task lists while they run beside this one (`make test` runs a worker per core)."""
 
 import shutil
 import subprocess
@@ -21,16 +25,21 @@ def _pip(*args) -> subprocess.CompletedProcess:
 
 
 @pytest.fixture(scope="module")
-def climb_installed(tmp_path_factory):
-    pytest.importorskip("setuptools", reason="pip install -e needs setuptools in the environment")
-    package = tmp_path_factory.mktemp("plugin") / "climb"
+def climb_site(tmp_path_factory):
+    """A folder holding the installed climb package and its entry points."""
+    pytest.importorskip("setuptools", reason="pip builds the plugin with setuptools from the environment")
+    root = tmp_path_factory.mktemp("plugin")
+    package, site = root / "climb", root / "site"
     shutil.copytree(PLUGIN, package)
-    installed = _pip("install", "--no-deps", "--no-build-isolation", "-e", str(package))
+    installed = _pip("install", "--no-deps", "--no-build-isolation", "--target", str(site), str(package))
     assert installed.returncode == 0, installed.stderr
-    try:
-        yield package
-    finally:
-        _pip("uninstall", "-y", "agilequad-climb")
+    return site
+
+
+@pytest.fixture
+def climb_installed(climb_site, monkeypatch):
+    monkeypatch.setenv("PYTHONPATH", str(climb_site))  # the subprocesses see it; this process does not
+    return climb_site
 
 
 def test_the_package_registers_its_own_tasks_through_the_entry_points():
