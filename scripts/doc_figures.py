@@ -5,6 +5,7 @@ benchmarks' JSON, so that none is typed by hand and a test can tell when one is 
     python scripts/doc_figures.py --check   # exit 1 if a page is out of date (tests/test_docs.py)
 
 Sections (between ``<!-- NAME:start -->`` and ``<!-- NAME:end -->``):
+- docs/vehicles.md ``airframe-pilots``: the pilots of the other airframes;
 - README ``pilots``: every bundled pilot, its success, robustness and dial, from agilequad/pilots/*.json;
 - README ``throughput``: the simulator's env-steps/s, from docs/sim_throughput.json
   (benchmarks/sim_throughput.py);
@@ -332,6 +333,32 @@ def export_table() -> str:
     return "\n".join(out).rstrip()
 
 
+AIRFRAME_TIME = {"dive": ("time_to_target_s", "to target"), "flip": ("turn_time_s", "to 360°")}
+"""Per task, the card metric docs/vehicles.md quotes for an airframe's pilot, and its words."""
+
+
+def airframe_pilots() -> str:
+    """docs/vehicles.md ``airframe-pilots``: every pilot of an airframe other than the report's."""
+    lines = [
+        "| pilot | airframe | flown as | nominal | worst perturbation | `realistic` | time | trained |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for card in cards():
+        kw = card.data["env_kwargs"]
+        if kw.get("vehicle", "report") == "report":
+            continue
+        condition, worst = card.worst_perturbed()
+        key, words = AIRFRAME_TIME[card.task]
+        flown = f"`{kw.get('action_mode', 'thrust')}`, {kw.get('control_rate_hz', 20):g} Hz"
+        lines.append(
+            f"| `{card.name}` | `{kw['vehicle']}` | {flown} | {pct(card.evaluation['success_rate'])} | "
+            f"{pct(worst)} ({SHORT.get(condition, condition)}) | {pct(card.condition('realistic'))} | "
+            f"{card.evaluation['metrics'][key]:.2f} s {words} | "
+            f"{env_steps(card.data['env_steps'])} env-steps, {minutes(card.data['wall_clock_seconds'])} |"
+        )
+    return "\n".join(lines)
+
+
 def pages() -> dict[Path, dict[str, str]]:
     out = {
         ROOT / "README.md": {
@@ -351,6 +378,7 @@ def pages() -> dict[Path, dict[str, str]]:
     if (DOCS / "track_figure8.json").exists():
         out[DOCS / "track.md"]["figure8"] = track_figure8()
     out[DOCS / "slalom.md"]["racer-courses"] = racer_courses()
+    out[DOCS / "vehicles.md"] = {"airframe-pilots": airframe_pilots()}
     out[DOCS / "baselines.md"] = {
         "controller-gains": controller_gains(),
         "controller-robustness": controller_robustness(),
