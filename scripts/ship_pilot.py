@@ -27,6 +27,7 @@ from agilequad.figures.plots import read_wall_times
 from agilequad.files import atomic_write_bytes
 from agilequad.models import read_meta
 from agilequad.pilots import card_path, pilot_path
+from agilequad.pilots.cards import cards
 
 
 def wall_clock_at(run: Path, timing: list[dict], steps: int) -> float:
@@ -101,6 +102,19 @@ def airframes_section(task: str, name: str, pilot: Pilot, episodes: int) -> dict
             "episodes": episodes, "meets_bar": bar, "rows": rows}  # fmt: skip
 
 
+def training_before(init_from: dict) -> dict:
+    """What the pilot a run was fine-tuned from cost to train, from the bundled card whose zip it
+    started from (read before that card is replaced): the leaderboard counts the whole lineage."""
+    for card in cards():
+        if card.data["sha256"] == init_from["sha256"]:
+            steps, seconds = card.training_cost
+            return {"pilot": card.name, "env_steps": steps, "wall_clock_seconds": seconds}
+    raise SystemExit(
+        f"ship_pilot: the run started from {init_from['path']}, which no bundled card describes "
+        "(its training cost would be lost)"
+    )
+
+
 def write_card(name: str, card: dict) -> None:
     atomic_write_bytes(card_path(name), (json.dumps(card, indent=1) + "\n").encode())
 
@@ -154,6 +168,9 @@ def main() -> None:
         extra["pretrain"] = pretrain
     pretrain_s = pretrain["collect_seconds"] + pretrain["fit_seconds"] if pretrain else 0.0
     dest = pilot_path(name)
+    init_from = yaml.safe_load((run / "config.yaml").read_text()).get("init_from")
+    if init_from is not None:
+        init_from["before"] = training_before(init_from)
     shutil.copyfile(model, dest)
     card = {
         "name": name,
@@ -171,7 +188,7 @@ def main() -> None:
         "wall_clock_seconds": round(wall_clock_at(run, timing, meta["num_timesteps"]) + pretrain_s, 1),
         "machine": f"{platform.machine()}, {os.cpu_count()} CPU cores",  # what else ran: the note says
         "hyperparameters": yaml.safe_load((run / "config.yaml").read_text())["hyperparams"],
-        "init_from": yaml.safe_load((run / "config.yaml").read_text()).get("init_from"),
+        "init_from": init_from,
         "note": args.note,
         "evaluation": result.to_dict(per_episode=True),
         **extra,

@@ -191,7 +191,7 @@ def test_the_leaderboard_reads_the_pilots_cards_again_and_keeps_the_measured_row
     data = json.loads((Path(__file__).resolve().parents[1] / "docs" / "leaderboard.json").read_text())
     entry = data["tasks"]["dive"]
     kept = next(r for r in entry["rows"] if r["method"] == "controller `geometric`")
-    stale = {**next(r for r in entry["rows"] if r["method"] == "pilot `dive`"), "success": 0.1}
+    stale = {**next(r for r in entry["rows"] if r["method"] == "pilot `dive`"), "success": 0.1, "inference_us": 7.0}
     out = tmp_path / "lb.json"
     out.write_text(json.dumps({"tasks": {"dive": {**entry, "rows": [stale, kept]}}}))
     run = [sys.executable, "-m", "agilequad.cli", "leaderboard", "dive", "--json", str(out), "--cards-only"]
@@ -200,6 +200,9 @@ def test_the_leaderboard_reads_the_pilots_cards_again_and_keeps_the_measured_row
     rows = json.loads(out.read_text())["tasks"]["dive"]["rows"]
     assert kept in rows and stale not in rows
     assert {r["method"] for r in rows} == {"pilot `dive`", "pilot `dive-ctbr`", "controller `geometric`"}
+    fresh = next(r for r in rows if r["method"] == "pilot `dive`" and r["setting"] == stale["setting"])
+    assert fresh["inference_us"] == 7.0  # the same zip: its quiet figure is kept, not measured again
+    assert fresh["success"] != 0.1
     missing = subprocess.run([*run[:4], "flip", *run[5:]], capture_output=True, text=True, timeout=300)
     assert missing.returncode != 0 and "no measured flip leaderboard" in missing.stderr
     assert missing.stderr.strip().count("\n") == 0

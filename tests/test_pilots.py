@@ -35,6 +35,9 @@ def test_model_card_matches_the_file(name):
     assert card.get("name", card["task"]) == name and card["task"] in TASKS and len(data) < 1_000_000
     assert all(c.startswith("agilequad train") for c in card["commands"])
     assert card["evaluation"]["episodes"] >= 100 and card["evaluation"]["seed"] == EVAL_SEED
+    if card.get("init_from"):  # a fine-tuned pilot counts what the pilot it started from cost
+        before = card["init_from"]["before"]
+        assert before["env_steps"] >= card["init_from"]["num_timesteps"] and before["wall_clock_seconds"] > 0
 
 
 @pytest.mark.parametrize("name", PILOTS)
@@ -56,8 +59,21 @@ def test_pilot_flies_as_its_card_claims(name):
         assert [e["success"] for e in result.per_episode] == expected
 
 
-ROBUST = ("flip", "dive", "slalom", "hover", "dive-ctbr", "flip-ctbr", "double-flip", "racer", "track", "dive-racer5",
-          "flip-racer5", "flip-crazyflie", "dive-crazyflie")
+ROBUST = (
+    "flip",
+    "dive",
+    "slalom",
+    "hover",
+    "dive-ctbr",
+    "flip-ctbr",
+    "double-flip",
+    "racer",
+    "track",
+    "dive-racer5",
+    "flip-racer5",
+    "flip-crazyflie",
+    "dive-crazyflie",
+)
 """Pilots trained to survive a real vehicle (the pitch flip: nominal and combined only, docs/flip.md)."""
 
 

@@ -116,8 +116,8 @@ def pilot_rows(name: str, task: str) -> list[dict[str, Any]]:
     cost = inference_us(pilot, np.zeros((1, pilot.obs_dim)))
     worst = _worst(card.robustness_rows)
     common = {
-        "kind": "rl", "env_steps": card.data["env_steps"], "wall_clock_s": card.data["wall_clock_seconds"],
-        "inference_us": cost, "command": f"agilequad pareto {task} --pilot {name}" if card.has_dial
+        "kind": "rl", "env_steps": card.training_cost[0], "wall_clock_s": card.training_cost[1],
+        "inference_us": cost, "sha256": card.data["sha256"], "command": f"agilequad pareto {task} --pilot {name}" if card.has_dial
         else f"agilequad eval {task} --pilot {name}; agilequad robustness {task} --pilot {name}",
     }  # fmt: skip
     if name == "racer":  # trained for any course: the report's course is one it never saw
@@ -189,6 +189,11 @@ def refresh_pilots(task: str, entry: dict) -> dict:
     """``task``'s measured leaderboard ``entry`` with its pilots' rows read again from their cards
     (after a pilot ships); the controllers' and the other algorithms' rows are kept as measured."""
     pilots = [row for name in PILOTS[task] for row in pilot_rows(name, task)]
+    before = {(row["method"], row["setting"]): row for row in entry["rows"]}
+    for row in pilots:  # an unchanged zip keeps its inference figure (measured with nothing else running)
+        was = before.get((row["method"], row["setting"]), {})
+        if was.get("sha256") == row["sha256"]:
+            row["inference_us"] = was["inference_us"]
     names = {row["method"] for row in pilots}
     return {**entry, "rows": pilots + [row for row in entry["rows"] if row["method"] not in names]}
 

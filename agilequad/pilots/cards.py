@@ -53,6 +53,14 @@ class Card:
         worst = min(rows, key=lambda r: r["success_rate"])
         return worst["condition"], worst["success_rate"]
 
+    @property
+    def training_cost(self) -> tuple[int, float]:
+        """Env-steps and wall-clock seconds of the whole training: this card's run plus, for a
+        fine-tuned pilot, the runs of the pilot it started from (``init_from.before``)."""
+        before = (self.data.get("init_from") or {}).get("before", {})
+        return (self.data["env_steps"] + before.get("env_steps", 0),
+                round(self.data["wall_clock_seconds"] + before.get("wall_clock_seconds", 0.0), 1))  # fmt: skip
+
     def condition(self, name: str) -> float:
         return self.robustness.get(name, math.nan)
 

@@ -4,7 +4,7 @@
 #             GAE lambda 0.95, no entropy bonus, the report's step budget, reward variant "report".
 #   default - (every task) tuned for this simulator: many batched drones, large rollouts and batches,
 #             observation/reward normalisation; what `agilequad train TASK` uses.
-#   ctbr    - (dive, flip) collective thrust + body rates at 50 Hz; the flip starts from a scripted teacher.
+#   ctbr    - (dive, flip, hover) collective thrust + body rates at 50 Hz; the flip starts from a scripted teacher.
 #   racer   - (slalom) any course: random courses, the next two gates and their normals observed.
 # Keys other than PPO's own: n_timesteps, n_envs, normalize, reward_variant, realism, env_kwargs,
 # eval_freq (env-steps), eval_episodes, checkpoint_freq (env-steps), curriculum (stages trained
@@ -302,6 +302,41 @@ agilequad/Hover-v0:
          env_kwargs: {error_integral_radius_m: 1.0, reward_weights: {in_tolerance: 5.0}}}
       - {until: 8_000_000, realism: mild}
     eval_freq: 250_000
+    eval_episodes: 100
+    checkpoint_freq: 500_000
+
+  ctbr:
+    # The hover flown as a flight controller flies it: collective thrust and body rates at 50 Hz
+    # into the on-board rate loop (docs/conventions.md), which closes the attitude on the true
+    # body rates, so that sensor noise reaches only the pilot's position and attitude terms. For
+    # the real airframes (docs/vehicles.md), whose motor pairs roll them 5-10 times faster than
+    # the report's vehicle, where per-motor pilots answered the noise (docs/notebook/vehicles.md).
+    # Otherwise the default's approach: the ideal vehicle first, then `mild`, then `realistic`
+    # with the charge on thrust changes. That charge is in newtons: scale it by the report
+    # vehicle's hover thrust over the airframe's (1.226 N per motor; `--hp` as the cards show).
+    n_timesteps: 16_000_000
+    n_envs: 256
+    policy: agilequad.training.policy:BoundedMeanPolicy
+    learning_rate: 3.0e-4
+    n_steps: 128
+    batch_size: 8192
+    n_epochs: 5
+    gamma: 0.996
+    gae_lambda: 0.98
+    ent_coef: 0.0
+    clip_range: 0.2
+    max_grad_norm: 0.5
+    normalize: true
+    reward_variant: default
+    realism: realistic
+    policy_kwargs: {log_std_init: -2.0, net_arch: [128, 128]}
+    env_kwargs: {action_mode: ctbr, control_rate_hz: 50, action_history: 2, error_integral: true,
+                 reward_weights: {in_tolerance: 5.0, thrust_change: -1.0}}
+    curriculum:
+      - {until: 4_000_000, realism: none, learning_rate: 1.0e-3,
+         env_kwargs: {error_integral_radius_m: 1.0, reward_weights: {in_tolerance: 5.0}}}
+      - {until: 8_000_000, realism: mild}
+    eval_freq: 500_000
     eval_episodes: 100
     checkpoint_freq: 500_000
 
