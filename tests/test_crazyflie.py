@@ -44,15 +44,33 @@ int main(int argc, char **argv) {
 """
 
 
-@pytest.fixture(scope="module", params=["command", pytest.param("thrust", marks=pytest.mark.slow)])
+PROFILES = {"command": ["--profile", "generalist"], "thrust": ["--vehicle", "crazyflie"],
+            "ctbr": ["--profile", "ctbr", "--vehicle", "crazyflie"]}  # fmt: skip
+
+
+def _firmware_command(sim, action: np.ndarray) -> np.ndarray:
+    """The motor commands (4,) in [0, 1], our order, that drone 0 of ``sim`` is sent for ``action``
+    at the start of its step: a ctbr command through the rate loop on its body rates then."""
+    if sim.commanded:
+        return np.clip(action[0], 0.0, 1.0)
+    if not sim.ctbr:
+        return sim.airframe.command(np.clip(action[0], 0.0, sim.max_thrusts[0]))
+    from agilequad.dynamics.rate_control import mix_ctbr
+
+    thrusts = np.empty(4)
+    mix_ctbr(sim._clip_ctbr(action.astype(np.float64))[0], sim.states[0], sim._control[0], thrusts)
+    return sim.airframe.command(thrusts)
+
+
+@pytest.fixture(scope="module", params=["command", "ctbr", pytest.param("thrust", marks=pytest.mark.slow)])
 def exported(request, tmp_path_factory):
-    """A tiny hover pilot (the generalist's profile in command mode, or a thrust pilot trained on
-    the Crazyflie), its flight in the simulator on the Crazyflie, and its export."""
+    """A tiny hover pilot (the generalist's profile in command mode, a ctbr pilot or a thrust pilot
+    trained on the Crazyflie), its flight in the simulator on the Crazyflie, and its export."""
     import agilequad
     from agilequad.evaluation import evaluate
 
     folder = tmp_path_factory.mktemp(f"cf-{request.param}")
-    args = ["--profile", "generalist"] if request.param == "command" else ["--vehicle", "crazyflie"]
+    args = PROFILES[request.param]
     run_cli("train", "hover", *args, "--out", str(folder / "run"), *TINY, check=True)
     model = folder / "run" / "model.zip"
     pilot = agilequad.load_pilot(str(model))
@@ -69,9 +87,9 @@ def exported(request, tmp_path_factory):
     expected = []
     for k in range(steps):
         action = pilot(sim.obs.astype(np.float32))
+        expected.append(_firmware_command(sim, action))
         sim.step(action.astype(np.float32))
         assert np.allclose(sim.states[0], traj["states"][k + 1, 0])
-        expected.append(sim._sent[0].copy() if sim.commanded else sim.airframe.command(sim.thrusts[0]))
     out = folder / "controller.c"
     run_cli("export", "--model", str(model), "--format", "crazyflie", "--out", str(out), check=True)
     rate = float(kwargs.get("control_rate_hz") or 20.0)
