@@ -333,7 +333,11 @@ def export_table() -> str:
     return "\n".join(out).rstrip()
 
 
-AIRFRAME_TIME = {"dive": ("time_to_target_s", "to target"), "flip": ("turn_time_s", "to 360°")}
+AIRFRAME_TIME = {
+    "dive": ("time_to_target_s", "to target"),
+    "flip": ("turn_time_s", "to 360°"),
+    "hover": ("first_in_tolerance_s", "to within tolerance"),
+}
 """Per task, the card metric docs/vehicles.md quotes for an airframe's pilot, and its words."""
 
 

@@ -73,6 +73,7 @@ ROBUST = (
     "flip-racer5",
     "flip-crazyflie",
     "dive-crazyflie",
+    "hover-crazyflie",
 )
 """Pilots trained to survive a real vehicle (the pitch flip: nominal and combined only, docs/flip.md)."""
 
