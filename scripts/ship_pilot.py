@@ -34,12 +34,15 @@ def wall_clock_at(run: Path, timing: list[dict], steps: int) -> float:
     """Training seconds up to env-step ``steps``: whole segments (one per `agilequad train` call,
     from timing.json) before it, plus TensorBoard's wall clock within the segment that holds it."""
     done, start_steps = 0.0, 0
-    for segment in timing:
-        if steps >= segment["env_steps"]:
+    for segment in timing:  # each segment's env_steps are its own, not the run's total
+        end = start_steps + segment["env_steps"]
+        if steps >= end:
             done += segment["wall_seconds"]
-            start_steps = segment["env_steps"]
+            start_steps = end
             continue
-        events = [e for e in read_wall_times(run, "time/fps") if start_steps < e[0] <= segment["env_steps"]]
+        if steps <= start_steps:  # at a segment's boundary
+            break
+        events = [e for e in read_wall_times(run, "time/fps") if start_steps < e[0] <= end]
         first_step, first_time, fps = events[0]
         at = max(e for e in events if e[0] <= steps)
         # The first logged rollout ended (first_step - start_steps) / fps seconds into the segment.
@@ -103,16 +106,25 @@ def airframes_section(task: str, name: str, pilot: Pilot, episodes: int) -> dict
 
 
 def training_before(init_from: dict) -> dict:
-    """What the pilot a run was fine-tuned from cost to train, from the bundled card whose zip it
-    started from (read before that card is replaced): the leaderboard counts the whole lineage."""
+    """What the model a run was fine-tuned from cost to train, with everything it was fine-tuned
+    from in turn: the leaderboard counts the whole lineage. From the bundled card whose zip it was
+    (read before that card is replaced), or else from the run folder the zip was saved in."""
     for card in cards():
         if card.data["sha256"] == init_from["sha256"]:
             steps, seconds = card.training_cost
             return {"pilot": card.name, "env_steps": steps, "wall_clock_seconds": seconds}
-    raise SystemExit(
-        f"ship_pilot: the run started from {init_from['path']}, which no bundled card describes "
-        "(its training cost would be lost)"
-    )
+    path = Path(init_from["path"])
+    run = path.parent.parent if path.parent.name == "checkpoints" else path.parent
+    if not (run / "timing.json").exists():
+        raise SystemExit(f"ship_pilot: the run started from {path}, which neither a bundled card nor a run folder "
+                         "describes (its training cost would be lost)")  # fmt: skip
+    steps = init_from["num_timesteps"]
+    seconds = wall_clock_at(run, json.loads((run / "timing.json").read_text()), steps)
+    earlier = yaml.safe_load((run / "config.yaml").read_text()).get("init_from")
+    if earlier is not None:
+        more = training_before(earlier)
+        steps, seconds = steps + more["env_steps"], seconds + more["wall_clock_seconds"]
+    return {"run": str(run), "env_steps": steps, "wall_clock_seconds": round(seconds, 1)}
 
 
 def write_card(name: str, card: dict) -> None:
