@@ -186,6 +186,18 @@ def test_courses_scale_with_the_airframes_size(course):
     assert report.task.scale == 1.0
 
 
+def test_a_course_scaled_up_gets_more_time_and_one_scaled_down_keeps_its_own():
+    """The time limit grows with the course (the same speeds fly it), never shrinks below 20 s."""
+    steps = {
+        v: make_batch("slalom", 1, vehicle=v, course="random").max_episode_steps
+        for v in ("report", "crazyflie", "racer5")
+    }
+    s = airframe("racer5").size_m / airframe("report").size_m
+    assert steps["report"] == steps["crazyflie"] == 400
+    assert steps["racer5"] == round(400 * s)
+    assert make_batch("slalom", 1, vehicle="racer5", max_episode_steps=300).max_episode_steps == 300
+
+
 def test_a_course_says_which_airframe_it_is_for_and_course_scale_overrides(tmp_path):
     path = tmp_path / "small.yaml"
     path.write_text("vehicle: crazyflie\ngates:\n  - {center: [0.5, 4.0, 0.8], size: [0.6, 0.6]}\nstart: [0, 0, 0.8]\n")

@@ -459,6 +459,9 @@ class SlalomTask(Task):
         self.gates = None if self._drawn_gates is None else _scaled_rows(self._drawn_gates, self.scale)
         """(G, 8) packed gate rows of the course as flown (None for random courses)."""
         self._bounds = None if self._drawn_bounds is None else self.scale * self._drawn_bounds
+        self.episode_s = type(self).episode_s * max(1.0, self.scale)
+        """The time limit, s: a longer course is given longer, at the same speeds (the safe end's
+        speed charge starts at the same ``speed_limit_mps``); a shorter one keeps the 20 s."""
 
     def fit_vehicle(self, flown) -> None:
         """Scale the course to the airframe ``flown`` unless ``course_scale`` is given: by its
