@@ -337,6 +337,7 @@ AIRFRAME_TIME = {
     "dive": ("time_to_target_s", "to target"),
     "flip": ("turn_time_s", "to 360°"),
     "hover": ("first_in_tolerance_s", "to within tolerance"),
+    "slalom": ("course_time_s", "per random course"),
 }
 """Per task, the card metric docs/vehicles.md quotes for an airframe's pilot, and its words."""
 
