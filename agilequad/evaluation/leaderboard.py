@@ -115,8 +115,9 @@ def pilot_rows(name: str, task: str) -> list[dict[str, Any]]:
     pilot = load_pilot(name)
     cost = inference_us(pilot, np.zeros((1, pilot.obs_dim)))
     worst = _worst(card.robustness_rows)
+    steps, seconds = card.training_cost
     common = {
-        "kind": "rl", "env_steps": card.training_cost[0], "wall_clock_s": card.training_cost[1],
+        "kind": "rl", "env_steps": steps, "wall_clock_s": seconds,
         "inference_us": cost, "sha256": card.data["sha256"], "command": f"agilequad pareto {task} --pilot {name}" if card.has_dial
         else f"agilequad eval {task} --pilot {name}; agilequad robustness {task} --pilot {name}",
     }  # fmt: skip

@@ -68,6 +68,13 @@ class _Layout:
     loop_hz: float = 0.0
 
 
+def _divides_main_loop(hz: float, what: str) -> float:
+    """``hz``, after refusing, in one line, a rate that does not divide the firmware's main loop."""
+    if abs(MAIN_LOOP_HZ / hz - round(MAIN_LOOP_HZ / hz)) > 1e-6:
+        raise UserError(f"the pilot's {what} {hz:g} Hz must divide the firmware's {MAIN_LOOP_HZ} Hz main loop")
+    return hz
+
+
 def _layout(pilot: Pilot) -> _Layout:
     """``pilot``'s :class:`_Layout`, after refusing, in one line, a pilot the firmware cannot fly."""
     kw: dict[str, Any] = pilot.env_kwargs
@@ -79,9 +86,7 @@ def _layout(pilot: Pilot) -> _Layout:
         raise UserError(f"a {mode} pilot's newtons are the Crazyflie's only if it was trained on it (vehicle: crazyflie); this one flies {vehicle or 'report'}")  # fmt: skip
     if kw.get("aggressiveness") is not None:
         raise UserError("--format crazyflie exports pilots without the speed-safety dial")
-    rate = float(kw.get("control_rate_hz") or 20.0)
-    if abs(MAIN_LOOP_HZ / rate - round(MAIN_LOOP_HZ / rate)) > 1e-9:
-        raise UserError(f"the pilot's control rate {rate:g} Hz must divide the firmware's {MAIN_LOOP_HZ} Hz main loop")
+    rate = _divides_main_loop(float(kw.get("control_rate_hz") or 20.0), "control rate")
     integral = bool(kw.get("error_integral", False))
     task_dim = 19 if integral else 16
     k_actions = int(kw.get("action_history", 0))
@@ -94,9 +99,7 @@ def _layout(pilot: Pilot) -> _Layout:
     from agilequad.envs import make_batch
 
     sim = make_batch("hover", 1, **{k: v for k, v in kw.items() if k != "realism"})
-    loop_hz = sim.substeps / sim.dt  # the rate loop runs at every physics substep
-    if abs(MAIN_LOOP_HZ / loop_hz - round(MAIN_LOOP_HZ / loop_hz)) > 1e-6:
-        raise UserError(f"the pilot's rate loop ({loop_hz:g} Hz) must divide the firmware's {MAIN_LOOP_HZ} Hz main loop")  # fmt: skip
+    loop_hz = _divides_main_loop(sim.substeps / sim.dt, "rate loop")  # it runs at every physics substep
     high = (4.0 * float(sim.max_thrusts[0]), *(float(r) for r in sim.ctbr_max_rates))
     return replace(layout, control=tuple(float(c) for c in sim._control[0]), high=high, loop_hz=loop_hz)
 
