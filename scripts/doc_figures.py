@@ -132,10 +132,11 @@ def readme_time_to_skill() -> str:
 # ---------------------------------------------------------------------------------- task pages
 
 
-def metric_text(task: str, metrics: dict) -> str:
-    """The task's summary metrics in words: `time to target 3.13 s, max tilt 15.2 deg`."""
+def metric_text(task: str, metrics: dict, course=None) -> str:
+    """The task's summary metrics in words: `time to target 3.13 s, max tilt 15.2 deg` (a slalom
+    pilot's with the course it flies: its gate count)."""
     parts = []
-    for key, label in TASKS[task]().presentation.summary.items():
+    for key, label in TASKS[task](**({} if course is None else {"course": course})).presentation.summary.items():
         if key not in metrics:
             continue
         m = re.fullmatch(r"(.*) \[(.*)\]", label)
@@ -172,7 +173,14 @@ def training_text(card: Card) -> str:
         src = d["init_from"]
         source = Path(src["path"]).stem
         which = f"the `{source}` pilot bundled before it" if source == card.name else f"the `{source}` pilot"
-        start = f" Started from the weights of {which} ({env_steps(src['num_timesteps'])} env-steps, sha256 {src['sha256'][:12]})."
+        before = src.get("before")
+        if before:  # the lineage: what trained the pilot it started from
+            steps, seconds = card.training_cost
+            start = (f" Started from the weights of {which} (sha256 {src['sha256'][:12]}), whose own training took "
+                     f"{env_steps(before['env_steps'])} env-steps and {minutes(before['wall_clock_seconds'])}: "
+                     f"{env_steps(steps)} env-steps and {minutes(seconds)} in all.")  # fmt: skip
+        else:
+            start = f" Started from the weights of {which} ({env_steps(src['num_timesteps'])} env-steps, sha256 {src['sha256'][:12]})."
     return (
         f"Trained by {commands}: seed {d['seed']}, {env_steps(d['env_steps'])} env-steps, "
         f"{minutes(d['wall_clock_seconds'])} on {d['machine']}.{start}"
@@ -185,7 +193,7 @@ def pilot_bullet(card: Card) -> str:
     lines = [
         f"- **`{card.name}`** ({options}): **{pct(ev['success_rate'])}** {ci(ev['success_ci95'])} of "
         f"{ev['episodes']} fresh episodes of the ideal vehicle (`agilequad eval {card.task} --pilot {card.name}`); "
-        f"{metric_text(card.task, ev['metrics'])}.",
+        f"{metric_text(card.task, ev['metrics'], card.options.get('course'))}.",
         f"  {robustness_text(card)}",
     ]
     if card.has_dial:
@@ -333,6 +341,14 @@ def export_table() -> str:
     return "\n".join(out).rstrip()
 
 
+def trained_cost(card: Card) -> str:
+    """A card's training cost for a table cell; a fine-tuned pilot's counts its lineage, and says
+    how much of it was its own run."""
+    steps, seconds = card.training_cost
+    own = "" if steps == card.data["env_steps"] else f" ({env_steps(card.data['env_steps'])} of them its own run)"
+    return f"{env_steps(steps)} env-steps, {minutes(seconds)}{own}"
+
+
 AIRFRAME_TIME = {
     "dive": ("time_to_target_s", "to target"),
     "flip": ("turn_time_s", "to 360°"),
@@ -359,7 +375,7 @@ def airframe_pilots() -> str:
             f"| `{card.name}` | `{kw['vehicle']}` | {flown} | {pct(card.evaluation['success_rate'])} | "
             f"{pct(worst)} ({SHORT.get(condition, condition)}) | {pct(card.condition('realistic'))} | "
             f"{card.evaluation['metrics'][key]:.2f} s {words} | "
-            f"{env_steps(card.data['env_steps'])} env-steps, {minutes(card.data['wall_clock_seconds'])} |"
+            f"{trained_cost(card)} |"
         )
     return "\n".join(lines)
 

@@ -74,6 +74,7 @@ ROBUST = (
     "flip-crazyflie",
     "dive-crazyflie",
     "hover-crazyflie",
+    "racer-racer5",
 )
 """Pilots trained to survive a real vehicle (the pitch flip: nominal and combined only, docs/flip.md)."""
 
@@ -102,8 +103,13 @@ def test_card_robustness_table_meets_the_bar(name):
     assert passes == rob["meets_bar"] == (name in ROBUST), rows
 
 
-# The racer's (random courses, a solve per episode) is the long one: the slow tier flies it.
-@pytest.mark.parametrize("name", [pytest.param(p, marks=pytest.mark.slow) if p == "racer" else p for p in PILOTS])
+# The racers' (random courses, a solve per episode) are the long ones: the slow tier flies them.
+RANDOM_COURSES = ("racer", "racer-racer5")
+
+
+@pytest.mark.parametrize(
+    "name", [pytest.param(p, marks=pytest.mark.slow) if p in RANDOM_COURSES else p for p in PILOTS]
+)
 def test_robustness_reproduces_the_card(name):
     from agilequad.evaluation.robustness import CONDITIONS, robustness
 
