@@ -75,6 +75,7 @@ ROBUST = (
     "dive-crazyflie",
     "hover-crazyflie",
     "racer-racer5",
+    "racer-crazyflie",
 )
 """Pilots trained to survive a real vehicle (the pitch flip: nominal and combined only, docs/flip.md)."""
 
@@ -104,7 +105,7 @@ def test_card_robustness_table_meets_the_bar(name):
 
 
 # The racers' (random courses, a solve per episode) are the long ones: the slow tier flies them.
-RANDOM_COURSES = ("racer", "racer-racer5")
+RANDOM_COURSES = ("racer", "racer-racer5", "racer-crazyflie")
 
 
 @pytest.mark.parametrize(
