@@ -349,6 +349,15 @@ def trained_cost(card: Card) -> str:
     return f"{env_steps(steps)} env-steps, {minutes(seconds)}{own}"
 
 
+def optimum_ratio(card: Card) -> str:
+    """`, 2.85× its optimum`: the median of a pilot's times over each episode's optimum, from its
+    card (a dial pilot's at the safe end); empty where the card has none (docs/vehicles.md then
+    quotes the airframe's optimum in its own table)."""
+    row = card.dial_row(0.0)
+    ratio = row["ratio"] if row else card.data.get("optimum", {}).get("ratio")
+    return "" if ratio is None else f", {ratio:.2f}× its optimum"
+
+
 AIRFRAME_TIME = {
     "dive": ("time_to_target_s", "to target"),
     "flip": ("turn_time_s", "to 360°"),
@@ -374,7 +383,7 @@ def airframe_pilots() -> str:
         lines.append(
             f"| `{card.name}` | `{kw['vehicle']}` | {flown} | {pct(card.evaluation['success_rate'])} | "
             f"{pct(worst)} ({SHORT.get(condition, condition)}) | {pct(card.condition('realistic'))} | "
-            f"{card.evaluation['metrics'][key]:.2f} s {words} | "
+            f"{card.evaluation['metrics'][key]:.2f} s {words}{optimum_ratio(card)} | "
             f"{trained_cost(card)} |"
         )
     return "\n".join(lines)

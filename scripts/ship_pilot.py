@@ -84,6 +84,30 @@ def pareto_section(task: str, name: str, pilot: Pilot, episodes: int) -> dict:
     }
 
 
+OPTIMUM_EPISODES = 20
+"""Evaluation courses a slalom pilot without the dial is compared on with each one's optimum (a solve per course)."""
+
+
+def optimum_section(task: str, name: str, pilot: Pilot, result, episodes: int = OPTIMUM_EPISODES) -> dict:
+    """A slalom pilot without the dial beside each course's time-optimal reference: its course
+    times on the first ``episodes`` evaluation episodes (of ``result``) against their optima."""
+    import numpy as np
+
+    from agilequad.evaluation.agility import AGILITY_METRIC, reference_times
+
+    key = AGILITY_METRIC[task]
+    optimum = reference_times(task, pilot.env_kwargs, episodes, EVAL_SEED)
+    times = np.array([np.nan if e[key] is None else e[key] for e in result.per_episode[:episodes]], dtype=float)
+    flown = ~np.isnan(times)
+    return {
+        "command": f"agilequad eval {task} --pilot {name} --episodes {episodes}, beside "
+                   "agilequad.evaluation.agility.reference_times on the same episodes",
+        "episodes": episodes, "seed": EVAL_SEED, "succeeded": int(flown.sum()),
+        "time_s": float(times[flown].mean()), "optimum_s": float(optimum[flown].mean()),
+        "ratio": float(np.median(times[flown] / optimum[flown])),
+    }  # fmt: skip
+
+
 def airframes_section(task: str, name: str, pilot: Pilot, episodes: int) -> dict:
     """A pilot that flies any airframe (``vehicle: any``): success on each preset and held-out
     airframe of docs/vehicles.md, nominal and under ``realistic``."""
@@ -131,6 +155,16 @@ def write_card(name: str, card: dict) -> None:
     atomic_write_bytes(card_path(name), (json.dumps(card, indent=1) + "\n").encode())
 
 
+def add_optimum(name: str) -> None:
+    """Compare a bundled slalom pilot without the dial with each course's optimum, into its card."""
+    card = json.loads(card_path(name).read_text())
+    pilot = Pilot.load(pilot_path(name), expect_task=card["task"])
+    result = evaluate(card["task"], pilot, OPTIMUM_EPISODES, EVAL_SEED, pilot.env_kwargs)
+    card["optimum"] = optimum_section(card["task"], name, pilot, result)
+    write_card(name, card)
+    print(f"{name}: {card['optimum']['ratio']:.2f} x each course's optimum (median)")
+
+
 def refresh(name: str, episodes: int, why: str) -> None:
     """Measure a bundled pilot's robustness table again (after a change to the realism physics)."""
     card = json.loads(card_path(name).read_text())
@@ -154,9 +188,13 @@ def main() -> None:
     parser.add_argument("--refresh", action="store_true",
                         help="RUN_DIR is a bundled pilot's name: measure its card's robustness table again")  # fmt: skip
     parser.add_argument("--why", default="", help="with --refresh: what changed, recorded in the card")
+    parser.add_argument("--add-optimum", action="store_true",
+                        help="RUN_DIR is a bundled slalom pilot's name: add its comparison with each course's optimum")  # fmt: skip
     args = parser.parse_args()
     if args.refresh:
         return refresh(str(args.run_dir), args.robustness_episodes, args.why)
+    if args.add_optimum:
+        return add_optimum(str(args.run_dir))
     run = args.run_dir
     model = args.model or (run / "model.zip" if (run / "model.zip").exists() else run / "checkpoints" / "latest.zip")
     meta = read_meta(model)
@@ -172,6 +210,8 @@ def main() -> None:
     extra["robustness"] = robustness_section(task, name, pilot, args.robustness_episodes)
     if pilot.dial:
         extra["pareto"] = pareto_section(task, name, pilot, args.episodes)
+    elif task == "slalom":
+        extra["optimum"] = optimum_section(task, name, pilot, result)
     if pilot.env_kwargs.get("vehicle") == "any":
         extra["airframes"] = airframes_section(task, name, pilot, args.episodes)
     timing = json.loads((run / "timing.json").read_text())
