@@ -389,6 +389,28 @@ def test_init_from_starts_a_run_from_another_pilots_weights(tmp_path):
     assert bad.returncode == 2 and len(lines) == 1 and "does not fit this run's" in lines[0]
 
 
+def test_initial_action_hover_starts_the_policy_mean_at_the_vehicles_hover(tmp_path):
+    import torch
+
+    from agilequad.dynamics.vehicles import VEHICLES
+    from agilequad.envs.actions import action_to_normalised
+    from agilequad.models import load_model
+
+    run = tmp_path / "run"
+    run_cli("train", "hover", "--profile", "ctbr", "--vehicle", "racer5", "--timesteps", 256, "--out", run, *TINY,
+            "--hp", "learning_rate=1e-12", "--hp", "initial_action=hover", check=True)  # fmt: skip
+    model, meta = load_model(run / "model.zip")
+    with torch.no_grad():
+        mean = model.policy.get_distribution(torch.zeros(1, meta["obs_dim"])).distribution.mean[0].numpy()
+    low, high = meta["action_mapping"]["low"], meta["action_mapping"]["high"]
+    weight = VEHICLES["racer5"].hover_thrust_n * 4.0
+    hover = action_to_normalised(np.array([weight, 0.0, 0.0, 0.0]), low, high)
+    assert hover[0] < -0.6  # the box's middle would be 3.1 times the weight
+    np.testing.assert_allclose(mean, hover, atol=0.05)
+    bad = run_cli("train", "hover", "--algo", "sac", "--hp", "initial_action=hover", "--out", tmp_path / "bad")
+    assert bad.returncode == 2 and "initial_action" in bad.stderr.strip().splitlines()[-1]
+
+
 def test_trained_models_step_adam_fused(flip_run):
     from agilequad.models import load_model
 

@@ -33,6 +33,7 @@ RUN_KEYS = {
     "checkpoint_freq": "env-steps between checkpoints",
     "pretrain": "behaviour cloning from a scripted teacher before PPO: {teacher: NAME, steps: N, ...}",
     "normalize_reward": "with normalize: normalise rewards too (default true; SAC's and TD3's profiles: false)",
+    "initial_action": "'hover': a new run's policy starts with its mean action at the nominal vehicle's hover (PPO)",
 }
 PRETRAIN_KEYS = {
     "teacher": "name of a scripted teacher (agilequad.training.teachers.TEACHERS)",
@@ -158,6 +159,10 @@ def validate(config: dict[str, Any], algo: str = "ppo") -> None:
         raise ConfigError(
             f"pretrain (behaviour cloning into PPO's policy) is PPO's; {algo.upper()} starts from scratch"
         )
+    if config.get("initial_action", "hover") != "hover":
+        raise ConfigError(f"initial_action must be 'hover', got {config['initial_action']!r}")
+    if algo != "ppo" and "initial_action" in config:
+        raise ConfigError(f"initial_action sets PPO's policy mean; {algo.upper()} starts from scratch")
     for key in ("n_timesteps", "n_envs", "eval_freq", "eval_episodes", "checkpoint_freq", "n_steps", "batch_size"):
         if key in config:
             value = config[key]

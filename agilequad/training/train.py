@@ -14,13 +14,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 import yaml
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecMonitor
 
 from agilequad import kernels
-from agilequad.envs.actions import ACTION_MAPPING
+from agilequad.envs.actions import ACTION_MAPPING, action_to_normalised
 from agilequad.envs.options import SimOptions
 from agilequad.envs.sb3 import BatchVecNormalize, QuadRotorSB3VecEnv
 from agilequad.evaluation.evaluate import EVAL_SEED, evaluate
@@ -408,6 +409,8 @@ class TrainingRun:
         )  # fmt: skip
         if source is not None:
             _load_weights(self.model, Path(source["path"]), gains_dial=gains_dial)
+        elif hp.get("initial_action") == "hover":
+            _start_at_hover(self.model, base_env(self.venv).sim)
         if "pretrain" in hp:
             _pretrain(self.model, self.venv, spec=hp["pretrain"], seed=seed, run_dir=run_dir)
 
@@ -552,6 +555,26 @@ def _set_learning_rate(model: PPO, stage: dict[str, Any]) -> None:
     if rate is not None and rate != model.learning_rate:
         model.learning_rate = rate
         model._setup_lr_schedule()
+
+
+def _start_at_hover(model: PPO, sim) -> None:
+    """Set the policy's mean layer bias so that its first mean action is the nominal vehicle's
+    hover: four motors at weight / 4, or a collective of the weight with zero rates. Through the
+    rate loop the box's middle is half of four motors' maximum, on the 5-inch racer 3.1 times its
+    weight, and a run from there spends its first millions of env-steps learning not to climb."""
+    hover = sim.params.hover_thrust_n
+    if sim.action_mode == "thrust":
+        action = np.full(4, hover)
+    elif sim.action_mode == "ctbr":
+        action = np.array([4.0 * hover, 0.0, 0.0, 0.0])
+    else:
+        raise ConfigError(f"initial_action 'hover' takes action_mode thrust or ctbr, not {sim.action_mode!r}")
+    mean = np.clip(action_to_normalised(action, sim.action_low, sim.action_high), -0.999, 0.999)
+    net = model.policy.action_net
+    bounded = isinstance(net, torch.nn.Sequential)  # BoundedMeanPolicy's Linear then tanh
+    layer = net[0] if bounded else net
+    with torch.no_grad():
+        layer.bias.copy_(torch.as_tensor(np.arctanh(mean) if bounded else mean, dtype=layer.bias.dtype))
 
 
 def _pretrain(model: PPO, venv, *, spec: dict[str, Any], seed: int, run_dir: Path) -> None:
