@@ -10,6 +10,7 @@
 # eval_freq (env-steps), eval_episodes, checkpoint_freq (env-steps), curriculum (stages trained
 # before the task itself, each up to `until` env-steps with its own reward variant / env options),
 # pretrain (behaviour cloning from a scripted teacher before PPO, agilequad/training/pretrain.py).
+# initial_action: hover (a new run's first mean action is the nominal vehicle's hover thrust).
 
 agilequad/Flip-v0:
   report:
