@@ -70,6 +70,17 @@ def test_each_controller_flies_the_task_on_the_nominal_vehicle(name, task):
     assert result.success_rate == 1.0
 
 
+def test_a_course_scaled_to_the_crazyflie_is_flown_at_the_scaled_speed():
+    # The Crazyflie's courses are 0.367 of the report's: at 6 m/s the controllers missed gates in 9
+    # of 10 random courses; at 6 m/s times the scale the path takes as long as on the report's.
+    pilot = controller_pilot("cascade", "slalom")
+    kwargs = {**pilot.env_kwargs, "course": "random"}
+    small = evaluate("slalom", pilot, 10, env_kwargs={**kwargs, "vehicle": "crazyflie"})
+    full = evaluate("slalom", pilot, 10, env_kwargs=kwargs)
+    assert small.success_rate >= 0.9
+    assert abs(small.metrics["course_time_s"] - full.metrics["course_time_s"]) < 0.5
+
+
 @pytest.mark.parametrize(
     "task", ["dive", "flip", *(pytest.param(t, marks=pytest.mark.slow) for t in ("hover", "track", "slalom"))]
 )

@@ -8,7 +8,9 @@ time for each drone, made once at the start of its episode from the task's episo
   robustness bar can do;
 - slalom (any course): a minimum-snap curve through the gate centres, from the start to a point
   ``exit_m`` past the last gate, its legs timed at ``speed`` m/s (Mellinger and Kumar 2011),
-  crossing each gate at ``speed`` along its normal, square through the opening;
+  crossing each gate at ``speed`` along its normal, square through the opening; on a course
+  scaled down to a smaller airframe (``scale`` below 1, docs/vehicles.md) both are times the
+  scale, so that the path keeps its shape in time;
 - flip: the start's x, y at the task's target altitude, at rest (the flip itself is the rate-mode
   sequence of agilequad.control.flip);
 - track: the task's own reference (the figure-eight, Lissajous curve or polynomial of the episode).
@@ -32,8 +34,8 @@ class ReferenceGains:
     descent_accel: float = gain(6.0, "dive, m/s², downward at first")
     brake_accel: float = gain(9.0, "dive, m/s², braking")
     max_speed: float = gain(12.0, "dive, m/s, at most")
-    speed: float = gain(6.0, "slalom, m/s, along the legs and through each gate")
-    exit_m: float = gain(4.0, "slalom, m, the path's end past the last gate")
+    speed: float = gain(6.0, "slalom, m/s, along the legs and through each gate (times a course's scale below 1)")
+    exit_m: float = gain(4.0, "slalom, m, the path's end past the last gate (times a course's scale below 1)")
 
 
 class Reference:
@@ -150,7 +152,9 @@ def reference_for(task: str, sim, gains) -> Reference:
     if task == "dive":
         return Descent(starts, sim.episode["target"], gains.descent_accel, gains.brake_accel, gains.max_speed)
     if task == "slalom":
-        return GatePath(starts, sim.episode["gates"], sim.episode["n_gates"], gains.speed, gains.exit_m)
+        shrink = min(1.0, sim.task.scale)  # a course scaled down to a smaller airframe is flown slower
+        gates = sim.episode["gates"]
+        return GatePath(starts, gates, sim.episode["n_gates"], gains.speed * shrink, gains.exit_m * shrink)
     if task == "track":
         return Tracked(sim.episode["reference"], sim.task.episode_s)
     if task == "flip":
