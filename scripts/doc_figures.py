@@ -161,19 +161,25 @@ def robustness_text(card: Card) -> str:
 def command_text(command: str) -> str:
     """A card's command as a reader runs it: a run folder as `runs/NAME`, without the flags that
     only kept that machine's files (checkpoints kept, progress bar)."""
+    command = re.sub(r" --init-from (\S*/)?([^\s/]+)/(model\.zip|checkpoints/\S+)", r" --init-from runs/\2/\3", command)
     command = re.sub(r" --(out|resume) (\S*/)?([^\s/]+)", r" --\1 runs/\3", command)
     return re.sub(r" --keep-checkpoints \d+| --no-progress", "", command)
 
 
 def training_text(card: Card) -> str:
     d = card.data
-    commands = "; then ".join(f"`{command_text(c)}`" for c in d["commands"])
+    before = (d.get("init_from") or {}).get("before") or {}
+    commands = "; then ".join(f"`{command_text(c)}`" for c in before.get("commands", []) + d["commands"])
     start = ""
     if d.get("init_from"):
         src = d["init_from"]
         source = Path(src["path"]).stem
-        which = f"the `{source}` pilot bundled before it" if source == card.name else f"the `{source}` pilot"
-        before = src.get("before")
+        if "run" in before:  # a run folder of its own lineage, whose commands lead the list above
+            which = f"its lineage's last run before it, `runs/{Path(before['run']).name}`"
+        elif source == card.name:
+            which = f"the `{source}` pilot bundled before it"
+        else:
+            which = f"the `{source}` pilot"
         if before:  # the lineage: what trained the pilot it started from
             steps, seconds = card.training_cost
             start = (f" Started from the weights of {which} (sha256 {src['sha256'][:12]}), whose own training took "

@@ -144,11 +144,14 @@ def training_before(init_from: dict) -> dict:
                          "describes (its training cost would be lost)")  # fmt: skip
     steps = init_from["num_timesteps"]
     seconds = wall_clock_at(run, json.loads((run / "timing.json").read_text()), steps)
+    commands = [line.split("  ", 2)[-1] for line in (run / "command.txt").read_text().splitlines()]
     earlier = yaml.safe_load((run / "config.yaml").read_text()).get("init_from")
     if earlier is not None:
         more = training_before(earlier)
         steps, seconds = steps + more["env_steps"], seconds + more["wall_clock_seconds"]
-    return {"run": str(run), "env_steps": steps, "wall_clock_seconds": round(seconds, 1)}
+        commands = more.get("commands", []) + commands
+    # the run folder will not travel with the pilot: its commands do, so that the lineage can be rerun
+    return {"run": str(run), "env_steps": steps, "wall_clock_seconds": round(seconds, 1), "commands": commands}
 
 
 def write_card(name: str, card: dict) -> None:

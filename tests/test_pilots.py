@@ -76,6 +76,7 @@ ROBUST = (
     "hover-crazyflie",
     "racer-racer5",
     "racer-crazyflie",
+    "hover-racer5",
 )
 """Pilots trained to survive a real vehicle (the pitch flip: nominal and combined only, docs/flip.md)."""
 

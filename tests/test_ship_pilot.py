@@ -43,9 +43,23 @@ def test_training_before_follows_run_folders_back(ship, tmp_path):
         (run / "checkpoints").mkdir(parents=True)
         (run / "timing.json").write_text(json.dumps(TIMING))
         (run / "config.yaml").write_text(yaml.safe_dump({"init_from": init_from} if init_from else {}))
+        (run / "command.txt").write_text(f"2026-12-24T01:00:00  agilequad 0.2.0  agilequad train hover --out {run}\n")
     before = ship.training_before(
         {"path": str(second / "checkpoints" / "step-130.zip"), "sha256": "1", "num_timesteps": 130}
     )
-    assert before == {"run": str(second), "env_steps": 130 + 150, "wall_clock_seconds": 18.4 + 30.0}
+    commands = [f"agilequad train hover --out {first}", f"agilequad train hover --out {second}"]
+    assert before == {
+        "run": str(second), "env_steps": 130 + 150, "wall_clock_seconds": 18.4 + 30.0, "commands": commands
+    }  # fmt: skip
     with pytest.raises(SystemExit, match="neither a bundled card nor a run folder"):
         ship.training_before({"path": str(tmp_path / "elsewhere.zip"), "sha256": "2", "num_timesteps": 1})
+
+
+def test_a_cards_commands_name_run_folders_as_a_reader_has_them():
+    spec = importlib.util.spec_from_file_location("doc_figures", SCRIPT.parent / "doc_figures.py")
+    doc_figures = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(doc_figures)
+    text = doc_figures.command_text(
+        "agilequad train hover --init-from /work/runs/a/model.zip --out /work/runs/b --no-progress"
+    )
+    assert text == "agilequad train hover --init-from runs/a/model.zip --out runs/b"
