@@ -1,6 +1,7 @@
 """Time to skill: how many seeds of a task's default profile reach 95 % success, and how fast.
 
-    python benchmarks/time_to_success.py TASK [--seeds 0-7] [--out DIR] [--note TEXT] [--no-write]
+    python benchmarks/time_to_success.py TASK [--seeds 0-7] [--algo ppo|sac|td3] [--timesteps N] [--out DIR]
+        [--note TEXT] [--no-write]
     python benchmarks/time_to_success.py --rewrite
 
 Runs ``agilequad sweep TASK --seeds 0-7 --stop-at-success 0.95`` (Ray Tune, one CPU and one torch
@@ -37,12 +38,12 @@ LOG = DOCS.parent / "time_to_success.json"
 PLOT = DOCS.parent / "img" / "time-to-success.png"
 
 
-def collect(task: str, seeds: str, out: Path, note: str, algo: str = "ppo") -> dict:
+def collect(task: str, seeds: str, out: Path, note: str, algo: str = "ppo", timesteps: int | None = None) -> dict:
     """Run (or finish) the sweep in ``out`` and return its per-seed results."""
     if (out / PLAN).exists():
         run_sweep(resume=out)
     else:
-        run_sweep(task, parse_seeds(seeds), out=out, stop_at_success=BAR, algo=algo)
+        run_sweep(task, parse_seeds(seeds), out=out, stop_at_success=BAR, algo=algo, timesteps=timesteps)
     plan = json.loads((out / PLAN).read_text())
     summary = json.loads((out / "summary.json").read_text())
     trials = []
@@ -155,19 +156,21 @@ def main() -> None:
     parser.add_argument("--seeds", default="0-7", help="seeds, e.g. 0-7 (default)")
     parser.add_argument("--algo", default="ppo", help="the algorithm (ppo, sac, td3); its rows are TASK-ALGO")
     parser.add_argument("--out", type=Path, help="sweep folder (default sweeps/TASK)")
+    parser.add_argument("--timesteps", type=int, help="each trial's budget in env-steps (default: the profile's)")
     parser.add_argument("--note", default="", help="free text, e.g. what else ran on the machine")
     parser.add_argument("--rewrite", action="store_true", help="only re-render the docs from docs/time_to_success.json")
     parser.add_argument("--no-write", action="store_true", help="print the results; do not touch the docs")
     args = parser.parse_args()
     if args.rewrite == (args.task is not None):
         parser.error("name a task, or pass --rewrite")
-    log = json.loads(LOG.read_text()) if LOG.exists() else {}
     if args.task:
         key = args.task if args.algo == "ppo" else f"{args.task}-{args.algo}"
-        entry = collect(args.task, args.seeds, args.out or Path("sweeps") / key, args.note, args.algo)
+        entry = collect(args.task, args.seeds, args.out or Path("sweeps") / key, args.note, args.algo, args.timesteps)
         if args.no_write:
             print(json.dumps({key: entry}, indent=1))
             return
+    log = json.loads(LOG.read_text()) if LOG.exists() else {}  # read after the sweep: another may have written
+    if args.task:
         log[key] = entry
         log = dict(sorted(log.items()))
         LOG.write_text(json.dumps(log, indent=1) + "\n")

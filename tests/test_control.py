@@ -199,6 +199,8 @@ def test_the_leaderboard_reads_the_pilots_cards_again_and_keeps_the_measured_row
     import json
     from pathlib import Path
 
+    from agilequad.evaluation import leaderboard
+
     data = json.loads((Path(__file__).resolve().parents[1] / "docs" / "leaderboard.json").read_text())
     entry = data["tasks"]["dive"]
     kept = next(r for r in entry["rows"] if r["method"] == "controller `geometric`")
@@ -210,7 +212,9 @@ def test_the_leaderboard_reads_the_pilots_cards_again_and_keeps_the_measured_row
     assert proc.returncode == 0, proc.stderr
     rows = json.loads(out.read_text())["tasks"]["dive"]["rows"]
     assert kept in rows and stale not in rows
-    assert {r["method"] for r in rows} == {"pilot `dive`", "pilot `dive-ctbr`", "controller `geometric`"}
+    others = {r["method"] for r in leaderboard.algorithm_rows("dive", Path(__file__).resolve().parents[1])}
+    assert others  # SAC's dive, from docs/time_to_success.json, read again as the pilots are
+    assert {r["method"] for r in rows} == {"pilot `dive`", "pilot `dive-ctbr`", "controller `geometric`"} | others
     fresh = next(r for r in rows if r["method"] == "pilot `dive`" and r["setting"] == stale["setting"])
     assert fresh["inference_us"] == 7.0  # the same zip: its quiet figure is kept, not measured again
     assert fresh["success"] != 0.1

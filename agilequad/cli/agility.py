@@ -204,5 +204,6 @@ def add_commands(sub) -> None:
     p.add_argument("--note", help="what else ran on the machine meanwhile, printed under the tables")
     p.add_argument("--cards-only", action="store_true",
                    help="measure nothing: read the pilots' rows from their cards again (after a pilot ships) and "
-                   "keep the JSON's other rows as they were measured")  # fmt: skip
+                   "the SAC and TD3 runs' from docs/time_to_success.json, and keep the controllers' rows as they "
+                   "were measured")  # fmt: skip
     p.set_defaults(func=cmd_leaderboard)

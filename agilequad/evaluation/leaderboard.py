@@ -141,6 +141,10 @@ def pilot_rows(name: str, task: str) -> list[dict[str, Any]]:
     return rows
 
 
+OTHER_ALGORITHMS = ("SAC", "TD3")
+"""How the other algorithms' rows are named (``ALGO, seed N``)."""
+
+
 def algorithm_rows(task: str, root: Path) -> list[dict[str, Any]]:
     """The other algorithms' runs of ``task`` (SAC, TD3: docs/time_to_success.json's TASK-ALGO
     entries): their final success on 100 fresh seeds and what they cost to train."""
@@ -188,7 +192,9 @@ def measure(task: str, controllers: tuple[str, ...], episodes: int = 100, robust
 
 def refresh_pilots(task: str, entry: dict) -> dict:
     """``task``'s measured leaderboard ``entry`` with its pilots' rows read again from their cards
-    (after a pilot ships); the controllers' and the other algorithms' rows are kept as measured."""
+    (after a pilot ships) and the other algorithms' from docs/time_to_success.json (after a run
+    of theirs is logged); the controllers' rows are kept as measured."""
+    root = Path(__file__).resolve().parents[2]
     pilots = [row for name in PILOTS[task] for row in pilot_rows(name, task)]
     before = {(row["method"], row["setting"]): row for row in entry["rows"]}
     for row in pilots:  # an unchanged zip keeps its inference figure (measured with nothing else running)
@@ -196,7 +202,10 @@ def refresh_pilots(task: str, entry: dict) -> dict:
         if was.get("sha256") == row["sha256"]:
             row["inference_us"] = was["inference_us"]
     names = {row["method"] for row in pilots}
-    return {**entry, "rows": pilots + [row for row in entry["rows"] if row["method"] not in names]}
+    kept = [
+        row for row in entry["rows"] if row["method"] not in names and not row["method"].startswith(OTHER_ALGORITHMS)
+    ]
+    return {**entry, "rows": pilots + algorithm_rows(task, root) + kept}
 
 
 def plain(value):
@@ -291,7 +300,7 @@ def render(data: dict) -> str:
             )
             out.append(f"| {method} | {r['setting']} | {_pct(r['success'])} | {_pct(r['realistic'])} | "
                        f"{_num(r['value'])} |{ratio} {worst} | {steps} | {wall} | {_num(r['inference_us'], '{:.0f}')} |")  # fmt: skip
-        others = [r for r in entry["rows"] if r["method"].startswith(("SAC", "TD3"))]
+        others = [r for r in entry["rows"] if r["method"].startswith(OTHER_ALGORITHMS)]
         trained = "".join(f" {r['method']}: {_pct(r['success'])} after {r['env_steps'] / 1e6:.2f} M env-steps "
                           f"({r['wall_clock_s'] / 60:.0f} min)." for r in others)  # fmt: skip
         out += [
