@@ -561,7 +561,7 @@ def _start_at_hover(model: PPO, sim) -> None:
     """Set the policy's mean layer bias so that its first mean action is the nominal vehicle's
     hover: four motors at weight / 4, or a collective of the weight with zero rates. Through the
     rate loop the box's middle is half of four motors' maximum, on the 5-inch racer 3.1 times its
-    weight, and a run from there spends its first millions of env-steps learning not to climb."""
+    weight. (Tried there, it did not shorten the ideal stage: docs/notebook/vehicles.md.)"""
     hover = sim.params.hover_thrust_n
     if sim.action_mode == "thrust":
         action = np.full(4, hover)
