@@ -141,7 +141,8 @@ def cmd_leaderboard(args) -> int:
             print(f"{task}: measuring {', '.join(CONTROLLERS)} and reading the pilots' cards", flush=True)
             data["tasks"][task] = leaderboard.measure(task, tuple(CONTROLLERS), args.episodes, args.robustness_episodes)
         data["tasks"] = {t: data["tasks"][t] for t in leaderboard.METRICS if t in data["tasks"]}
-        data["date"] = time.strftime("%Y-%m-%d")
+        if not args.cards_only or "date" not in data:  # the last measurement's: reading cards measures nothing
+            data["date"] = time.strftime("%Y-%m-%d")
         # after every task, so that an interrupted measurement keeps what it measured
         atomic_write_bytes(out, (json.dumps(leaderboard.plain(data), indent=1) + "\n").encode())
     print(f"wrote {out}")
