@@ -221,3 +221,26 @@ def test_the_leaderboard_reads_the_pilots_cards_again_and_keeps_the_measured_row
     missing = subprocess.run([*run[:4], "flip", *run[5:]], capture_output=True, text=True, timeout=300)
     assert missing.returncode != 0 and "no measured flip leaderboard" in missing.stderr
     assert missing.stderr.strip().count("\n") == 0
+
+
+def test_an_algorithm_run_of_several_seeds_is_one_leaderboard_row_of_medians(tmp_path):
+    import json
+
+    from agilequad.evaluation import leaderboard
+
+    def trial(seed, success, steps, seconds):
+        return {"seed": seed, "final_success": success, "env_steps": steps, "wall_seconds": seconds}
+
+    log = {
+        "hover-sac": {"command": "agilequad sweep hover --seeds 0-2 --algo sac",
+                      "trials": [trial(0, 0.0, 10, 1.0), trial(1, 0.5, 30, 3.0), trial(2, 0.2, 20, 9.0)]},
+        "hover-td3": {"command": "agilequad sweep hover --seeds 0 --algo td3", "trials": [trial(0, 0.1, 5, 2.0)]},
+        "dive-sac": {"command": "agilequad sweep dive --seeds 0 --algo sac", "trials": [trial(0, 0.9, 7, 1.0)]},
+    }  # fmt: skip
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "docs" / "time_to_success.json").write_text(json.dumps(log))
+    rows = {r["method"]: r for r in leaderboard.algorithm_rows("hover", tmp_path)}
+    assert set(rows) == {"SAC, 3 seeds, median", "TD3, seed 0"}
+    sac = rows["SAC, 3 seeds, median"]
+    assert (sac["success"], sac["env_steps"], sac["wall_clock_s"]) == (0.2, 20, 3.0)
+    assert rows["TD3, seed 0"]["success"] == 0.1

@@ -147,21 +147,23 @@ OTHER_ALGORITHMS = ("SAC", "TD3")
 
 def algorithm_rows(task: str, root: Path) -> list[dict[str, Any]]:
     """The other algorithms' runs of ``task`` (SAC, TD3: docs/time_to_success.json's TASK-ALGO
-    entries): their final success on 100 fresh seeds and what they cost to train."""
+    entries): their final success on 100 fresh seeds and what they cost to train; an entry of
+    several seeds is one row of their medians."""
     path = root / "docs" / "time_to_success.json"
     log = json.loads(path.read_text()) if path.exists() else {}
     rows = []
     for key, entry in log.items():
         if not key.startswith(f"{task}-"):
             continue
-        algo = key.split("-", 1)[1]
-        for t in entry["trials"]:
-            rows.append({
-                "method": f"{algo.upper()}, seed {t['seed']}", "kind": "rl", "setting": "-",
-                "command": entry["command"], "success": t["final_success"], "realistic": math.nan, "value": math.nan,
-                "worst": "-", "worst_success": math.nan, "env_steps": t["env_steps"], "wall_clock_s": t["wall_seconds"],
-                "inference_us": None,
-            })  # fmt: skip
+        algo, trials = key.split("-", 1)[1].upper(), entry["trials"]
+        method = f"{algo}, seed {trials[0]['seed']}" if len(trials) == 1 else f"{algo}, {len(trials)} seeds, median"
+        rows.append({
+            "method": method, "kind": "rl", "setting": "-", "command": entry["command"],
+            "success": statistics.median(t["final_success"] for t in trials), "realistic": math.nan,
+            "value": math.nan, "worst": "-", "worst_success": math.nan,
+            "env_steps": statistics.median(t["env_steps"] for t in trials),
+            "wall_clock_s": statistics.median(t["wall_seconds"] for t in trials), "inference_us": None,
+        })  # fmt: skip
     return rows
 
 
