@@ -153,8 +153,9 @@ def reference_for(task: str, sim, gains) -> Reference:
         return Descent(starts, sim.episode["target"], gains.descent_accel, gains.brake_accel, gains.max_speed)
     if task == "slalom":
         shrink = min(1.0, sim.task.scale)  # a course scaled down to a smaller airframe is flown slower
-        gates = sim.episode["gates"]
-        return GatePath(starts, gates, sim.episode["n_gates"], gains.speed * shrink, gains.exit_m * shrink)
+        return GatePath(
+            starts, sim.episode["gates"], sim.episode["n_gates"], gains.speed * shrink, gains.exit_m * shrink
+        )
     if task == "track":
         return Tracked(sim.episode["reference"], sim.task.episode_s)
     if task == "flip":

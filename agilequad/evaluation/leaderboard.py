@@ -141,6 +141,8 @@ def pilot_rows(name: str, task: str) -> list[dict[str, Any]]:
     return rows
 
 
+ROOT = Path(__file__).resolve().parents[2]
+"""The checkout: docs/ and the gains files."""
 OTHER_ALGORITHMS = ("SAC", "TD3")
 """How the other algorithms' rows are named (``ALGO, seed N``)."""
 
@@ -179,11 +181,10 @@ def optimum_s(task: str, episodes: int = 100) -> float | None:
 
 def measure(task: str, controllers: tuple[str, ...], episodes: int = 100, robustness_episodes: int = 200) -> dict:
     """Every row of ``task``'s leaderboard."""
-    root = Path(__file__).resolve().parents[2]
-    rows = [row for name in PILOTS[task] for row in pilot_rows(name, task)] + algorithm_rows(task, root)
+    rows = [row for name in PILOTS[task] for row in pilot_rows(name, task)] + algorithm_rows(task, ROOT)
     for name in controllers:
         for gains in GAINS_FILES.get(task, (None,)):
-            path = None if gains is None else str(root / gains)
+            path = None if gains is None else str(ROOT / gains)
             row = controller_row(name, task, episodes, robustness_episodes, path)
             if gains is not None:
                 row["command"] = row["command"].replace(path, gains)
@@ -196,7 +197,6 @@ def refresh_pilots(task: str, entry: dict) -> dict:
     """``task``'s measured leaderboard ``entry`` with its pilots' rows read again from their cards
     (after a pilot ships) and the other algorithms' from docs/time_to_success.json (after a run
     of theirs is logged); the controllers' rows are kept as measured."""
-    root = Path(__file__).resolve().parents[2]
     pilots = [row for name in PILOTS[task] for row in pilot_rows(name, task)]
     before = {(row["method"], row["setting"]): row for row in entry["rows"]}
     for row in pilots:  # an unchanged zip keeps its inference figure (measured with nothing else running)
@@ -207,7 +207,7 @@ def refresh_pilots(task: str, entry: dict) -> dict:
     kept = [
         row for row in entry["rows"] if row["method"] not in names and not row["method"].startswith(OTHER_ALGORITHMS)
     ]
-    return {**entry, "rows": pilots + algorithm_rows(task, root) + kept}
+    return {**entry, "rows": pilots + algorithm_rows(task, ROOT) + kept}
 
 
 def plain(value):
