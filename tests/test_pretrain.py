@@ -74,3 +74,24 @@ def test_a_bad_teacher_is_one_line_before_any_run(tmp_path):
     proc = run_cli("train", "flip", "--out", tmp_path / "run", "--hp", "pretrain={teacher: nobody, steps: 5}")
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode != 0 and len(lines) == 1 and "unknown teacher 'nobody'" in lines[0], proc.stderr
+
+
+def test_a_pilot_told_the_airframe_teaches_a_student_env_without_it(tmp_path):
+    from agilequad.dynamics.vehicles import N_AIRFRAME_FEATURES
+    from agilequad.evaluation import load_pilot
+
+    kwargs = "vehicle: any, action_mode: command, control_rate_hz: 100, action_history: 2"
+    run_cli("train", "hover", "--timesteps", 256, "--out", tmp_path / "teacher", *TINY, "--hp", "curriculum=[]",
+            "--hp", "realism=none", "--hp", f"env_kwargs={{{kwargs}, airframe_observation: true}}", check=True)  # fmt: skip
+    path = str(tmp_path / "teacher" / "model.zip")
+    student = make_batch("hover", 4, vehicle="any", action_mode="command", control_rate_hz=100, action_history=2)
+    student.seed([0, 1, 2, 3])
+    student.reset()
+    teacher = make_teacher("pilot", student, path=path)
+    told = np.concatenate([student.obs, student._airframe_features(np.arange(4))], axis=1)
+    assert told.shape[1] == student.obs_dim + N_AIRFRAME_FEATURES
+    np.testing.assert_array_equal(teacher(student.obs), load_pilot(path)(told))
+    for wrong in ({"action_history": 3}, {"action_history": 2, "airframe_observation": True}):
+        sim = make_batch("hover", 1, vehicle="any", action_mode="command", control_rate_hz=100, **wrong)
+        with pytest.raises(ConfigError, match="teaches a student env without it|do not fit the student env"):
+            make_teacher("pilot", sim, path=path)

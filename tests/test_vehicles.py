@@ -211,3 +211,44 @@ def test_a_course_says_which_airframe_it_is_for_and_course_scale_overrides(tmp_p
         make_batch("slalom", 1, course_scale=-1.0)
     with pytest.raises(OptionError, match="course_vehicle"):
         make_batch("slalom", 1, course_vehicle="blimp")
+
+
+def test_airframe_features_describe_the_airframe_as_it_flies_before_the_dial():
+    from agilequad.dynamics.vehicles import N_AIRFRAME_FEATURES
+
+    cf = VEHICLES["crazyflie"]
+    plain = make_batch("hover", 2, vehicle="crazyflie", action_mode="command", action_history=2, observation_history=1)
+    told = make_batch("hover", 2, vehicle="crazyflie", action_mode="command", action_history=2, observation_history=1,
+                      airframe_observation=True)  # fmt: skip
+    assert told.obs_dim == plain.obs_dim + N_AIRFRAME_FEATURES
+    for sim in (plain, told):
+        sim.seed([0, 1])
+        sim.reset()
+    f = told.obs[0, plain.obs_dim :]
+    arm = cf.rotor_spacing_m / math.sqrt(2.0)
+    c0, c1, c2 = cf.thrust_curve
+    tw = 4.0 * cf.params().max_thrust_n / (cf.mass_kg * 9.81)
+    expected = [math.log(cf.mass_kg / 0.2), tw, math.log(cf.inertia_kgm2[0] / (cf.mass_kg * arm**2)),
+                cf.inertia_kgm2[2] / cf.inertia_kgm2[0], math.log(arm / 0.1), cf.torque_ratio_m / 0.015,
+                cf.motor_tau_up_s / 0.1, cf.motor_tau_down_s / 0.1, 0.0, c2 / (c1 + c2)]  # fmt: skip
+    np.testing.assert_allclose(f, expected, rtol=1e-3)
+    assert 1.8 < f[1] < 2.1  # the Crazyflie's thrust-to-weight
+    np.testing.assert_array_equal(told.obs[:, : plain.obs_dim], plain.obs)  # the rest is unchanged
+    hover = np.full((2, 4), 0.6)
+    for _ in range(3):
+        plain.step(hover)
+        told.step(hover)
+    np.testing.assert_array_equal(told.obs[:, : plain.obs_dim], plain.obs)
+    np.testing.assert_array_equal(told.obs[0, plain.obs_dim :], f)  # constant through the episode
+
+    # Drawn airframes under realism: the drawn mass, and the dial's entry stays the last.
+    sim = make_batch("dive", 3, realism="realistic", aggressiveness="random", observation_history=1,
+                     airframe_observation=True)  # fmt: skip
+    sim.seed([0, 1, 2])
+    sim.reset()
+    masses = [sim.vehicle(i).mass_kg for i in range(3)]
+    assert len(set(masses)) == 3
+    np.testing.assert_allclose(sim.obs[:, -1 - N_AIRFRAME_FEATURES], np.log(np.array(masses) / 0.2))
+    np.testing.assert_array_equal(sim.obs[:, -1], sim.dial)
+    with pytest.raises(OptionError, match="airframe_observation must be true or false"):
+        SimOptions(airframe_observation=1)

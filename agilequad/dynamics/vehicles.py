@@ -225,6 +225,31 @@ ANY_VEHICLE = "any"
 """``vehicle="any"``: every drone draws its airframe from :data:`GENERALIST` at every reset."""
 
 
+AIRFRAME_FEATURES = (
+    "log(mass / 0.2 kg)",
+    "thrust-to-weight",
+    "log(inertia / (mass arm^2))",
+    "Izz / Ixx",
+    "log(arm / 0.1 m)",
+    "yaw torque ratio / 0.015 m",
+    "rising motor time constant / 0.1 s",
+    "falling motor time constant / 0.1 s",
+    "latency / 0.025 s",
+    "quadratic share of the thrust curve",
+)
+"""The entries of the ``airframe_observation`` (docs/conventions.md), in order."""
+N_AIRFRAME_FEATURES = len(AIRFRAME_FEATURES)
+
+
+def airframe_features(mass, thrust_to_weight, inertia_k, izz_over_ixx, arm, torque_ratio, lag, latency, quadratic):
+    """The airframe features (n, 10) of :data:`AIRFRAME_FEATURES` from per-drone arrays (n,)
+    (``lag`` (n, 2): rising and falling motor time constants, s), each of order one."""
+    return np.stack([
+        np.log(mass / 0.2), thrust_to_weight, np.log(inertia_k), izz_over_ixx, np.log(arm / 0.1),
+        torque_ratio / 0.015, lag[:, 0] / 0.1, lag[:, 1] / 0.1, latency / 0.025, quadratic,
+    ], axis=1)  # fmt: skip
+
+
 @dataclass(frozen=True)
 class AirframeDistribution:
     """Airframes of every size, scaled consistently (docs/vehicles.md): mass log-uniform; the

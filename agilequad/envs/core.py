@@ -2,16 +2,17 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 from gymnasium.utils import seeding
 
-from agilequad.dynamics.actuation import integrate_actuated, sense
-from agilequad.dynamics.params import P_GRAVITY, P_MASS, VehicleParams
+from agilequad.dynamics.actuation import A_GAIN0, A_LATENCY, A_TAU_DOWN, A_TAU_UP, integrate_actuated, sense
+from agilequad.dynamics.params import P_ARM, P_GRAVITY, P_IXX, P_IZZ, P_MASS, P_TORQUE_RATIO, VehicleParams
 from agilequad.dynamics.rate_control import C_GAIN_P, C_GAIN_R, N_CONTROL, pack_controller
 from agilequad.dynamics.rigid_body import DIVERGENCE_REASONS, INTEGRATORS, STATE_DIM, integrate_inplace
-from agilequad.dynamics.vehicles import ANY_VEHICLE, GENERALIST, curve_command
+from agilequad.dynamics.vehicles import ANY_VEHICLE, GENERALIST, N_AIRFRAME_FEATURES, airframe_features, curve_command
 from agilequad.envs.options import SimOptions, dial_range
 from agilequad.envs.realism import RealismState
 from agilequad.errors import OptionError
@@ -60,14 +61,18 @@ class QuadBatch:
         self.action_history = action_history
         self.observation_history = observation_history
         self._set_up_dial(o.aggressiveness)
-        self.obs_dim = task.obs_dim * (1 + observation_history) + 4 * action_history + (self.dial_range is not None)
+        self.airframe_observation = bool(o.airframe_observation)
+        self._past_start = task.obs_dim + 4 * action_history  # where the earlier observations start
+        self._past_end = self._past_start + task.obs_dim * observation_history
+        n_airframe = N_AIRFRAME_FEATURES if self.airframe_observation else 0
+        self.obs_dim = self._past_end + n_airframe + (self.dial_range is not None)
         """The task's observation, the last ``action_history`` commanded thrusts (N, newest first), then
         the task's observations of the ``observation_history`` steps before this one (newest first),
-        then, with the dial, the drone's aggressiveness."""
+        then, with ``airframe_observation``, the airframe's features, then, with the dial, the
+        drone's aggressiveness."""
         self.obs = np.zeros((n, self.obs_dim))  # (N, obs_dim)
         self._commands = np.zeros((n, action_history, 4))  # (N, K, 4) N, newest first
         self._past = np.zeros((n, observation_history, task.obs_dim))  # (N, H, D) earlier observations, newest first
-        self._past_start = task.obs_dim + 4 * action_history  # where they start in the observation
         self.reward = np.zeros(n)  # (N,)
         self.terms = np.zeros((n, len(task.term_names)))  # (N, T) weighted reward terms
         self.terminated = np.zeros(n, dtype=bool)
@@ -240,8 +245,31 @@ class QuadBatch:
             self.obs[idx, self.task.obs_dim : self._past_start] = self._commands[idx].reshape(len(idx), -1)
         if self.observation_history:  # before the first step, the earlier observations are the first one
             self._past[idx] = self.obs[idx, None, : self.task.obs_dim]
-            self.obs[idx, self._past_start :] = self._past[idx].reshape(len(idx), -1)
+            self.obs[idx, self._past_start : self._past_end] = self._past[idx].reshape(len(idx), -1)
+        if self.airframe_observation:
+            self.obs[idx, self._past_end : self._past_end + N_AIRFRAME_FEATURES] = self._airframe_features(idx)
         return self.obs
+
+    def _airframe_features(self, idx: np.ndarray) -> np.ndarray:
+        """Drones ``idx``'s airframe as it flies this episode (realism's draw included), the
+        ``airframe_observation`` entries (docs/conventions.md): what a teacher may know and a pilot
+        must infer."""
+        p = self._packed_params[idx]
+        mass, arm = p[:, P_MASS], p[:, P_ARM] / math.sqrt(2.0)
+        real = self._real
+        if real is None:
+            gain = np.ones(len(idx))
+            lag = np.tile(self.airframe.motor_lag(), (len(idx), 1))
+            latency = np.zeros(len(idx))
+        else:
+            act = real.actuation[idx]
+            gain = act[:, A_GAIN0 : A_GAIN0 + 4].mean(axis=1)
+            lag, latency = act[:, [A_TAU_UP, A_TAU_DOWN]], act[:, A_LATENCY]
+        c = self._curves[idx]
+        return airframe_features(
+            mass, 4.0 * self.max_thrusts[idx] * gain / (mass * p[:, P_GRAVITY]), p[:, P_IXX] / (mass * arm * arm),
+            p[:, P_IZZ] / p[:, P_IXX], arm, p[:, P_TORQUE_RATIO], lag, latency, c[:, 2] / np.maximum(c[:, 1] + c[:, 2], 1e-12),
+        )  # fmt: skip
 
     def _observed(self, idx: np.ndarray | None = None) -> np.ndarray:
         """The states as the sensors report them: the true ones, or with realism's noise on drones ``idx``."""
@@ -378,7 +406,7 @@ class QuadBatch:
         self.obs[:, self.task.obs_dim : self._past_start] = self._commands.reshape(self.n, -1)
 
     def _append_past_observations(self, commands: np.ndarray) -> None:
-        self.obs[:, self._past_start :] = self._past.reshape(self.n, -1)
+        self.obs[:, self._past_start : self._past_end] = self._past.reshape(self.n, -1)
 
     def _end_episodes(self, commands: np.ndarray) -> None:
         if self.status.any():

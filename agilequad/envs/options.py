@@ -97,6 +97,7 @@ class SimOptions:
     fast_weights: dict[str, float] | None = option(None, "single weights of the dial's fast end over the task's, e.g. `{\"time\": -5}`")  # fmt: skip
     dial_narrows_realism: bool = option(False, "a training aid: at aggressiveness a, each deviation of `realism` from the ideal vehicle that a drone draws (vehicle, motors, latency, wind, gusts, noise) is scaled by 1 − a, so the dial's fast end learns the nominal vehicle and its safe end the whole spread; a pilot is always evaluated under the realism it is given, whole")  # fmt: skip
     vehicle: str | None = option(None, "the airframe ([vehicles.md](vehicles.md)): `report` (the report's 0.5 kg vehicle, ideal motors), `crazyflie` or `racer5`; its mass, inertia, rotors, thrust limit and motor lag (added to the realism's); `any`: each drone draws an airframe from the generalist's distribution at every reset (with `action_mode` `command`); None: `report`. `params` given as a dict changes single fields of it")  # fmt: skip
+    airframe_observation: bool = option(False, "append the airframe as it flies this episode, realism's draw included (10 features: [Airframe features](#airframe-features)), before the dial's entry: privileged information, for a teacher that a pilot reading only its history then imitates")  # fmt: skip
 
     def __post_init__(self) -> None:
         if self.action_mode not in ACTION_MODES:
@@ -142,8 +143,9 @@ class SimOptions:
             airframe(self.vehicle)  # a bad name fails here, in one line
         if dial_range(self.aggressiveness) is None and self.dial_narrows_realism:
             raise OptionError("dial_narrows_realism needs the speed-safety dial (give aggressiveness)")
-        if not isinstance(self.dial_narrows_realism, bool):
-            raise OptionError(f"dial_narrows_realism must be true or false, got {self.dial_narrows_realism!r}")
+        for name in ("dial_narrows_realism", "airframe_observation"):
+            if not isinstance(getattr(self, name), bool):
+                raise OptionError(f"{name} must be true or false, got {getattr(self, name)!r}")
 
     # ------------------------------------------------------------------------------- building
 

@@ -66,9 +66,11 @@ class QuadRotor(gym.Env):
             from the ideal vehicle by 1 - aggressiveness.
         vehicle: the airframe, ``"report"`` (None), ``"crazyflie"`` or ``"racer5"``
             (docs/vehicles.md); ``params`` as a dict changes single fields of it.
+        airframe_observation: append the airframe's features of this episode (privileged, for a
+            teacher; docs/conventions.md).
         **options: the task's declared options (docs/conventions.md lists them per task).
 
-    The keywords from ``reward_variant`` to ``vehicle`` are the fields of
+    The keywords from ``reward_variant`` to ``airframe_observation`` are the fields of
     :class:`~agilequad.envs.options.SimOptions`, in its order (tests/test_envs.py checks it).
     """
 
@@ -99,6 +101,7 @@ class QuadRotor(gym.Env):
         fast_weights: dict[str, float] | None = None,
         dial_narrows_realism: bool = False,
         vehicle: str | None = None,
+        airframe_observation: bool = False,
         normalize_actions: bool = False,
         **options: Any,
     ) -> None:

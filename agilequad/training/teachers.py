@@ -1,10 +1,16 @@
-"""Scripted teachers: hand-written controllers whose flights a policy imitates before PPO.
+"""Teachers: controllers whose flights a policy imitates before PPO (a profile's ``pretrain``).
 
-A teacher reads the raw observation (the task's layout in docs/conventions.md; entries after it,
-action or observation history, are ignored) and returns actions in the env's units. It knows
-the *nominal* vehicle only, as a pilot does, not the episode's randomised draw. Teachers are a
-starting point for training (``pretrain`` in a profile), not bundled pilots: what ships is the
-policy PPO makes of their demonstrations.
+A teacher reads the raw observation (docs/conventions.md) and returns actions in the env's units.
+
+- ``ctbr-flip``, scripted: reads the task's layout (entries after it, action or observation
+  history, are ignored) and knows the *nominal* vehicle only, as a pilot does.
+- ``pilot``, privileged: a trained pilot that was shown the airframe (``airframe_observation``),
+  flying the student's env with the airframe's features put into its observation. The student
+  sees only its history and learns to infer what the teacher was told (teacher-student
+  distillation, as RAPTOR's foundation policy was made).
+
+Teachers are a starting point for training, not bundled pilots: what ships is the policy made of
+their demonstrations.
 """
 
 from __future__ import annotations
@@ -14,6 +20,7 @@ from collections.abc import Callable
 import numpy as np
 
 from agilequad.control.flip import FlipSequence
+from agilequad.dynamics.vehicles import N_AIRFRAME_FEATURES
 from agilequad.errors import ConfigError
 
 Teacher = Callable[[np.ndarray], np.ndarray]
@@ -64,7 +71,36 @@ class CtbrFlip:
         return out
 
 
-TEACHERS: dict[str, type] = {"ctbr-flip": CtbrFlip}
+class PilotTeacher:
+    """A pilot trained with ``airframe_observation`` (``path``: its model zip) flying a student
+    env that has the same options but that one: each step the airframe's features of this episode
+    are put where the teacher's observation has them, before the dial's entry."""
+
+    def __init__(self, sim, path: str) -> None:
+        from agilequad.evaluation.pilot import load_pilot  # the evaluation layer loads model files
+
+        self.pilot = load_pilot(path)
+        self.sim = sim
+        told = self.pilot.env_kwargs.get("airframe_observation", False)
+        if not told or sim.airframe_observation:
+            raise ConfigError(
+                f"teacher {path}: a pilot trained with airframe_observation teaches a student env without it"
+            )
+        if self.pilot.obs_dim != sim.obs_dim + N_AIRFRAME_FEATURES or self.pilot.action_mode != sim.action_mode:
+            raise ConfigError(
+                f"teacher {path}: its observation ({self.pilot.obs_dim}) and action mode ({self.pilot.action_mode}) "
+                f"do not fit the student env's ({sim.obs_dim} + {N_AIRFRAME_FEATURES} airframe features, "
+                f"{sim.action_mode}); give the student the teacher's env options but airframe_observation"
+            )
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        sim = self.sim
+        cut = sim._past_end
+        told = np.concatenate([obs[:, :cut], sim._airframe_features(sim._all[: len(obs)]), obs[:, cut:]], axis=1)
+        return self.pilot(told)
+
+
+TEACHERS: dict[str, type] = {"ctbr-flip": CtbrFlip, "pilot": PilotTeacher}
 """Teachers by name, as a profile's ``pretrain: {teacher: NAME}`` gives them."""
 
 
@@ -78,4 +114,4 @@ def make_teacher(name: str, sim, **kwargs) -> Teacher:
         raise ConfigError(f"teacher {name!r}: {exc}") from None
 
 
-__all__ = ["TEACHERS", "CtbrFlip", "Teacher", "make_teacher"]
+__all__ = ["TEACHERS", "CtbrFlip", "PilotTeacher", "Teacher", "make_teacher"]
