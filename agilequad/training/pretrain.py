@@ -61,8 +61,8 @@ def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, A
         *batch, successes, episodes = _demonstrations(venv, sim, teacher, spec["steps"], noise, model, rng, k > 0)
         data.append(tuple(batch))
         t1 = time.perf_counter()
-        obs, labels, returns, valid = (np.concatenate(parts) for parts in zip(*data))
-        norm_obs = venv.normalize_obs(obs) if isinstance(venv, VecNormalize) else obs
+        labels, returns, valid = (np.concatenate(parts) for parts in list(zip(*data))[1:])
+        norm_obs = _normalised(venv, [part[0] for part in data])
         losses = _fit(
             model, norm_obs, labels, returns, valid, spec, seed + k, spec["epochs"] if k == 0 else spec["dagger_epochs"]
         )
@@ -116,6 +116,19 @@ def _demonstrations(venv, sim, teacher, steps, std, model, rng, policy_flies):
     return obs, labels, returns.astype(np.float32), valid, successes, episodes
 
 
+def _normalised(venv, parts: list[np.ndarray], chunk: int = 262_144) -> np.ndarray:
+    """The observations of every round, normalised by the run's present statistics, as one float32
+    array (filled a chunk at a time: millions of samples stay one copy)."""
+    out = np.empty((sum(len(p) for p in parts), parts[0].shape[1]), np.float32)
+    at = 0
+    for part in parts:
+        for start in range(0, len(part), chunk):
+            block = part[start : start + chunk]
+            out[at : at + len(block)] = venv.normalize_obs(block) if isinstance(venv, VecNormalize) else block
+            at += len(block)
+    return out
+
+
 def _policy_mean(model, obs) -> np.ndarray:
     """The policy's bounded mean action (N, 4) for normalised observations ``obs``."""
     with torch.no_grad():
@@ -131,8 +144,7 @@ def _fit(model, obs, labels, returns, valid, spec, seed, epochs) -> dict[str, fl
     x, y = torch.as_tensor(obs, dtype=torch.float32), torch.as_tensor(labels)
     ret, mask = torch.as_tensor(returns), torch.as_tensor(valid, dtype=torch.float32)
     bs, n = spec["batch_size"], len(x)
-    with torch.no_grad():
-        before = float(_losses(policy, x, y, ret, mask)[0])
+    before = _losses_over(policy, x, y, ret, mask)[0]
     policy.set_training_mode(True)
     for _ in range(epochs):
         order = torch.randperm(n, generator=gen)
@@ -144,9 +156,21 @@ def _fit(model, obs, labels, returns, valid, spec, seed, epochs) -> dict[str, fl
             torch.nn.utils.clip_grad_norm_(params, 0.5)
             optimizer.step()
     policy.set_training_mode(False)
+    action_loss, value_loss = _losses_over(policy, x, y, ret, mask)
+    return {"action_mse_before": before, "action_mse": action_loss, "value_mse": value_loss}
+
+
+def _losses_over(policy, x, y, ret, mask, chunk: int = 65_536) -> tuple[float, float]:
+    """The action and value losses over all samples, a chunk at a time."""
+    action_sum = value_sum = 0.0
     with torch.no_grad():
-        action_loss, value_loss = _losses(policy, x, y, ret, mask)
-    return {"action_mse_before": before, "action_mse": float(action_loss), "value_mse": float(value_loss)}
+        for start in range(0, len(x), chunk):
+            b = slice(start, start + chunk)
+            mean = policy.get_distribution(x[b]).distribution.mean
+            value = policy.predict_values(x[b]).squeeze(-1)
+            action_sum += float(((mean - y[b]) ** 2).sum())
+            value_sum += float((mask[b] * (value - ret[b]) ** 2).sum())
+    return action_sum / (len(x) * y.shape[1]), value_sum / max(float(mask.sum()), 1.0)
 
 
 def _losses(policy, x, y, ret, mask):
