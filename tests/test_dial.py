@@ -158,3 +158,17 @@ def test_a_pilot_without_the_dial_gains_it_by_init_from_and_starts_flying_as_bef
     sim.reset()
     # The new input weighs 0; only the rollouts' update of the observation statistics moves it.
     np.testing.assert_allclose(widened(sim.obs), source(sim.obs[:, :-1]), atol=1e-3)
+
+
+def test_the_dial_stays_the_last_entry_beside_an_observation_history():
+    # An observation history's slots once ran to the end of the observation, over the dial's entry.
+    sim = make_batch("dive", 3, aggressiveness="random", observation_history=2)
+    d = sim.task.obs_dim
+    sim.seed([0, 1, 2])
+    sim.reset()
+    assert sim.obs_dim == 3 * d + 1
+    hover = np.full((3, 4), sim.params.hover_thrust_n)
+    before = sim.obs[:, :d].copy()
+    sim.step(hover)
+    np.testing.assert_array_equal(sim.obs[:, d : 2 * d], before)  # the newest earlier observation
+    np.testing.assert_array_equal(sim.obs[:, -1], sim.dial)
