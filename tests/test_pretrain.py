@@ -95,3 +95,20 @@ def test_a_pilot_told_the_airframe_teaches_a_student_env_without_it(tmp_path):
         sim = make_batch("hover", 1, vehicle="any", action_mode="command", control_rate_hz=100, **wrong)
         with pytest.raises(ConfigError, match="teaches a student env without it|do not fit the student env"):
             make_teacher("pilot", sim, path=path)
+
+
+@pytest.mark.parametrize("vehicle", ["report", "crazyflie", "racer5", "held-out-whoop"])
+def test_the_airframe_hover_teacher_holds_airframes_it_is_told(vehicle):
+    sim = make_batch("hover", 32, vehicle=vehicle, action_mode="command", control_rate_hz=100, error_integral=True)
+    teacher = make_teacher("airframe-hover", sim)
+    sim.seed(list(range(32)))
+    sim.reset()
+    for _ in range(sim.max_episode_steps):
+        sim.step(teacher(sim.obs))
+    assert sim.success.mean() >= 0.9
+
+
+def test_the_airframe_hover_teacher_refuses_what_it_cannot_fly():
+    for kwargs in ({}, {"action_mode": "command"}):
+        with pytest.raises(ConfigError, match="action_mode command with error_integral"):
+            make_teacher("airframe-hover", make_batch("hover", 1, **kwargs))

@@ -296,7 +296,8 @@ class QuadBatch:
                 raise ValueError(f"actions must have shape ({self.n}, 4) ({what}), got {a.shape}")
         if not np.isfinite(a).all():
             bad = np.argwhere(~np.isfinite(a))
-            raise ValueError(f"actions contain NaN or infinite values at (drone, component) {bad.tolist()}")
+            more = f" and {len(bad) - 8} more" if len(bad) > 8 else ""
+            raise ValueError(f"actions contain NaN or infinite values at (drone, component) {bad[:8].tolist()}{more}")
         return a
 
     def step(self, actions) -> None:

@@ -4,6 +4,9 @@ A teacher reads the raw observation (docs/conventions.md) and returns actions in
 
 - ``ctbr-flip``, scripted: reads the task's layout (entries after it, action or observation
   history, are ignored) and knows the *nominal* vehicle only, as a pilot does.
+- ``airframe-hover``, privileged: the geometric controller of :mod:`agilequad.control.geometric`
+  holding the hover's setpoint on the airframe this episode draws, its gains set from that
+  airframe's time scales; a start for a student that PPO then trains.
 - ``pilot``, privileged: a trained pilot that was shown the airframe (``airframe_observation``),
   flying the student's env with the airframe's features put into its observation. The student
   sees only its history and learns to infer what the teacher was told (teacher-student
@@ -20,7 +23,19 @@ from collections.abc import Callable
 import numpy as np
 
 from agilequad.control.flip import FlipSequence
-from agilequad.dynamics.vehicles import N_AIRFRAME_FEATURES
+from agilequad.dynamics.actuation import A_GAIN0, A_LATENCY, A_TAU_DOWN, A_TAU_UP
+from agilequad.dynamics.params import P_ARM, P_GRAVITY, P_IXX, P_IYY, P_IZZ, P_MASS, P_TORQUE_RATIO
+from agilequad.dynamics.rate_control import (
+    C_HALF_ARM,
+    C_IXX,
+    C_IYY,
+    C_IZZ,
+    C_MAX_THRUST,
+    C_TORQUE_RATIO,
+    N_CONTROL,
+    mix_wrenches,
+)
+from agilequad.dynamics.vehicles import N_AIRFRAME_FEATURES, curve_command
 from agilequad.errors import ConfigError
 
 Teacher = Callable[[np.ndarray], np.ndarray]
@@ -71,6 +86,74 @@ class CtbrFlip:
         return out
 
 
+class AirframeHover:
+    """The hover's setpoint held by the geometric controller on SO(3) (Lee et al. 2010) through
+    motor commands, knowing each drone's airframe as drawn this episode (mass, inertia, arm,
+    torque ratio, motor gains, lag and latency, thrust curve: privileged). Its gains come from the
+    airframe's time scales: the attitude loop's natural frequency is the least of ``wmax``,
+    ``attitude`` / D (D the mean motor time constant plus latency plus half a step) and
+    sqrt(α / ``tilt_rad``) (α the angular acceleration the motors' margin around hover gives, so
+    that a ``tilt_rad`` error does not saturate them); the position loop's is ``position`` times
+    that, damped by ``zeta``, with the hover's error integral (obs[16:19]) at ``integral`` ω³.
+    Tuned on the generalist's airframes with a random search of these settings."""
+
+    def __init__(self, sim, attitude: float = 0.5, position: float = 0.25, zeta: float = 0.9, integral: float = 0.3,
+                 wmax: float = 25.0, tilt_rad: float = 1.0, max_tilt_deg: float = 40.0) -> None:  # fmt: skip
+        if sim.task.name != "hover" or not sim.commanded or not sim.task.options.error_integral:
+            raise ConfigError(
+                "the airframe-hover teacher flies the hover in action_mode command with error_integral: true"
+            )
+
+        self.sim = sim
+        self.attitude, self.position, self.zeta, self.integral = attitude, position, zeta, integral
+        self.wmax, self.tilt_rad, self.max_tilt_deg = wmax, tilt_rad, max_tilt_deg
+        self.yaw = np.zeros(sim.n)  # the heading each drone holds: its start's
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        from agilequad.control.base import attitude_error, desired_rotation, heading, limit_tilt, read_state, rotations
+
+        sim = self.sim
+        start = sim.steps == 0  # episodes at their start (at reset, or restarted by the last step)
+        if start.any():
+            self.yaw[start] = heading(rotations(obs[start, 6:10]))
+        p = sim._packed_params
+        m, grav, J = p[:, P_MASS], p[:, P_GRAVITY], p[:, [P_IXX, P_IYY, P_IZZ]]
+        real = sim._real
+        if real is None:
+            gain, delay = np.ones((sim.n, 4)), np.full(sim.n, sum(sim.airframe.motor_lag()) / 2.0)
+        else:
+            act = real.actuation
+            gain = act[:, A_GAIN0 : A_GAIN0 + 4]
+            delay = 0.5 * (act[:, A_TAU_UP] + act[:, A_TAU_DOWN]) + act[:, A_LATENCY]
+        delay = delay + 0.5 * sim.dt
+        fmax = sim.max_thrusts * gain.min(axis=1)
+        hover = m * grav / 4.0
+        alpha = 2.0 * p[:, P_ARM] * np.minimum(hover, fmax - hover) / J[:, 0]
+        w_att = np.minimum(
+            np.minimum(self.wmax, self.attitude / delay), np.sqrt(np.maximum(alpha, 1e-6) / self.tilt_rad)
+        )
+        w_pos = self.position * w_att
+        x, v, R, omega = read_state("hover", obs)
+        accel = (w_pos**2)[:, None] * obs[:, 13:16] - (2.0 * self.zeta * w_pos)[:, None] * v
+        accel += (self.integral * w_pos**3)[:, None] * obs[:, 16:19]
+        force = m[:, None] * accel
+        force[:, 2] = np.minimum(force[:, 2] + m * grav, 4.0 * fmax * 0.92)
+        limit_tilt(force, self.max_tilt_deg, 0.2 * hover * 4.0)
+        e_R = attitude_error(R, desired_rotation(force, self.yaw))
+        wrench = np.empty((sim.n, 4))
+        wrench[:, 0] = np.einsum("ni,ni->n", force, R[:, :, 2])
+        k_R, k_w = (w_att**2)[:, None], (2.0 * self.zeta * w_att)[:, None]
+        wrench[:, 1:] = J * (-k_R * e_R - k_w * omega) + np.cross(omega, J * omega)
+        controls = np.zeros((sim.n, N_CONTROL))
+        controls[:, [C_IXX, C_IYY, C_IZZ]] = J
+        controls[:, C_HALF_ARM] = 0.5 * p[:, P_ARM]
+        controls[:, C_TORQUE_RATIO] = p[:, P_TORQUE_RATIO]
+        controls[:, C_MAX_THRUST] = fmax
+        thrusts = np.empty((sim.n, 4))
+        mix_wrenches(wrench, controls, thrusts)
+        return np.clip(curve_command(sim._curves[:, None, :], thrusts / gain), 0.0, 1.0)
+
+
 class PilotTeacher:
     """A pilot trained with ``airframe_observation`` (``path``: its model zip) flying a student
     env that has the same options but that one: each step the airframe's features of this episode
@@ -100,7 +183,7 @@ class PilotTeacher:
         return self.pilot(told)
 
 
-TEACHERS: dict[str, type] = {"ctbr-flip": CtbrFlip, "pilot": PilotTeacher}
+TEACHERS: dict[str, type] = {"ctbr-flip": CtbrFlip, "airframe-hover": AirframeHover, "pilot": PilotTeacher}
 """Teachers by name, as a profile's ``pretrain: {teacher: NAME}`` gives them."""
 
 
@@ -114,4 +197,4 @@ def make_teacher(name: str, sim, **kwargs) -> Teacher:
         raise ConfigError(f"teacher {name!r}: {exc}") from None
 
 
-__all__ = ["TEACHERS", "CtbrFlip", "PilotTeacher", "Teacher", "make_teacher"]
+__all__ = ["TEACHERS", "AirframeHover", "CtbrFlip", "PilotTeacher", "Teacher", "make_teacher"]
