@@ -31,12 +31,12 @@ RUN_KEYS = {
     "eval_freq": "env-steps between evaluations during training",
     "eval_episodes": "episodes per evaluation",
     "checkpoint_freq": "env-steps between checkpoints",
-    "pretrain": "behaviour cloning from a scripted teacher before PPO: {teacher: NAME, steps: N, ...}",
+    "pretrain": "behaviour cloning from a teacher before PPO: {teacher: NAME, steps: N, ...}",
     "normalize_reward": "with normalize: normalise rewards too (default true; SAC's and TD3's profiles: false)",
     "initial_action": "'hover': a new run's policy starts with its mean action at the nominal vehicle's hover (PPO)",
 }
 PRETRAIN_KEYS = {
-    "teacher": "name of a scripted teacher (agilequad.training.teachers.TEACHERS)",
+    "teacher": "name of a teacher (agilequad.training.teachers.TEACHERS): ctbr-flip, airframe-hover or pilot",
     "teacher_kwargs": "its settings, e.g. {pump_g: 3.0}",
     "steps": "env-steps of demonstrations",
     "action_noise": "std of the Gaussian noise on executed actions (normalised units); default: the policy's initial std",

@@ -1,4 +1,4 @@
-"""Behaviour cloning from a scripted teacher, before PPO: a profile's ``pretrain`` step.
+"""Behaviour cloning from a teacher (scripted or privileged), before PPO: a profile's ``pretrain`` step.
 
 Where PPO's exploration does not find a manoeuvre (the ctbr flip: docs/notebook/results.md), a scripted
 teacher (:mod:`agilequad.training.teachers`) flies it in the training env, and the new policy

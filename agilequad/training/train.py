@@ -578,7 +578,7 @@ def _start_at_hover(model: PPO, sim) -> None:
 
 
 def _pretrain(model: PPO, venv, *, spec: dict[str, Any], seed: int, run_dir: Path) -> None:
-    """Behaviour cloning from the profile's scripted teacher (agilequad.training.pretrain);
+    """Behaviour cloning from the profile's teacher (agilequad.training.pretrain);
     its summary goes to ``pretrain.json`` in the run folder."""
     summary = behaviour_clone(model, venv, spec, seed)
     _write_atomic(run_dir / "pretrain.json", json.dumps(summary, indent=1))
