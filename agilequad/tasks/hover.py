@@ -214,8 +214,10 @@ class HoverTask(Task):
     state_columns = COLUMNS
     metric_names = ("distance_m", "speed_mps", "tilt_deg", "hold_s", "first_in_tolerance_s", "time_s", "crashed")
     variants = {
-        # Staying alive pays more than any error costs inside max_distance_m, so crashing never pays;
-        # being inside the tolerance pays on top, which is what the success test asks for.
+        # Within 2 m of the setpoint staying alive pays more than the position error costs, and the
+        # crash's -200 outweighs the steps left beyond it; being inside the tolerance pays on top,
+        # which is what the success test asks for. (A heavier position_error moves that 2 m in:
+        # at -4, from 0.5 m out a step costs more than it pays, and a policy may learn to crash.)
         "default": {
             "alive": 2.0,
             "position_error": -1.0,
