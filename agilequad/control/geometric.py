@@ -51,6 +51,16 @@ TASK_GAINS = {
 }
 
 
+def thrust_and_moment(force, R, R_d, omega, J, k_R, k_omega) -> np.ndarray:
+    """The wrench (N, 4), collective f = F · R e_3 and moment M = J (−k_R e_R − k_Ω Ω) + Ω × J Ω,
+    for thrust vectors ``force`` (N, 3), attitudes ``R`` towards ``R_d`` (N, 3, 3), body rates
+    ``omega`` and inertias ``J`` (N, 3) or (3,); the gains per unit inertia, scalars or (N, 1)."""
+    wrench = np.empty((len(force), 4))
+    wrench[:, 0] = np.einsum("ni,ni->n", force, R[:, :, 2])
+    wrench[:, 1:] = J * (-k_R * attitude_error(R, R_d) - k_omega * omega) + np.cross(omega, J * omega)
+    return wrench
+
+
 class Geometric(Controller):
     name = "geometric"
     summary = "SE(3) geometric tracking controller (Lee, Leok, McClamroch 2010), per-motor thrusts at 100 Hz"
@@ -80,11 +90,7 @@ class Geometric(Controller):
         self.sum_integral(e_x, np.linalg.norm(e_x, axis=1), phase)
         force = m * (-g.k_x * e_x - g.k_v * (v - v_d) - g.k_i * self.integral + a_d + np.array([0.0, 0.0, grav]))
         limit_tilt(force, g.max_tilt_deg, 0.1 * m * grav)
-        R_d = desired_rotation(force, self.yaw)
-        e_R = attitude_error(R, R_d)
-        wrench = np.empty((len(obs), 4))
-        wrench[:, 0] = np.einsum("ni,ni->n", force, R[:, :, 2])
-        wrench[:, 1:] = self.J * (-g.k_R * e_R - g.k_omega * omega) + np.cross(omega, self.J * omega)
+        wrench = thrust_and_moment(force, R, desired_rotation(force, self.yaw), omega, self.J, g.k_R, g.k_omega)
         if phase is not None:
             self._fly_flip(phase, R, omega, wrench)
         thrusts = np.empty((len(obs), 4))

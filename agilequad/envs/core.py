@@ -61,18 +61,7 @@ class QuadBatch:
         self.action_history = action_history
         self.observation_history = observation_history
         self._set_up_dial(o.aggressiveness)
-        self.airframe_observation = bool(o.airframe_observation)
-        self._past_start = task.obs_dim + 4 * action_history  # where the earlier observations start
-        self._past_end = self._past_start + task.obs_dim * observation_history
-        n_airframe = N_AIRFRAME_FEATURES if self.airframe_observation else 0
-        self.obs_dim = self._past_end + n_airframe + (self.dial_range is not None)
-        """The task's observation, the last ``action_history`` commanded thrusts (N, newest first), then
-        the task's observations of the ``observation_history`` steps before this one (newest first),
-        then, with ``airframe_observation``, the airframe's features, then, with the dial, the
-        drone's aggressiveness."""
-        self.obs = np.zeros((n, self.obs_dim))  # (N, obs_dim)
-        self._commands = np.zeros((n, action_history, 4))  # (N, K, 4) N, newest first
-        self._past = np.zeros((n, observation_history, task.obs_dim))  # (N, H, D) earlier observations, newest first
+        self._set_up_observation(o)
         self.reward = np.zeros(n)  # (N,)
         self.terms = np.zeros((n, len(task.term_names)))  # (N, T) weighted reward terms
         self.terminated = np.zeros(n, dtype=bool)
@@ -117,6 +106,22 @@ class QuadBatch:
         self._inputs = StepInputs(self.prev_states, self.states, self.thrusts, self.task_state, self.episode, self.dt)
         self._outputs = StepOutputs(self.obs, self.reward, self.terms, self.terminated, self.success)
         self._stages = self._pipeline()
+
+    def _set_up_observation(self, o: SimOptions) -> None:
+        """The observation's layout (docs/conventions.md) and its arrays."""
+        n, task = self.n, self.task
+        self.airframe_observation = bool(o.airframe_observation)
+        self._past_start = task.obs_dim + 4 * o.action_history  # where the earlier observations start
+        self._past_end = self._past_start + task.obs_dim * o.observation_history
+        n_airframe = N_AIRFRAME_FEATURES if self.airframe_observation else 0
+        self.obs_dim = self._past_end + n_airframe + (self.dial_range is not None)
+        """The task's observation, the last ``action_history`` commanded thrusts (N, newest first), then
+        the task's observations of the ``observation_history`` steps before this one (newest first),
+        then, with ``airframe_observation``, the airframe's features, then, with the dial, the
+        drone's aggressiveness."""
+        self.obs = np.zeros((n, self.obs_dim))  # (N, obs_dim)
+        self._commands = np.zeros((n, o.action_history, 4))  # (N, K, 4) N, newest first
+        self._past = np.zeros((n, o.observation_history, task.obs_dim))  # (N, H, D) earlier observations, newest first
 
     def _set_up_dial(self, aggressiveness) -> None:
         """The speed-safety dial (docs/conventions.md): its range, each drone's setting and weights."""

@@ -109,50 +109,65 @@ class AirframeHover:
         self.attitude, self.position, self.zeta, self.integral = attitude, position, zeta, integral
         self.wmax, self.tilt_rad, self.max_tilt_deg = wmax, tilt_rad, max_tilt_deg
         self.yaw = np.zeros(sim.n)  # the heading each drone holds: its start's
+        self.mass = np.zeros(sim.n)  # per drone, set at each episode's start (see _start)
+        self.weight = np.zeros(sim.n)
+        self.J = np.zeros((sim.n, 3))
+        self.gain = np.ones((sim.n, 4))
+        self.w_att = np.zeros(sim.n)
+        self.controls = np.zeros((sim.n, N_CONTROL))
 
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        from agilequad.control.base import attitude_error, desired_rotation, heading, limit_tilt, read_state, rotations
+    def _start(self, idx: np.ndarray, obs: np.ndarray) -> None:
+        """Drones ``idx`` at an episode's start: their heading, airframe and gains."""
+        from agilequad.control.base import heading, rotations
 
         sim = self.sim
-        start = sim.steps == 0  # episodes at their start (at reset, or restarted by the last step)
-        if start.any():
-            self.yaw[start] = heading(rotations(obs[start, 6:10]))
-        p = sim._packed_params
-        m, grav, J = p[:, P_MASS], p[:, P_GRAVITY], p[:, [P_IXX, P_IYY, P_IZZ]]
+        self.yaw[idx] = heading(rotations(obs[idx, 6:10]))
+        p = sim._packed_params[idx]
+        m, J = p[:, P_MASS], p[:, [P_IXX, P_IYY, P_IZZ]]
         real = sim._real
         if real is None:
-            gain, delay = np.ones((sim.n, 4)), np.full(sim.n, sum(sim.airframe.motor_lag()) / 2.0)
+            gain, delay = np.ones((len(idx), 4)), np.full(len(idx), sum(sim.airframe.motor_lag()) / 2.0)
         else:
-            act = real.actuation
+            act = real.actuation[idx]
             gain = act[:, A_GAIN0 : A_GAIN0 + 4]
             delay = 0.5 * (act[:, A_TAU_UP] + act[:, A_TAU_DOWN]) + act[:, A_LATENCY]
         delay = delay + 0.5 * sim.dt
-        fmax = sim.max_thrusts * gain.min(axis=1)
-        hover = m * grav / 4.0
+        fmax = sim.max_thrusts[idx] * gain.min(axis=1)
+        hover = m * p[:, P_GRAVITY] / 4.0
         alpha = 2.0 * p[:, P_ARM] * np.minimum(hover, fmax - hover) / J[:, 0]
         w_att = np.minimum(
             np.minimum(self.wmax, self.attitude / delay), np.sqrt(np.maximum(alpha, 1e-6) / self.tilt_rad)
         )
+        self.mass[idx], self.weight[idx], self.J[idx], self.gain[idx], self.w_att[idx] = m, 4.0 * hover, J, gain, w_att
+        c = np.zeros((len(idx), N_CONTROL))
+        c[:, [C_IXX, C_IYY, C_IZZ]] = J
+        c[:, C_HALF_ARM] = 0.5 * p[:, P_ARM]
+        c[:, C_TORQUE_RATIO] = p[:, P_TORQUE_RATIO]
+        c[:, C_MAX_THRUST] = fmax
+        self.controls[idx] = c
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        from agilequad.control.base import desired_rotation, limit_tilt, read_state
+        from agilequad.control.geometric import thrust_and_moment
+
+        sim = self.sim
+        start = np.flatnonzero(sim.steps == 0)  # episodes at their start (at reset, or restarted by the last step)
+        if start.size:
+            self._start(start, obs)
+        m, w_att = self.mass, self.w_att
         w_pos = self.position * w_att
         x, v, R, omega = read_state("hover", obs)
         accel = (w_pos**2)[:, None] * obs[:, 13:16] - (2.0 * self.zeta * w_pos)[:, None] * v
         accel += (self.integral * w_pos**3)[:, None] * obs[:, 16:19]
         force = m[:, None] * accel
-        force[:, 2] = np.minimum(force[:, 2] + m * grav, 4.0 * fmax * 0.92)
-        limit_tilt(force, self.max_tilt_deg, 0.2 * hover * 4.0)
-        e_R = attitude_error(R, desired_rotation(force, self.yaw))
-        wrench = np.empty((sim.n, 4))
-        wrench[:, 0] = np.einsum("ni,ni->n", force, R[:, :, 2])
+        force[:, 2] = np.minimum(force[:, 2] + self.weight, 4.0 * self.controls[:, C_MAX_THRUST] * 0.92)
+        limit_tilt(force, self.max_tilt_deg, 0.2 * self.weight)
+        R_d = desired_rotation(force, self.yaw)
         k_R, k_w = (w_att**2)[:, None], (2.0 * self.zeta * w_att)[:, None]
-        wrench[:, 1:] = J * (-k_R * e_R - k_w * omega) + np.cross(omega, J * omega)
-        controls = np.zeros((sim.n, N_CONTROL))
-        controls[:, [C_IXX, C_IYY, C_IZZ]] = J
-        controls[:, C_HALF_ARM] = 0.5 * p[:, P_ARM]
-        controls[:, C_TORQUE_RATIO] = p[:, P_TORQUE_RATIO]
-        controls[:, C_MAX_THRUST] = fmax
+        wrench = thrust_and_moment(force, R, R_d, omega, self.J, k_R, k_w)
         thrusts = np.empty((sim.n, 4))
-        mix_wrenches(wrench, controls, thrusts)
-        return np.clip(curve_command(sim._curves[:, None, :], thrusts / gain), 0.0, 1.0)
+        mix_wrenches(wrench, self.controls, thrusts)
+        return np.clip(curve_command(sim._curves[:, None, :], thrusts / self.gain), 0.0, 1.0)
 
 
 class PilotTeacher:
@@ -176,12 +191,15 @@ class PilotTeacher:
                 f"do not fit the student env's ({sim.obs_dim} + {N_AIRFRAME_FEATURES} airframe features, "
                 f"{sim.action_mode}); give the student the teacher's env options but airframe_observation"
             )
+        self.features = np.zeros((sim.n, N_AIRFRAME_FEATURES))  # each drone's, set at its episode's start
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         sim = self.sim
+        start = np.flatnonzero(sim.steps == 0)
+        if start.size:
+            self.features[start] = sim._airframe_features(start)
         cut = sim._past_end
-        told = np.concatenate([obs[:, :cut], sim._airframe_features(sim._all[: len(obs)]), obs[:, cut:]], axis=1)
-        return self.pilot(told)
+        return self.pilot(np.concatenate([obs[:, :cut], self.features, obs[:, cut:]], axis=1))
 
 
 TEACHERS: dict[str, type] = {"ctbr-flip": CtbrFlip, "airframe-hover": AirframeHover, "pilot": PilotTeacher}
