@@ -1,6 +1,7 @@
 """Scripted teachers and behaviour cloning before PPO (a profile's ``pretrain``)."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -49,8 +50,9 @@ def test_pretrain_settings_are_checked():
         ({"teacher": "ctbr-flip", "steps": 10, "epoch": 3}, "unknown pretrain key(s) epoch"),
         ({"teacher": "ctbr-flip", "steps": 10, "action_noise": -1}, "action_noise must be a number >= 0"),
         ({"teacher": "ctbr-flip", "steps": 10, "dagger_rounds": -1}, "dagger_rounds must be a whole number >= 0"),
+        ({"teacher": "ctbr-flip", "steps": 10, "dagger_beta": 1.0}, "dagger_beta must be a number in [0, 1)"),
     ]:
-        with pytest.raises(ConfigError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        with pytest.raises(ConfigError, match=re.escape(message)):
             check_pretrain(bad)
 
 
@@ -106,6 +108,25 @@ def test_the_airframe_hover_teacher_holds_airframes_it_is_told(vehicle):
     for _ in range(sim.max_episode_steps):
         sim.step(teacher(sim.obs))
     assert sim.success.mean() >= 0.9
+
+
+def test_the_airframe_hover_teacher_on_the_current_heading_answers_what_the_student_sees():
+    # Holding the start's heading, its answer depends on a yaw the observation does not hold; holding
+    # the present heading, the same observation gets the same answer whatever the start was.
+    kwargs = {"vehicle": "crazyflie", "action_mode": "command", "control_rate_hz": 100, "error_integral": True}
+    answers = {}
+    for heading in ("start", "current"):
+        sim = make_batch("hover", 2, **kwargs)
+        sim.seed([0, 1])
+        sim.reset()
+        teacher = make_teacher("airframe-hover", sim, heading=heading)
+        teacher(sim.obs)  # each drone's start: its heading and airframe
+        sim.steps[:] = 1
+        answers[heading] = teacher(np.repeat(sim.obs[:1], 2, axis=0))
+    assert not np.allclose(answers["start"][0], answers["start"][1])
+    np.testing.assert_allclose(answers["current"][0], answers["current"][1])
+    with pytest.raises(ConfigError, match="heading must be 'start' or 'current'"):
+        make_teacher("airframe-hover", make_batch("hover", 1, **kwargs), heading="north")
 
 
 def test_the_airframe_hover_teacher_refuses_what_it_cannot_fly():

@@ -45,9 +45,10 @@ PRETRAIN_KEYS = {
     "learning_rate": "Adam's step size for cloning",
     "dagger_rounds": "rounds of DAgger after the first fit: the policy flies, the teacher labels (0: none)",
     "dagger_epochs": "passes over all samples after each DAgger round",
+    "dagger_beta": "DAgger's beta: in round k each drone's step is the teacher's with probability beta**k (default 0)",
 }
 PRETRAIN_DEFAULTS = {"teacher_kwargs": {}, "epochs": 20, "batch_size": 4096, "learning_rate": 1e-3,
-                     "dagger_rounds": 0, "dagger_epochs": 5}  # fmt: skip
+                     "dagger_rounds": 0, "dagger_epochs": 5, "dagger_beta": 0.0}  # fmt: skip
 
 __all__ = [
     "PRETRAIN_KEYS",
@@ -227,6 +228,9 @@ def check_pretrain(spec: Any) -> dict[str, Any]:
         or out["learning_rate"] <= 0
     ):
         raise ConfigError(f"pretrain learning_rate must be a positive number, got {out['learning_rate']!r}")
+    beta = out["dagger_beta"]
+    if isinstance(beta, bool) or not isinstance(beta, (int, float)) or not 0.0 <= beta < 1.0:
+        raise ConfigError(f"pretrain dagger_beta must be a number in [0, 1), got {beta!r}")
     noise = out.get("action_noise")
     if noise is not None and (isinstance(noise, bool) or not isinstance(noise, (int, float)) or noise < 0):
         raise ConfigError(f"pretrain action_noise must be a number >= 0, got {noise!r}")

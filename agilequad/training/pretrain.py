@@ -18,6 +18,9 @@ learns first to do what the teacher does:
    same noise), the teacher labels the states the policy reached, the new samples join the
    others and the policy is fitted again (``dagger_epochs`` passes), so it learns what to do
    where its own small errors take it, which a clone of the teacher's flights alone never shows.
+   With ``dagger_beta`` β, round k flies the mixture of DAgger's paper: each drone's step is the
+   teacher's with probability β^k, the policy's otherwise, so early rounds stay near the states
+   the teacher keeps to while showing the policy's own departures from them.
 
 PPO then trains from that policy as from any other start.
 """
@@ -58,7 +61,8 @@ def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, A
     for k in range(1 + spec["dagger_rounds"]):
         t0 = time.perf_counter()
         # Round 0: the teacher flies; DAgger rounds: the policy flies, the teacher labels.
-        *batch, successes, episodes = _demonstrations(venv, sim, teacher, spec["steps"], noise, model, rng, k > 0)
+        share = 1.0 if k == 0 else spec["dagger_beta"] ** k  # of the steps the teacher flies
+        *batch, successes, episodes = _demonstrations(venv, sim, teacher, spec["steps"], noise, model, rng, share)
         data.append(tuple(batch))
         t1 = time.perf_counter()
         labels, returns, valid = (np.concatenate(parts) for parts in list(zip(*data))[1:])
@@ -67,7 +71,7 @@ def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, A
             model, norm_obs, labels, returns, valid, spec, seed + k, spec["epochs"] if k == 0 else spec["dagger_epochs"]
         )
         collect_s, fit_s = collect_s + t1 - t0, fit_s + time.perf_counter() - t1
-        rounds.append({"flown_by": "policy" if k else "teacher", "episodes": int(episodes),
+        rounds.append({"flown_by": "policy" if k else "teacher", "teacher_share": share, "episodes": int(episodes),
                        "success_rate": successes / max(episodes, 1), **losses})  # fmt: skip
     return {
         "teacher": spec["teacher"],
@@ -83,7 +87,7 @@ def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, A
     }
 
 
-def _demonstrations(venv, sim, teacher, steps, std, model, rng, policy_flies):
+def _demonstrations(venv, sim, teacher, steps, std, model, rng, teacher_share):
     n = venv.num_envs
     rounds = -(-steps // n)
     low, high = sim.action_low, sim.action_high
@@ -98,7 +102,9 @@ def _demonstrations(venv, sim, teacher, steps, std, model, rng, policy_flies):
         raw = venv.get_original_obs() if isinstance(venv, VecNormalize) else sim.obs
         obs[k] = raw
         labels[k] = np.clip(action_to_normalised(teacher(np.asarray(raw, np.float64)), low, high), -1.0, 1.0)
-        flown = _policy_mean(model, seen) if policy_flies else labels[k]
+        flown = labels[k] if teacher_share == 1.0 else _policy_mean(model, seen)
+        if 0.0 < teacher_share < 1.0:
+            flown = np.where((rng.random(n) < teacher_share)[:, None], labels[k], flown)
         executed = np.clip(flown + std * rng.standard_normal((n, 4)), -1.0, 1.0)
         seen, rewards[k], dones[k], infos = venv.step(executed.astype(np.float32))
         for i in np.flatnonzero(dones[k]):

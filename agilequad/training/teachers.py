@@ -100,7 +100,8 @@ class AirframeHover:
     seen the held-out airframes through the teacher's tuning, and is judged on that footing."""
 
     def __init__(self, sim, attitude: float = 0.5, position: float = 0.25, zeta: float = 0.9, integral: float = 0.3,
-                 wmax: float = 25.0, tilt_rad: float = 1.0, max_tilt_deg: float = 40.0) -> None:  # fmt: skip
+                 wmax: float = 25.0, tilt_rad: float = 1.0, max_tilt_deg: float = 40.0,
+                 heading: str = "start") -> None:  # fmt: skip
         if sim.task.name != "hover" or not sim.commanded or not sim.task.options.error_integral:
             raise ConfigError(
                 "the airframe-hover teacher flies the hover in action_mode command with error_integral: true"
@@ -108,6 +109,9 @@ class AirframeHover:
         self.sim = sim
         self.attitude, self.position, self.zeta, self.integral = attitude, position, zeta, integral
         self.wmax, self.tilt_rad, self.max_tilt_deg = wmax, tilt_rad, max_tilt_deg
+        if heading not in ("start", "current"):
+            raise ConfigError(f"airframe-hover heading must be 'start' or 'current', got {heading!r}")
+        self.hold_start = heading == "start"
         self.yaw = np.zeros(sim.n)  # the heading each drone holds: its start's
         self.mass = np.zeros(sim.n)  # per drone, set at each episode's start (see _start)
         self.weight = np.zeros(sim.n)
@@ -147,7 +151,7 @@ class AirframeHover:
         self.controls[idx] = c
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        from agilequad.control.base import desired_rotation, limit_tilt, read_state
+        from agilequad.control.base import desired_rotation, heading, limit_tilt, read_state
         from agilequad.control.geometric import thrust_and_moment
 
         sim = self.sim
@@ -162,7 +166,7 @@ class AirframeHover:
         force = m[:, None] * accel
         force[:, 2] = np.minimum(force[:, 2] + self.weight, 4.0 * self.controls[:, C_MAX_THRUST] * 0.92)
         limit_tilt(force, self.max_tilt_deg, 0.2 * self.weight)
-        R_d = desired_rotation(force, self.yaw)
+        R_d = desired_rotation(force, self.yaw if self.hold_start else heading(R))
         k_R, k_w = (w_att**2)[:, None], (2.0 * self.zeta * w_att)[:, None]
         wrench = thrust_and_moment(force, R, R_d, omega, self.J, k_R, k_w)
         thrusts = np.empty((sim.n, 4))
