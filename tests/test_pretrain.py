@@ -129,6 +129,22 @@ def test_the_airframe_hover_teacher_on_the_current_heading_answers_what_the_stud
         make_teacher("airframe-hover", make_batch("hover", 1, **kwargs), heading="north")
 
 
+def test_the_airframe_hover_teacher_told_the_wind_holds_in_it():
+    # Under `realistic` (wind 0-1.2 m/s^2 and gusts among the rest) on the 5-inch racer: told the wind
+    # it held 29 of these 32 episodes, untold 11.
+    kwargs = {"vehicle": "racer5", "action_mode": "command", "control_rate_hz": 100, "error_integral": True}
+    success = {}
+    for told in (False, True):
+        sim = make_batch("hover", 32, **kwargs, realism="realistic")
+        teacher = make_teacher("airframe-hover", sim, told_wind=told)
+        sim.seed(list(range(32)))
+        sim.reset()
+        for _ in range(sim.max_episode_steps):
+            sim.step(teacher(sim.obs))
+        success[told] = sim.success.mean()
+    assert success[True] >= 0.8 and success[False] <= 0.5, success
+
+
 def test_the_airframe_hover_teacher_refuses_what_it_cannot_fly():
     for kwargs in ({}, {"action_mode": "command"}):
         with pytest.raises(ConfigError, match="action_mode command with error_integral"):

@@ -95,13 +95,20 @@ class AirframeHover:
     sqrt(α / ``tilt_rad``) (α the angular acceleration the motors' margin around hover gives, so
     that a ``tilt_rad`` error does not saturate them); the position loop's is ``position`` times
     that, damped by ``zeta``, with the hover's error integral (obs[16:19]) at ``integral`` ω³.
-    Its settings were picked by hand, flying the presets, the held-out airframes and drawn ones
-    (a random search of 150 settings on drawn airframes found none better); so a student of it has
-    seen the held-out airframes through the teacher's tuning, and is judged on that footing."""
 
-    def __init__(self, sim, attitude: float = 0.5, position: float = 0.25, zeta: float = 0.9, integral: float = 0.3,
+    ``heading``: ``"current"`` holds the heading the drone has (no yaw error, the yaw rate damped),
+    so that its answer is a function of what a student observes; ``"start"`` holds the start's
+    heading, which the hover's observation does not hold (a student cloning it is taught answers
+    it cannot tell apart). ``told_wind``: it is also told the wind and gusts of the last step
+    (realism's acceleration, privileged) and meets them.
+
+    Its settings were picked by hand, flying the presets, the held-out airframes and drawn ones;
+    so a student of it has seen the held-out airframes through the teacher's tuning, and is judged
+    on that footing."""
+
+    def __init__(self, sim, attitude: float = 0.8, position: float = 0.25, zeta: float = 0.9, integral: float = 0.3,
                  wmax: float = 25.0, tilt_rad: float = 1.0, max_tilt_deg: float = 40.0,
-                 heading: str = "start") -> None:  # fmt: skip
+                 heading: str = "current", told_wind: bool = True) -> None:  # fmt: skip
         if sim.task.name != "hover" or not sim.commanded or not sim.task.options.error_integral:
             raise ConfigError(
                 "the airframe-hover teacher flies the hover in action_mode command with error_integral: true"
@@ -112,6 +119,7 @@ class AirframeHover:
         if heading not in ("start", "current"):
             raise ConfigError(f"airframe-hover heading must be 'start' or 'current', got {heading!r}")
         self.hold_start = heading == "start"
+        self.told_wind = bool(told_wind)
         self.yaw = np.zeros(sim.n)  # the heading each drone holds: its start's
         self.mass = np.zeros(sim.n)  # per drone, set at each episode's start (see _start)
         self.weight = np.zeros(sim.n)
@@ -163,6 +171,8 @@ class AirframeHover:
         x, v, R, omega = read_state("hover", obs)
         accel = (w_pos**2)[:, None] * obs[:, 13:16] - (2.0 * self.zeta * w_pos)[:, None] * v
         accel += (self.integral * w_pos**3)[:, None] * obs[:, 16:19]
+        if self.told_wind and sim._real is not None:
+            accel -= sim._real.accel  # the wind and gusts of the last step, met before they push
         force = m[:, None] * accel
         force[:, 2] = np.minimum(force[:, 2] + self.weight, 4.0 * self.controls[:, C_MAX_THRUST] * 0.92)
         limit_tilt(force, self.max_tilt_deg, 0.2 * self.weight)
