@@ -107,7 +107,7 @@ class AirframeHover:
     on that footing."""
 
     def __init__(self, sim, attitude: float = 0.8, position: float = 0.25, zeta: float = 0.9, integral: float = 0.3,
-                 wmax: float = 25.0, tilt_rad: float = 1.0, max_tilt_deg: float = 40.0,
+                 wmax: float = 9.0, tilt_rad: float = 0.5, max_tilt_deg: float = 40.0,
                  heading: str = "current", told_wind: bool = True) -> None:  # fmt: skip
         if sim.task.name != "hover" or not sim.commanded or not sim.task.options.error_integral:
             raise ConfigError(
