@@ -100,7 +100,9 @@ class AirframeHover:
     so that its answer is a function of what a student observes; ``"start"`` holds the start's
     heading, which the hover's observation does not hold (a student cloning it is taught answers
     it cannot tell apart). ``told_wind``: it is also told the wind and gusts of the last step
-    (realism's acceleration, privileged) and meets them.
+    (realism's acceleration, privileged) and meets them: a far better controller under
+    ``realistic``, but a student reading its history did not learn its answers (the wind is
+    another quantity it cannot see; docs/notebook/vehicles.md), so it is off by default.
 
     Its settings were picked by hand, flying the presets, the held-out airframes and drawn ones;
     so a student of it has seen the held-out airframes through the teacher's tuning, and is judged
@@ -108,7 +110,7 @@ class AirframeHover:
 
     def __init__(self, sim, attitude: float = 0.8, position: float = 0.25, zeta: float = 0.9, integral: float = 0.3,
                  wmax: float = 9.0, tilt_rad: float = 0.5, max_tilt_deg: float = 40.0,
-                 heading: str = "current", told_wind: bool = True) -> None:  # fmt: skip
+                 heading: str = "current", told_wind: bool = False) -> None:  # fmt: skip
         if sim.task.name != "hover" or not sim.commanded or not sim.task.options.error_integral:
             raise ConfigError(
                 "the airframe-hover teacher flies the hover in action_mode command with error_integral: true"
