@@ -60,15 +60,18 @@ def test_pretrain_settings_are_checked():
 def test_train_clones_the_teacher_before_ppo(tmp_path):
     run = tmp_path / "run"
     pretrain = (
-        "pretrain={teacher: ctbr-flip, steps: 16384, epochs: 8, batch_size: 512, dagger_rounds: 1, dagger_epochs: 2}"
+        "pretrain={teacher: ctbr-flip, steps: 16384, epochs: 8, batch_size: 512, dagger_rounds: 2, dagger_epochs: 2,"
+        " dagger_beta: 0.5}"
     )
     proc = run_cli("train", "flip", "--profile", "ctbr", "--timesteps", 256, "--out", run, *TINY, "--hp", pretrain,
                    "--hp", "realism=none", check=True)  # fmt: skip
     summary = json.loads((run / "pretrain.json").read_text())
-    assert summary["env_steps"] == 2 * 16384 and summary["teacher_episodes"] > 0
-    assert [r["flown_by"] for r in summary["rounds"]] == ["teacher", "policy"]
-    assert summary["action_mse"] < 0.3 * summary["action_mse_before"], summary
-    assert "pretrain: 32,768 env-steps (teacher 'ctbr-flip': " in proc.stderr and "DAgger round 1" in proc.stderr
+    assert summary["env_steps"] == 3 * 16384 and summary["teacher_episodes"] > 0
+    assert [r["flown_by"] for r in summary["rounds"]] == ["teacher", "policy", "policy"]
+    assert [r["teacher_share"] for r in summary["rounds"]] == [1.0, 0.5, 0.25]
+    first = summary["rounds"][0]
+    assert first["action_mse"] < 0.3 * first["action_mse_before"], summary
+    assert "pretrain: 49,152 env-steps (teacher 'ctbr-flip': " in proc.stderr and "DAgger round 1" in proc.stderr
     assert (run / "model.zip").exists()
 
 

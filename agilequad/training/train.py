@@ -583,7 +583,12 @@ def _pretrain(model: PPO, venv, *, spec: dict[str, Any], seed: int, run_dir: Pat
     summary = behaviour_clone(model, venv, spec, seed)
     _write_atomic(run_dir / "pretrain.json", json.dumps(summary, indent=1))
     rounds = summary["rounds"]
-    dagger = "".join(f"; DAgger round {k}: the policy {r['success_rate']:.0%}" for k, r in enumerate(rounds[1:], 1))
+    dagger = "".join(
+        f"; DAgger round {k}: the policy"
+        + (f" with the teacher's {r['teacher_share']:.0%} of steps" if r["teacher_share"] > 0 else "")
+        + f" {r['success_rate']:.0%}"
+        for k, r in enumerate(rounds[1:], 1)
+    )
     print(f"pretrain: {summary['env_steps']:,} env-steps (teacher {summary['teacher']!r}: "
           f"{summary['teacher_success_rate']:.0%} of its {summary['teacher_episodes']} episodes succeeded{dagger}), "
           f"cloned in {summary['fit_seconds']:.0f} s: action MSE {summary['action_mse']:.4f}", file=sys.stderr)  # fmt: skip
