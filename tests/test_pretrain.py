@@ -8,7 +8,7 @@ import pytest
 
 from agilequad.envs.factory import make_batch
 from agilequad.errors import ConfigError
-from agilequad.training.config import check_pretrain
+from agilequad.training.config import check_pretrain, pretrain_stages, validate
 from agilequad.training.teachers import make_teacher
 from tests.helpers import TINY, run_cli
 
@@ -54,6 +54,36 @@ def test_pretrain_settings_are_checked():
     ]:
         with pytest.raises(ConfigError, match=re.escape(message)):
             check_pretrain(bad)
+
+
+def test_pretrain_stages_are_a_mapping_or_a_list_and_no_ppo_needs_one():
+    stage = {"teacher": "airframe-hover", "steps": 10}
+    assert pretrain_stages(stage) == [check_pretrain(stage)]
+    assert [s["steps"] for s in pretrain_stages([stage, {**stage, "steps": 20}])] == [10, 20]
+    with pytest.raises(ConfigError, match="non-empty list"):
+        pretrain_stages([])
+    with pytest.raises(ConfigError, match="unknown teacher 'nobody'"):
+        pretrain_stages([stage, {"teacher": "nobody", "steps": 5}])
+    validate({"n_timesteps": 0, "pretrain": [stage]})
+    with pytest.raises(ConfigError, match="n_timesteps 0 .* needs a pretrain"):
+        validate({"n_timesteps": 0})
+
+
+def test_a_staged_pretrain_without_ppo_saves_the_clone_and_resumes_with_the_stages_left(tmp_path):
+    run, stage = tmp_path / "run", "{teacher: airframe-hover, steps: 512, epochs: 1}"
+    common = ["--hp", "eval_episodes=4", "--no-progress", "--n-envs", "8"]
+    proc = run_cli("train", "hover", "--profile", "generalist-student", "--out", run, *common,
+                   "--hp", f"pretrain=[{stage}]", check=True)  # fmt: skip
+    first = json.loads((run / "pretrain.json").read_text())
+    assert len(first) == 1 and first[0]["env_steps"] == 512 and "pretrain (stage" not in proc.stderr
+    assert json.loads((run / "eval.json").read_text())["num_timesteps"] == 0  # no PPO after the clone
+    # Resumed with a second stage (as after an interruption between stages): only that one is flown.
+    proc = run_cli("train", "--resume", run, "--hp", f"pretrain=[{stage}, {stage}]", check=True)
+    both = json.loads((run / "pretrain.json").read_text())
+    assert len(both) == 2 and both[0] == first[0] and "pretrain (stage 2 of 2): 512 env-steps" in proc.stderr
+    assert "stage 1 of 2" not in proc.stderr
+    proc = run_cli("train", "--resume", run)
+    assert proc.returncode != 0 and "already has 0 steps" in proc.stderr
 
 
 @pytest.mark.slow  # a cloned teacher, then PPO: `make test-all`

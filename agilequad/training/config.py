@@ -15,9 +15,10 @@ from agilequad.errors import ConfigError, OptionError
 from agilequad.models.algorithms import algorithm
 from agilequad.tasks.registry import env_id, task_class
 
-PROFILES = ("default", "report", "ctbr", "racer", "generalist")
+PROFILES = ("default", "report", "ctbr", "racer", "generalist", "generalist-student")
 """``ctbr``: collective thrust and body rates at 50 Hz, for a flight controller's rate loop;
-``racer``: the slalom on any course; ``generalist``: the hover on any airframe (docs/vehicles.md)."""
+``racer``: the slalom on any course; ``generalist``: the hover on any airframe by PPO,
+``generalist-student``: the same policy cloned from a privileged teacher (docs/vehicles.md)."""
 
 # Our own keys; everything else must be an argument of the algorithm's constructor.
 RUN_KEYS = {
@@ -31,7 +32,7 @@ RUN_KEYS = {
     "eval_freq": "env-steps between evaluations during training",
     "eval_episodes": "episodes per evaluation",
     "checkpoint_freq": "env-steps between checkpoints",
-    "pretrain": "behaviour cloning from a teacher before PPO: {teacher: NAME, steps: N, ...}",
+    "pretrain": "behaviour cloning from a teacher before PPO: {teacher: NAME, steps: N, ...}, or a list of such stages",
     "normalize_reward": "with normalize: normalise rewards too (default true; SAC's and TD3's profiles: false)",
     "initial_action": "'hover': a new run's policy starts with its mean action at the nominal vehicle's hover (PPO)",
 }
@@ -55,6 +56,7 @@ __all__ = [
     "PROFILES",
     "RUN_KEYS",
     "check_pretrain",
+    "pretrain_stages",
     "ConfigError",
     "apply_overrides",
     "load_profile",
@@ -167,6 +169,10 @@ def validate(config: dict[str, Any], algo: str = "ppo") -> None:
     for key in ("n_timesteps", "n_envs", "eval_freq", "eval_episodes", "checkpoint_freq", "n_steps", "batch_size"):
         if key in config:
             value = config[key]
+            if key == "n_timesteps" and value == 0 and not isinstance(value, bool):
+                if "pretrain" in config:
+                    continue  # the cloned policy is the pilot: no PPO after the pretrain
+                raise ConfigError("n_timesteps 0 (no PPO) needs a pretrain: with neither, nothing would be trained")
             if not isinstance(value, int) or isinstance(value, bool) or value <= 0:
                 raise ConfigError(f"{key} must be a positive integer, got {value!r}")
     if not isinstance(config.get("reward_variant", "default"), str):
@@ -177,7 +183,7 @@ def validate(config: dict[str, Any], algo: str = "ppo") -> None:
         raise ConfigError(f"env_kwargs must be a mapping such as {{recover: true}}, got {config['env_kwargs']!r}")
     validate_curriculum(config.get("curriculum", []))
     if "pretrain" in config:
-        check_pretrain(config["pretrain"])
+        pretrain_stages(config["pretrain"])
     try:
         Realism.coerce(config.get("realism"))
     except OptionError as exc:
@@ -206,6 +212,16 @@ def validate_curriculum(stages: Any) -> None:
         if not isinstance(stage.get("env_kwargs", {}), dict):
             raise ConfigError(f"curriculum stage {i}: env_kwargs must be a mapping, got {stage['env_kwargs']!r}")
         previous = until
+
+
+def pretrain_stages(spec: Any) -> list[dict[str, Any]]:
+    """A profile's ``pretrain`` as a list of checked stages: one mapping is one stage; a list is
+    flown in order, each stage with its own demonstrations, from the policy the one before left."""
+    if isinstance(spec, list):
+        if not spec:
+            raise ConfigError("pretrain must be a mapping or a non-empty list of mappings, got []")
+        return [check_pretrain(stage) for stage in spec]
+    return [check_pretrain(spec)]
 
 
 def check_pretrain(spec: Any) -> dict[str, Any]:

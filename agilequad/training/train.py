@@ -7,6 +7,7 @@ import datetime as dt
 import json
 import shlex
 import shutil
+import signal
 import sys
 import time
 from collections.abc import Callable
@@ -46,6 +47,7 @@ from agilequad.training.config import (
     check_stop_rate,
     env_id_for,
     load_profile,
+    pretrain_stages,
     stages,
 )
 from agilequad.training.learner import FastPPO
@@ -367,7 +369,8 @@ class TrainingRun:
         self.done_steps = done = int(meta["num_timesteps"])
         if self.request.extra_timesteps is not None:
             hp["n_timesteps"] = done + self.request.extra_timesteps
-        if done >= hp["n_timesteps"]:
+        pretrain_left = _pretrain_left(hp, self.run_dir, done)
+        if done >= hp["n_timesteps"] and not pretrain_left:
             raise ConfigError(f"{zip_path} already has {done} steps; pass --timesteps N to train N more")
         # A fresh seed stream for the resumed episodes, still reproducible from the run.
         self.stage = stage_at(hp, done)
@@ -381,6 +384,8 @@ class TrainingRun:
         self.model.tensorboard_log = str(self.run_dir / "tb")
         self.history = _read_history(self.run_dir)
         _append_command(self.run_dir, self.request.command)
+        if pretrain_left:
+            self._pretrain()
 
     def _start(self, task: str, profile: str, *, seed: int, overrides: dict[str, Any]) -> None:
         """A new run of ``task`` from its profile (or from ``init_from``'s weights)."""
@@ -412,7 +417,20 @@ class TrainingRun:
         elif hp.get("initial_action") == "hover":
             _start_at_hover(self.model, base_env(self.venv).sim)
         if "pretrain" in hp:
-            _pretrain(self.model, self.venv, spec=hp["pretrain"], seed=seed, run_dir=run_dir)
+            self._pretrain()
+
+    def _pretrain(self) -> None:
+        """The profile's pretrain, a checkpoint after each stage (at step 0: PPO has not started);
+        Ctrl-C between checkpoints leaves the last one to resume from."""
+        hp, seed = self.hp, self.config["seed"]
+        try:
+            _pretrain(self.model, self.venv, spec=hp["pretrain"], seed=seed, run_dir=self.run_dir,
+                      save=lambda: self.save("0"))  # fmt: skip
+        except KeyboardInterrupt:
+            last = newest_checkpoint(self.run_dir, warn=False)
+            if last is None:
+                raise
+            raise Interrupted(last.path, 0, signal.SIGINT) from None
 
     def _write_config(self) -> None:
         (self.run_dir / "config.yaml").write_text(yaml.safe_dump(self.config, sort_keys=False))
@@ -456,7 +474,7 @@ class TrainingRun:
         t0 = time.perf_counter()
         self.stopper.install()
         try:
-            while True:
+            while model.num_timesteps < hp["n_timesteps"]:  # n_timesteps 0: the pretrained policy as it is
                 model.learn(total_timesteps=self.stage["until"] - model.num_timesteps, callback=callbacks,
                             reset_num_timesteps=False, tb_log_name=self.algo)  # fmt: skip
                 if (
@@ -577,21 +595,41 @@ def _start_at_hover(model: PPO, sim) -> None:
         layer.bias.copy_(torch.as_tensor(np.arctanh(mean) if bounded else mean, dtype=layer.bias.dtype))
 
 
-def _pretrain(model: PPO, venv, *, spec: dict[str, Any], seed: int, run_dir: Path) -> None:
-    """Behaviour cloning from the profile's teacher (agilequad.training.pretrain);
-    its summary goes to ``pretrain.json`` in the run folder."""
-    summary = behaviour_clone(model, venv, spec, seed)
-    _write_atomic(run_dir / "pretrain.json", json.dumps(summary, indent=1))
-    rounds = summary["rounds"]
-    dagger = "".join(
-        f"; DAgger round {k}: the policy"
-        + (f" with the teacher's {r['teacher_share']:.0%} of steps" if r["teacher_share"] > 0 else "")
-        + f" {r['success_rate']:.0%}"
-        for k, r in enumerate(rounds[1:], 1)
-    )
-    print(f"pretrain: {summary['env_steps']:,} env-steps (teacher {summary['teacher']!r}: "
-          f"{summary['teacher_success_rate']:.0%} of its {summary['teacher_episodes']} episodes succeeded{dagger}), "
-          f"cloned in {summary['fit_seconds']:.0f} s: action MSE {summary['action_mse']:.4f}", file=sys.stderr)  # fmt: skip
+def _pretrain(model: PPO, venv, *, spec: Any, seed: int, run_dir: Path, save=None) -> None:
+    """Behaviour cloning from the profile's teacher (agilequad.training.pretrain), stage by stage
+    when ``spec`` is a list; the summary goes to ``pretrain.json`` in the run folder, rewritten
+    after each stage (a list of the stages' summaries when there are several), and ``save()``
+    writes a checkpoint after each stage. Stages ``pretrain.json`` already lists are not flown
+    again (a resumed run continues with the next one)."""
+    specs, path = pretrain_stages(spec), run_dir / "pretrain.json"
+    summaries: list[dict[str, Any]] = []
+    if isinstance(spec, list) and path.exists():
+        summaries = json.loads(path.read_text())
+    for k in range(len(summaries), len(specs)):
+        summary = behaviour_clone(model, venv, specs[k], seed + 1000 * k)
+        summaries.append(summary)
+        _write_atomic(path, json.dumps(summaries if isinstance(spec, list) else summary, indent=1))
+        if save is not None:
+            save()
+        rounds = summary["rounds"]
+        dagger = "".join(
+            f"; DAgger round {i}: the policy"
+            + (f" with the teacher's {r['teacher_share']:.0%} of steps" if r["teacher_share"] > 0 else "")
+            + f" {r['success_rate']:.0%}"
+            for i, r in enumerate(rounds[1:], 1)
+        )
+        where = f" (stage {k + 1} of {len(specs)})" if len(specs) > 1 else ""
+        print(f"pretrain{where}: {summary['env_steps']:,} env-steps (teacher {summary['teacher']!r}: "
+              f"{summary['teacher_success_rate']:.0%} of its {summary['teacher_episodes']} episodes succeeded{dagger}), "
+              f"cloned in {summary['fit_seconds']:.0f} s: action MSE {summary['action_mse']:.4f}", file=sys.stderr)  # fmt: skip
+
+
+def _pretrain_left(hp: dict[str, Any], run_dir: Path, done: int) -> bool:
+    """Whether a run resumed at ``done`` env-steps still has pretrain stages to fly."""
+    if done > 0 or not isinstance(hp.get("pretrain"), list):
+        return False
+    path = run_dir / "pretrain.json"
+    return len(json.loads(path.read_text())) < len(hp["pretrain"]) if path.exists() else True
 
 
 def _init_source(init_from: str | Path, task: str) -> dict[str, Any]:

@@ -348,7 +348,7 @@ agilequad/Hover-v0:
   # this one (action and observation histories), as RAPTOR infers them in its recurrent state.
   # thrust_change is in newtons, so it is not charged: a newton is 1/50 of a big drone's thrust
   # and 8 times a Crazyflie's.
-  generalist:
+  generalist: &generalist
     n_timesteps: 40_000_000
     n_envs: 256
     policy: agilequad.training.policy:BoundedMeanPolicy
@@ -373,6 +373,27 @@ agilequad/Hover-v0:
     eval_freq: 500_000
     eval_episodes: 100
     checkpoint_freq: 1_000_000
+
+  # The generalist that ships (any-vehicle): the generalist's policy and observations, cloned
+  # from the privileged airframe-hover teacher (agilequad.training.teachers: it reads each
+  # drone's airframe) with DAgger and no PPO after it (n_timesteps 0). Five pretrain stages, each
+  # with its own demonstrations: a looser teacher first (softer attitude loop, higher rate and
+  # tilt limits: easier to imitate), then its defaults; 16.5M env-steps in all, on ideal physics
+  # (docs/vehicles.md; PPO from the generalist's profile reached 77 % and PPO after the clone
+  # lost what the clone had: docs/notebook/vehicles.md).
+  generalist-student:
+    <<: *generalist
+    n_timesteps: 0
+    realism: none
+    curriculum: []
+    pretrain:
+      - {teacher: airframe-hover, steps: 500_000, action_noise: 0.02, epochs: 10, dagger_rounds: 4,
+         dagger_epochs: 6, teacher_kwargs: {attitude: 0.5, wmax: 25, tilt_rad: 1.0}}
+      - {teacher: airframe-hover, steps: 500_000, action_noise: 0.02, epochs: 4, dagger_rounds: 5,
+         dagger_epochs: 4, teacher_kwargs: {attitude: 0.8, wmax: 25, tilt_rad: 1.0}}
+      - {teacher: airframe-hover, steps: 500_000, action_noise: 0.02, epochs: 2, dagger_rounds: 5, dagger_epochs: 3}
+      - {teacher: airframe-hover, steps: 500_000, action_noise: 0.02, epochs: 2, dagger_rounds: 5, dagger_epochs: 3}
+      - {teacher: airframe-hover, steps: 1_000_000, action_noise: 0.02, epochs: 2, dagger_rounds: 4, dagger_epochs: 3}
 
 agilequad/Track-v0:
   default:
