@@ -221,7 +221,8 @@ def main() -> None:
     pretrain = json.loads((run / "pretrain.json").read_text()) if (run / "pretrain.json").exists() else None
     if pretrain is not None:  # behaviour cloning before PPO: its env-steps and seconds count too
         extra["pretrain"] = pretrain
-    pretrain_s = pretrain["collect_seconds"] + pretrain["fit_seconds"] if pretrain else 0.0
+    stages = pretrain if isinstance(pretrain, list) else [pretrain] if pretrain else []  # a staged pretrain: a list
+    pretrain_s = sum(stage["collect_seconds"] + stage["fit_seconds"] for stage in stages)
     dest = pilot_path(name)
     init_from = yaml.safe_load((run / "config.yaml").read_text()).get("init_from")
     if init_from is not None:
@@ -239,7 +240,8 @@ def main() -> None:
         "profile": meta["config"]["profile"],
         "env_kwargs": pilot.env_kwargs,
         "train_realism": meta.get("train_realism"),
-        "env_steps": meta["num_timesteps"],
+        "env_steps": meta["num_timesteps"],  # PPO's; the teacher's and DAgger's are pretrain_env_steps
+        "pretrain_env_steps": sum(stage["env_steps"] for stage in stages),
         "wall_clock_seconds": round(wall_clock_at(run, timing, meta["num_timesteps"]) + pretrain_s, 1),
         "machine": f"{platform.machine()}, {os.cpu_count()} CPU cores",  # what else ran: the note says
         "hyperparameters": yaml.safe_load((run / "config.yaml").read_text())["hyperparams"],
