@@ -387,6 +387,14 @@ def test_init_from_starts_a_run_from_another_pilots_weights(tmp_path):
     bad = run_cli("train", "flip", "--init-from", "hover", "--timesteps", 256, "--out", tmp_path / "bad", *TINY)
     lines = bad.stderr.strip().splitlines()
     assert bad.returncode == 2 and len(lines) == 1 and "does not fit this run's" in lines[0]
+    # An exploration std asked for replaces the source's (the rest of its weights stay).
+    hp = old_meta["config"]["hyperparams"]["policy_kwargs"]
+    run_cli("train", "hover", "--init-from", "hover", "--timesteps", 256, "--out", tmp_path / "std", *TINY,
+            "--hp", "learning_rate=1e-12", "--hp", f"policy_kwargs={{log_std_init: -3.0, net_arch: {hp['net_arch']}}}",
+            check=True)  # fmt: skip
+    quiet, _ = load_model(tmp_path / "std" / "model.zip")
+    assert torch.allclose(quiet.policy.log_std, torch.full_like(quiet.policy.log_std, -3.0), atol=1e-6)
+    assert torch.allclose(quiet.policy.action_net[0].weight, old.policy.action_net[0].weight, atol=1e-6)
 
 
 def test_initial_action_hover_starts_the_policy_mean_at_the_vehicles_hover(tmp_path):

@@ -398,7 +398,8 @@ def _add_train_command(sub) -> None:
     p.add_argument(
         "--init-from",
         metavar="PILOT_OR_ZIP",
-        help="start from a bundled pilot's (or a model zip's) weights and observation statistics",
+        help="start from a bundled pilot's (or a model zip's) weights and observation statistics; its exploration "
+        "std too, unless --hp 'policy_kwargs={log_std_init: X, ...}' asks for another",
     )
     p.add_argument(
         "--keep-checkpoints",

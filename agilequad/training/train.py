@@ -414,6 +414,10 @@ class TrainingRun:
         )  # fmt: skip
         if source is not None:
             _load_weights(self.model, Path(source["path"]), gains_dial=gains_dial)
+            std = overrides.get("policy_kwargs", {}).get("log_std_init")
+            if std is not None and hasattr(self.model.policy, "log_std"):  # asked for: the source's is replaced
+                with torch.no_grad():
+                    self.model.policy.log_std.fill_(float(std))
         elif hp.get("initial_action") == "hover":
             _start_at_hover(self.model, base_env(self.venv).sim)
         if "pretrain" in hp:
