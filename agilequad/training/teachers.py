@@ -94,7 +94,11 @@ class AirframeHover:
     ``attitude`` / D (D the mean motor time constant plus latency plus half a step) and
     sqrt(α / ``tilt_rad``) (α the angular acceleration the motors' margin around hover gives, so
     that a ``tilt_rad`` error does not saturate them); the position loop's is ``position`` times
-    that, damped by ``zeta``, with the hover's error integral (obs[16:19]) at ``integral`` ω³.
+    that, damped by ``zeta``, with the hover's error integral (obs[16:19]) at ``integral`` ω³. The
+    defaults put the position loop's three poles together at −ω/√3 (ζ = √3/2, integral 1/(3√3)):
+    the quickest settling without the slow, lightly damped pair that ζ 0.9 with integral 0.3 gave
+    (3.5 cm RMS over the hover's last 2 s on the presets, 2.4-2.5 cm with these and position 0.27
+    instead of 0.25; docs/notebook/vehicles.md).
 
     ``heading``: ``"current"`` holds the heading the drone has (no yaw error, the yaw rate damped),
     so that its answer is a function of what a student observes; ``"start"`` holds the start's
@@ -108,7 +112,7 @@ class AirframeHover:
     so a student of it has seen the held-out airframes through the teacher's tuning, and is judged
     on that footing."""
 
-    def __init__(self, sim, attitude: float = 0.8, position: float = 0.25, zeta: float = 0.9, integral: float = 0.3,
+    def __init__(self, sim, attitude: float = 0.8, position: float = 0.27, zeta: float = 0.866, integral: float = 0.192,
                  wmax: float = 9.0, tilt_rad: float = 0.5, max_tilt_deg: float = 40.0,
                  heading: str = "current", told_wind: bool = False) -> None:  # fmt: skip
         if sim.task.name != "hover" or not sim.commanded or not sim.task.options.error_integral:
