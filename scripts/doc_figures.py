@@ -187,10 +187,10 @@ def training_text(card: Card) -> str:
                      f"{env_steps(steps)} env-steps and {minutes(seconds)} in all.")  # fmt: skip
         else:
             start = f" Started from the weights of {which} ({env_steps(src['num_timesteps'])} env-steps, sha256 {src['sha256'][:12]})."
-    return (
-        f"Trained by {commands}: seed {d['seed']}, {env_steps(d['env_steps'])} env-steps, "
-        f"{minutes(d['wall_clock_seconds'])} on {d['machine']}.{start}"
-    )
+    cloned = d.get("pretrain_env_steps", 0)
+    steps = (f"{env_steps(cloned)} env-steps of the teacher's and DAgger's flights, {env_steps(d['env_steps'])} of PPO"
+             if cloned else f"{env_steps(d['env_steps'])} env-steps")  # fmt: skip
+    return f"Trained by {commands}: seed {d['seed']}, {steps}, {minutes(d['wall_clock_seconds'])} on {d['machine']}.{start}"
 
 
 def pilot_bullet(card: Card) -> str:
@@ -351,7 +351,8 @@ def trained_cost(card: Card) -> str:
     """A card's training cost for a table cell; a fine-tuned pilot's counts its lineage, and says
     how much of it was its own run."""
     steps, seconds = card.training_cost
-    own = "" if steps == card.data["env_steps"] else f" ({env_steps(card.data['env_steps'])} of them its own run)"
+    mine = card.data["env_steps"] + card.data.get("pretrain_env_steps", 0)  # a cloned pilot's teacher flew these
+    own = "" if steps == mine else f" ({env_steps(mine)} of them its own run)"
     return f"{env_steps(steps)} env-steps, {minutes(seconds)}{own}"
 
 

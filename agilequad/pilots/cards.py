@@ -56,9 +56,11 @@ class Card:
     @property
     def training_cost(self) -> tuple[int, float]:
         """Env-steps and wall-clock seconds of the whole training: this card's run plus, for a
-        fine-tuned pilot, the runs of the pilot it started from (``init_from.before``)."""
+        fine-tuned pilot, the runs of the pilot it started from (``init_from.before``), and the
+        teacher's and DAgger's env-steps where the card counts them apart (``pretrain_env_steps``)."""
         before = (self.data.get("init_from") or {}).get("before", {})
-        return (self.data["env_steps"] + before.get("env_steps", 0),
+        own = self.data["env_steps"] + self.data.get("pretrain_env_steps", 0)
+        return (own + before.get("env_steps", 0),
                 round(self.data["wall_clock_seconds"] + before.get("wall_clock_seconds", 0.0), 1))  # fmt: skip
 
     def condition(self, name: str) -> float:
