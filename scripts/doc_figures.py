@@ -5,7 +5,8 @@ benchmarks' JSON, so that none is typed by hand and a test can tell when one is 
     python scripts/doc_figures.py --check   # exit 1 if a page is out of date (tests/test_docs.py)
 
 Sections (between ``<!-- NAME:start -->`` and ``<!-- NAME:end -->``):
-- docs/vehicles.md ``airframe-pilots``: the pilots of the other airframes;
+- docs/vehicles.md ``airframe-pilots``: the pilots of the other airframes; ``generalist``: the
+  pilot for any airframe on each judged airframe, from its card;
 - README ``pilots``: every bundled pilot, its success, robustness and dial, from agilequad/pilots/*.json;
 - README ``throughput``: the simulator's env-steps/s, from docs/sim_throughput.json
   (benchmarks/sim_throughput.py);
@@ -188,8 +189,12 @@ def training_text(card: Card) -> str:
         else:
             start = f" Started from the weights of {which} ({env_steps(src['num_timesteps'])} env-steps, sha256 {src['sha256'][:12]})."
     cloned = d.get("pretrain_env_steps", 0)
-    steps = (f"{env_steps(cloned)} env-steps of the teacher's and DAgger's flights, {env_steps(d['env_steps'])} of PPO"
-             if cloned else f"{env_steps(d['env_steps'])} env-steps")  # fmt: skip
+    ppo = f"{env_steps(d['env_steps'])} of PPO" if d["env_steps"] else "no PPO"
+    steps = (
+        f"{env_steps(cloned)} env-steps of the teacher's and DAgger's flights, {ppo}"
+        if cloned
+        else f"{env_steps(d['env_steps'])} env-steps"
+    )
     return f"Trained by {commands}: seed {d['seed']}, {steps}, {minutes(d['wall_clock_seconds'])} on {d['machine']}.{start}"
 
 
@@ -396,6 +401,35 @@ def airframe_pilots() -> str:
     return "\n".join(lines)
 
 
+def generalist_airframes() -> str:
+    """docs/vehicles.md ``generalist``: each pilot that flies any airframe, on every judged airframe,
+    nominal and under ``realistic``, beside the bar (from its card's ``airframes``)."""
+    lines = []
+    for card in cards():
+        section = card.data.get("airframes")
+        if section is None:
+            continue
+        rows = {(r["vehicle"], r["condition"]): r for r in section["rows"]}
+        vehicles = list(dict.fromkeys(r["vehicle"] for r in section["rows"]))
+        lines += [
+            f"`{card.name}`, {section['episodes']} episodes per airframe from seed {section['seed']:,}:",
+            "",
+            "| airframe | nominal (bar ≥ 95 %) | first within 0.1 m, s | `realistic` (bar ≥ 90 %) |",
+            "| --- | --- | --- | --- |",
+        ]
+        for vehicle in vehicles:
+            nominal, real = rows[(vehicle, "nominal")], rows[(vehicle, "realistic")]
+            first = nominal["metrics"].get("first_in_tolerance_s")
+            name = f"`{vehicle}`" + (" (held out)" if nominal["held_out"] else "")
+            lines.append(f"| {name} | {pct(nominal['success_rate'])} {ci(nominal['success_ci95'])} | "
+                         f"{'–' if first is None else f'{first:.2f}'} | {pct(real['success_rate'])} {ci(real['success_ci95'])} |")  # fmt: skip
+        ev = card.evaluation
+        lines += [f"| drawn (`vehicle=\"any\"`, the card's evaluation) | {pct(ev['success_rate'])} "
+                  f"{ci(ev['success_ci95'])} | {ev['metrics']['first_in_tolerance_s']:.2f} | {pct(card.condition('realistic'))} |",
+                  "", f"Bar met: {'yes' if section['meets_bar'] else '**no**'}.", ""]  # fmt: skip
+    return "\n".join(lines).rstrip() or "No pilot for any airframe ships."
+
+
 def pages() -> dict[Path, dict[str, str]]:
     out = {
         ROOT / "README.md": {
@@ -415,7 +449,7 @@ def pages() -> dict[Path, dict[str, str]]:
     if (DOCS / "track_figure8.json").exists():
         out[DOCS / "track.md"]["figure8"] = track_figure8()
     out[DOCS / "slalom.md"]["racer-courses"] = racer_courses()
-    out[DOCS / "vehicles.md"] = {"airframe-pilots": airframe_pilots()}
+    out[DOCS / "vehicles.md"] = {"airframe-pilots": airframe_pilots(), "generalist": generalist_airframes()}
     out[DOCS / "baselines.md"] = {
         "controller-gains": controller_gains(),
         "controller-robustness": controller_robustness(),

@@ -138,3 +138,20 @@ def test_pilots_command_lists_every_bundled_pilot_and_pilot_flag_flies_one(tmp_p
     assert "hover.zip" in out.stdout
     bad = run_cli("eval", "hover", "--pilot", "hovr")
     assert bad.returncode == 2 and "no bundled pilot 'hovr'" in bad.stderr
+
+
+def test_the_any_airframe_pilot_is_judged_on_every_preset_and_held_out_airframe():
+    from agilequad.dynamics.vehicles import HELD_OUT, VEHICLES
+
+    card = _card("any-vehicle")
+    section = card["airframes"]
+    judged = {(r["vehicle"], r["condition"]) for r in section["rows"]}
+    assert judged == {(v, c) for v in (*VEHICLES, *HELD_OUT) for c in ("nominal", "realistic")}
+    assert card["env_kwargs"]["vehicle"] == "any" and not set(HELD_OUT) & set(VEHICLES)
+    bar = all(r["success_rate"] >= (0.95 if r["condition"] == "nominal" else 0.90) for r in section["rows"])
+    assert section["meets_bar"] == bar
+    # A row flown again: the same episodes, the same outcome.
+    row = next(r for r in section["rows"] if (r["vehicle"], r["condition"]) == ("crazyflie", "nominal"))
+    pilot = Pilot.load(pilot_path("any-vehicle"), expect_task="hover")
+    again = evaluate("hover", pilot, section["episodes"], EVAL_SEED, {**pilot.env_kwargs, "vehicle": "crazyflie"})
+    assert again.success_rate == row["success_rate"]
