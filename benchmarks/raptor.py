@@ -115,7 +115,7 @@ def main() -> None:
             f"{r['peak_tilt_deg']:.0f} |"
         )
     write_table(
-        "raptor", lines, "raptor.py",
+        "raptor", lines, "raptor.py" + (f" --pilot {args.pilot}" if args.pilot else ""),
         f"{policy_version()}; {args.episodes} episodes per row from seed {EVAL_SEED:,}"
         + (f"; our pilot `{args.pilot}`" if args.pilot else "; RAPTOR alone"),
         pages=(PAGE,),
