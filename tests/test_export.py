@@ -29,7 +29,7 @@ def real_observations(pilot, n=10_000, drones=100):
     return np.concatenate(out)[:n]
 
 
-OUTPUT = {"thrust": "thrusts", "ctbr": "ctbr"}
+OUTPUT = {"thrust": "thrusts", "ctbr": "ctbr", "command": "commands"}
 """The exported output's name per action mode."""
 
 
