@@ -376,10 +376,10 @@ agilequad/Hover-v0:
 
   # The generalist that ships (any-vehicle): the generalist's policy and observations, cloned
   # from the privileged airframe-hover teacher (agilequad.training.teachers: it reads each
-  # drone's airframe) with DAgger and no PPO after it (n_timesteps 0). Six pretrain stages, each
+  # drone's airframe) with DAgger and no PPO after it (n_timesteps 0). Seven pretrain stages, each
   # with its own demonstrations: a looser teacher first (softer attitude loop, higher rate and
-  # tilt limits: easier to imitate), then its defaults, the last at a third of the cloning's
-  # learning rate (86 -> 95 % on drawn airframes); 21.5M env-steps in all, on ideal physics
+  # tilt limits: easier to imitate), then its defaults, the last two at a third and a tenth of the
+  # cloning's learning rate (86 -> 95 -> 96 % on drawn airframes); 26.5M env-steps, ideal physics
   # (docs/vehicles.md; PPO from the generalist's profile reached 77 % and PPO after the clone
   # lost what the clone had: docs/notebook/vehicles.md).
   generalist-student:
@@ -397,6 +397,8 @@ agilequad/Hover-v0:
       - {teacher: airframe-hover, steps: 1_000_000, action_noise: 0.02, epochs: 2, dagger_rounds: 4, dagger_epochs: 3}
       - {teacher: airframe-hover, steps: 1_000_000, action_noise: 0.02, epochs: 2, dagger_rounds: 4, dagger_epochs: 3,
          learning_rate: 3.0e-4}
+      - {teacher: airframe-hover, steps: 1_000_000, action_noise: 0.02, epochs: 2, dagger_rounds: 4, dagger_epochs: 3,
+         learning_rate: 1.0e-4}
 
 agilequad/Track-v0:
   default:
