@@ -278,3 +278,26 @@ def test_a_failed_start_leaves_no_folder(tmp_path):
     (kept / "notes.txt").write_text("mine")  # a folder that was not empty keeps what it had
     run_cli("train", "flip", "--hp", "n_epoch=3", "--out", kept, "--no-progress")
     assert (kept / "notes.txt").read_text() == "mine"
+
+
+def test_sigterm_during_a_pretrain_stage_stops_at_the_last_stage_and_resumes_from_there(tmp_path):
+    import json
+    import signal
+
+    run, small = tmp_path / "run", "{teacher: airframe-hover, steps: 512, epochs: 1}"
+    stages = f"pretrain=[{small}, {{teacher: airframe-hover, steps: 400000, epochs: 1}}]"
+    proc = subprocess.Popen(cli_command("train", "hover", "--profile", "generalist-student", "--n-envs", 8,
+                                        "--no-progress", "--hp", stages, "--out", run),
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    deadline = time.time() + 120
+    while not (run / "checkpoints" / "step-0.zip").exists():  # the first stage's checkpoint
+        assert time.time() < deadline and proc.poll() is None
+        time.sleep(0.05)
+    time.sleep(1.0)  # into the second stage's demonstrations
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM, stderr
+    assert "SIGTERM at 0 steps; checkpoint saved to" in stderr and "Traceback" not in stderr
+    assert len(json.loads((run / "pretrain.json").read_text())) == 1 and not (run / "model.zip").exists()
+    resumed = run_cli("train", "--resume", run, "--hp", f"pretrain=[{small}, {small}]", check=True)
+    assert "pretrain (stage 2 of 2): 512 env-steps" in resumed.stderr and (run / "model.zip").exists()

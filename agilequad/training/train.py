@@ -9,6 +9,7 @@ import shlex
 import shutil
 import signal
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -425,16 +426,24 @@ class TrainingRun:
 
     def _pretrain(self) -> None:
         """The profile's pretrain, a checkpoint after each stage (at step 0: PPO has not started);
-        Ctrl-C between checkpoints leaves the last one to resume from."""
+        SIGINT or SIGTERM during a stage stops it there, and the last checkpoint is the one to
+        resume from (the stage it stopped in is flown again)."""
         hp, seed = self.hp, self.config["seed"]
+        previous = {}
+        if threading.current_thread() is threading.main_thread():  # signals reach only the main thread
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                previous[sig] = signal.signal(sig, _stop_pretrain)
         try:
             _pretrain(self.model, self.venv, spec=hp["pretrain"], seed=seed, run_dir=self.run_dir,
                       save=lambda: self.save("0"))  # fmt: skip
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as stop:
             last = newest_checkpoint(self.run_dir, warn=False)
             if last is None:
                 raise
-            raise Interrupted(last.path, 0, signal.SIGINT) from None
+            raise Interrupted(last.path, 0, getattr(stop, "signum", signal.SIGINT)) from None
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
 
     def _write_config(self) -> None:
         (self.run_dir / "config.yaml").write_text(yaml.safe_dump(self.config, sort_keys=False))
@@ -626,6 +635,18 @@ def _pretrain(model: PPO, venv, *, spec: Any, seed: int, run_dir: Path, save=Non
         print(f"pretrain{where}: {summary['env_steps']:,} env-steps (teacher {summary['teacher']!r}: "
               f"{summary['teacher_success_rate']:.0%} of its {summary['teacher_episodes']} episodes succeeded{dagger}), "
               f"cloned in {summary['fit_seconds']:.0f} s: action MSE {summary['action_mse']:.4f}", file=sys.stderr)  # fmt: skip
+
+
+class _PretrainStopped(KeyboardInterrupt):
+    """A signal during a pretrain stage (a KeyboardInterrupt, so that nothing on the way catches it)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _stop_pretrain(signum, frame) -> None:
+    raise _PretrainStopped(signum)
 
 
 def _pretrain_left(hp: dict[str, Any], run_dir: Path, done: int) -> bool:
