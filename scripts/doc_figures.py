@@ -356,7 +356,7 @@ def trained_cost(card: Card) -> str:
     """A card's training cost for a table cell; a fine-tuned pilot's counts its lineage, and says
     how much of it was its own run."""
     steps, seconds = card.training_cost
-    mine = card.data["env_steps"] + card.data.get("pretrain_env_steps", 0)  # a cloned pilot's teacher flew these
+    mine = card.own_env_steps
     own = "" if steps == mine else f" ({env_steps(mine)} of them its own run)"
     return f"{env_steps(steps)} env-steps, {minutes(seconds)}{own}"
 

@@ -54,13 +54,17 @@ class Card:
         return worst["condition"], worst["success_rate"]
 
     @property
+    def own_env_steps(self) -> int:
+        """Env-steps of this card's own run: PPO's, and the teacher's and DAgger's where the card
+        counts them apart (``pretrain_env_steps``)."""
+        return self.data["env_steps"] + self.data.get("pretrain_env_steps", 0)
+
+    @property
     def training_cost(self) -> tuple[int, float]:
         """Env-steps and wall-clock seconds of the whole training: this card's run plus, for a
-        fine-tuned pilot, the runs of the pilot it started from (``init_from.before``), and the
-        teacher's and DAgger's env-steps where the card counts them apart (``pretrain_env_steps``)."""
+        fine-tuned pilot, the runs of the pilot it started from (``init_from.before``)."""
         before = (self.data.get("init_from") or {}).get("before", {})
-        own = self.data["env_steps"] + self.data.get("pretrain_env_steps", 0)
-        return (own + before.get("env_steps", 0),
+        return (self.own_env_steps + before.get("env_steps", 0),
                 round(self.data["wall_clock_seconds"] + before.get("wall_clock_seconds", 0.0), 1))  # fmt: skip
 
     def condition(self, name: str) -> float:
