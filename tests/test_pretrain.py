@@ -5,10 +5,12 @@ import re
 
 import numpy as np
 import pytest
+import torch
 
 from agilequad.envs.factory import make_batch
 from agilequad.errors import ConfigError
 from agilequad.training.config import check_pretrain, pretrain_stages, validate
+from agilequad.training.pretrain import _losses, failed_samples
 from agilequad.training.teachers import make_teacher
 from tests.helpers import TINY, run_cli
 
@@ -51,9 +53,43 @@ def test_pretrain_settings_are_checked():
         ({"teacher": "ctbr-flip", "steps": 10, "action_noise": -1}, "action_noise must be a number >= 0"),
         ({"teacher": "ctbr-flip", "steps": 10, "dagger_rounds": -1}, "dagger_rounds must be a whole number >= 0"),
         ({"teacher": "ctbr-flip", "steps": 10, "dagger_beta": 1.0}, "dagger_beta must be a number in [0, 1)"),
+        ({"teacher": "ctbr-flip", "steps": 10, "failure_weight": 0.5}, "failure_weight must be a number >= 1"),
     ]:
         with pytest.raises(ConfigError, match=re.escape(message)):
             check_pretrain(bad)
+
+
+def test_the_samples_of_failed_episodes_are_the_steps_up_to_their_end():
+    # Drone 0: an episode failed at step 1, then one won at step 3. Drone 1: one won at step 0, then
+    # one failed at step 2, then one still running. Drone 2: nothing ended.
+    dones = np.array([[0, 1, 0], [1, 0, 0], [0, 1, 0], [1, 0, 0], [0, 0, 0]], bool)
+    won = np.array([[0, 1, 0], [0, 0, 0], [0, 0, 0], [1, 0, 0], [0, 0, 0]], bool)
+    failed = failed_samples(dones, won)
+    assert failed[:, 0].tolist() == [True, True, False, False, False]
+    assert failed[:, 1].tolist() == [False, True, True, False, False]
+    assert not failed[:, 2].any()
+
+
+def test_failed_samples_weigh_more_in_the_action_loss():
+    policy = _clone_policy()
+    x = torch.randn(6, policy.observation_space.shape[0])
+    y, ret, mask = torch.zeros(6, 4), torch.zeros(6), torch.ones(6)
+    with torch.no_grad():
+        plain, _ = _losses(policy, x, y, ret, mask)
+        even, _ = _losses(policy, x, y, ret, mask, torch.full((6,), 3.0))
+        one, _ = _losses(policy, x, y, ret, mask, torch.tensor([1.0, 0, 0, 0, 0, 0]))
+        first, _ = _losses(policy, x[:1], y[:1], ret[:1], mask[:1])
+    assert float(even) == pytest.approx(float(plain)) and float(one) == pytest.approx(float(first))
+    assert float(one) != pytest.approx(float(plain))
+
+
+def _clone_policy():
+    import gymnasium as gym
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    space = gym.spaces.Box(-1.0, 1.0, (5,), np.float32)
+    torch.manual_seed(0)
+    return ActorCriticPolicy(space, gym.spaces.Box(-1.0, 1.0, (4,), np.float32), lambda _: 1e-3)
 
 
 def test_pretrain_stages_are_a_mapping_or_a_list_and_no_ppo_needs_one():
@@ -78,9 +114,13 @@ def test_a_staged_pretrain_without_ppo_saves_the_clone_and_resumes_with_the_stag
     assert len(first) == 1 and first[0]["env_steps"] == 512 and "pretrain (stage" not in proc.stderr
     assert json.loads((run / "eval.json").read_text())["num_timesteps"] == 0  # no PPO after the clone
     # Resumed with a second stage (as after an interruption between stages): only that one is flown.
-    proc = run_cli("train", "--resume", run, "--hp", f"pretrain=[{stage}, {stage}]", check=True)
+    weighted = stage.replace("}", ", failure_weight: 4, dagger_rounds: 1}")
+    proc = run_cli("train", "--resume", run, "--hp", f"pretrain=[{stage}, {weighted}]", check=True)
     both = json.loads((run / "pretrain.json").read_text())
-    assert len(both) == 2 and both[0] == first[0] and "pretrain (stage 2 of 2): 512 env-steps" in proc.stderr
+    assert len(both) == 2 and both[0] == first[0] and "pretrain (stage 2 of 2): 1,024 env-steps" in proc.stderr
+    assert (
+        all(0.0 <= r["failed_share"] <= 1.0 for r in both[1]["rounds"]) and "failed_share" not in first[0]["rounds"][0]
+    )
     assert "stage 1 of 2" not in proc.stderr
     proc = run_cli("train", "--resume", run)
     assert proc.returncode != 0 and "already has 0 steps" in proc.stderr

@@ -47,9 +47,10 @@ PRETRAIN_KEYS = {
     "dagger_rounds": "rounds of DAgger after the first fit: the policy flies, the teacher labels (0: none)",
     "dagger_epochs": "passes over all samples after each DAgger round",
     "dagger_beta": "DAgger's beta: in round k each drone's step is the teacher's with probability beta**k (default 0)",
+    "failure_weight": "weight in the action loss of the samples of episodes that failed (default 1: all alike)",
 }
 PRETRAIN_DEFAULTS = {"teacher_kwargs": {}, "epochs": 20, "batch_size": 4096, "learning_rate": 1e-3,
-                     "dagger_rounds": 0, "dagger_epochs": 5, "dagger_beta": 0.0}  # fmt: skip
+                     "dagger_rounds": 0, "dagger_epochs": 5, "dagger_beta": 0.0, "failure_weight": 1.0}  # fmt: skip
 
 __all__ = [
     "PRETRAIN_KEYS",
@@ -247,6 +248,9 @@ def check_pretrain(spec: Any) -> dict[str, Any]:
     beta = out["dagger_beta"]
     if isinstance(beta, bool) or not isinstance(beta, (int, float)) or not 0.0 <= beta < 1.0:
         raise ConfigError(f"pretrain dagger_beta must be a number in [0, 1), got {beta!r}")
+    weight = out["failure_weight"]
+    if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not weight >= 1.0:
+        raise ConfigError(f"pretrain failure_weight must be a number >= 1, got {weight!r}")
     noise = out.get("action_noise")
     if noise is not None and (isinstance(noise, bool) or not isinstance(noise, (int, float)) or noise < 0):
         raise ConfigError(f"pretrain action_noise must be a number >= 0, got {noise!r}")

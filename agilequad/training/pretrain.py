@@ -21,6 +21,11 @@ learns first to do what the teacher does:
    With ``dagger_beta`` β, round k flies the mixture of DAgger's paper: each drone's step is the
    teacher's with probability β^k, the policy's otherwise, so early rounds stay near the states
    the teacher keeps to while showing the policy's own departures from them.
+4. **Failures weighted** (``failure_weight`` w > 1): in the action loss, the samples of episodes
+   that failed (crashed, or not inside the task's tolerance at their end) weigh w, the others
+   1 (those of episodes a round left unfinished too): the fits lean towards the starts and
+   airframes the policy or the teacher does not yet master (hard-example mining), without
+   naming them.
 
 PPO then trains from that policy as from any other start.
 """
@@ -65,14 +70,18 @@ def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, A
         *batch, successes, episodes = _demonstrations(venv, sim, teacher, spec["steps"], noise, model, rng, share)
         data.append(tuple(batch))
         t1 = time.perf_counter()
-        labels, returns, valid = (np.concatenate(parts) for parts in list(zip(*data))[1:])
+        labels, returns, valid, failed = (np.concatenate(parts) for parts in list(zip(*data))[1:])
         norm_obs = _normalised(venv, [part[0] for part in data])
+        weights = None if spec["failure_weight"] == 1.0 else np.where(failed, spec["failure_weight"], 1.0)
         losses = _fit(
-            model, norm_obs, labels, returns, valid, spec, seed + k, spec["epochs"] if k == 0 else spec["dagger_epochs"]
-        )
+            model, norm_obs, labels, returns, valid, weights, spec, seed + k,
+            spec["epochs"] if k == 0 else spec["dagger_epochs"],
+        )  # fmt: skip
         collect_s, fit_s = collect_s + t1 - t0, fit_s + time.perf_counter() - t1
         rounds.append({"flown_by": "policy" if k else "teacher", "teacher_share": share, "episodes": int(episodes),
                        "success_rate": successes / max(episodes, 1), **losses})  # fmt: skip
+        if weights is not None:
+            rounds[-1]["failed_share"] = float(failed.mean())  # of all samples so far
     return {
         "teacher": spec["teacher"],
         "teacher_kwargs": spec["teacher_kwargs"],
@@ -96,6 +105,7 @@ def _demonstrations(venv, sim, teacher, steps, std, model, rng, teacher_share):
     labels = np.empty((rounds, n, 4), np.float32)
     rewards = np.empty((rounds, n))
     dones = np.empty((rounds, n), bool)
+    won = np.zeros((rounds, n), bool)
     seen = venv.reset()
     successes = episodes = 0
     for k in range(rounds):
@@ -109,7 +119,8 @@ def _demonstrations(venv, sim, teacher, steps, std, model, rng, teacher_share):
         seen, rewards[k], dones[k], infos = venv.step(executed.astype(np.float32))
         for i in np.flatnonzero(dones[k]):
             episodes += 1
-            successes += bool(infos[i].get("is_success", False))
+            won[k, i] = bool(infos[i].get("is_success", False))
+            successes += won[k, i]
     # Discounted returns backwards; a state counts for the value head once its episode ended.
     returns = np.zeros((rounds, n))
     valid = np.zeros((rounds, n), bool)
@@ -118,8 +129,23 @@ def _demonstrations(venv, sim, teacher, steps, std, model, rng, teacher_share):
         running = np.where(dones[k], 0.0, running) * gamma + rewards[k]
         ended |= dones[k]
         returns[k], valid[k] = running, ended
-    obs, labels, returns, valid = (a.reshape(rounds * n, *a.shape[2:]) for a in (obs, labels, returns, valid))
-    return obs, labels, returns.astype(np.float32), valid, successes, episodes
+    failed = failed_samples(dones, won)
+    obs, labels, returns, valid, failed = (
+        a.reshape(rounds * n, *a.shape[2:]) for a in (obs, labels, returns, valid, failed)
+    )
+    return obs, labels, returns.astype(np.float32), valid, failed, successes, episodes
+
+
+def failed_samples(dones: np.ndarray, won: np.ndarray) -> np.ndarray:
+    """Which samples (rounds, n) belong to an episode that ended without success: ``dones`` marks
+    the steps that ended an episode, ``won`` those that ended it with success; the steps of an
+    episode still running at the last round are not failed."""
+    failed = np.zeros(dones.shape, bool)
+    ending = np.zeros(dones.shape[1], bool)  # the outcome of each drone's episode, going backwards
+    for k in range(len(dones) - 1, -1, -1):
+        ending = np.where(dones[k], ~won[k], ending)
+        failed[k] = ending
+    return failed
 
 
 def _normalised(venv, parts: list[np.ndarray], chunk: int = 262_144) -> np.ndarray:
@@ -142,13 +168,16 @@ def _policy_mean(model, obs) -> np.ndarray:
         return model.policy.get_distribution(x).distribution.mean.numpy()
 
 
-def _fit(model, obs, labels, returns, valid, spec, seed, epochs) -> dict[str, float]:
+def _fit(model, obs, labels, returns, valid, weights, spec, seed, epochs) -> dict[str, float]:
+    """``epochs`` passes of Adam over the samples; ``weights`` (per sample, or None: all 1) weigh
+    the action loss."""
     policy = model.policy
     params = [p for name, p in policy.named_parameters() if name != "log_std"]
     optimizer = torch.optim.Adam(params, lr=spec["learning_rate"])
     gen = torch.Generator().manual_seed(seed)
     x, y = torch.as_tensor(obs, dtype=torch.float32), torch.as_tensor(labels)
     ret, mask = torch.as_tensor(returns), torch.as_tensor(valid, dtype=torch.float32)
+    w = None if weights is None else torch.as_tensor(weights, dtype=torch.float32)
     bs, n = spec["batch_size"], len(x)
     before = _losses_over(policy, x, y, ret, mask)[0]
     policy.set_training_mode(True)
@@ -156,7 +185,7 @@ def _fit(model, obs, labels, returns, valid, spec, seed, epochs) -> dict[str, fl
         order = torch.randperm(n, generator=gen)
         for start in range(0, n, bs):
             b = order[start : start + bs]
-            action_loss, value_loss = _losses(policy, x[b], y[b], ret[b], mask[b])
+            action_loss, value_loss = _losses(policy, x[b], y[b], ret[b], mask[b], None if w is None else w[b])
             optimizer.zero_grad()
             (action_loss + 0.5 * value_loss).backward()
             torch.nn.utils.clip_grad_norm_(params, 0.5)
@@ -179,12 +208,15 @@ def _losses_over(policy, x, y, ret, mask, chunk: int = 65_536) -> tuple[float, f
     return action_sum / (len(x) * y.shape[1]), value_sum / max(float(mask.sum()), 1.0)
 
 
-def _losses(policy, x, y, ret, mask):
+def _losses(policy, x, y, ret, mask, weight=None):
     mean = policy.get_distribution(x).distribution.mean
     value = policy.predict_values(x).squeeze(-1)
-    action_loss = ((mean - y) ** 2).mean()
+    if weight is None:
+        action_loss = ((mean - y) ** 2).mean()
+    else:
+        action_loss = (weight * ((mean - y) ** 2).mean(dim=1)).sum() / weight.sum()
     value_loss = (mask * (value - ret) ** 2).sum() / mask.sum().clamp(min=1.0)
     return action_loss, value_loss
 
 
-__all__ = ["base_env", "behaviour_clone"]
+__all__ = ["base_env", "behaviour_clone", "failed_samples"]
