@@ -204,7 +204,7 @@ def test_the_airframe_hover_teacher_on_the_current_heading_answers_what_the_stud
 
 def test_the_airframe_hover_teacher_told_the_wind_holds_in_it():
     # Under `realistic` (wind 0-1.2 m/s^2 and gusts among the rest) on the 5-inch racer: told the wind
-    # it held 29 of these 32 episodes, untold 11.
+    # it held 29 of these 32 episodes, untold 15.
     kwargs = {"vehicle": "racer5", "action_mode": "command", "control_rate_hz": 100, "error_integral": True}
     success = {}
     for told in (False, True):
@@ -216,6 +216,34 @@ def test_the_airframe_hover_teacher_told_the_wind_holds_in_it():
             sim.step(teacher(sim.obs))
         success[told] = sim.success.mean()
     assert success[True] >= 0.8 and success[False] <= 0.5, success
+
+
+def test_the_airframe_hover_teacher_s_disturbance_observer_finds_the_wind_and_nothing_without_it():
+    # Under `realistic` on the Crazyflie it held 23 of these 32 episodes with its observer, 4 without
+    # and 31 told the wind. On the ideal vehicle its estimate stays near zero (its error: the step's
+    # thrust along the mean of two body z axes).
+    kwargs = {"vehicle": "crazyflie", "action_mode": "command", "control_rate_hz": 100, "error_integral": True}
+    success = {}
+    for observer in (0.0, 0.1):
+        sim = make_batch("hover", 32, **kwargs, realism="realistic")
+        teacher = make_teacher("airframe-hover", sim, observer_s=observer)
+        sim.seed(list(range(32)))
+        sim.reset()
+        for _ in range(sim.max_episode_steps):
+            sim.step(teacher(sim.obs))
+        success[observer] = sim.success.mean()
+    assert success[0.1] >= 0.6 and success[0.0] <= 0.25, success
+    sim = make_batch("hover", 8, **kwargs)
+    teacher = make_teacher("airframe-hover", sim, observer_s=0.1)
+    sim.seed(list(range(8)))
+    sim.reset()
+    for _ in range(50):
+        sim.step(teacher(sim.obs))
+        assert np.abs(teacher.disturbance).max() < 0.01
+    for bad, message in [({"observer_s": -1.0}, "observer_s must be a time constant"),
+                         ({"observer_s": 0.1, "told_wind": True}, "told_wind or observer_s")]:  # fmt: skip
+        with pytest.raises(ConfigError, match=message):
+            make_teacher("airframe-hover", sim, **bad)
 
 
 def test_the_airframe_hover_teacher_refuses_what_it_cannot_fly():

@@ -15,10 +15,11 @@ from agilequad.errors import ConfigError, OptionError
 from agilequad.models.algorithms import algorithm
 from agilequad.tasks.registry import env_id, task_class
 
-PROFILES = ("default", "report", "ctbr", "racer", "generalist", "generalist-student")
+PROFILES = ("default", "report", "ctbr", "racer", "generalist", "generalist-student", "generalist-realistic")
 """``ctbr``: collective thrust and body rates at 50 Hz, for a flight controller's rate loop;
 ``racer``: the slalom on any course; ``generalist``: the hover on any airframe by PPO,
-``generalist-student``: the same policy cloned from a privileged teacher (docs/vehicles.md)."""
+``generalist-student``: the same policy cloned from a privileged teacher (docs/vehicles.md);
+``generalist-realistic``: cloned under ``realistic`` from that teacher with its disturbance observer."""
 
 # Our own keys; everything else must be an argument of the algorithm's constructor.
 RUN_KEYS = {

@@ -107,6 +107,13 @@ class AirframeHover:
     (realism's acceleration, privileged) and meets them: a far better controller under
     ``realistic``, but a student reading its history did not learn its answers (the wind is
     another quantity it cannot see; docs/notebook/vehicles.md), so it is off by default.
+    ``observer_s`` τ > 0: instead, it estimates the wind itself and meets its estimate, a
+    disturbance observer (e.g. Chen et al. 2016): each step, the velocity's change from its
+    observation the step before (sensor noise included) less what gravity and the motors' thrust
+    (their actual thrusts, privileged, averaged over the step, along the mean of the two body z axes)
+    would have done, low-passed with time constant τ (zero at each start). Wind, gusts, drag and a
+    wrong thrust all show in it, from what a student with τ's worth of observation and action
+    history also has, but for the motors' state.
 
     Its settings were picked by hand, flying the presets, the held-out airframes and drawn ones;
     so a student of it has seen the held-out airframes through the teacher's tuning, and is judged
@@ -114,7 +121,7 @@ class AirframeHover:
 
     def __init__(self, sim, attitude: float = 0.8, position: float = 0.27, zeta: float = 0.866, integral: float = 0.192,
                  wmax: float = 9.0, tilt_rad: float = 0.5, max_tilt_deg: float = 40.0,
-                 heading: str = "current", told_wind: bool = False) -> None:  # fmt: skip
+                 heading: str = "current", told_wind: bool = False, observer_s: float = 0.0) -> None:  # fmt: skip
         if sim.task.name != "hover" or not sim.commanded or not sim.task.options.error_integral:
             raise ConfigError(
                 "the airframe-hover teacher flies the hover in action_mode command with error_integral: true"
@@ -126,6 +133,13 @@ class AirframeHover:
             raise ConfigError(f"airframe-hover heading must be 'start' or 'current', got {heading!r}")
         self.hold_start = heading == "start"
         self.told_wind = bool(told_wind)
+        if isinstance(observer_s, bool) or not isinstance(observer_s, (int, float)) or observer_s < 0:
+            raise ConfigError(f"airframe-hover observer_s must be a time constant >= 0 s, got {observer_s!r}")
+        if observer_s and told_wind:
+            raise ConfigError("airframe-hover: told_wind or observer_s, not both")
+        self.observer_s = float(observer_s)
+        self.disturbance = np.zeros((sim.n, 3))  # m/s^2, the observer's estimate per drone
+        self._last = None  # the last step's velocity (N, 3), body z (N, 3) and motor thrusts (N, 4)
         self.yaw = np.zeros(sim.n)  # the heading each drone holds: its start's
         self.mass = np.zeros(sim.n)  # per drone, set at each episode's start (see _start)
         self.weight = np.zeros(sim.n)
@@ -179,6 +193,8 @@ class AirframeHover:
         accel += (self.integral * w_pos**3)[:, None] * obs[:, 16:19]
         if self.told_wind and sim._real is not None:
             accel -= sim._real.accel  # the wind and gusts of the last step, met before they push
+        if self.observer_s:
+            accel -= self._observe_disturbance(start, v, R)
         force = m[:, None] * accel
         force[:, 2] = np.minimum(force[:, 2] + self.weight, 4.0 * self.controls[:, C_MAX_THRUST] * 0.92)
         limit_tilt(force, self.max_tilt_deg, 0.2 * self.weight)
@@ -188,6 +204,21 @@ class AirframeHover:
         thrusts = np.empty((sim.n, 4))
         mix_wrenches(wrench, self.controls, thrusts)
         return np.clip(curve_command(sim._curves[:, None, :], thrusts / self.gain), 0.0, 1.0)
+
+    def _observe_disturbance(self, start: np.ndarray, v: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """The observer's step (see the class): its estimate (N, 3), m/s^2."""
+        sim = self.sim
+        motors = (sim._real.motors if sim._real is not None else sim.thrusts).copy()
+        if self._last is not None:
+            v0, z0, f0 = self._last
+            mean = 0.5 * (f0 + motors) if sim._real is not None else motors  # ideal: held over the step
+            thrust = 0.5 * (z0 + R[:, :, 2]) * (mean.sum(axis=1) / self.mass)[:, None]
+            thrust[:, 2] -= self.weight / self.mass  # g
+            residual = (v - v0) / sim.dt - thrust
+            self.disturbance += sim.dt / (self.observer_s + sim.dt) * (residual - self.disturbance)
+        self.disturbance[start] = 0.0
+        self._last = (v.copy(), R[:, :, 2].copy(), motors)
+        return self.disturbance
 
 
 class PilotTeacher:

@@ -400,6 +400,29 @@ agilequad/Hover-v0:
       - {teacher: airframe-hover, steps: 1_000_000, action_noise: 0.02, epochs: 2, dagger_rounds: 4, dagger_epochs: 3,
          learning_rate: 1.0e-4}
 
+  # The generalist-student's policy, cloned under `realistic` from the airframe-hover teacher with
+  # its disturbance observer (observer_s 0.1 s: it meets the wind it estimates from the velocity's
+  # change and the motors' thrust; drawn airframes under `realistic` 22 -> 73 %), and a memory of
+  # 16 observations (160 ms, as its 16 actions) to estimate the same from. Five stages at the
+  # teacher's defaults (its loose settings fail under `realistic`): 20.5M env-steps.
+  generalist-realistic:
+    <<: *generalist
+    n_timesteps: 0
+    curriculum: []
+    env_kwargs: {vehicle: any, action_mode: command, control_rate_hz: 100, action_history: 16,
+                 observation_history: 16, error_integral: true, reward_weights: {in_tolerance: 5.0}}
+    pretrain:
+      - {teacher: airframe-hover, steps: 500_000, action_noise: 0.02, epochs: 10, dagger_rounds: 4,
+         dagger_epochs: 6, teacher_kwargs: {observer_s: 0.1}}
+      - {teacher: airframe-hover, steps: 500_000, action_noise: 0.02, epochs: 2, dagger_rounds: 5, dagger_epochs: 3,
+         teacher_kwargs: {observer_s: 0.1}}
+      - {teacher: airframe-hover, steps: 1_000_000, action_noise: 0.02, epochs: 2, dagger_rounds: 4, dagger_epochs: 3,
+         teacher_kwargs: {observer_s: 0.1}}
+      - {teacher: airframe-hover, steps: 1_000_000, action_noise: 0.02, epochs: 2, dagger_rounds: 4, dagger_epochs: 3,
+         learning_rate: 3.0e-4, teacher_kwargs: {observer_s: 0.1}}
+      - {teacher: airframe-hover, steps: 1_000_000, action_noise: 0.02, epochs: 2, dagger_rounds: 4, dagger_epochs: 3,
+         learning_rate: 1.0e-4, teacher_kwargs: {observer_s: 0.1}}
+
 agilequad/Track-v0:
   default:
     # Speeds of 0.5-2 m/s on figure-eights, Lissajous curves and random polynomials; the hover's
