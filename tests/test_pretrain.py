@@ -172,15 +172,21 @@ def test_a_pilot_told_the_airframe_teaches_a_student_env_without_it(tmp_path):
             make_teacher("pilot", sim, path=path)
 
 
-@pytest.mark.parametrize("vehicle", ["report", "crazyflie", "racer5", "held-out-whoop"])
-def test_the_airframe_hover_teacher_holds_airframes_it_is_told(vehicle):
-    sim = make_batch("hover", 32, vehicle=vehicle, action_mode="command", control_rate_hz=100, error_integral=True)
-    teacher = make_teacher("airframe-hover", sim)
-    sim.seed(list(range(32)))
+def _hover_teacher_success(vehicle, realism=None, n=32, **settings) -> float:
+    """The airframe-hover teacher's success over the hover episodes of seeds 0..n-1."""
+    kwargs = {"vehicle": vehicle, "action_mode": "command", "control_rate_hz": 100, "error_integral": True}
+    sim = make_batch("hover", n, **kwargs, realism=realism)
+    teacher = make_teacher("airframe-hover", sim, **settings)
+    sim.seed(list(range(n)))
     sim.reset()
     for _ in range(sim.max_episode_steps):
         sim.step(teacher(sim.obs))
-    assert sim.success.mean() >= 0.9
+    return sim.success.mean()
+
+
+@pytest.mark.parametrize("vehicle", ["report", "crazyflie", "racer5", "held-out-whoop"])
+def test_the_airframe_hover_teacher_holds_airframes_it_is_told(vehicle):
+    assert _hover_teacher_success(vehicle) >= 0.9
 
 
 def test_the_airframe_hover_teacher_on_the_current_heading_answers_what_the_student_sees():
@@ -205,16 +211,7 @@ def test_the_airframe_hover_teacher_on_the_current_heading_answers_what_the_stud
 def test_the_airframe_hover_teacher_told_the_wind_holds_in_it():
     # Under `realistic` (wind 0-1.2 m/s^2 and gusts among the rest) on the 5-inch racer: told the wind
     # it held 29 of these 32 episodes, untold 15.
-    kwargs = {"vehicle": "racer5", "action_mode": "command", "control_rate_hz": 100, "error_integral": True}
-    success = {}
-    for told in (False, True):
-        sim = make_batch("hover", 32, **kwargs, realism="realistic")
-        teacher = make_teacher("airframe-hover", sim, told_wind=told)
-        sim.seed(list(range(32)))
-        sim.reset()
-        for _ in range(sim.max_episode_steps):
-            sim.step(teacher(sim.obs))
-        success[told] = sim.success.mean()
+    success = {told: _hover_teacher_success("racer5", "realistic", told_wind=told) for told in (False, True)}
     assert success[True] >= 0.8 and success[False] <= 0.5, success
 
 
@@ -222,18 +219,9 @@ def test_the_airframe_hover_teacher_s_disturbance_observer_finds_the_wind_and_no
     # Under `realistic` on the Crazyflie it held 23 of these 32 episodes with its observer, 4 without
     # and 31 told the wind. On the ideal vehicle its estimate stays near zero (its error: the step's
     # thrust along the mean of two body z axes).
-    kwargs = {"vehicle": "crazyflie", "action_mode": "command", "control_rate_hz": 100, "error_integral": True}
-    success = {}
-    for observer in (0.0, 0.1):
-        sim = make_batch("hover", 32, **kwargs, realism="realistic")
-        teacher = make_teacher("airframe-hover", sim, observer_s=observer)
-        sim.seed(list(range(32)))
-        sim.reset()
-        for _ in range(sim.max_episode_steps):
-            sim.step(teacher(sim.obs))
-        success[observer] = sim.success.mean()
+    success = {tau: _hover_teacher_success("crazyflie", "realistic", observer_s=tau) for tau in (0.0, 0.1)}
     assert success[0.1] >= 0.6 and success[0.0] <= 0.25, success
-    sim = make_batch("hover", 8, **kwargs)
+    sim = make_batch("hover", 8, vehicle="crazyflie", action_mode="command", control_rate_hz=100, error_integral=True)
     teacher = make_teacher("airframe-hover", sim, observer_s=0.1)
     sim.seed(list(range(8)))
     sim.reset()
