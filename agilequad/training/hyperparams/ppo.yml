@@ -376,10 +376,11 @@ agilequad/Hover-v0:
 
   # The generalist that ships (any-vehicle): the generalist's policy and observations, cloned
   # from the privileged airframe-hover teacher (agilequad.training.teachers: it reads each
-  # drone's airframe) with DAgger and no PPO after it (n_timesteps 0). Seven pretrain stages, each
+  # drone's airframe) with DAgger and no PPO after it (n_timesteps 0). Eight pretrain stages, each
   # with its own demonstrations: a looser teacher first (softer attitude loop, higher rate and
-  # tilt limits: easier to imitate), then its defaults, the last two at a third and a tenth of the
-  # cloning's learning rate (86 -> 95 -> 96 % on drawn airframes); 26.5M env-steps, ideal physics
+  # tilt limits: easier to imitate), then its defaults, the last three at a third, a tenth and
+  # a thirtieth of the cloning's learning rate (86 -> 95 -> 96 -> 96 % on drawn airframes, the
+  # camera 60 -> 66 -> 73 %); 31.5M env-steps, ideal physics
   # (docs/vehicles.md; PPO from the generalist's profile reached 77 % and PPO after the clone
   # lost what the clone had: docs/notebook/vehicles.md).
   generalist-student:
@@ -399,6 +400,8 @@ agilequad/Hover-v0:
          learning_rate: 3.0e-4}
       - {teacher: airframe-hover, steps: 1_000_000, action_noise: 0.02, epochs: 2, dagger_rounds: 4, dagger_epochs: 3,
          learning_rate: 1.0e-4}
+      - {teacher: airframe-hover, steps: 1_000_000, action_noise: 0.02, epochs: 2, dagger_rounds: 4, dagger_epochs: 3,
+         learning_rate: 3.0e-5}
 
   # The generalist-student's policy, cloned under `realistic` from the airframe-hover teacher with
   # its disturbance observer (observer_s 0.1 s: it meets the wind it estimates from the velocity's
