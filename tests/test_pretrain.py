@@ -9,6 +9,7 @@ import torch
 
 from agilequad.envs.factory import make_batch
 from agilequad.errors import ConfigError
+from agilequad.tasks.hover import C_CRASHED
 from agilequad.training.config import check_pretrain, pretrain_stages, validate
 from agilequad.training.pretrain import _losses, failed_samples
 from agilequad.training.teachers import make_teacher
@@ -232,6 +233,38 @@ def test_the_airframe_hover_teacher_s_disturbance_observer_finds_the_wind_and_no
                          ({"observer_s": 0.1, "told_wind": True}, "told_wind or observer_s")]:  # fmt: skip
         with pytest.raises(ConfigError, match=message):
             make_teacher("airframe-hover", sim, **bad)
+
+
+def test_a_bounded_attitude_error_keeps_heavy_airframes_from_wobbling_off():
+    # 200 drawn airframes, the 45 over 0.5 kg: 14 crashed with the full error, 5 with it bounded at 0.5.
+    crashed = {}
+    for bound in (None, 0.5):
+        sim = make_batch("hover", 200, vehicle="any", action_mode="command", control_rate_hz=100, error_integral=True)
+        teacher = make_teacher("airframe-hover", sim, max_attitude_error=bound)
+        sim.seed(list(range(5_000_000, 5_000_200)))
+        sim.reset()
+        heavy = sim._airframe_features(np.arange(200))[:, 0] > np.log(0.5 / 0.2)  # log(mass / 0.2 kg)
+        for _ in range(sim.max_episode_steps):
+            sim.step(teacher(sim.obs))
+        crashed[bound] = int((sim.task_state[heavy, C_CRASHED] > 0).sum())
+    assert crashed[0.5] <= crashed[None] - 5, crashed
+    with pytest.raises(ConfigError, match="max_attitude_error must be in"):
+        make_teacher("airframe-hover", sim, max_attitude_error=1.5)
+
+
+def test_the_bounded_attitude_error_asks_the_torque_of_the_bound():
+    from agilequad.control.base import rotations
+    from agilequad.control.geometric import thrust_and_moment
+    from agilequad.dynamics.rotations import euler_to_quaternion
+
+    R_d = np.eye(3)[None]
+    R = {deg: rotations(euler_to_quaternion(np.array([[np.radians(deg), 0.0, 0.0]]))) for deg in (30, 80)}
+    args = (np.zeros((1, 3)), np.array([0.01, 0.01, 0.02]), 50.0, 10.0)
+    force = np.array([[0.0, 0.0, 5.0]])
+    at_bound = thrust_and_moment(force, R[80], R_d, *args, max_error=0.5)
+    # |e_R| = sin(angle) about one axis: 80° bounded to 0.5 asks what 30° asks (sin 30° = 0.5).
+    np.testing.assert_allclose(at_bound[:, 1:], thrust_and_moment(force, R[30], R_d, *args)[:, 1:], atol=1e-12)
+    assert abs(thrust_and_moment(force, R[80], R_d, *args)[0, 1]) > abs(at_bound[0, 1])
 
 
 def test_the_airframe_hover_teacher_refuses_what_it_cannot_fly():

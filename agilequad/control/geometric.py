@@ -51,13 +51,19 @@ TASK_GAINS = {
 }
 
 
-def thrust_and_moment(force, R, R_d, omega, J, k_R, k_omega) -> np.ndarray:
+def thrust_and_moment(force, R, R_d, omega, J, k_R, k_omega, max_error: float | None = None) -> np.ndarray:
     """The wrench (N, 4), collective f = F · R e_3 and moment M = J (−k_R e_R − k_Ω Ω) + Ω × J Ω,
     for thrust vectors ``force`` (N, 3), attitudes ``R`` towards ``R_d`` (N, 3, 3), body rates
-    ``omega`` and inertias ``J`` (N, 3) or (3,); the gains per unit inertia, scalars or (N, 1)."""
+    ``omega`` and inertias ``J`` (N, 3) or (3,); the gains per unit inertia, scalars or (N, 1).
+    ``max_error``: e_R scaled down to this norm at most (a large error asks no more torque than
+    this one does)."""
     wrench = np.empty((len(force), 4))
     wrench[:, 0] = np.einsum("ni,ni->n", force, R[:, :, 2])
-    wrench[:, 1:] = J * (-k_R * attitude_error(R, R_d) - k_omega * omega) + np.cross(omega, J * omega)
+    e_R = attitude_error(R, R_d)
+    if max_error is not None:
+        norm = np.linalg.norm(e_R, axis=1, keepdims=True)
+        e_R *= np.minimum(1.0, max_error / np.maximum(norm, 1e-12))
+    wrench[:, 1:] = J * (-k_R * e_R - k_omega * omega) + np.cross(omega, J * omega)
     return wrench
 
 

@@ -115,13 +115,21 @@ class AirframeHover:
     wrong thrust all show in it, from what a student with τ's worth of observation and action
     history also has, but for the motors' state.
 
+    ``max_attitude_error``: the attitude error e_R (|e_R| = sin of the angle about one axis) is
+    scaled down to this norm before its gain, so that a large error (the start's 30° and the
+    position loop's 40° on top) asks no more angular acceleration than the motors' margin gives
+    at ``tilt_rad``: without it, heavy airframes of large inertia saturate their motors, wobble
+    and fly off (drawn airframes 91.5 % over 2,000 episodes, 94.8 % at 0.5; of the failures in the
+    heaviest quarter, 82 % were such crashes without it).
+
     Its settings were picked by hand, flying the presets, the held-out airframes and drawn ones;
     so a student of it has seen the held-out airframes through the teacher's tuning, and is judged
     on that footing."""
 
     def __init__(self, sim, attitude: float = 0.8, position: float = 0.27, zeta: float = 0.866, integral: float = 0.192,
                  wmax: float = 9.0, tilt_rad: float = 0.5, max_tilt_deg: float = 40.0,
-                 heading: str = "current", told_wind: bool = False, observer_s: float = 0.0) -> None:  # fmt: skip
+                 heading: str = "current", told_wind: bool = False, observer_s: float = 0.0,
+                 max_attitude_error: float | None = None) -> None:  # fmt: skip
         if sim.task.name != "hover" or not sim.commanded or not sim.task.options.error_integral:
             raise ConfigError(
                 "the airframe-hover teacher flies the hover in action_mode command with error_integral: true"
@@ -138,6 +146,12 @@ class AirframeHover:
         if observer_s and told_wind:
             raise ConfigError("airframe-hover: told_wind or observer_s, not both")
         self.observer_s = float(observer_s)
+        if max_attitude_error is not None and not (
+            isinstance(max_attitude_error, (int, float)) and not isinstance(max_attitude_error, bool)
+            and 0 < max_attitude_error <= 1
+        ):  # fmt: skip
+            raise ConfigError(f"airframe-hover max_attitude_error must be in (0, 1], got {max_attitude_error!r}")
+        self.max_attitude_error = max_attitude_error
         self.disturbance = np.zeros((sim.n, 3))  # m/s^2, the observer's estimate per drone
         self._last = None  # the last step's velocity (N, 3), body z (N, 3) and motor thrusts (N, 4)
         self.yaw = np.zeros(sim.n)  # the heading each drone holds: its start's
@@ -200,7 +214,7 @@ class AirframeHover:
         limit_tilt(force, self.max_tilt_deg, 0.2 * self.weight)
         R_d = desired_rotation(force, self.yaw if self.hold_start else heading(R))
         k_R, k_w = (w_att**2)[:, None], (2.0 * self.zeta * w_att)[:, None]
-        wrench = thrust_and_moment(force, R, R_d, omega, self.J, k_R, k_w)
+        wrench = thrust_and_moment(force, R, R_d, omega, self.J, k_R, k_w, self.max_attitude_error)
         thrusts = np.empty((sim.n, 4))
         mix_wrenches(wrench, self.controls, thrusts)
         return np.clip(curve_command(sim._curves[:, None, :], thrusts / self.gain), 0.0, 1.0)
