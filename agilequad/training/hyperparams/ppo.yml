@@ -407,7 +407,9 @@ agilequad/Hover-v0:
   # its disturbance observer (observer_s 0.1 s: it meets the wind it estimates from the velocity's
   # change and the motors' thrust; drawn airframes under `realistic` 22 -> 73 %), and a memory of
   # 16 observations (160 ms, as its 16 actions) to estimate the same from. Five stages at the
-  # teacher's defaults (its loose settings fail under `realistic`): 20.5M env-steps.
+  # teacher's defaults (its loose settings fail under `realistic`): 13M env-steps. A stage keeps
+  # its samples twice (raw and normalised, float32): 2 x 387 x 4 bytes each, so 1M steps a round
+  # over 5 rounds (19 GB with the rest) did not fit in 24 GiB; 500k a round does (8 GB).
   generalist-realistic:
     <<: *generalist
     n_timesteps: 0
@@ -419,11 +421,11 @@ agilequad/Hover-v0:
          dagger_epochs: 6, teacher_kwargs: {observer_s: 0.1}}
       - {teacher: airframe-hover, steps: 500_000, action_noise: 0.02, epochs: 2, dagger_rounds: 5, dagger_epochs: 3,
          teacher_kwargs: {observer_s: 0.1}}
-      - {teacher: airframe-hover, steps: 1_000_000, action_noise: 0.02, epochs: 2, dagger_rounds: 4, dagger_epochs: 3,
+      - {teacher: airframe-hover, steps: 500_000, action_noise: 0.02, epochs: 2, dagger_rounds: 4, dagger_epochs: 3,
          teacher_kwargs: {observer_s: 0.1}}
-      - {teacher: airframe-hover, steps: 1_000_000, action_noise: 0.02, epochs: 2, dagger_rounds: 4, dagger_epochs: 3,
+      - {teacher: airframe-hover, steps: 500_000, action_noise: 0.02, epochs: 2, dagger_rounds: 4, dagger_epochs: 3,
          learning_rate: 3.0e-4, teacher_kwargs: {observer_s: 0.1}}
-      - {teacher: airframe-hover, steps: 1_000_000, action_noise: 0.02, epochs: 2, dagger_rounds: 4, dagger_epochs: 3,
+      - {teacher: airframe-hover, steps: 500_000, action_noise: 0.02, epochs: 2, dagger_rounds: 4, dagger_epochs: 3,
          learning_rate: 1.0e-4, teacher_kwargs: {observer_s: 0.1}}
 
 agilequad/Track-v0:
