@@ -93,6 +93,18 @@ def _clone_policy():
     return ActorCriticPolicy(space, gym.spaces.Box(-1.0, 1.0, (4,), np.float32), lambda _: 1e-3)
 
 
+def test_a_stage_too_large_for_the_memory_stops_before_it_flies(monkeypatch):
+    import agilequad.training.pretrain as pretrain
+
+    spec = check_pretrain({"teacher": "airframe-hover", "steps": 1_000_000, "dagger_rounds": 4})
+    # 5 rounds of 1M samples, each held raw and normalised as float32, and its labels and flags.
+    assert pretrain.sample_bytes(spec, 256, 387) == 5 * 1_000_192 * (2 * 4 * 387 + 22)
+    monkeypatch.setattr(pretrain, "physical_memory", lambda: 16 * 2**30)
+    with pytest.raises(ConfigError, match=r"need 14\.5 GiB, more than 80 % of this machine's 16\.0 GiB"):
+        pretrain._check_memory(spec, 256, 387)
+    pretrain._check_memory({**spec, "steps": 500_000}, 256, 387)  # 7.3 GiB: flies
+
+
 def test_pretrain_stages_are_a_mapping_or_a_list_and_no_ppo_needs_one():
     stage = {"teacher": "airframe-hover", "steps": 10}
     assert pretrain_stages(stage) == [check_pretrain(stage)]

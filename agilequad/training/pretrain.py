@@ -32,6 +32,7 @@ PPO then trains from that policy as from any other start.
 
 from __future__ import annotations
 
+import os
 import time
 from typing import Any
 
@@ -40,6 +41,7 @@ import torch
 from stable_baselines3.common.vec_env import VecNormalize
 
 from agilequad.envs.actions import action_to_normalised
+from agilequad.errors import ConfigError
 from agilequad.training.config import check_pretrain
 from agilequad.training.teachers import make_teacher
 
@@ -54,6 +56,7 @@ def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, A
     ``dagger_rounds`` of DAgger); returns a summary (env-steps, seconds, success rates, losses)."""
     spec = check_pretrain(spec)
     sim = base_env(venv).sim
+    _check_memory(spec, venv.num_envs, sim.obs_dim)
     teacher = make_teacher(spec["teacher"], sim, **spec["teacher_kwargs"])
     noise = spec.get("action_noise")
     if noise is None:
@@ -77,6 +80,7 @@ def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, A
             model, norm_obs, labels, returns, valid, weights, spec, seed + k,
             spec["epochs"] if k == 0 else spec["dagger_epochs"],
         )  # fmt: skip
+        del norm_obs  # before the next round's copy: two copies at most, the raw and this one
         collect_s, fit_s = collect_s + t1 - t0, fit_s + time.perf_counter() - t1
         rounds.append({"flown_by": "policy" if k else "teacher", "teacher_share": share, "episodes": int(episodes),
                        "success_rate": successes / max(episodes, 1), **losses})  # fmt: skip
@@ -94,6 +98,33 @@ def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, A
         "fit_seconds": round(fit_s, 2),
         **losses,
     }
+
+
+def sample_bytes(spec: dict[str, Any], n_envs: int, obs_dim: int) -> int:
+    """What a stage's samples take at their most (its last fit): every round's observations raw
+    and normalised, float32, with the labels, returns and flags beside them."""
+    samples = -(-spec["steps"] // n_envs) * n_envs * (1 + spec["dagger_rounds"])
+    return samples * (2 * 4 * obs_dim + 4 * 4 + 4 + 2)
+
+
+def _check_memory(spec: dict[str, Any], n_envs: int, obs_dim: int) -> None:
+    """A stage whose samples would not fit in this machine's memory stops before it flies (the
+    kernel would otherwise kill the run without a word)."""
+    need, have = sample_bytes(spec, n_envs, obs_dim), physical_memory()
+    if have and need > 0.8 * have:
+        raise ConfigError(
+            f"pretrain stage: {spec['steps']:,} steps x {1 + spec['dagger_rounds']} rounds of {obs_dim} observations "
+            f"need {need / 2**30:.1f} GiB, more than 80 % of this machine's {have / 2**30:.1f} GiB; "
+            "fly fewer steps or DAgger rounds"
+        )
+
+
+def physical_memory() -> int:
+    """This machine's memory in bytes (0 where the system does not say)."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return 0
 
 
 def _demonstrations(venv, sim, teacher, steps, std, model, rng, teacher_share):
