@@ -185,16 +185,21 @@ def test_a_pilot_told_the_airframe_teaches_a_student_env_without_it(tmp_path):
             make_teacher("pilot", sim, path=path)
 
 
-def _hover_teacher_success(vehicle, realism=None, n=32, **settings) -> float:
-    """The airframe-hover teacher's success over the hover episodes of seeds 0..n-1."""
+def _fly_hover_teacher(vehicle, realism=None, seeds=range(32), **settings):
+    """The batch after the airframe-hover teacher flew the hover episodes of ``seeds``."""
     kwargs = {"vehicle": vehicle, "action_mode": "command", "control_rate_hz": 100, "error_integral": True}
-    sim = make_batch("hover", n, **kwargs, realism=realism)
+    sim = make_batch("hover", len(seeds), **kwargs, realism=realism)
     teacher = make_teacher("airframe-hover", sim, **settings)
-    sim.seed(list(range(n)))
+    sim.seed(list(seeds))
     sim.reset()
     for _ in range(sim.max_episode_steps):
         sim.step(teacher(sim.obs))
-    return sim.success.mean()
+    return sim
+
+
+def _hover_teacher_success(vehicle, realism=None, **settings) -> float:
+    """The airframe-hover teacher's success over the hover episodes of seeds 0..31."""
+    return _fly_hover_teacher(vehicle, realism, **settings).success.mean()
 
 
 @pytest.mark.parametrize("vehicle", ["report", "crazyflie", "racer5", "held-out-whoop"])
@@ -251,13 +256,8 @@ def test_a_bounded_attitude_error_keeps_heavy_airframes_from_wobbling_off():
     # 200 drawn airframes, the 45 over 0.5 kg: 14 crashed with the full error, 5 with it bounded at 0.5.
     crashed = {}
     for bound in (None, 0.5):
-        sim = make_batch("hover", 200, vehicle="any", action_mode="command", control_rate_hz=100, error_integral=True)
-        teacher = make_teacher("airframe-hover", sim, max_attitude_error=bound)
-        sim.seed(list(range(5_000_000, 5_000_200)))
-        sim.reset()
+        sim = _fly_hover_teacher("any", seeds=range(5_000_000, 5_000_200), max_attitude_error=bound)
         heavy = sim._airframe_features(np.arange(200))[:, 0] > np.log(0.5 / 0.2)  # log(mass / 0.2 kg)
-        for _ in range(sim.max_episode_steps):
-            sim.step(teacher(sim.obs))
         crashed[bound] = int((sim.task_state[heavy, C_CRASHED] > 0).sum())
     assert crashed[0.5] <= crashed[None] - 5, crashed
     with pytest.raises(ConfigError, match="max_attitude_error must be in"):

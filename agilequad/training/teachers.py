@@ -146,10 +146,8 @@ class AirframeHover:
         if observer_s and told_wind:
             raise ConfigError("airframe-hover: told_wind or observer_s, not both")
         self.observer_s = float(observer_s)
-        if max_attitude_error is not None and not (
-            isinstance(max_attitude_error, (int, float)) and not isinstance(max_attitude_error, bool)
-            and 0 < max_attitude_error <= 1
-        ):  # fmt: skip
+        bound = max_attitude_error
+        if bound is not None and (isinstance(bound, bool) or not isinstance(bound, (int, float)) or not 0 < bound <= 1):
             raise ConfigError(f"airframe-hover max_attitude_error must be in (0, 1], got {max_attitude_error!r}")
         self.max_attitude_error = max_attitude_error
         self.disturbance = np.zeros((sim.n, 3))  # m/s^2, the observer's estimate per drone
