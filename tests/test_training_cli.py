@@ -397,6 +397,34 @@ def test_init_from_starts_a_run_from_another_pilots_weights(tmp_path):
     assert torch.allclose(quiet.policy.action_net[0].weight, old.policy.action_net[0].weight, atol=1e-6)
 
 
+def test_init_from_with_a_longer_observation_history_starts_flying_as_the_source(tmp_path):
+    from agilequad.envs import make_batch
+    from agilequad.evaluation import load_pilot
+    from agilequad.training.train import input_map
+
+    run = tmp_path / "run"
+    longer = "env_kwargs={action_history: 2, error_integral: true, observation_history: 3}"
+    run_cli("train", "hover", "--init-from", "hover", "--hp", longer, "--timesteps", 256, "--out", run, *TINY,
+            "--hp", "learning_rate=1e-12", check=True)  # fmt: skip
+    widened, source = Pilot.load(run / "model.zip"), load_pilot("hover")
+    sim = make_batch("hover", 6, action_history=2, error_integral=True, observation_history=3)
+    d, start = sim.task.obs_dim, sim._past_start
+    assert widened.obs_dim == source.obs_dim + 3 * d and start == source.obs_dim
+    sim.seed(list(range(6)))
+    sim.reset()
+    for _ in range(5):  # earlier observations unlike the present one
+        sim.step(source(sim.obs[:, :start]))
+    # The 3 earlier observations weigh 0; only the rollouts' update of the statistics moves it.
+    np.testing.assert_allclose(widened(sim.obs), source(sim.obs[:, :start]), atol=1e-3)
+    assert not np.allclose(sim.obs[:, start : start + d], sim.obs[:, :d])
+    # The map: the source's entries in place, the new ones (-1) after its own earlier observations.
+    meta = {"obs_dim": start + d, "env_kwargs": {"observation_history": 1}}
+    inputs = input_map(meta, sim)
+    np.testing.assert_array_equal(inputs[: start + d], np.arange(start + d))
+    assert (inputs[start + d :] == -1).all() and len(inputs) == sim.obs_dim
+    assert input_map({"obs_dim": sim.obs_dim, "env_kwargs": {"observation_history": 3}}, sim) is None
+
+
 def test_initial_action_hover_starts_the_policy_mean_at_the_vehicles_hover(tmp_path):
     import torch
 

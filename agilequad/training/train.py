@@ -404,17 +404,23 @@ class TrainingRun:
         self._write_config()
         _append_command(run_dir, request.command)
         self.stage = stage_at(hp, 0)
-        init_norm = read_meta(source["path"])["normalisation"] if source is not None else None
-        gains_dial = source is not None and _gains_dial(source["path"], self.stage)
-        if gains_dial:
-            init_norm = _with_dial_statistics(init_norm)
-        self.venv = make_train_env(task, hp, stage=self.stage, seed=seed, normalisation=init_norm)
+        self.venv = make_train_env(task, hp, stage=self.stage, seed=seed)
+        inputs = None
+        if source is not None:  # the source's statistics, widened where this run's observation is
+            sim, meta = base_env(self.venv).sim, read_meta(source["path"])
+            gains_dial = _gains_dial(source["path"], self.stage)
+            inputs = input_map(meta, sim, gains_dial=gains_dial)
+            norm = meta["normalisation"]
+            if norm is not None and hp.get("normalize", False):
+                restore_normalisation(
+                    self.venv, norm if inputs is None else widened_statistics(norm, inputs, sim, gains_dial)
+                )
         self.model = trainer_class(self.algo)(
             env=self.venv, seed=seed, device="cpu", tensorboard_log=str(run_dir / "tb"), verbose=0,
             **algorithm_kwargs(hp, self.algo),
         )  # fmt: skip
         if source is not None:
-            _load_weights(self.model, Path(source["path"]), gains_dial=gains_dial)
+            _load_weights(self.model, Path(source["path"]), inputs)
             std = overrides.get("policy_kwargs", {}).get("log_std_init")
             if std is not None and hasattr(self.model.policy, "log_std"):  # asked for: the source's is replaced
                 with torch.no_grad():
@@ -684,27 +690,53 @@ def _gains_dial(path, stage: dict[str, Any]) -> bool:
     return "aggressiveness" in stage["env_kwargs"] and "aggressiveness" not in read_meta(path).get("env_kwargs", {})
 
 
-def _with_dial_statistics(normalisation: dict | None) -> dict | None:
-    """The source's observation statistics with the dial's appended (its last entry)."""
-    if normalisation is None or "obs_rms" not in normalisation:
+def input_map(meta: dict[str, Any], sim, *, gains_dial: bool = False) -> np.ndarray | None:
+    """Where each entry of the observation of ``sim`` (a run's batch) is in the observation of the
+    pilot whose metadata is ``meta``, -1 for an entry that pilot did not have; None when they are
+    the same. Two widenings keep the pilot's flight: the dial appended (``gains_dial``), and more
+    ``observation_history`` (the earlier observations the pilot lacks come after those it has,
+    before the airframe features and the dial: docs/conventions.md). Otherwise also None, and the
+    weights load as they are or not at all."""
+    task_dim = sim.task.obs_dim
+    had = int(meta.get("env_kwargs", {}).get("observation_history", 0) or 0)
+    extra = task_dim * (sim.observation_history - had)
+    if extra <= 0 and not gains_dial:
+        return None
+    end = sim._past_start + task_dim * had  # the end of the pilot's earlier observations
+    inputs = np.concatenate([
+        np.arange(end), np.full(max(extra, 0), -1), np.arange(end, int(meta["obs_dim"])), np.full(int(gains_dial), -1),
+    ])  # fmt: skip
+    return inputs if extra >= 0 and len(inputs) == sim.obs_dim else None
+
+
+def widened_statistics(normalisation: dict, inputs: np.ndarray, sim, gains_dial: bool = False) -> dict:
+    """The pilot's observation statistics for the widened observation of :func:`input_map`: an
+    earlier observation it lacks starts with the statistics of the same quantity now (the task's
+    observation, at the vector's start); the dial (``gains_dial``: the last entry) with those of U(0, 1)."""
+    if "obs_rms" not in normalisation:
         return normalisation
     rms = normalisation["obs_rms"]
-    mean, var = DIAL_STATISTICS
-    return {**normalisation, "obs_rms": {**rms, "mean": [*rms["mean"], mean], "var": [*rms["var"], var]}}
+    same = np.where(inputs < 0, (np.arange(len(inputs)) - sim._past_start) % sim.task.obs_dim, inputs)
+    mean, var = np.asarray(rms["mean"])[same], np.asarray(rms["var"])[same]
+    if gains_dial:
+        mean[-1], var[-1] = DIAL_STATISTICS
+    return {**normalisation, "obs_rms": {**rms, "mean": mean.tolist(), "var": var.tolist()}}
 
 
-def _load_weights(model: PPO, path: Path, *, gains_dial: bool = False) -> None:
-    """The source's policy weights; for a run that adds the dial to a pilot without it, its first
-    layers get a zero weight on the new last entry, so it starts flying as the source at every setting."""
+def _load_weights(model: PPO, path: Path, inputs: np.ndarray | None = None) -> None:
+    """The source's policy weights; with ``inputs`` (:func:`input_map`), its first layers take
+    each entry's weights from where the source had it and a zero weight on an entry it lacked, so
+    that the run starts flying as the source."""
     import torch
 
     archive = open_archive(path)
     tensors = dict(archive.tensors["policy"])
-    if gains_dial:
+    if inputs is not None:
+        index = torch.as_tensor(np.maximum(inputs, 0))
+        keep = torch.as_tensor(inputs >= 0)
         for name in FIRST_LAYERS:
             if name in tensors:
-                w = tensors[name]
-                tensors[name] = torch.cat([w, torch.zeros(w.shape[0], 1, dtype=w.dtype)], dim=1)
+                tensors[name] = tensors[name][:, index] * keep.to(tensors[name].dtype)
     try:
         model.policy.load_state_dict(tensors)
     except (KeyError, RuntimeError):
