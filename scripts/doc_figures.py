@@ -425,8 +425,13 @@ def generalist_airframes() -> str:
                          f"{'–' if first is None else f'{first:.2f}'} | {pct(real['success_rate'])} {ci(real['success_ci95'])} |")  # fmt: skip
         ev = card.evaluation
         lines += [f"| drawn (`vehicle=\"any\"`, the card's evaluation) | {pct(ev['success_rate'])} "
-                  f"{ci(ev['success_ci95'])} | {ev['metrics']['first_in_tolerance_s']:.2f} | {pct(card.condition('realistic'))} |",
-                  "", f"Bar met: {'yes' if section['meets_bar'] else '**no**'}.", ""]  # fmt: skip
+                  f"{ci(ev['success_ci95'])} | {ev['metrics']['first_in_tolerance_s']:.2f} | {pct(card.condition('realistic'))} |"]  # fmt: skip
+        drawn = section.get("drawn")
+        if drawn is not None:
+            nominal, real = drawn["nominal"], drawn["realistic"]
+            lines.append(f"| drawn, {drawn['episodes']:,} episodes from seed {drawn['seed']:,} | {pct(nominal['success_rate'])} "
+                         f"{ci(nominal['success_ci95'])} | – | {pct(real['success_rate'])} {ci(real['success_ci95'])} |")  # fmt: skip
+        lines += ["", f"Bar met: {'yes' if section['meets_bar'] else '**no**'}.", ""]
     return "\n".join(lines).rstrip() or "No pilot for any airframe ships."
 
 

@@ -108,9 +108,13 @@ def optimum_section(task: str, name: str, pilot: Pilot, result, episodes: int = 
     }  # fmt: skip
 
 
+DRAWN_EPISODES = 2000
+"""Drawn airframes a pilot of any airframe is flown on for its card, beside each judged one."""
+
+
 def airframes_section(task: str, name: str, pilot: Pilot, episodes: int) -> dict:
     """A pilot that flies any airframe (``vehicle: any``): success on each preset and held-out
-    airframe of docs/vehicles.md, nominal and under ``realistic``."""
+    airframe of docs/vehicles.md, nominal and under ``realistic``, and on DRAWN_EPISODES drawn ones."""
     from agilequad.dynamics.vehicles import HELD_OUT, VEHICLES
 
     rows = []
@@ -123,10 +127,16 @@ def airframes_section(task: str, name: str, pilot: Pilot, episodes: int) -> dict
                          "metrics": r.to_dict()["metrics"]})  # fmt: skip
             print(f"  {vehicle} {realism or 'nominal'}: {100 * r.success_rate:.0f} %", flush=True)
     bar = all(r["success_rate"] >= (0.95 if r["condition"] == "nominal" else 0.90) for r in rows)
+    drawn = {"episodes": DRAWN_EPISODES, "seed": EVAL_SEED}
+    for realism in (None, "realistic"):  # many drawn airframes: the card's 100 episodes are too few for them
+        kwargs = {**pilot.env_kwargs, "vehicle": "any", **({"realism": realism} if realism else {})}
+        r = evaluate(task, pilot, DRAWN_EPISODES, EVAL_SEED, kwargs)
+        drawn[realism or "nominal"] = {"success_rate": r.success_rate, "success_ci95": list(r.success_ci95)}
+        print(f"  {DRAWN_EPISODES} drawn airframes {realism or 'nominal'}: {100 * r.success_rate:.1f} %", flush=True)
     return {"command": f"agilequad eval {task} --pilot {name} --vehicle V (nominal); under realistic: "
                        "evaluate(task, pilot, episodes, seed, {**pilot.env_kwargs, 'vehicle': V, 'realism': 'realistic'})",
             "seed": EVAL_SEED,
-            "episodes": episodes, "meets_bar": bar, "rows": rows}  # fmt: skip
+            "episodes": episodes, "meets_bar": bar, "rows": rows, "drawn": drawn}  # fmt: skip
 
 
 def training_before(init_from: dict) -> dict:
@@ -174,6 +184,9 @@ def refresh(name: str, episodes: int, why: str) -> None:
     pilot = Pilot.load(pilot_path(name), expect_task=card["task"])
     card["robustness"] = robustness_section(card["task"], name, pilot, episodes)
     card["robustness"]["measured"] = why
+    if "airframes" in card:  # a pilot of any airframe: its judged and drawn airframes, realistic among them
+        card["airframes"] = airframes_section(card["task"], name, pilot, card["airframes"]["episodes"])
+        card["airframes"]["measured"] = why
     write_card(name, card)
     print(f"{name}: robustness bar {'met' if card['robustness']['meets_bar'] else 'NOT met'}")
 
@@ -189,7 +202,7 @@ def main() -> None:
     parser.add_argument("--note", help="free text for the card: how the run went and what else ran on the cores")
     parser.add_argument("--robustness-episodes", type=int, default=200, help="episodes per robustness condition")
     parser.add_argument("--refresh", action="store_true",
-                        help="RUN_DIR is a bundled pilot's name: measure its card's robustness table again")  # fmt: skip
+                        help="RUN_DIR is a bundled pilot's name: measure its card's robustness (and airframes) tables again")  # fmt: skip
     parser.add_argument("--why", default="", help="with --refresh: what changed, recorded in the card")
     parser.add_argument("--add-optimum", action="store_true",
                         help="RUN_DIR is a bundled slalom pilot's name: add its comparison with each course's optimum")  # fmt: skip

@@ -150,6 +150,11 @@ def test_the_any_airframe_pilot_is_judged_on_every_preset_and_held_out_airframe(
     assert card["env_kwargs"]["vehicle"] == "any" and not set(HELD_OUT) & set(VEHICLES)
     bar = all(r["success_rate"] >= (0.95 if r["condition"] == "nominal" else 0.90) for r in section["rows"])
     assert section["meets_bar"] == bar
+    drawn = section["drawn"]  # many drawn airframes beside the judged ones, nominal and realistic
+    assert drawn["episodes"] >= 1000 and drawn["seed"] == EVAL_SEED
+    for condition in ("nominal", "realistic"):
+        lo, hi = drawn[condition]["success_ci95"]
+        assert lo <= drawn[condition]["success_rate"] <= hi and hi - lo < 0.05
     # A row flown again: the same episodes, the same outcome.
     row = next(r for r in section["rows"] if (r["vehicle"], r["condition"]) == ("crazyflie", "nominal"))
     pilot = Pilot.load(pilot_path("any-vehicle"), expect_task="hover")
