@@ -96,13 +96,29 @@ def _clone_policy():
 def test_a_stage_too_large_for_the_memory_stops_before_it_flies(monkeypatch):
     import agilequad.training.pretrain as pretrain
 
-    spec = check_pretrain({"teacher": "airframe-hover", "steps": 1_000_000, "dagger_rounds": 4})
-    # 5 rounds of 1M samples, each held raw and normalised as float32, and its labels and flags.
-    assert pretrain.sample_bytes(spec, 256, 387) == 5 * 1_000_192 * (2 * 4 * 387 + 22)
+    spec = check_pretrain({"teacher": "airframe-hover", "steps": 2_000_000, "dagger_rounds": 4})
+    # 5 rounds of 2M samples, each held once, raw, as float32, and its labels and flags twice.
+    assert pretrain.sample_bytes(spec, 256, 387) == 5 * 2_000_128 * (4 * 387 + 44)
     monkeypatch.setattr(pretrain, "physical_memory", lambda: 16 * 2**30)
-    with pytest.raises(ConfigError, match=r"need 14\.5 GiB, more than 80 % of this machine's 16\.0 GiB"):
+    with pytest.raises(ConfigError, match=r"need 14\.8 GiB, more than 80 % of this machine's 16\.0 GiB"):
         pretrain._check_memory(spec, 256, 387)
-    pretrain._check_memory({**spec, "steps": 500_000}, 256, 387)  # 7.3 GiB: flies
+    pretrain._check_memory({**spec, "steps": 1_000_000}, 256, 387)  # 7.4 GiB: flies
+
+
+def test_a_fit_reads_the_raw_samples_normalised_a_batch_at_a_time(monkeypatch):
+    import agilequad.training.pretrain as pretrain
+
+    class Stats:  # stands in for the run's VecNormalize: only its normalize_obs is read
+        def normalize_obs(self, obs):
+            return np.clip((obs - 1.0) / 2.0, -1.0, 1.0)
+
+    raw = np.arange(12, dtype=np.float32).reshape(6, 2)
+    plain = pretrain._Normalised(object(), raw)  # a run without statistics: the raw samples
+    assert len(plain) == 6 and torch.equal(plain[np.array([4, 1])], torch.as_tensor(raw[[4, 1]]))
+    monkeypatch.setattr(pretrain, "VecNormalize", Stats)
+    rows = pretrain._Normalised(Stats(), raw)[np.array([0, 5])]
+    assert rows.dtype == torch.float32
+    np.testing.assert_array_equal(rows.numpy(), [[-0.5, 0.0], [1.0, 1.0]])
 
 
 def test_pretrain_stages_are_a_mapping_or_a_list_and_no_ppo_needs_one():

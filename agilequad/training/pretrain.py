@@ -62,6 +62,10 @@ def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, A
     if noise is None:
         noise = float(np.exp(model.policy.log_std.detach().cpu().numpy()).mean())
     rng = np.random.default_rng(seed)
+    per_round = -(-spec["steps"] // venv.num_envs) * venv.num_envs
+    # Every round's observations, raw, in one array made once; the fit normalises each batch as
+    # it draws it, so that a stage holds its samples once.
+    observed = np.empty(((1 + spec["dagger_rounds"]) * per_round, sim.obs_dim), np.float32)
     data: list[tuple] = []
     rounds: list[dict[str, Any]] = []
     collect_s = fit_s = 0.0
@@ -70,17 +74,16 @@ def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, A
         t0 = time.perf_counter()
         # Round 0: the teacher flies; DAgger rounds: the policy flies, the teacher labels.
         share = 1.0 if k == 0 else spec["dagger_beta"] ** k  # of the steps the teacher flies
-        *batch, successes, episodes = _demonstrations(venv, sim, teacher, spec["steps"], noise, model, rng, share)
+        out = observed[k * per_round : (k + 1) * per_round]
+        *batch, successes, episodes = _demonstrations(venv, sim, teacher, out, noise, model, rng, share)
         data.append(tuple(batch))
         t1 = time.perf_counter()
-        labels, returns, valid, failed = (np.concatenate(parts) for parts in list(zip(*data))[1:])
-        norm_obs = _normalised(venv, [part[0] for part in data])
+        labels, returns, valid, failed = (np.concatenate(parts) for parts in zip(*data))
         weights = None if spec["failure_weight"] == 1.0 else np.where(failed, spec["failure_weight"], 1.0)
         losses = _fit(
-            model, norm_obs, labels, returns, valid, weights, spec, seed + k,
-            spec["epochs"] if k == 0 else spec["dagger_epochs"],
+            model, _Normalised(venv, observed[: (k + 1) * per_round]), labels, returns, valid, weights, spec,
+            seed + k, spec["epochs"] if k == 0 else spec["dagger_epochs"],
         )  # fmt: skip
-        del norm_obs  # before the next round's copy: two copies at most, the raw and this one
         collect_s, fit_s = collect_s + t1 - t0, fit_s + time.perf_counter() - t1
         rounds.append({"flown_by": "policy" if k else "teacher", "teacher_share": share, "episodes": int(episodes),
                        "success_rate": successes / max(episodes, 1), **losses})  # fmt: skip
@@ -89,7 +92,7 @@ def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, A
     return {
         "teacher": spec["teacher"],
         "teacher_kwargs": spec["teacher_kwargs"],
-        "env_steps": int(sum(len(part[0]) for part in data)),
+        "env_steps": int(len(observed)),
         "action_noise": noise,
         "teacher_episodes": rounds[0]["episodes"],
         "teacher_success_rate": rounds[0]["success_rate"],
@@ -101,10 +104,10 @@ def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, A
 
 
 def sample_bytes(spec: dict[str, Any], n_envs: int, obs_dim: int) -> int:
-    """What a stage's samples take at their most (its last fit): every round's observations raw
-    and normalised, float32, with the labels, returns and flags beside them."""
+    """What a stage's samples take at their most (its last fit): every round's observations raw,
+    float32, with the labels, returns and flags beside them (twice: each round's and the joined)."""
     samples = -(-spec["steps"] // n_envs) * n_envs * (1 + spec["dagger_rounds"])
-    return samples * (2 * 4 * obs_dim + 4 * 4 + 4 + 2)
+    return samples * (4 * obs_dim + 2 * (4 * 4 + 4 + 2))
 
 
 def _check_memory(spec: dict[str, Any], n_envs: int, obs_dim: int) -> None:
@@ -127,12 +130,14 @@ def physical_memory() -> int:
         return 0
 
 
-def _demonstrations(venv, sim, teacher, steps, std, model, rng, teacher_share):
+def _demonstrations(venv, sim, teacher, out, std, model, rng, teacher_share):
+    """One round's flights into ``out`` (its observations, raw: a whole number of steps of every
+    env), and their labels, returns, flags and counts."""
     n = venv.num_envs
-    rounds = -(-steps // n)
+    rounds = len(out) // n
     low, high = sim.action_low, sim.action_high
     gamma = model.gamma
-    obs = np.empty((rounds, n, sim.obs_dim), np.float32)
+    obs = out.reshape(rounds, n, sim.obs_dim)
     labels = np.empty((rounds, n, 4), np.float32)
     rewards = np.empty((rounds, n))
     dones = np.empty((rounds, n), bool)
@@ -161,10 +166,8 @@ def _demonstrations(venv, sim, teacher, steps, std, model, rng, teacher_share):
         ended |= dones[k]
         returns[k], valid[k] = running, ended
     failed = failed_samples(dones, won)
-    obs, labels, returns, valid, failed = (
-        a.reshape(rounds * n, *a.shape[2:]) for a in (obs, labels, returns, valid, failed)
-    )
-    return obs, labels, returns.astype(np.float32), valid, failed, successes, episodes
+    labels, returns, valid, failed = (a.reshape(rounds * n, *a.shape[2:]) for a in (labels, returns, valid, failed))
+    return labels, returns.astype(np.float32), valid, failed, successes, episodes
 
 
 def failed_samples(dones: np.ndarray, won: np.ndarray) -> np.ndarray:
@@ -179,17 +182,21 @@ def failed_samples(dones: np.ndarray, won: np.ndarray) -> np.ndarray:
     return failed
 
 
-def _normalised(venv, parts: list[np.ndarray], chunk: int = 262_144) -> np.ndarray:
-    """The observations of every round, normalised by the run's present statistics, as one float32
-    array (filled a chunk at a time: millions of samples stay one copy)."""
-    out = np.empty((sum(len(p) for p in parts), parts[0].shape[1]), np.float32)
-    at = 0
-    for part in parts:
-        for start in range(0, len(part), chunk):
-            block = part[start : start + chunk]
-            out[at : at + len(block)] = venv.normalize_obs(block) if isinstance(venv, VecNormalize) else block
-            at += len(block)
-    return out
+class _Normalised:
+    """Raw observations that read normalised by the run's present statistics, a batch at a time
+    (``x[rows]``: float32 rows; ``len(x)``)."""
+
+    def __init__(self, venv, raw: np.ndarray) -> None:
+        self.venv, self.raw = venv, raw
+
+    def __len__(self) -> int:
+        return len(self.raw)
+
+    def __getitem__(self, rows) -> torch.Tensor:
+        block = self.raw[rows]
+        if isinstance(self.venv, VecNormalize):
+            block = self.venv.normalize_obs(block).astype(np.float32)
+        return torch.as_tensor(block)
 
 
 def _policy_mean(model, obs) -> np.ndarray:
@@ -206,7 +213,7 @@ def _fit(model, obs, labels, returns, valid, weights, spec, seed, epochs) -> dic
     params = [p for name, p in policy.named_parameters() if name != "log_std"]
     optimizer = torch.optim.Adam(params, lr=spec["learning_rate"])
     gen = torch.Generator().manual_seed(seed)
-    x, y = torch.as_tensor(obs, dtype=torch.float32), torch.as_tensor(labels)
+    x, y = obs, torch.as_tensor(labels)  # x: a _Normalised, read a batch at a time
     ret, mask = torch.as_tensor(returns), torch.as_tensor(valid, dtype=torch.float32)
     w = None if weights is None else torch.as_tensor(weights, dtype=torch.float32)
     bs, n = spec["batch_size"], len(x)
@@ -216,7 +223,7 @@ def _fit(model, obs, labels, returns, valid, weights, spec, seed, epochs) -> dic
         order = torch.randperm(n, generator=gen)
         for start in range(0, n, bs):
             b = order[start : start + bs]
-            action_loss, value_loss = _losses(policy, x[b], y[b], ret[b], mask[b], None if w is None else w[b])
+            action_loss, value_loss = _losses(policy, x[b.numpy()], y[b], ret[b], mask[b], None if w is None else w[b])
             optimizer.zero_grad()
             (action_loss + 0.5 * value_loss).backward()
             torch.nn.utils.clip_grad_norm_(params, 0.5)

@@ -407,9 +407,9 @@ agilequad/Hover-v0:
   # its disturbance observer (observer_s 0.1 s: it meets the wind it estimates from the velocity's
   # change and the motors' thrust; drawn airframes under `realistic` 22 -> 73 %), and a memory of
   # 16 observations (160 ms, as its 16 actions) to estimate the same from. Five stages at the
-  # teacher's defaults (its loose settings fail under `realistic`): 13M env-steps. A stage keeps
-  # its samples twice (raw and normalised, float32): 2 x 387 x 4 bytes each, so 1M steps a round
-  # over 5 rounds (19 GB with the rest) did not fit in 24 GiB; 500k a round does (8 GB).
+  # teacher's defaults (its loose settings fail under `realistic`): 13M env-steps. 500k steps a
+  # round: when a stage kept its samples raw and normalised, 1M over 5 rounds (19 GB with the rest)
+  # did not fit in 24 GiB. A stage now keeps them once, raw (387 x 4 bytes each; 3.7 GiB at 500k).
   generalist-realistic:
     <<: *generalist
     n_timesteps: 0
