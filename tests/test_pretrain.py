@@ -105,20 +105,23 @@ def test_a_stage_too_large_for_the_memory_stops_before_it_flies(monkeypatch):
     pretrain._check_memory({**spec, "steps": 1_000_000}, 256, 387)  # 7.4 GiB: flies
 
 
-def test_a_fit_reads_the_raw_samples_normalised_a_batch_at_a_time(monkeypatch):
-    import agilequad.training.pretrain as pretrain
+def test_a_fit_reads_the_raw_samples_normalised_a_batch_at_a_time():
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    class Stats:  # stands in for the run's VecNormalize: only its normalize_obs is read
-        def normalize_obs(self, obs):
-            return np.clip((obs - 1.0) / 2.0, -1.0, 1.0)
+    from agilequad.training.pretrain import _Normalised
 
-    raw = np.arange(12, dtype=np.float32).reshape(6, 2)
-    plain = pretrain._Normalised(object(), raw)  # a run without statistics: the raw samples
-    assert len(plain) == 6 and torch.equal(plain[np.array([4, 1])], torch.as_tensor(raw[[4, 1]]))
-    monkeypatch.setattr(pretrain, "VecNormalize", Stats)
-    rows = pretrain._Normalised(Stats(), raw)[np.array([0, 5])]
-    assert rows.dtype == torch.float32
-    np.testing.assert_array_equal(rows.numpy(), [[-0.5, 0.0], [1.0, 1.0]])
+    venv = VecNormalize(DummyVecEnv([lambda: gym.make("Pendulum-v1")]), clip_obs=2.0)
+    rng = np.random.default_rng(0)
+    venv.obs_rms.mean, venv.obs_rms.var = rng.standard_normal(3), rng.random(3) + 0.01
+    raw = (5.0 * rng.standard_normal((50, 3))).astype(np.float32)
+    rows = np.array([7, 0, 49, 7])
+    batch = _Normalised(venv, raw)[rows]
+    assert batch.dtype == torch.float32 and len(_Normalised(venv, raw)) == 50
+    np.testing.assert_array_equal(batch.numpy(), venv.normalize_obs(raw[rows]))  # to the bit, clipped at 2
+    assert batch.abs().max() == 2.0
+    plain = _Normalised(DummyVecEnv([lambda: gym.make("Pendulum-v1")]), raw)  # no statistics: the raw samples
+    assert torch.equal(plain[rows], torch.as_tensor(raw[rows]))
 
 
 def test_pretrain_stages_are_a_mapping_or_a_list_and_no_ppo_needs_one():

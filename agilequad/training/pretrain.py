@@ -184,18 +184,29 @@ def failed_samples(dones: np.ndarray, won: np.ndarray) -> np.ndarray:
 
 class _Normalised:
     """Raw observations that read normalised by the run's present statistics, a batch at a time
-    (``x[rows]``: float32 rows; ``len(x)``)."""
+    (``x[rows]``: float32 rows; ``len(x)``): VecNormalize's formula and float64 arithmetic, so the
+    same numbers as its ``normalize_obs``, with the statistics' square root taken once."""
 
     def __init__(self, venv, raw: np.ndarray) -> None:
-        self.venv, self.raw = venv, raw
+        self.raw = raw
+        self.stats = None
+        if isinstance(venv, VecNormalize) and venv.norm_obs:
+            rms = venv.obs_rms
+            self.stats = (rms.mean, np.sqrt(rms.var + venv.epsilon), venv.clip_obs)
 
     def __len__(self) -> int:
         return len(self.raw)
 
     def __getitem__(self, rows) -> torch.Tensor:
         block = self.raw[rows]
-        if isinstance(self.venv, VecNormalize):
-            block = self.venv.normalize_obs(block).astype(np.float32)
+        if self.stats is not None:
+            mean, std, clip = self.stats
+            out = np.empty(block.shape, np.float32)
+            for at in range(0, len(block), 8192):  # float64 temporaries of a few MB, not of the whole read
+                part = np.subtract(block[at : at + 8192], mean)  # float64, as VecNormalize computes it
+                np.clip(np.divide(part, std, out=part), -clip, clip, out=part)
+                out[at : at + 8192] = part
+            block = out
         return torch.as_tensor(block)
 
 
