@@ -283,6 +283,18 @@ def test_a_bounded_attitude_error_keeps_heavy_airframes_from_wobbling_off():
         make_teacher("airframe-hover", sim, max_attitude_error=1.5)
 
 
+def test_a_motor_lead_holds_more_of_the_slow_motored_airframes():
+    # 200 drawn airframes, the 98 with motors over 60 ms: 88 held without the lead, 93 with k = 0.5.
+    held = {}
+    for lead in (0.0, 0.5):
+        sim = _fly_hover_teacher("any", seeds=range(5_000_000, 5_000_200), motor_lead=lead)
+        slow = sim._airframe_features(np.arange(200))[:, 6] > 0.6  # the rising time constant / 0.1 s
+        held[lead] = (int(sim.success[slow].sum()), int(sim.success.sum()))
+    assert held[0.5][0] >= held[0.0][0] + 4 and held[0.5][1] > held[0.0][1], held
+    with pytest.raises(ConfigError, match="motor_lead must be in"):
+        make_teacher("airframe-hover", sim, motor_lead=1.0)
+
+
 def test_the_bounded_attitude_error_asks_the_torque_of_the_bound():
     from agilequad.control.base import rotations
     from agilequad.control.geometric import thrust_and_moment

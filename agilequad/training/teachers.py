@@ -122,6 +122,14 @@ class AirframeHover:
     and fly off (drawn airframes 91.5 % over 2,000 episodes, 94.8 % at 0.5; of the failures in the
     heaviest quarter, 82 % were such crashes without it).
 
+    ``motor_lead`` k in [0, 1): each motor is commanded f + k τ (f − f_prev) / dt (f the mixer's
+    thrust this step and f_prev the last step's, τ the airframe's motor time constant), so that a
+    first-order motor follows f with (1 − k) of its lag, and the attitude loop is sized on the
+    delay that leaves ((1 − k) τ, the latency and half a step). It lifts the airframes whose
+    motors' lag bounds their attitude loop (2,000 drawn airframes 91.5 → 94.0 %, with
+    ``max_attitude_error: 0.5`` 95.9 %), not those whose arms' torque does (the held-out camera 94
+    → 85-91 %; docs/notebook/vehicles.md). Off by default.
+
     Its settings were picked by hand, flying the presets, the held-out airframes and drawn ones;
     so a student of it has seen the held-out airframes through the teacher's tuning, and is judged
     on that footing."""
@@ -129,7 +137,7 @@ class AirframeHover:
     def __init__(self, sim, attitude: float = 0.8, position: float = 0.27, zeta: float = 0.866, integral: float = 0.192,
                  wmax: float = 9.0, tilt_rad: float = 0.5, max_tilt_deg: float = 40.0,
                  heading: str = "current", told_wind: bool = False, observer_s: float = 0.0,
-                 max_attitude_error: float | None = None) -> None:  # fmt: skip
+                 max_attitude_error: float | None = None, motor_lead: float = 0.0) -> None:  # fmt: skip
         if sim.task.name != "hover" or not sim.commanded or not sim.task.options.error_integral:
             raise ConfigError(
                 "the airframe-hover teacher flies the hover in action_mode command with error_integral: true"
@@ -150,6 +158,11 @@ class AirframeHover:
         if bound is not None and (isinstance(bound, bool) or not isinstance(bound, (int, float)) or not 0 < bound <= 1):
             raise ConfigError(f"airframe-hover max_attitude_error must be in (0, 1], got {max_attitude_error!r}")
         self.max_attitude_error = max_attitude_error
+        if isinstance(motor_lead, bool) or not isinstance(motor_lead, (int, float)) or not 0 <= motor_lead < 1:
+            raise ConfigError(f"airframe-hover motor_lead must be in [0, 1), got {motor_lead!r}")
+        self.motor_lead = float(motor_lead)
+        self.tau = np.zeros(sim.n)  # per drone: its motors' time constant (for the lead)
+        self.mixed = np.zeros((sim.n, 4))  # the mixer's thrusts of the last step (for the lead)
         self.disturbance = np.zeros((sim.n, 3))  # m/s^2, the observer's estimate per drone
         self._last = None  # the last step's velocity (N, 3), body z (N, 3) and motor thrusts (N, 4)
         self.yaw = np.zeros(sim.n)  # the heading each drone holds: its start's
@@ -170,12 +183,13 @@ class AirframeHover:
         m, J = p[:, P_MASS], p[:, [P_IXX, P_IYY, P_IZZ]]
         real = sim._real
         if real is None:
-            gain, delay = np.ones((len(idx), 4)), np.full(len(idx), sum(sim.airframe.motor_lag()) / 2.0)
+            gain, tau = np.ones((len(idx), 4)), np.full(len(idx), sum(sim.airframe.motor_lag()) / 2.0)
+            latency = np.zeros(len(idx))
         else:
             act = real.actuation[idx]
             gain = act[:, A_GAIN0 : A_GAIN0 + 4]
-            delay = 0.5 * (act[:, A_TAU_UP] + act[:, A_TAU_DOWN]) + act[:, A_LATENCY]
-        delay = delay + 0.5 * sim.dt
+            tau, latency = 0.5 * (act[:, A_TAU_UP] + act[:, A_TAU_DOWN]), act[:, A_LATENCY]
+        delay = (1.0 - self.motor_lead) * tau + latency + 0.5 * sim.dt
         fmax = sim.max_thrusts[idx] * gain.min(axis=1)
         hover = m * p[:, P_GRAVITY] / 4.0
         alpha = 2.0 * p[:, P_ARM] * np.minimum(hover, fmax - hover) / J[:, 0]
@@ -183,6 +197,7 @@ class AirframeHover:
             np.minimum(self.wmax, self.attitude / delay), np.sqrt(np.maximum(alpha, 1e-6) / self.tilt_rad)
         )
         self.mass[idx], self.weight[idx], self.J[idx], self.gain[idx], self.w_att[idx] = m, 4.0 * hover, J, gain, w_att
+        self.tau[idx], self.mixed[idx] = tau, hover[:, None]
         c = np.zeros((len(idx), N_CONTROL))
         c[:, [C_IXX, C_IYY, C_IZZ]] = J
         c[:, C_HALF_ARM] = 0.5 * p[:, P_ARM]
@@ -215,6 +230,10 @@ class AirframeHover:
         wrench = thrust_and_moment(force, R, R_d, omega, self.J, k_R, k_w, self.max_attitude_error)
         thrusts = np.empty((sim.n, 4))
         mix_wrenches(wrench, self.controls, thrusts)
+        if self.motor_lead:
+            before, self.mixed = self.mixed, thrusts.copy()
+            thrusts += (self.motor_lead * self.tau / sim.dt)[:, None] * (thrusts - before)
+            thrusts = np.clip(thrusts, 0.0, self.controls[:, C_MAX_THRUST, None])
         return np.clip(curve_command(sim._curves[:, None, :], thrusts / self.gain), 0.0, 1.0)
 
     def _observe_disturbance(self, start: np.ndarray, v: np.ndarray, R: np.ndarray) -> np.ndarray:
