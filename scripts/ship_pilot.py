@@ -112,6 +112,11 @@ DRAWN_EPISODES = 2000
 """Drawn airframes a pilot of any airframe is flown on for its card, beside each judged one."""
 
 
+def _flown_on(pilot: Pilot, vehicle: str, realism: str | None) -> dict:
+    """The pilot's env options on ``vehicle``, under ``realism`` (None: nominal)."""
+    return {**pilot.env_kwargs, "vehicle": vehicle, **({"realism": realism} if realism else {})}
+
+
 def airframes_section(task: str, name: str, pilot: Pilot, episodes: int) -> dict:
     """A pilot that flies any airframe (``vehicle: any``): success on each preset and held-out
     airframe of docs/vehicles.md, nominal and under ``realistic``, and on DRAWN_EPISODES drawn ones."""
@@ -120,8 +125,7 @@ def airframes_section(task: str, name: str, pilot: Pilot, episodes: int) -> dict
     rows = []
     for vehicle in (*VEHICLES, *HELD_OUT):
         for realism in (None, "realistic"):
-            kwargs = {**pilot.env_kwargs, "vehicle": vehicle, **({"realism": realism} if realism else {})}
-            r = evaluate(task, pilot, episodes, EVAL_SEED, kwargs)
+            r = evaluate(task, pilot, episodes, EVAL_SEED, _flown_on(pilot, vehicle, realism))
             rows.append({"vehicle": vehicle, "held_out": vehicle in HELD_OUT, "condition": realism or "nominal",
                          "success_rate": r.success_rate, "success_ci95": list(r.success_ci95),
                          "metrics": r.to_dict()["metrics"]})  # fmt: skip
@@ -129,8 +133,7 @@ def airframes_section(task: str, name: str, pilot: Pilot, episodes: int) -> dict
     bar = all(r["success_rate"] >= (0.95 if r["condition"] == "nominal" else 0.90) for r in rows)
     drawn = {"episodes": DRAWN_EPISODES, "seed": EVAL_SEED}
     for realism in (None, "realistic"):  # many drawn airframes: the card's 100 episodes are too few for them
-        kwargs = {**pilot.env_kwargs, "vehicle": "any", **({"realism": realism} if realism else {})}
-        r = evaluate(task, pilot, DRAWN_EPISODES, EVAL_SEED, kwargs)
+        r = evaluate(task, pilot, DRAWN_EPISODES, EVAL_SEED, _flown_on(pilot, "any", realism))
         drawn[realism or "nominal"] = {"success_rate": r.success_rate, "success_ci95": list(r.success_ci95)}
         print(f"  {DRAWN_EPISODES} drawn airframes {realism or 'nominal'}: {100 * r.success_rate:.1f} %", flush=True)
     return {"command": f"agilequad eval {task} --pilot {name} --vehicle V (nominal); under realistic: "

@@ -62,7 +62,7 @@ def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, A
     if noise is None:
         noise = float(np.exp(model.policy.log_std.detach().cpu().numpy()).mean())
     rng = np.random.default_rng(seed)
-    per_round = -(-spec["steps"] // venv.num_envs) * venv.num_envs
+    per_round = _per_round(spec, venv.num_envs)
     # Every round's observations, raw, in one array made once; the fit normalises each batch as
     # it draws it, so that a stage holds its samples once.
     observed = np.empty(((1 + spec["dagger_rounds"]) * per_round, sim.obs_dim), np.float32)
@@ -103,10 +103,15 @@ def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, A
     }
 
 
+def _per_round(spec: dict[str, Any], n_envs: int) -> int:
+    """The samples a round flies: ``steps`` rounded up to a whole step of every env."""
+    return -(-spec["steps"] // n_envs) * n_envs
+
+
 def sample_bytes(spec: dict[str, Any], n_envs: int, obs_dim: int) -> int:
     """What a stage's samples take at their most (its last fit): every round's observations raw,
     float32, with the labels, returns and flags beside them (twice: each round's and the joined)."""
-    samples = -(-spec["steps"] // n_envs) * n_envs * (1 + spec["dagger_rounds"])
+    samples = _per_round(spec, n_envs) * (1 + spec["dagger_rounds"])
     return samples * (4 * obs_dim + 2 * (4 * 4 + 4 + 2))
 
 

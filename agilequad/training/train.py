@@ -408,7 +408,7 @@ class TrainingRun:
         inputs = None
         if source is not None:  # the source's statistics, widened where this run's observation is
             sim, meta = base_env(self.venv).sim, read_meta(source["path"])
-            gains_dial = _gains_dial(source["path"], self.stage)
+            gains_dial = _gains_dial(meta, self.stage)
             inputs = input_map(meta, sim, gains_dial=gains_dial)
             norm = meta["normalisation"]
             if norm is not None and hp.get("normalize", False):
@@ -685,9 +685,9 @@ the dial starts with for its new entry."""
 FIRST_LAYERS = ("mlp_extractor.policy_net.0.weight", "mlp_extractor.value_net.0.weight")
 
 
-def _gains_dial(path, stage: dict[str, Any]) -> bool:
-    """True when a run with the speed-safety dial starts from a pilot without it."""
-    return "aggressiveness" in stage["env_kwargs"] and "aggressiveness" not in read_meta(path).get("env_kwargs", {})
+def _gains_dial(meta: dict[str, Any], stage: dict[str, Any]) -> bool:
+    """True when a run with the speed-safety dial starts from a pilot (its metadata ``meta``) without it."""
+    return "aggressiveness" in stage["env_kwargs"] and "aggressiveness" not in meta.get("env_kwargs", {})
 
 
 def input_map(meta: dict[str, Any], sim, *, gains_dial: bool = False) -> np.ndarray | None:
