@@ -271,6 +271,30 @@ def test_the_airframe_hover_teacher_s_disturbance_observer_finds_the_wind_and_no
             make_teacher("airframe-hover", sim, **bad)
 
 
+def test_the_airframe_hover_teacher_reading_the_true_state_flies_through_sensor_noise_as_without_it():
+    # Noise alone leaves the dynamics as they are: read from the sensed state, the teacher's answers
+    # carry the noise (0.34 m apart after 2 s); read from the true state, its flights are those of
+    # the noiseless batch to rounding, its observer included.
+    from agilequad.envs.realism import Realism
+
+    kwargs = {"vehicle": "crazyflie", "action_mode": "command", "control_rate_hz": 100, "error_integral": True}
+    noise = Realism(noise_position_m=(0.03, 0.03), noise_velocity_mps=(0.07, 0.07),
+                    noise_attitude_deg=(1.5, 1.5), noise_rate_radps=(0.07, 0.07))  # fmt: skip
+    flown = {}
+    for name, realism, true_state in [("ideal", None, False), ("sensed", noise, False), ("true", noise, True)]:
+        sim = make_batch("hover", 8, realism=realism, **kwargs)
+        sim.seed(list(range(8)))
+        sim.reset()
+        teacher = make_teacher("airframe-hover", sim, observer_s=0.05, true_state=true_state)
+        for _ in range(200):
+            sim.step(teacher(sim.obs))
+        flown[name] = sim.states.copy()
+    assert np.abs(flown["sensed"] - flown["ideal"]).max() > 0.05
+    np.testing.assert_allclose(flown["true"], flown["ideal"], atol=1e-9)
+    with pytest.raises(ConfigError, match="true_state must be true or false"):
+        make_teacher("airframe-hover", sim, true_state="yes")
+
+
 def test_a_bounded_attitude_error_keeps_heavy_airframes_from_wobbling_off():
     # 200 drawn airframes, the 45 over 0.5 kg: 14 crashed with the full error, 5 with it bounded at 0.5.
     crashed = {}

@@ -130,6 +130,13 @@ class AirframeHover:
     ``max_attitude_error: 0.5`` 95.9 %), not those whose arms' torque does (the held-out camera 94
     → 85-91 %; docs/notebook/vehicles.md). Off by default.
 
+    ``true_state``: it reads the true state instead of the sensed one (privileged, as the
+    airframe is): under sensor noise its answers are those of the state the drone is in, which a
+    student estimates from its history of noisy observations, rather than answers to each
+    sample's noise, which no history predicts (under ``realistic``, with ``observer_s: 0.05`` and
+    ``max_attitude_error: 0.5``: drawn airframes 78 → 84 %; docs/notebook/vehicles.md). Off by
+    default.
+
     Its settings were picked by hand, flying the presets, the held-out airframes and drawn ones;
     so a student of it has seen the held-out airframes through the teacher's tuning, and is judged
     on that footing."""
@@ -137,7 +144,7 @@ class AirframeHover:
     def __init__(self, sim, attitude: float = 0.8, position: float = 0.27, zeta: float = 0.866, integral: float = 0.192,
                  wmax: float = 9.0, tilt_rad: float = 0.5, max_tilt_deg: float = 40.0,
                  heading: str = "current", told_wind: bool = False, observer_s: float = 0.0,
-                 max_attitude_error: float | None = None, motor_lead: float = 0.0) -> None:  # fmt: skip
+                 max_attitude_error: float | None = None, motor_lead: float = 0.0, true_state: bool = False) -> None:  # fmt: skip
         if sim.task.name != "hover" or not sim.commanded or not sim.task.options.error_integral:
             raise ConfigError(
                 "the airframe-hover teacher flies the hover in action_mode command with error_integral: true"
@@ -161,6 +168,9 @@ class AirframeHover:
         if isinstance(motor_lead, bool) or not isinstance(motor_lead, (int, float)) or not 0 <= motor_lead < 1:
             raise ConfigError(f"airframe-hover motor_lead must be in [0, 1), got {motor_lead!r}")
         self.motor_lead = float(motor_lead)
+        if not isinstance(true_state, bool):
+            raise ConfigError(f"airframe-hover true_state must be true or false, got {true_state!r}")
+        self.true_state = true_state
         self.tau = np.zeros(sim.n)  # per drone: its motors' time constant (for the lead)
         self.mixed = np.zeros((sim.n, 4))  # the mixer's thrusts of the last step (for the lead)
         self.disturbance = np.zeros((sim.n, 3))  # m/s^2, the observer's estimate per drone
@@ -211,6 +221,8 @@ class AirframeHover:
 
         sim = self.sim
         start = np.flatnonzero(sim.steps == 0)  # episodes at their start (at reset, or restarted by the last step)
+        if self.true_state and sim._real is not None and sim._noisy:
+            obs = self._true(obs)
         if start.size:
             self._start(start, obs)
         m, w_att = self.mass, self.w_att
@@ -235,6 +247,15 @@ class AirframeHover:
             thrusts += (self.motor_lead * self.tau / sim.dt)[:, None] * (thrusts - before)
             thrusts = np.clip(thrusts, 0.0, self.controls[:, C_MAX_THRUST, None])
         return np.clip(curve_command(sim._curves[:, None, :], thrusts / self.gain), 0.0, 1.0)
+
+    def _true(self, obs: np.ndarray) -> np.ndarray:
+        """``obs`` with the true state for the sensed one: the state [0:13] and setpoint − position
+        [13:16] (the error integral [16:19] is of the true position already)."""
+        true = np.array(obs[:, :19], dtype=np.float64)
+        states = self.sim.states
+        true[:, 13:16] += obs[:, 0:3] - states[:, 0:3]
+        true[:, 0:13] = states
+        return true
 
     def _observe_disturbance(self, start: np.ndarray, v: np.ndarray, R: np.ndarray) -> np.ndarray:
         """The observer's step (see the class): its estimate (N, 3), m/s^2."""
