@@ -55,6 +55,10 @@ def test_pretrain_settings_are_checked():
         ({"teacher": "ctbr-flip", "steps": 10, "dagger_rounds": -1}, "dagger_rounds must be a whole number >= 0"),
         ({"teacher": "ctbr-flip", "steps": 10, "dagger_beta": 1.0}, "dagger_beta must be a number in [0, 1)"),
         ({"teacher": "ctbr-flip", "steps": 10, "failure_weight": 0.5}, "failure_weight must be a number >= 1"),
+        (
+            {"teacher": "ctbr-flip", "steps": 10, "teacher_flies_first": "no"},
+            "teacher_flies_first must be true or false",
+        ),
     ]:
         with pytest.raises(ConfigError, match=re.escape(message)):
             check_pretrain(bad)
@@ -145,14 +149,19 @@ def test_a_staged_pretrain_without_ppo_saves_the_clone_and_resumes_with_the_stag
     first = json.loads((run / "pretrain.json").read_text())
     assert len(first) == 1 and first[0]["env_steps"] == 512 and "pretrain (stage" not in proc.stderr
     assert json.loads((run / "eval.json").read_text())["num_timesteps"] == 0  # no PPO after the clone
-    # Resumed with a second stage (as after an interruption between stages): only that one is flown.
-    weighted = stage.replace("}", ", failure_weight: 4, dagger_rounds: 1}")
+    # Resumed with a second stage (as after an interruption between stages): only that one is flown,
+    # here by the policy from its first round.
+    weighted = stage.replace("}", ", failure_weight: 4, dagger_rounds: 1, teacher_flies_first: false}")
     proc = run_cli("train", "--resume", run, "--hp", f"pretrain=[{stage}, {weighted}]", check=True)
     both = json.loads((run / "pretrain.json").read_text())
     assert len(both) == 2 and both[0] == first[0] and "pretrain (stage 2 of 2): 1,024 env-steps" in proc.stderr
     assert (
         all(0.0 <= r["failed_share"] <= 1.0 for r in both[1]["rounds"]) and "failed_share" not in first[0]["rounds"][0]
     )
+    assert [r["flown_by"] for r in both[1]["rounds"]] == ["policy", "policy"] and both[1][
+        "teacher_success_rate"
+    ] is None
+    assert "labelling the policy's flights from the first round; DAgger round 0: the policy" in proc.stderr
     assert "stage 1 of 2" not in proc.stderr
     proc = run_cli("train", "--resume", run)
     assert proc.returncode != 0 and "already has 0 steps" in proc.stderr

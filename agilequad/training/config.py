@@ -49,9 +49,12 @@ PRETRAIN_KEYS = {
     "dagger_epochs": "passes over all samples after each DAgger round",
     "dagger_beta": "DAgger's beta: in round k each drone's step is the teacher's with probability beta**k (default 0)",
     "failure_weight": "weight in the action loss of the samples of episodes that failed (default 1: all alike)",
+    "teacher_flies_first": "true (default): the first round is the teacher's flights; false: the policy flies it too, "
+    "so a stage from a trained policy starts from its own states",
 }
 PRETRAIN_DEFAULTS = {"teacher_kwargs": {}, "epochs": 20, "batch_size": 4096, "learning_rate": 1e-3,
-                     "dagger_rounds": 0, "dagger_epochs": 5, "dagger_beta": 0.0, "failure_weight": 1.0}  # fmt: skip
+                     "dagger_rounds": 0, "dagger_epochs": 5, "dagger_beta": 0.0, "failure_weight": 1.0,
+                     "teacher_flies_first": True}  # fmt: skip
 
 __all__ = [
     "PRETRAIN_KEYS",
@@ -252,6 +255,8 @@ def check_pretrain(spec: Any) -> dict[str, Any]:
     weight = out["failure_weight"]
     if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not weight >= 1.0:
         raise ConfigError(f"pretrain failure_weight must be a number >= 1, got {weight!r}")
+    if not isinstance(out["teacher_flies_first"], bool):
+        raise ConfigError(f"pretrain teacher_flies_first must be true or false, got {out['teacher_flies_first']!r}")
     noise = out.get("action_noise")
     if noise is not None and (isinstance(noise, bool) or not isinstance(noise, (int, float)) or noise < 0):
         raise ConfigError(f"pretrain action_noise must be a number >= 0, got {noise!r}")

@@ -21,6 +21,10 @@ learns first to do what the teacher does:
    With ``dagger_beta`` β, round k flies the mixture of DAgger's paper: each drone's step is the
    teacher's with probability β^k, the policy's otherwise, so early rounds stay near the states
    the teacher keeps to while showing the policy's own departures from them.
+   With ``teacher_flies_first: false`` the first round is the policy's as well: a stage that
+   starts from a trained policy fits first on its own states, not on the teacher's flights
+   alone (which, with a fresh optimizer, set a flying student back before its DAgger rounds
+   brought it back).
 4. **Failures weighted** (``failure_weight`` w > 1): in the action loss, the samples of episodes
    that failed (crashed, or not inside the task's tolerance at their end) weigh w, the others
    1 (those of episodes a round left unfinished too): the fits lean towards the starts and
@@ -72,8 +76,10 @@ def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, A
     losses: dict[str, float] = {}
     for k in range(1 + spec["dagger_rounds"]):
         t0 = time.perf_counter()
-        # Round 0: the teacher flies; DAgger rounds: the policy flies, the teacher labels.
-        share = 1.0 if k == 0 else spec["dagger_beta"] ** k  # of the steps the teacher flies
+        # Round 0: the teacher flies (or, with teacher_flies_first false, the policy); DAgger
+        # rounds: the policy flies, the teacher labels.
+        first = k == 0 and spec["teacher_flies_first"]
+        share = 1.0 if first else spec["dagger_beta"] ** k  # of the steps the teacher flies
         out = observed[k * per_round : (k + 1) * per_round]
         *batch, successes, episodes = _demonstrations(venv, sim, teacher, out, noise, model, rng, share)
         data.append(tuple(batch))
@@ -85,7 +91,7 @@ def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, A
             seed + k, spec["epochs"] if k == 0 else spec["dagger_epochs"],
         )  # fmt: skip
         collect_s, fit_s = collect_s + t1 - t0, fit_s + time.perf_counter() - t1
-        rounds.append({"flown_by": "policy" if k else "teacher", "teacher_share": share, "episodes": int(episodes),
+        rounds.append({"flown_by": "teacher" if first else "policy", "teacher_share": share, "episodes": int(episodes),
                        "success_rate": successes / max(episodes, 1), **losses})  # fmt: skip
         if weights is not None:
             rounds[-1]["failed_share"] = float(failed.mean())  # of all samples so far
@@ -94,8 +100,8 @@ def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, A
         "teacher_kwargs": spec["teacher_kwargs"],
         "env_steps": int(len(observed)),
         "action_noise": noise,
-        "teacher_episodes": rounds[0]["episodes"],
-        "teacher_success_rate": rounds[0]["success_rate"],
+        "teacher_episodes": rounds[0]["episodes"] if spec["teacher_flies_first"] else None,
+        "teacher_success_rate": rounds[0]["success_rate"] if spec["teacher_flies_first"] else None,
         "rounds": rounds,
         "collect_seconds": round(collect_s, 2),
         "fit_seconds": round(fit_s, 2),

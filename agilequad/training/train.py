@@ -631,15 +631,18 @@ def _pretrain(model: PPO, venv, *, spec: Any, seed: int, run_dir: Path, save=Non
         if save is not None:
             save()
         rounds = summary["rounds"]
+        first = summary["teacher_success_rate"] is not None  # the teacher flew the first round
         dagger = "".join(
             f"; DAgger round {i}: the policy"
             + (f" with the teacher's {r['teacher_share']:.0%} of steps" if r["teacher_share"] > 0 else "")
             + f" {r['success_rate']:.0%}"
-            for i, r in enumerate(rounds[1:], 1)
+            for i, r in enumerate(rounds[1:] if first else rounds, 1 if first else 0)
         )
+        flights = (f"{summary['teacher_success_rate']:.0%} of its {summary['teacher_episodes']} episodes succeeded"
+                   if first else "labelling the policy's flights from the first round")  # fmt: skip
         where = f" (stage {k + 1} of {len(specs)})" if len(specs) > 1 else ""
         print(f"pretrain{where}: {summary['env_steps']:,} env-steps (teacher {summary['teacher']!r}: "
-              f"{summary['teacher_success_rate']:.0%} of its {summary['teacher_episodes']} episodes succeeded{dagger}), "
+              f"{flights}{dagger}), "
               f"cloned in {summary['fit_seconds']:.0f} s: action MSE {summary['action_mse']:.4f}", file=sys.stderr)  # fmt: skip
 
 
