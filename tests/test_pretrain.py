@@ -304,6 +304,39 @@ def test_the_airframe_hover_teacher_reading_the_true_state_flies_through_sensor_
         make_teacher("airframe-hover", sim, true_state="yes")
 
 
+def test_the_airframe_hover_teacher_reading_a_window_of_sensed_observations_holds_through_their_noise():
+    # 64 drawn airframes under `realistic`, with the lead: 25 held on the present observation, 57 on
+    # the mean of the 5 newest. That mean is of what the observation holds: two drones given the same
+    # observation get the same answer.
+    kwargs = {"vehicle": "any", "action_mode": "command", "control_rate_hz": 100, "error_integral": True,
+              "observation_history": 4}  # fmt: skip
+    settings = {"observer_s": 0.05, "max_attitude_error": 0.5, "motor_lead": 0.5}
+    held = {}
+    for window in (1, 5):
+        sim = make_batch("hover", 64, realism="realistic", **kwargs)
+        teacher = make_teacher("airframe-hover", sim, sensed_window=window, **settings)
+        sim.seed(list(range(64)))
+        sim.reset()
+        for _ in range(sim.max_episode_steps):
+            sim.step(teacher(sim.obs))
+        held[window] = int(sim.success.sum())
+    assert held[5] >= held[1] + 20, held
+    sim = make_batch("hover", 2, **{**kwargs, "vehicle": "crazyflie"})
+    sim.seed([0, 1])
+    sim.reset()
+    teacher = make_teacher("airframe-hover", sim, sensed_window=5)
+    teacher(sim.obs)
+    for _ in range(3):
+        sim.step(teacher(sim.obs))
+    answer = teacher(np.repeat(sim.obs[:1], 2, axis=0))
+    np.testing.assert_allclose(answer[0], answer[1])
+    for bad, message in [({"sensed_window": 6}, "sensed_window must be a whole number of observations from 1 to 1 + "
+                                                "the env's observation_history (5)"),
+                         ({"sensed_window": 2, "true_state": True}, "true_state or sensed_window")]:  # fmt: skip
+        with pytest.raises(ConfigError, match=re.escape(message)):
+            make_teacher("airframe-hover", sim, **bad)
+
+
 def test_a_bounded_attitude_error_keeps_heavy_airframes_from_wobbling_off():
     # 200 drawn airframes, the 45 over 0.5 kg: 14 crashed with the full error, 5 with it bounded at 0.5.
     crashed = {}

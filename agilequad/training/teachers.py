@@ -137,6 +137,13 @@ class AirframeHover:
     ``max_attitude_error: 0.5``: drawn airframes 78 → 84 %; docs/notebook/vehicles.md). Off by
     default.
 
+    ``sensed_window`` K > 1: it reads the mean of the K newest sensed observations (the present
+    one and K − 1 of the earlier ones the env's ``observation_history`` holds) instead of the
+    present one, and sizes its attitude loop on the (K − 1) / 2 steps that lag adds: its answer is
+    then a function of what a student holds, and less of each sample's noise (under
+    ``realistic``, with the lead, the bound and ``observer_s: 0.05``: drawn airframes 27 % on the
+    present observation, 82 % at K = 5, 95 % on the true state; docs/notebook/vehicles.md).
+
     Its settings were picked by hand, flying the presets, the held-out airframes and drawn ones;
     so a student of it has seen the held-out airframes through the teacher's tuning, and is judged
     on that footing."""
@@ -144,7 +151,8 @@ class AirframeHover:
     def __init__(self, sim, attitude: float = 0.8, position: float = 0.27, zeta: float = 0.866, integral: float = 0.192,
                  wmax: float = 9.0, tilt_rad: float = 0.5, max_tilt_deg: float = 40.0,
                  heading: str = "current", told_wind: bool = False, observer_s: float = 0.0,
-                 max_attitude_error: float | None = None, motor_lead: float = 0.0, true_state: bool = False) -> None:  # fmt: skip
+                 max_attitude_error: float | None = None, motor_lead: float = 0.0, true_state: bool = False,
+                 sensed_window: int = 1) -> None:  # fmt: skip
         if sim.task.name != "hover" or not sim.commanded or not sim.task.options.error_integral:
             raise ConfigError(
                 "the airframe-hover teacher flies the hover in action_mode command with error_integral: true"
@@ -171,6 +179,15 @@ class AirframeHover:
         if not isinstance(true_state, bool):
             raise ConfigError(f"airframe-hover true_state must be true or false, got {true_state!r}")
         self.true_state = true_state
+        window = sensed_window
+        if isinstance(window, bool) or not isinstance(window, int) or not 1 <= window <= 1 + sim.observation_history:
+            raise ConfigError(
+                f"airframe-hover sensed_window must be a whole number of observations from 1 to 1 + the env's "
+                f"observation_history ({1 + sim.observation_history}), got {sensed_window!r}"
+            )
+        if window > 1 and true_state:
+            raise ConfigError("airframe-hover: true_state or sensed_window, not both")
+        self.window = window
         self.tau = np.zeros(sim.n)  # per drone: its motors' time constant (for the lead)
         self.mixed = np.zeros((sim.n, 4))  # the mixer's thrusts of the last step (for the lead)
         self.disturbance = np.zeros((sim.n, 3))  # m/s^2, the observer's estimate per drone
@@ -199,7 +216,7 @@ class AirframeHover:
             act = real.actuation[idx]
             gain = act[:, A_GAIN0 : A_GAIN0 + 4]
             tau, latency = 0.5 * (act[:, A_TAU_UP] + act[:, A_TAU_DOWN]), act[:, A_LATENCY]
-        delay = (1.0 - self.motor_lead) * tau + latency + 0.5 * sim.dt
+        delay = (1.0 - self.motor_lead) * tau + latency + 0.5 * sim.dt + 0.5 * (self.window - 1) * sim.dt
         fmax = sim.max_thrusts[idx] * gain.min(axis=1)
         hover = m * p[:, P_GRAVITY] / 4.0
         alpha = 2.0 * p[:, P_ARM] * np.minimum(hover, fmax - hover) / J[:, 0]
@@ -223,6 +240,8 @@ class AirframeHover:
         start = np.flatnonzero(sim.steps == 0)  # episodes at their start (at reset, or restarted by the last step)
         if self.true_state and sim._real is not None and sim._noisy:
             obs = self._true(obs)
+        elif self.window > 1:
+            obs = self._windowed(obs)
         if start.size:
             self._start(start, obs)
         m, w_att = self.mass, self.w_att
@@ -256,6 +275,20 @@ class AirframeHover:
         true[:, 13:16] += obs[:, 0:3] - states[:, 0:3]
         true[:, 0:13] = states
         return true
+
+    def _windowed(self, obs: np.ndarray) -> np.ndarray:
+        """``obs`` with the mean of its ``window`` newest observations (the present one and the
+        earlier ones the observation holds) for the state and setpoint − position [0:16]; the
+        earlier quaternions take the sign of the present one before they are averaged."""
+        sim, k, d = self.sim, self.window, self.sim.task.obs_dim
+        past = obs[:, sim._past_start : sim._past_start + d * (k - 1)].reshape(len(obs), k - 1, d)
+        stack = np.concatenate([obs[:, None, :d], past], axis=1).astype(np.float64)  # (N, K, D) newest first
+        flip = np.einsum("nkq,nq->nk", stack[:, :, 6:10], stack[:, 0, 6:10]) < 0.0
+        stack[:, :, 6:10] *= np.where(flip, -1.0, 1.0)[:, :, None]
+        out = np.array(obs[:, :19], dtype=np.float64)
+        out[:, :16] = stack[:, :, :16].mean(axis=1)
+        out[:, 6:10] /= np.linalg.norm(out[:, 6:10], axis=1, keepdims=True)
+        return out
 
     def _observe_disturbance(self, start: np.ndarray, v: np.ndarray, R: np.ndarray) -> np.ndarray:
         """The observer's step (see the class): its estimate (N, 3), m/s^2."""
