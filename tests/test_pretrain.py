@@ -158,10 +158,9 @@ def test_a_staged_pretrain_without_ppo_saves_the_clone_and_resumes_with_the_stag
     assert (
         all(0.0 <= r["failed_share"] <= 1.0 for r in both[1]["rounds"]) and "failed_share" not in first[0]["rounds"][0]
     )
-    assert [r["flown_by"] for r in both[1]["rounds"]] == ["policy", "policy"] and both[1][
-        "teacher_success_rate"
-    ] is None
-    assert "labelling the policy's flights from the first round; DAgger round 0: the policy" in proc.stderr
+    flown = [(r["flown_by"], r["teacher_share"]) for r in both[1]["rounds"]]
+    assert flown == [("policy", 0.0), ("policy", 0.0)] and both[1]["teacher_success_rate"] is None
+    assert re.search(r"labelling the policy's flights from the first round; DAgger round 0: the policy \d", proc.stderr)
     assert "stage 1 of 2" not in proc.stderr
     proc = run_cli("train", "--resume", run)
     assert proc.returncode != 0 and "already has 0 steps" in proc.stderr

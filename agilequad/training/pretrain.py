@@ -79,7 +79,7 @@ def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, A
         # Round 0: the teacher flies (or, with teacher_flies_first false, the policy); DAgger
         # rounds: the policy flies, the teacher labels.
         first = k == 0 and spec["teacher_flies_first"]
-        share = 1.0 if first else spec["dagger_beta"] ** k  # of the steps the teacher flies
+        share = 1.0 if first else spec["dagger_beta"] ** k if k else 0.0  # of the steps the teacher flies
         out = observed[k * per_round : (k + 1) * per_round]
         *batch, successes, episodes = _demonstrations(venv, sim, teacher, out, noise, model, rng, share)
         data.append(tuple(batch))
