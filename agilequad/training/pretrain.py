@@ -79,7 +79,7 @@ def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, A
         # Round 0: the teacher flies (or, with teacher_flies_first false, the policy); DAgger
         # rounds: the policy flies, the teacher labels.
         first = k == 0 and spec["teacher_flies_first"]
-        share = 1.0 if first else spec["dagger_beta"] ** k if k else 0.0  # of the steps the teacher flies
+        share = 1.0 if first else (spec["dagger_beta"] ** k if k else 0.0)  # of the steps the teacher flies
         out = observed[k * per_round : (k + 1) * per_round]
         *batch, successes, episodes = _demonstrations(venv, sim, teacher, out, noise, model, rng, share)
         data.append(tuple(batch))
@@ -95,13 +95,14 @@ def behaviour_clone(model, venv, spec: dict[str, Any], seed: int) -> dict[str, A
                        "success_rate": successes / max(episodes, 1), **losses})  # fmt: skip
         if weights is not None:
             rounds[-1]["failed_share"] = float(failed.mean())  # of all samples so far
+    flown = rounds[0] if spec["teacher_flies_first"] else {"episodes": None, "success_rate": None}  # the teacher's
     return {
         "teacher": spec["teacher"],
         "teacher_kwargs": spec["teacher_kwargs"],
         "env_steps": int(len(observed)),
         "action_noise": noise,
-        "teacher_episodes": rounds[0]["episodes"] if spec["teacher_flies_first"] else None,
-        "teacher_success_rate": rounds[0]["success_rate"] if spec["teacher_flies_first"] else None,
+        "teacher_episodes": flown["episodes"],
+        "teacher_success_rate": flown["success_rate"],
         "rounds": rounds,
         "collect_seconds": round(collect_s, 2),
         "fit_seconds": round(fit_s, 2),

@@ -631,7 +631,7 @@ def _pretrain(model: PPO, venv, *, spec: Any, seed: int, run_dir: Path, save=Non
         if save is not None:
             save()
         rounds = summary["rounds"]
-        first = summary["teacher_success_rate"] is not None  # the teacher flew the first round
+        first = rounds[0]["flown_by"] == "teacher"
         dagger = "".join(
             f"; DAgger round {i}: the policy"
             + (f" with the teacher's {r['teacher_share']:.0%} of steps" if r["teacher_share"] > 0 else "")
