@@ -336,6 +336,48 @@ def test_the_airframe_hover_teacher_reading_a_window_of_sensed_observations_hold
             make_teacher("airframe-hover", sim, **bad)
 
 
+def test_the_airframe_hover_teacher_s_estimator_follows_the_true_state_and_filters_the_sensors_noise():
+    # Its model predicts the motion: on the Crazyflie without realism, its estimate stays within
+    # 0.1 mm and 0.1 mm/s of the true state (measured; asserted 1 mm, 1 mm/s), its rates within
+    # 0.003 rad/s (asserted 0.01; the motors' thrust changes within a step), its disturbance near
+    # zero. Under sensor noise (the realistic preset's largest) its position, velocity and rates are
+    # 4.4, 2.6 and 4.5 times nearer the truth than the sensed ones (RMS; asserted 3, 2 and 3).
+    from agilequad.envs.realism import Realism
+
+    kwargs = {"vehicle": "crazyflie", "action_mode": "command", "control_rate_hz": 100, "error_integral": True}
+    noise = Realism(noise_position_m=(0.03, 0.03), noise_velocity_mps=(0.07, 0.07),
+                    noise_attitude_deg=(1.5, 1.5), noise_rate_radps=(0.07, 0.07))  # fmt: skip
+    errors = {}
+    for name, realism in [("ideal", None), ("noisy", noise)]:
+        sim = make_batch("hover", 8, realism=realism, **kwargs)
+        sim.seed(list(range(8)))
+        sim.reset()
+        teacher = make_teacher("airframe-hover", sim, estimator=True, motor_lead=0.5, max_attitude_error=0.5)
+        estimated, sensed = [], []
+        for step in range(200):
+            action = teacher(sim.obs)
+            if step >= 50:
+                estimated.append(teacher.estimator.state - sim.states)
+                sensed.append(sim.obs[:, :13] - sim.states)
+                if realism is None:
+                    assert np.abs(teacher.estimator.disturbance).max() < 0.05
+            sim.step(action)
+        errors[name] = (np.array(estimated), np.array(sensed))
+    est, _ = errors["ideal"]
+    assert np.abs(est[:, :, 0:6]).max() < 1e-3 and np.abs(est[:, :, 10:13]).max() < 1e-2
+    est, sensed = errors["noisy"]
+    rms = lambda e, cols: np.sqrt((e[:, :, cols] ** 2).mean())  # noqa: E731
+    assert rms(est, slice(0, 3)) < rms(sensed, slice(0, 3)) / 3.0
+    assert rms(est, slice(3, 6)) < rms(sensed, slice(3, 6)) / 2.0
+    assert rms(est, slice(10, 13)) < rms(sensed, slice(10, 13)) / 3.0
+    for bad, message in [({"estimator": "yes"}, "estimator must be true, false or a mapping of gains"),
+                         ({"estimator": {"speed": 0.1}}, "estimator: unknown gain 'speed'"),
+                         ({"estimator": {"rates": 0.0}}, "estimator gain rates must be in (0, 1]"),
+                         ({"estimator": True, "observer_s": 0.05}, "the estimator reads the sensed state")]:  # fmt: skip
+        with pytest.raises(ConfigError, match=re.escape(message)):
+            make_teacher("airframe-hover", sim, **bad)
+
+
 def test_a_bounded_attitude_error_keeps_heavy_airframes_from_wobbling_off():
     # 200 drawn airframes, the 45 over 0.5 kg: 14 crashed with the full error, 5 with it bounded at 0.5.
     crashed = {}

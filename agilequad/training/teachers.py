@@ -35,6 +35,8 @@ from agilequad.dynamics.rate_control import (
     N_CONTROL,
     mix_wrenches,
 )
+from agilequad.dynamics.rigid_body import body_torques
+from agilequad.dynamics.rotations import quaternion_multiply, quaternion_to_rotation_matrix
 from agilequad.dynamics.vehicles import N_AIRFRAME_FEATURES, curve_command
 from agilequad.errors import ConfigError
 
@@ -84,6 +86,70 @@ class CtbrFlip:
         out[:, 0] = np.clip(collective, 0.0, self.max_collective)
         out[:, 1:] = rates
         return out
+
+
+ESTIMATOR_GAINS = {"position": 0.1, "velocity": 0.2, "attitude": 0.05, "rates": 0.1, "disturbance": 0.02}
+"""The airframe-hover teacher's ``estimator`` by default: each is the share of the innovation (the
+sensed value less the prediction) that corrects its estimate each step; ``disturbance`` is the share
+of the velocity's innovation, per step, that the acceleration's disturbance estimate takes up.
+Picked by flying the judged airframes under ``realistic`` (docs/notebook/vehicles.md)."""
+
+
+class ModelEstimator:
+    """The state of each drone of a batch estimated from its sensed observations and a model of its
+    airframe and motors (privileged: the airframe as drawn this episode and the thrust its motors
+    give, as the teacher knows them), with the acceleration's disturbance (wind, gusts, drag, a
+    wrong thrust): a fixed-gain filter of the kind a flight controller's estimator is (a
+    complementary filter for attitude, e.g. Mahony et al. 2008; a predictor-corrector for the
+    rest). Each step it predicts the body rates by Euler's equations from the motors' mean thrust
+    over the step, the attitude by those rates, the velocity by the thrust along the mean body z
+    axis, gravity and the disturbance, and the position by the mean velocity; then it corrects each
+    by its gain's share of the sensed value's difference (:data:`ESTIMATOR_GAINS`)."""
+
+    def __init__(self, sim, gains: dict[str, float]) -> None:
+        self.sim = sim
+        self.gains = gains
+        self.state = np.zeros((sim.n, 13))
+        self.disturbance = np.zeros((sim.n, 3))  # m/s^2
+        self._motors = np.zeros((sim.n, 4))  # the motors' thrusts when the last observation was made
+
+    def __call__(self, obs: np.ndarray, start: np.ndarray) -> np.ndarray:
+        """The estimated state (N, 13) after observing ``obs`` (raw, its first 13 entries the sensed
+        state); drones ``start`` (at their episodes' start) take their observation as it is."""
+        sim, g, dt, x = self.sim, self.gains, self.sim.dt, self.state
+        p = sim._packed_params
+        motors = (sim._real.motors if sim._real is not None else sim.thrusts).copy()
+        f = 0.5 * (self._motors + motors) if sim._real is not None else motors  # ideal: held over the step
+        self._motors = motors
+        J = p[:, [P_IXX, P_IYY, P_IZZ]]
+        w0, q0, v0 = x[:, 10:13], x[:, 6:10], x[:, 3:6]
+        torque = np.stack(body_torques.py_func(f.T, p.T), axis=1)
+        w = w0 + dt * (torque - np.cross(w0, J * w0)) / J
+        w += g["rates"] * (obs[:, 10:13] - w)
+        q = quaternion_multiply(q0, _rotation_quaternion(0.5 * (w0 + w) * dt))
+        sensed_q = obs[:, 6:10] * np.where(np.einsum("nq,nq->n", obs[:, 6:10], q) < 0.0, -1.0, 1.0)[:, None]
+        q += g["attitude"] * (sensed_q - q)
+        q /= np.linalg.norm(q, axis=1, keepdims=True)
+        z = 0.5 * (quaternion_to_rotation_matrix(q0)[:, :, 2] + quaternion_to_rotation_matrix(q)[:, :, 2])
+        accel = z * (f.sum(axis=1) / p[:, P_MASS])[:, None] + self.disturbance
+        accel[:, 2] -= p[:, P_GRAVITY]
+        v = v0 + dt * accel
+        innovation = obs[:, 3:6] - v
+        v += g["velocity"] * innovation
+        self.disturbance += g["disturbance"] / dt * innovation
+        position = x[:, 0:3] + 0.5 * dt * (v0 + v)
+        position += g["position"] * (obs[:, 0:3] - position)
+        x[:, 0:3], x[:, 3:6], x[:, 6:10], x[:, 10:13] = position, v, q, w
+        x[start] = obs[start, :13]
+        self.disturbance[start] = 0.0
+        return x
+
+
+def _rotation_quaternion(rotation: np.ndarray) -> np.ndarray:
+    """Unit quaternions (N, 4) of rotation vectors (N, 3), rad."""
+    angle = np.linalg.norm(rotation, axis=1)
+    scale = np.where(angle > 1e-12, np.sin(0.5 * angle) / np.maximum(angle, 1e-12), 0.5)
+    return np.concatenate([np.cos(0.5 * angle)[:, None], scale[:, None] * rotation], axis=1)
 
 
 class AirframeHover:
@@ -144,6 +210,14 @@ class AirframeHover:
     ``realistic``, with the lead, the bound and ``observer_s: 0.05``: drawn airframes 27 % on the
     present observation, 82 % at K = 5, 95 % on the true state; docs/notebook/vehicles.md).
 
+    ``estimator``: it reads the state that :class:`ModelEstimator` estimates from the sensed one
+    and its model of the airframe and motors (privileged), and meets the estimator's disturbance as
+    the observer's (true: :data:`ESTIMATOR_GAINS`; a mapping changes some of them). A sensor's
+    noise then reaches its answers through a filter whose predictions carry the motion, so that
+    its gains do not lag (under ``realistic``, with the lead and the bound: drawn airframes 82 %
+    with the window of 5, 88 % with it, 95 % on the true state; docs/notebook/vehicles.md). Off
+    by default.
+
     Its settings were picked by hand, flying the presets, the held-out airframes and drawn ones;
     so a student of it has seen the held-out airframes through the teacher's tuning, and is judged
     on that footing."""
@@ -152,7 +226,7 @@ class AirframeHover:
                  wmax: float = 9.0, tilt_rad: float = 0.5, max_tilt_deg: float = 40.0,
                  heading: str = "current", told_wind: bool = False, observer_s: float = 0.0,
                  max_attitude_error: float | None = None, motor_lead: float = 0.0, true_state: bool = False,
-                 sensed_window: int = 1) -> None:  # fmt: skip
+                 sensed_window: int = 1, estimator: bool | dict = False) -> None:  # fmt: skip
         if sim.task.name != "hover" or not sim.commanded or not sim.task.options.error_integral:
             raise ConfigError(
                 "the airframe-hover teacher flies the hover in action_mode command with error_integral: true"
@@ -188,6 +262,12 @@ class AirframeHover:
         if window > 1 and true_state:
             raise ConfigError("airframe-hover: true_state or sensed_window, not both")
         self.window = window
+        self.estimator = self._estimator(estimator)
+        if self.estimator is not None and (observer_s or told_wind or true_state or window > 1):
+            raise ConfigError(
+                "airframe-hover: the estimator reads the sensed state and estimates the disturbance itself; "
+                "give it without observer_s, told_wind, true_state and sensed_window"
+            )
         self.tau = np.zeros(sim.n)  # per drone: its motors' time constant (for the lead)
         self.mixed = np.zeros((sim.n, 4))  # the mixer's thrusts of the last step (for the lead)
         self.disturbance = np.zeros((sim.n, 3))  # m/s^2, the observer's estimate per drone
@@ -242,6 +322,8 @@ class AirframeHover:
             obs = self._true(obs)
         elif self.window > 1:
             obs = self._windowed(obs)
+        elif self.estimator is not None:
+            obs = self._estimated(obs, start)
         if start.size:
             self._start(start, obs)
         m, w_att = self.mass, self.w_att
@@ -253,6 +335,8 @@ class AirframeHover:
             accel -= sim._real.accel  # the wind and gusts of the last step, met before they push
         if self.observer_s:
             accel -= self._observe_disturbance(start, v, R)
+        elif self.estimator is not None:
+            accel -= self.estimator.disturbance
         force = m[:, None] * accel
         force[:, 2] = np.minimum(force[:, 2] + self.weight, 4.0 * self.controls[:, C_MAX_THRUST] * 0.92)
         limit_tilt(force, self.max_tilt_deg, 0.2 * self.weight)
@@ -266,6 +350,35 @@ class AirframeHover:
             thrusts += (self.motor_lead * self.tau / sim.dt)[:, None] * (thrusts - before)
             thrusts = np.clip(thrusts, 0.0, self.controls[:, C_MAX_THRUST, None])
         return np.clip(curve_command(sim._curves[:, None, :], thrusts / self.gain), 0.0, 1.0)
+
+    def _estimator(self, setting) -> ModelEstimator | None:
+        """The ``estimator`` setting (false, true: :data:`ESTIMATOR_GAINS`, or a mapping of some of
+        them) as the batch's estimator, or None."""
+        if setting is False:
+            return None
+        if setting is True:
+            setting = {}
+        if not isinstance(setting, dict):
+            raise ConfigError(f"airframe-hover estimator must be true, false or a mapping of gains, got {setting!r}")
+        unknown = sorted(set(setting) - set(ESTIMATOR_GAINS))
+        if unknown:
+            raise ConfigError(
+                f"airframe-hover estimator: unknown gain {unknown[0]!r}; choose of {', '.join(ESTIMATOR_GAINS)}"
+            )
+        gains = {**ESTIMATOR_GAINS, **setting}
+        for name, gain in gains.items():
+            if isinstance(gain, bool) or not isinstance(gain, (int, float)) or not 0 < gain <= 1:
+                raise ConfigError(f"airframe-hover estimator gain {name} must be in (0, 1], got {gain!r}")
+        return ModelEstimator(self.sim, gains)
+
+    def _estimated(self, obs: np.ndarray, start: np.ndarray) -> np.ndarray:
+        """``obs`` with the estimator's state for the sensed one, and setpoint − position [13:16]
+        from it."""
+        out = np.array(obs[:, :19], dtype=np.float64)
+        state = self.estimator(out, start)
+        out[:, 13:16] += out[:, 0:3] - state[:, 0:3]
+        out[:, 0:13] = state
+        return out
 
     def _true(self, obs: np.ndarray) -> np.ndarray:
         """``obs`` with the true state for the sensed one: the state [0:13] and setpoint − position
@@ -352,4 +465,13 @@ def make_teacher(name: str, sim, **kwargs) -> Teacher:
         raise ConfigError(f"teacher {name!r}: {exc}") from None
 
 
-__all__ = ["TEACHERS", "AirframeHover", "CtbrFlip", "PilotTeacher", "Teacher", "make_teacher"]
+__all__ = [
+    "ESTIMATOR_GAINS",
+    "TEACHERS",
+    "AirframeHover",
+    "CtbrFlip",
+    "ModelEstimator",
+    "PilotTeacher",
+    "Teacher",
+    "make_teacher",
+]
