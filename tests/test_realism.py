@@ -160,6 +160,31 @@ def test_a_batch_with_realism_equals_single_envs(realism):
     assert any(flying) or batch.steps.min() > 5
 
 
+def test_a_nominal_share_flies_the_vehicle_as_built_and_leaves_the_other_draws_alone():
+    # Of 400 drones under `realistic` with nominal_share 0.25, about a quarter draw the vehicle as
+    # built (no noise, no wind, the nominal parameters); the rest draw what they draw without the
+    # share, and every drone's start is the same.
+    seeds = range(400)
+    batches = {}
+    for share in (0.0, 0.25):
+        sim = make_batch("hover", 400, realism={"preset": "realistic", "nominal_share": share})
+        sim.seed(seeds)
+        sim.reset()
+        batches[share] = sim
+    plain, mixed = batches[0.0], batches[0.25]
+    nominal = np.all(mixed._real.sigma == 0.0, axis=1)
+    assert 70 <= nominal.sum() <= 130
+    assert np.array_equal(mixed.states, plain.states)
+    assert np.array_equal(mixed._packed_params[~nominal], plain._packed_params[~nominal])
+    assert np.array_equal(mixed._real.wind[~nominal], plain._real.wind[~nominal])
+    built = make_batch("hover", 1)._packed_params[0]
+    assert np.array_equal(mixed._packed_params[nominal], np.tile(built, (nominal.sum(), 1)))
+    assert not mixed._real.wind[nominal].any() and not mixed._real.actuation[nominal][:, A_LATENCY].any()
+    assert np.all(mixed._real.actuation[nominal][:, A_GAIN0 : A_GAIN0 + 4] == 1.0)
+    with pytest.raises(OptionError, match=r"nominal_share must be a share in \[0, 1\]"):
+        Realism(nominal_share=1.5)
+
+
 def test_the_ideal_vehicle_keeps_the_plain_integrator():
     a, b = make_batch("flip", 2), make_batch("flip", 2, realism="none")
     for sim in (a, b):

@@ -226,6 +226,10 @@ class QuadBatch:
             self.dial[idx] = [low if low == high else self.rngs[i].uniform(low, high) for i in idx]
         if draws is not None:
             narrow = self.dial[idx] if self.options.dial_narrows_realism else None
+            share = self.realism.nominal_share
+            if share > 0.0:  # drawn after the dial, so that a seed's flight is the same without the share
+                nominal = np.array([self.rngs[i].random() < share for i in idx], dtype=np.float64)
+                narrow = nominal if narrow is None else np.maximum(narrow, nominal)
             real.apply(draws, idx, self._packed_params, self.hover_thrusts, narrow)
         self.thrusts[idx] = self.hover_thrusts[idx, None]
         if self.ctbr:  # the pilot "sent" a hover command before the episode, and the motors obey it

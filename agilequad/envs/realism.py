@@ -68,6 +68,11 @@ class Realism:
     noise_attitude_deg: Range = (0.0, 0.0)
     """Std of a random rotation applied to the observed attitude, per body axis, degrees."""
     noise_rate_radps: Range = (0.0, 0.0)
+    nominal_share: float = 0.0
+    """Share of the drones that fly the nominal vehicle at a reset, none of the ranges drawn (a
+    training mixture, so that a pilot trained under the ranges also meets the vehicle as built);
+    each drone decides with one more draw of its generator, after the rest, only when this is
+    above 0, so that a seed's flight is the same without it."""
     physics_hz: float = 20.0
     """Least physics substep rate when any actuation effect (lag, latency) is on. Motor lag and
     latency are solved exactly in time within a substep, so one RK4 step per 20 Hz control step
@@ -84,6 +89,8 @@ class Realism:
                     raise OptionError(f"realism {f.name} must be 0 <= low <= high (scales > 0), got {value!r}")
             elif not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise OptionError(f"realism {f.name} must be a finite number >= 0, got {value!r}")
+        if self.nominal_share > 1:
+            raise OptionError(f"realism nominal_share must be a share in [0, 1], got {self.nominal_share!r}")
         if self.physics_hz <= 0 or self.gust_tau_s <= 0:
             raise OptionError("realism physics_hz and gust_tau_s must be positive")
 
