@@ -129,3 +129,14 @@ def test_export_crazyflie_refuses_what_it_cannot_fly(tmp_path):
     assert proc.returncode != 0 and "exports hover pilots" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
     proc = run_cli("export", "--pilot", "hover", "--format", "crazyflie", "--out", str(tmp_path / "hover.c"))
     assert proc.returncode != 0 and "vehicle: crazyflie" in proc.stderr
+
+
+def test_export_crazyflie_refuses_moving_averages():
+    from types import SimpleNamespace
+
+    from agilequad.errors import UserError
+    from agilequad.export.crazyflie import _layout
+
+    kw = {"vehicle": "any", "action_mode": "command", "observation_filters": [0.1]}
+    with pytest.raises(UserError, match="without observation_filters"):
+        _layout(SimpleNamespace(env_kwargs=kw, task="hover", action_mode="command", obs_dim=0))

@@ -259,6 +259,37 @@ def test_observation_history_appends_the_earlier_observations_as_sensed_newest_f
         make_batch("hover", 1, observation_history=1.5)
 
 
+def test_observation_filters_average_the_sensed_observation_and_the_command():
+    taus = (0.1, 1.0)
+    sim = make_batch("hover", 2, action_history=1, observation_history=1, observation_filters=taus,
+                     airframe_observation=True, realism={"noise_position_m": [0.02, 0.02]})  # fmt: skip
+    sim.seed([0, 1])
+    sim.reset()
+    d = sim.task.obs_dim
+    start, end = 2 * d + 4, 2 * d + 4 + 2 * (d + 4)
+    assert sim.obs.shape == (2, end + 10) and (sim._past_end, sim._features_start) == (start, end)
+    first = np.concatenate([sim.obs[:, :d], np.full((2, 4), HOVER)], axis=1)
+    np.testing.assert_array_equal(sim.obs[:, start:end].reshape(2, 2, d + 4), np.stack([first, first], axis=1))
+    features = sim.obs[:, end:].copy()
+    mine = np.stack([first, first], axis=1)
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        command = rng.uniform(0.5, 1.5, (2, 4)) * HOVER
+        sim.step(command)
+        newest = np.concatenate([sim.obs[:, :d], command], axis=1)  # the noisy observation, the command
+        for j, tau in enumerate(taus):
+            mine[:, j] += (1.0 - np.exp(-sim.dt / tau)) * (newest - mine[:, j])
+        np.testing.assert_allclose(sim.obs[:, start:end].reshape(2, 2, d + 4), mine, rtol=1e-12, atol=1e-12)
+    assert not np.allclose(mine[:, 0], mine[:, 1])  # the short one follows, the long one remembers
+    np.testing.assert_array_equal(sim.obs[:, end:], features)  # the airframe features after them
+    sim.reset(np.array([1]))
+    np.testing.assert_array_equal(sim.obs[1, start : start + d], sim.obs[1, :d])
+    np.testing.assert_allclose(sim.obs[0, start:end].reshape(2, d + 4), mine[0], rtol=1e-12, atol=1e-12)
+    for bad in ([0.0], [-1.0], "slow", [float("nan")]):
+        with pytest.raises(OptionError, match="observation_filters must be a list of time constants"):
+            make_batch("hover", 1, observation_filters=bad)
+
+
 def _reference_flight(x0, commands, tau_up, tau_down, latency, dt=0.05):
     """DOP853 on the rigid body plus four first-order motors as ODE states, split where a command
     takes over (sent at k dt, in force from k dt + latency): positions at every control step."""

@@ -425,6 +425,37 @@ def test_init_from_with_a_longer_observation_history_starts_flying_as_the_source
     assert input_map({"obs_dim": sim.obs_dim, "env_kwargs": {"observation_history": 3}}, sim) is None
 
 
+def test_init_from_with_observation_filters_starts_flying_as_the_source(tmp_path):
+    from agilequad.envs import make_batch
+    from agilequad.evaluation import load_pilot
+    from agilequad.training.train import input_map, widened_statistics
+
+    run = tmp_path / "run"
+    filtered = "env_kwargs={action_history: 2, error_integral: true, observation_filters: [0.1, 0.5]}"
+    run_cli("train", "hover", "--init-from", "hover", "--hp", filtered, "--timesteps", 256, "--out", run, *TINY,
+            "--hp", "learning_rate=1e-12", check=True)  # fmt: skip
+    widened, source = Pilot.load(run / "model.zip"), load_pilot("hover")
+    sim = make_batch("hover", 6, action_history=2, error_integral=True, observation_filters=[0.1, 0.5])
+    d, start = sim.task.obs_dim, sim._past_end
+    assert start == source.obs_dim and widened.obs_dim == start + 2 * (d + 4)
+    sim.seed(list(range(6)))
+    sim.reset()
+    for _ in range(5):
+        sim.step(source(sim.obs[:, :start]))
+    np.testing.assert_allclose(widened(sim.obs), source(sim.obs[:, :start]), atol=1e-3)
+    assert not np.allclose(sim.obs[:, start : start + d], sim.obs[:, :d])
+    meta = {"obs_dim": start, "env_kwargs": {"action_history": 2}}
+    inputs = input_map(meta, sim)
+    np.testing.assert_array_equal(inputs[:start], np.arange(start))
+    assert (inputs[start:] == -1).all() and len(inputs) == sim.obs_dim
+    # A moving average starts with the statistics of what it averages: the observation, the command.
+    rms = {"mean": list(range(start)), "var": [1.0] * start}
+    mean = widened_statistics({"obs_rms": rms}, inputs, sim)["obs_rms"]["mean"]
+    assert mean[start : start + d + 4] == list(range(d + 4)) == mean[start + d + 4 :]
+    other = {"obs_dim": sim.obs_dim, "env_kwargs": {"action_history": 2, "observation_filters": [0.2, 0.5]}}
+    assert input_map(other, sim) is None
+
+
 def test_initial_action_hover_starts_the_policy_mean_at_the_vehicles_hover(tmp_path):
     import torch
 

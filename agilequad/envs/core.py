@@ -113,15 +113,20 @@ class QuadBatch:
         self.airframe_observation = bool(o.airframe_observation)
         self._past_start = task.obs_dim + 4 * o.action_history  # where the earlier observations start
         self._past_end = self._past_start + task.obs_dim * o.observation_history
+        self.observation_filters = o.observation_filters
+        self._features_start = self._past_end + (task.obs_dim + 4) * len(o.observation_filters)
         n_airframe = N_AIRFRAME_FEATURES if self.airframe_observation else 0
-        self.obs_dim = self._past_end + n_airframe + (self.dial_range is not None)
+        self.obs_dim = self._features_start + n_airframe + (self.dial_range is not None)
         """The task's observation, the last ``action_history`` commanded thrusts (N, newest first), then
         the task's observations of the ``observation_history`` steps before this one (newest first),
-        then, with ``airframe_observation``, the airframe's features, then, with the dial, the
-        drone's aggressiveness."""
+        then per ``observation_filters`` time constant the moving averages of the task's observation
+        and of the command, then, with ``airframe_observation``, the airframe's features, then,
+        with the dial, the drone's aggressiveness."""
         self.obs = np.zeros((n, self.obs_dim))  # (N, obs_dim)
         self._commands = np.zeros((n, o.action_history, 4))  # (N, K, 4) N, newest first
         self._past = np.zeros((n, o.observation_history, task.obs_dim))  # (N, H, D) earlier observations, newest first
+        self._filtered = np.zeros((n, len(o.observation_filters), task.obs_dim + 4))  # (N, F, D + 4) moving averages
+        self._filter_share = 1.0 - np.exp(-o.dt / np.array(o.observation_filters))[:, None]  # (F, 1) moved a step
 
     def _set_up_dial(self, aggressiveness) -> None:
         """The speed-safety dial (docs/conventions.md): its range, each drone's setting and weights."""
@@ -246,17 +251,20 @@ class QuadBatch:
         self.task.observe(self._observed(idx), self.thrusts, self.task_state, self.episode, self.obs, idx)
         if self.commanded:  # the pilot "sent" the hover command before the episode
             self._sent[idx] = self._hover_commands(idx)[:, None]
+        if self.action_history or self.observation_filters:  # before the first step, the hover command
+            first = real.history[idx, 0] if self.ctbr else (self._sent if self.commanded else self.thrusts)[idx]
         if self.action_history:
-            if self.ctbr:
-                self._commands[idx] = real.history[idx, :1]
-            else:
-                self._commands[idx] = (self._sent if self.commanded else self.thrusts)[idx, None, :]
+            self._commands[idx] = first[:, None, :]
             self.obs[idx, self.task.obs_dim : self._past_start] = self._commands[idx].reshape(len(idx), -1)
         if self.observation_history:  # before the first step, the earlier observations are the first one
             self._past[idx] = self.obs[idx, None, : self.task.obs_dim]
             self.obs[idx, self._past_start : self._past_end] = self._past[idx].reshape(len(idx), -1)
+        if self.observation_filters:  # and the moving averages start at the first observation
+            self._filtered[idx] = np.concatenate([self.obs[idx, : self.task.obs_dim], first], axis=1)[:, None, :]
+            self.obs[idx, self._past_end : self._features_start] = self._filtered[idx].reshape(len(idx), -1)
         if self.airframe_observation:
-            self.obs[idx, self._past_end : self._past_end + N_AIRFRAME_FEATURES] = self._airframe_features(idx)
+            start = self._features_start
+            self.obs[idx, start : start + N_AIRFRAME_FEATURES] = self._airframe_features(idx)
         return self.obs
 
     def _airframe_features(self, idx: np.ndarray) -> np.ndarray:
@@ -341,6 +349,8 @@ class QuadBatch:
             stages.append(self._append_commands)
         if self.observation_history:
             stages.append(self._append_past_observations)
+        if self.observation_filters:
+            stages.append(self._append_filtered)
         stages.append(self._end_episodes)
         return tuple(stages)
 
@@ -418,6 +428,12 @@ class QuadBatch:
     def _append_past_observations(self, commands: np.ndarray) -> None:
         self.obs[:, self._past_start : self._past_end] = self._past.reshape(self.n, -1)
 
+    def _append_filtered(self, commands: np.ndarray) -> None:
+        """Each moving average moves its share of the way to this step's observation and command."""
+        newest = np.concatenate([self.obs[:, : self.task.obs_dim], self._sent if self.commanded else commands], axis=1)
+        self._filtered += self._filter_share * (newest[:, None, :] - self._filtered)
+        self.obs[:, self._past_end : self._features_start] = self._filtered.reshape(self.n, -1)
+
     def _end_episodes(self, commands: np.ndarray) -> None:
         if self.status.any():
             self._end_diverged(np.flatnonzero(self.status))
@@ -470,6 +486,7 @@ class QuadBatch:
             "realism": self.realism.to_dict() if self.realism.enabled else None,
             "action_history": self.action_history,
             "observation_history": self.observation_history,
+            **({"observation_filters": list(self.observation_filters)} if self.observation_filters else {}),
             **({"aggressiveness": _plain_dial(self.aggressiveness)} if self.dial_range is not None else {}),
             "action_mode": self.action_mode,
             "control_rate_hz": 1.0 / self.dt,

@@ -93,6 +93,7 @@ class SimOptions:
     rate_loop_hz: float = option(RATE_LOOP_HZ, "rate of the ctbr mode's rate loop (its physics substep)", "Hz")
     ctbr_max_rates_radps: tuple[float, float, float] = option(CTBR_MAX_RATES_RADPS, "the ctbr mode's body-rate setpoint bounds (p, q, r)", "rad/s")  # fmt: skip
     observation_history: int = option(0, "then append the task's observations of the K steps before this one (K × the task's length, newest first), as the sensors saw them; at reset they are the first observation", "steps")  # fmt: skip
+    observation_filters: tuple[float, ...] = option((), "then, for each time constant τ, an exponential moving average of the task's observation as the sensors saw it and of the commanded action (the task's length + 4 values per τ; each step it moves 1 − exp(−dt / τ) of the way to the newest); at reset the first observation and the hover command: a memory longer than a history, for the same few inputs", "s")  # fmt: skip
     aggressiveness: Any = option(None, "the speed-safety dial ([The speed-safety dial](#the-speed-safety-dial)): a number in [0, 1], `random` (U(0, 1) per drone at every reset) or a range `[low, high]`; appended as the last observation entry; flip, dive and slalom")  # fmt: skip
     fast_weights: dict[str, float] | None = option(None, "single weights of the dial's fast end over the task's, e.g. `{\"time\": -5}`")  # fmt: skip
     dial_narrows_realism: bool = option(False, "a training aid: at aggressiveness a, each deviation of `realism` from the ideal vehicle that a drone draws (vehicle, motors, latency, wind, gusts, noise) is scaled by 1 − a, so the dial's fast end learns the nominal vehicle and its safe end the whole spread; a pilot is always evaluated under the realism it is given, whole")  # fmt: skip
@@ -122,6 +123,13 @@ class SimOptions:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 raise OptionError(f"{name} must be a whole number of steps >= 0, got {value!r}")
+        filters = self.observation_filters
+        positive = isinstance(filters, (list, tuple)) and all(
+            _number(t) and math.isfinite(t) and t > 0 for t in filters
+        )
+        if not positive:
+            raise OptionError(f"observation_filters must be a list of time constants in s (each > 0), got {filters!r}")
+        object.__setattr__(self, "observation_filters", tuple(float(t) for t in filters))
         if self.integrator not in INTEGRATORS:
             raise OptionError(f"unknown integrator {self.integrator!r}; choose one of {', '.join(INTEGRATORS)}")
         if not _whole(self.substeps) or self.substeps < 1:

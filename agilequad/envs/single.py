@@ -50,6 +50,8 @@ class QuadRotor(gym.Env):
         action_history: append the last K commanded actions (newest first) to the observation.
         observation_history: then append the task's observations of the last K steps before this
             one (newest first), as the sensors saw them.
+        observation_filters: then, per time constant τ (s), moving averages of the task's
+            observation and of the command over about τ (docs/conventions.md).
         normalize_actions: take actions in [-1, 1]^4, mapped affinely to the action mode's bounds
             (a = -1 is the lower bound, a = +1 the upper; docs/conventions.md), as SB3's
             ``MlpPolicy`` expects; False (default): the env's own units.
@@ -97,6 +99,7 @@ class QuadRotor(gym.Env):
         rate_loop_hz: float = RATE_LOOP_HZ,
         ctbr_max_rates_radps: tuple[float, float, float] = CTBR_MAX_RATES_RADPS,
         observation_history: int = 0,
+        observation_filters: tuple[float, ...] = (),
         aggressiveness: float | str | tuple[float, float] | None = None,
         fast_weights: dict[str, float] | None = None,
         dial_narrows_realism: bool = False,

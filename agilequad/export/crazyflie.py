@@ -86,6 +86,8 @@ def _layout(pilot: Pilot) -> _Layout:
         raise UserError(f"a {mode} pilot's newtons are the Crazyflie's only if it was trained on it (vehicle: crazyflie); this one flies {vehicle or 'report'}")  # fmt: skip
     if kw.get("aggressiveness") is not None:
         raise UserError("--format crazyflie exports pilots without the speed-safety dial")
+    if kw.get("observation_filters"):
+        raise UserError("--format crazyflie exports pilots without observation_filters (the glue keeps histories, not moving averages)")  # fmt: skip
     if kw.get("airframe_observation"):
         raise UserError("--format crazyflie exports pilots that read no airframe features (airframe_observation is a teacher's)")  # fmt: skip
     rate = _divides_main_loop(float(kw.get("control_rate_hz") or 20.0), "control rate")

@@ -447,7 +447,7 @@ class PilotTeacher:
         start = np.flatnonzero(sim.steps == 0)
         if start.size:
             self.features[start] = sim._airframe_features(start)
-        cut = sim._past_end
+        cut = sim._features_start
         return self.pilot(np.concatenate([obs[:, :cut], self.features, obs[:, cut:]], axis=1))
 
 

@@ -696,30 +696,39 @@ def _gains_dial(meta: dict[str, Any], stage: dict[str, Any]) -> bool:
 def input_map(meta: dict[str, Any], sim, *, gains_dial: bool = False) -> np.ndarray | None:
     """Where each entry of the observation of ``sim`` (a run's batch) is in the observation of the
     pilot whose metadata is ``meta``, -1 for an entry that pilot did not have; None when they are
-    the same. Two widenings keep the pilot's flight: the dial appended (``gains_dial``), and more
-    ``observation_history`` (the earlier observations the pilot lacks come after those it has,
-    before the airframe features and the dial: docs/conventions.md). Otherwise also None, and the
-    weights load as they are or not at all."""
+    the same. Three widenings keep the pilot's flight: the dial appended (``gains_dial``), more
+    ``observation_history`` (the earlier observations the pilot lacks come after those it has)
+    and ``observation_filters`` where the pilot had none (their moving averages come after the
+    earlier observations), all before the airframe features and the dial (docs/conventions.md).
+    Otherwise also None, and the weights load as they are or not at all."""
     task_dim = sim.task.obs_dim
-    had = int(meta.get("env_kwargs", {}).get("observation_history", 0) or 0)
+    kw = meta.get("env_kwargs", {})
+    had = int(kw.get("observation_history", 0) or 0)
+    had_filters = tuple(float(t) for t in kw.get("observation_filters") or ())
     extra = task_dim * (sim.observation_history - had)
-    if extra <= 0 and not gains_dial:
+    filters = sim._features_start - sim._past_end if not had_filters else 0  # the moving averages it lacks
+    if extra < 0 or (had_filters and had_filters != sim.observation_filters) or not (extra or filters or gains_dial):
         return None
     end = sim._past_start + task_dim * had  # the end of the pilot's earlier observations
     inputs = np.concatenate([
-        np.arange(end), np.full(max(extra, 0), -1), np.arange(end, int(meta["obs_dim"])), np.full(int(gains_dial), -1),
+        np.arange(end), np.full(extra + filters, -1), np.arange(end, int(meta["obs_dim"])), np.full(int(gains_dial), -1),
     ])  # fmt: skip
-    return inputs if extra >= 0 and len(inputs) == sim.obs_dim else None
+    return inputs if len(inputs) == sim.obs_dim else None
 
 
 def widened_statistics(normalisation: dict, inputs: np.ndarray, sim, gains_dial: bool = False) -> dict:
     """The pilot's observation statistics for the widened observation of :func:`input_map`: an
-    earlier observation it lacks starts with the statistics of the same quantity now (the task's
-    observation, at the vector's start); the dial (``gains_dial``: the last entry) with those of U(0, 1)."""
+    entry it lacks starts with the statistics of the same quantity now (an earlier observation's
+    or a moving average's entry of the task's observation those of the task's observation, at the
+    vector's start; a moving average's command those of the newest command after it); the dial
+    (``gains_dial``: the last entry) with those of U(0, 1)."""
     if "obs_rms" not in normalisation:
         return normalisation
     rms = normalisation["obs_rms"]
-    same = np.where(inputs < 0, (np.arange(len(inputs)) - sim._past_start) % sim.task.obs_dim, inputs)
+    at = np.arange(len(inputs))
+    filtered = (at >= sim._past_end) & (at < sim._features_start)
+    now = np.where(filtered, (at - sim._past_end) % (sim.task.obs_dim + 4), (at - sim._past_start) % sim.task.obs_dim)
+    same = np.where(inputs < 0, now, inputs)
     mean, var = np.asarray(rms["mean"])[same], np.asarray(rms["var"])[same]
     if gains_dial:
         mean[-1], var[-1] = DIAL_STATISTICS
