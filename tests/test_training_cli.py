@@ -397,25 +397,37 @@ def test_init_from_starts_a_run_from_another_pilots_weights(tmp_path):
     assert torch.allclose(quiet.policy.action_net[0].weight, old.policy.action_net[0].weight, atol=1e-6)
 
 
-def test_init_from_with_a_longer_observation_history_starts_flying_as_the_source(tmp_path):
+def _widened_from_hover(tmp_path, **options):
+    """A run from the bundled hover pilot with its options plus ``options`` (a wider observation),
+    at a learning rate too small to move it; its batch after 5 steps the source flew, and the
+    number of the source's entries (at the observation's start)."""
+    import yaml
+
     from agilequad.envs import make_batch
     from agilequad.evaluation import load_pilot
-    from agilequad.training.train import input_map
 
-    run = tmp_path / "run"
-    longer = "env_kwargs={action_history: 2, error_integral: true, observation_history: 3}"
-    run_cli("train", "hover", "--init-from", "hover", "--hp", longer, "--timesteps", 256, "--out", run, *TINY,
-            "--hp", "learning_rate=1e-12", check=True)  # fmt: skip
+    run, kwargs = tmp_path / "run", {"action_history": 2, "error_integral": True, **options}
+    run_cli("train", "hover", "--init-from", "hover", "--hp", f"env_kwargs={yaml.safe_dump(kwargs, default_flow_style=True)}",
+            "--timesteps", 256, "--out", run, *TINY, "--hp", "learning_rate=1e-12", check=True)  # fmt: skip
     widened, source = Pilot.load(run / "model.zip"), load_pilot("hover")
-    sim = make_batch("hover", 6, action_history=2, error_integral=True, observation_history=3)
-    d, start = sim.task.obs_dim, sim._past_start
-    assert widened.obs_dim == source.obs_dim + 3 * d and start == source.obs_dim
+    sim = make_batch("hover", 6, **kwargs)
     sim.seed(list(range(6)))
     sim.reset()
-    for _ in range(5):  # earlier observations unlike the present one
-        sim.step(source(sim.obs[:, :start]))
-    # The 3 earlier observations weigh 0; only the rollouts' update of the statistics moves it.
-    np.testing.assert_allclose(widened(sim.obs), source(sim.obs[:, :start]), atol=1e-3)
+    own = source.obs_dim
+    for _ in range(5):  # new entries unlike the present observation
+        sim.step(source(sim.obs[:, :own]))
+    # The new entries weigh 0; only the rollouts' update of the statistics moves it.
+    np.testing.assert_allclose(widened(sim.obs), source(sim.obs[:, :own]), atol=1e-3)
+    assert widened.obs_dim == sim.obs_dim
+    return sim, own
+
+
+def test_init_from_with_a_longer_observation_history_starts_flying_as_the_source(tmp_path):
+    from agilequad.training.train import input_map
+
+    sim, own = _widened_from_hover(tmp_path, observation_history=3)
+    d, start = sim.task.obs_dim, sim._past_start
+    assert sim.obs_dim == own + 3 * d and start == own
     assert not np.allclose(sim.obs[:, start : start + d], sim.obs[:, :d])
     # The map: the source's entries in place, the new ones (-1) after its own earlier observations.
     meta = {"obs_dim": start + d, "env_kwargs": {"observation_history": 1}}
@@ -426,23 +438,11 @@ def test_init_from_with_a_longer_observation_history_starts_flying_as_the_source
 
 
 def test_init_from_with_observation_filters_starts_flying_as_the_source(tmp_path):
-    from agilequad.envs import make_batch
-    from agilequad.evaluation import load_pilot
     from agilequad.training.train import input_map, widened_statistics
 
-    run = tmp_path / "run"
-    filtered = "env_kwargs={action_history: 2, error_integral: true, observation_filters: [0.1, 0.5]}"
-    run_cli("train", "hover", "--init-from", "hover", "--hp", filtered, "--timesteps", 256, "--out", run, *TINY,
-            "--hp", "learning_rate=1e-12", check=True)  # fmt: skip
-    widened, source = Pilot.load(run / "model.zip"), load_pilot("hover")
-    sim = make_batch("hover", 6, action_history=2, error_integral=True, observation_filters=[0.1, 0.5])
+    sim, own = _widened_from_hover(tmp_path, observation_filters=[0.1, 0.5])
     d, start = sim.task.obs_dim, sim._past_end
-    assert start == source.obs_dim and widened.obs_dim == start + 2 * (d + 4)
-    sim.seed(list(range(6)))
-    sim.reset()
-    for _ in range(5):
-        sim.step(source(sim.obs[:, :start]))
-    np.testing.assert_allclose(widened(sim.obs), source(sim.obs[:, :start]), atol=1e-3)
+    assert start == own and sim.obs_dim == start + 2 * (d + 4)
     assert not np.allclose(sim.obs[:, start : start + d], sim.obs[:, :d])
     meta = {"obs_dim": start, "env_kwargs": {"action_history": 2}}
     inputs = input_map(meta, sim)
