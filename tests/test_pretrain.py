@@ -378,6 +378,32 @@ def test_the_airframe_hover_teacher_s_estimator_follows_the_true_state_and_filte
             make_teacher("airframe-hover", sim, **bad)
 
 
+def test_the_blind_teacher_flies_the_airframe_as_built_and_learns_the_motors_unequal_gains():
+    # Without realism its model is the airframe itself: it commands what the privileged one does
+    # (within 0.0055 of a command in [0, 1], measured, in the start's transient: its spin term
+    # takes up the estimator's one-step prediction error, 0.05 rad/s^2).
+    # With unequal motor gains (0.85-1.05) it meets the torque they make as a disturbance
+    # (50 episodes, Crazyflie: 98 % held, measured; without that term 2 %).
+    kwargs = {"action_mode": "command", "control_rate_hz": 100, "error_integral": True}
+    settings = {"estimator": True, "motor_lead": 0.5, "max_attitude_error": 0.5}
+    sim = make_batch("hover", 6, vehicle="any", **kwargs)
+    sim.seed(list(range(6)))
+    sim.reset()
+    sighted, blind = (
+        make_teacher("airframe-hover", sim, **settings),
+        make_teacher("airframe-hover", sim, blind=True, **settings),
+    )
+    for _ in range(100):
+        action = sighted(sim.obs)
+        np.testing.assert_allclose(blind(sim.obs), action, atol=1e-2)
+        sim.step(action)
+    unequal = {"motor_gain": [0.85, 1.05]}
+    sim = _fly_hover_teacher("crazyflie", seeds=range(50), realism=unequal, blind=True, **settings)
+    assert sim.success.mean() >= 0.9
+    with pytest.raises(ConfigError, match="blind models the motors in the estimator"):
+        make_teacher("airframe-hover", sim, blind=True)
+
+
 def test_a_bounded_attitude_error_keeps_heavy_airframes_from_wobbling_off():
     # 200 drawn airframes, the 45 over 0.5 kg: 14 crashed with the full error, 5 with it bounded at 0.5.
     crashed = {}

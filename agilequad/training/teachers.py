@@ -38,6 +38,7 @@ from agilequad.dynamics.rate_control import (
 from agilequad.dynamics.rigid_body import body_torques
 from agilequad.dynamics.rotations import quaternion_multiply, quaternion_to_rotation_matrix
 from agilequad.dynamics.vehicles import N_AIRFRAME_FEATURES, curve_command
+from agilequad.envs.realism import Realism
 from agilequad.errors import ConfigError
 
 Teacher = Callable[[np.ndarray], np.ndarray]
@@ -88,10 +89,11 @@ class CtbrFlip:
         return out
 
 
-ESTIMATOR_GAINS = {"position": 0.1, "velocity": 0.2, "attitude": 0.05, "rates": 0.1, "disturbance": 0.02}
+ESTIMATOR_GAINS = {"position": 0.1, "velocity": 0.2, "attitude": 0.05, "rates": 0.1, "disturbance": 0.02, "spin": 0.02}
 """The airframe-hover teacher's ``estimator`` by default: each is the share of the innovation (the
 sensed value less the prediction) that corrects its estimate each step; ``disturbance`` is the share
-of the velocity's innovation, per step, that the acceleration's disturbance estimate takes up.
+of the velocity's innovation, per step, that the acceleration's disturbance estimate takes up,
+``spin`` (``blind`` only) that of the rates' innovation the angular acceleration's.
 Picked by flying the judged airframes under ``realistic`` (docs/notebook/vehicles.md)."""
 
 
@@ -106,25 +108,48 @@ class ModelEstimator:
     axis, gravity and the disturbance, and the position by the mean velocity; then it corrects each
     by its gain's share of the sensed value's difference (:data:`ESTIMATOR_GAINS`)."""
 
-    def __init__(self, sim, gains: dict[str, float]) -> None:
+    def __init__(self, sim, gains: dict[str, float], blind: bool = False) -> None:
         self.sim = sim
         self.gains = gains
         self.state = np.zeros((sim.n, 13))
         self.disturbance = np.zeros((sim.n, 3))  # m/s^2
         self._motors = np.zeros((sim.n, 4))  # the motors' thrusts when the last observation was made
+        self.blind = blind
+        """Model the airframe as built (``nominal``, per drone) and its motors by their nominal lag
+        from the thrusts commanded, instead of the airframe as drawn and the motors' actual thrust."""
+        self.nominal = sim._packed_params.copy()
+        self.motor_share = np.ones(sim.n)  # of the way to the command a nominal motor goes in a step
+        self.modelled = np.zeros((sim.n, 4))  # the nominal motors' thrusts
+        self.spin = np.zeros((sim.n, 3))  # rad/s^2, blind: the angular acceleration's disturbance
+
+    def start(self, idx: np.ndarray, nominal: np.ndarray, tau: np.ndarray) -> None:
+        """Drones ``idx`` at their start, blind: their nominal vehicles (n, P) and motor lags (n,)."""
+        self.nominal[idx] = nominal
+        self.motor_share[idx] = 1.0 - np.exp(-self.sim.dt / np.maximum(tau, 1e-9))
+        self.modelled[idx] = (nominal[:, P_MASS] * nominal[:, P_GRAVITY] / 4.0)[:, None]
+        self._motors[idx] = self.modelled[idx]
+
+    def _thrusts(self) -> tuple[np.ndarray, np.ndarray]:
+        """The model's parameters (N, P) and the motors' thrusts now (N, 4)."""
+        sim = self.sim
+        if self.blind:
+            self.modelled += self.motor_share[:, None] * (sim.thrusts - self.modelled)
+            return self.nominal, self.modelled.copy()
+        return sim._packed_params, (sim._real.motors if sim._real is not None else sim.thrusts).copy()
 
     def __call__(self, obs: np.ndarray, start: np.ndarray) -> np.ndarray:
         """The estimated state (N, 13) after observing ``obs`` (raw, its first 13 entries the sensed
         state); drones ``start`` (at their episodes' start) take their observation as it is."""
         sim, g, dt, x = self.sim, self.gains, self.sim.dt, self.state
-        p = sim._packed_params
-        motors = (sim._real.motors if sim._real is not None else sim.thrusts).copy()
+        p, motors = self._thrusts()
         f = 0.5 * (self._motors + motors) if sim._real is not None else motors  # ideal: held over the step
         self._motors = motors
         J = p[:, [P_IXX, P_IYY, P_IZZ]]
         w0, q0, v0 = x[:, 10:13], x[:, 6:10], x[:, 3:6]
         torque = np.stack(body_torques.py_func(f.T, p.T), axis=1)
-        w = w0 + dt * (torque - np.cross(w0, J * w0)) / J
+        w = w0 + dt * ((torque - np.cross(w0, J * w0)) / J + self.spin)
+        if self.blind:  # the motors' unequal gains and the inertia's draw show as a torque it learns
+            self.spin += g["spin"] / dt * (obs[:, 10:13] - w)
         w += g["rates"] * (obs[:, 10:13] - w)
         q = quaternion_multiply(q0, _rotation_quaternion(0.5 * (w0 + w) * dt))
         sensed_q = obs[:, 6:10] * np.where(np.einsum("nq,nq->n", obs[:, 6:10], q) < 0.0, -1.0, 1.0)[:, None]
@@ -142,6 +167,7 @@ class ModelEstimator:
         x[:, 0:3], x[:, 3:6], x[:, 6:10], x[:, 10:13] = position, v, q, w
         x[start] = obs[start, :13]
         self.disturbance[start] = 0.0
+        self.spin[start] = 0.0
         return x
 
 
@@ -218,6 +244,16 @@ class AirframeHover:
     with the window of 5, 88 % with it, 95 % on the true state; docs/notebook/vehicles.md). Off
     by default.
 
+    ``blind`` (with ``estimator``): it knows the airframe as built and realism's ranges, not this
+    episode's draws: its model and gains are the nominal vehicle's, its motors lag by the
+    airframe's time constant plus the middle of realism's, its delay is sized on realism's largest
+    latency, its estimator models the motors' thrust from the thrusts commanded and learns an
+    angular acceleration's disturbance (gain ``spin``) as it learns the acceleration's, which its
+    attitude loop meets. Its answers are then a function of what a student holds (its history) and
+    the airframe (which a student infers nominally): a measure of what the privileged draws are
+    worth (under ``realistic``: 38-52 % on the Crazyflie, racer5 and drawn airframes, against
+    88-95 % told them; docs/notebook/vehicles.md). Off by default.
+
     Its settings were picked by hand, flying the presets, the held-out airframes and drawn ones;
     so a student of it has seen the held-out airframes through the teacher's tuning, and is judged
     on that footing."""
@@ -226,7 +262,7 @@ class AirframeHover:
                  wmax: float = 9.0, tilt_rad: float = 0.5, max_tilt_deg: float = 40.0,
                  heading: str = "current", told_wind: bool = False, observer_s: float = 0.0,
                  max_attitude_error: float | None = None, motor_lead: float = 0.0, true_state: bool = False,
-                 sensed_window: int = 1, estimator: bool | dict = False) -> None:  # fmt: skip
+                 sensed_window: int = 1, estimator: bool | dict = False, blind: bool = False) -> None:  # fmt: skip
         if sim.task.name != "hover" or not sim.commanded or not sim.task.options.error_integral:
             raise ConfigError(
                 "the airframe-hover teacher flies the hover in action_mode command with error_integral: true"
@@ -262,6 +298,11 @@ class AirframeHover:
         if window > 1 and true_state:
             raise ConfigError("airframe-hover: true_state or sensed_window, not both")
         self.window = window
+        if not isinstance(blind, bool):
+            raise ConfigError(f"airframe-hover blind must be true or false, got {blind!r}")
+        if blind and estimator is False:
+            raise ConfigError("airframe-hover: blind models the motors in the estimator; give it with estimator")
+        self.blind = blind
         self.estimator = self._estimator(estimator)
         if self.estimator is not None and (observer_s or told_wind or true_state or window > 1):
             raise ConfigError(
@@ -287,11 +328,18 @@ class AirframeHover:
         sim = self.sim
         self.yaw[idx] = heading(rotations(obs[idx, 6:10]))
         p = sim._packed_params[idx]
-        m, J = p[:, P_MASS], p[:, [P_IXX, P_IYY, P_IZZ]]
         real = sim._real
-        if real is None:
-            gain, tau = np.ones((len(idx), 4)), np.full(len(idx), sum(sim.airframe.motor_lag()) / 2.0)
-            latency = np.zeros(len(idx))
+        if self.blind and real is not None:  # the airframe as built and realism's ranges, not its draws
+            p = real._nominal[idx]
+            lag = real._base_lag[idx] if sim.any_vehicle else np.tile(sim.airframe.motor_lag(), (len(idx), 1))
+            ranges = Realism.coerce(sim.options.realism)
+            lag = lag + 0.5 * (np.array(ranges.motor_tau_up_s).mean() + np.array(ranges.motor_tau_down_s).mean())
+            self.estimator.start(idx, p, lag.mean(axis=1))
+        m, J = p[:, P_MASS], p[:, [P_IXX, P_IYY, P_IZZ]]
+        if real is None or self.blind:
+            gain = np.ones((len(idx), 4))
+            tau = lag.mean(axis=1) if real is not None else np.full(len(idx), sum(sim.airframe.motor_lag()) / 2.0)
+            latency = np.full(len(idx), Realism.coerce(sim.options.realism).latency_s[1] if real is not None else 0.0)
         else:
             act = real.actuation[idx]
             gain = act[:, A_GAIN0 : A_GAIN0 + 4]
@@ -343,6 +391,8 @@ class AirframeHover:
         R_d = desired_rotation(force, self.yaw if self.hold_start else heading(R))
         k_R, k_w = (w_att**2)[:, None], (2.0 * self.zeta * w_att)[:, None]
         wrench = thrust_and_moment(force, R, R_d, omega, self.J, k_R, k_w, self.max_attitude_error)
+        if self.blind:
+            wrench[:, 1:] -= self.J * self.estimator.spin
         thrusts = np.empty((sim.n, 4))
         mix_wrenches(wrench, self.controls, thrusts)
         if self.motor_lead:
@@ -369,7 +419,7 @@ class AirframeHover:
         for name, gain in gains.items():
             if isinstance(gain, bool) or not isinstance(gain, (int, float)) or not 0 < gain <= 1:
                 raise ConfigError(f"airframe-hover estimator gain {name} must be in (0, 1], got {gain!r}")
-        return ModelEstimator(self.sim, gains)
+        return ModelEstimator(self.sim, gains, self.blind)
 
     def _estimated(self, obs: np.ndarray, start: np.ndarray) -> np.ndarray:
         """``obs`` with the estimator's state for the sensed one, and setpoint − position [13:16]
