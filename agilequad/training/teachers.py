@@ -251,7 +251,7 @@ class AirframeHover:
     angular acceleration's disturbance (gain ``spin``) as it learns the acceleration's, which its
     attitude loop meets. Its answers are then a function of what a student holds (its history) and
     the airframe (which a student infers nominally): a measure of what the privileged draws are
-    worth (under ``realistic``: 38-52 % on the Crazyflie, racer5 and drawn airframes, against
+    worth (under ``realistic``: 38-49 % on the Crazyflie, racer5 and drawn airframes, against
     88-95 % told them; docs/notebook/vehicles.md). Off by default.
 
     Its settings were picked by hand, flying the presets, the held-out airframes and drawn ones;
