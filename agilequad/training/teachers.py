@@ -329,21 +329,21 @@ class AirframeHover:
         self.yaw[idx] = heading(rotations(obs[idx, 6:10]))
         p = sim._packed_params[idx]
         real = sim._real
-        if self.blind and real is not None:  # the airframe as built and realism's ranges, not its draws
-            p = real._nominal[idx]
-            lag = real._base_lag[idx] if sim.any_vehicle else np.tile(sim.airframe.motor_lag(), (len(idx), 1))
+        if real is None:
+            gain, tau = np.ones((len(idx), 4)), np.full(len(idx), sum(sim.airframe.motor_lag()) / 2.0)
+            latency = np.zeros(len(idx))
+        elif self.blind:  # the airframe as built and realism's ranges, not this episode's draws
+            p, gain = real._nominal[idx], np.ones((len(idx), 4))
             ranges = Realism.coerce(sim.options.realism)
-            lag = lag + 0.5 * (np.array(ranges.motor_tau_up_s).mean() + np.array(ranges.motor_tau_down_s).mean())
-            self.estimator.start(idx, p, lag.mean(axis=1))
-        m, J = p[:, P_MASS], p[:, [P_IXX, P_IYY, P_IZZ]]
-        if real is None or self.blind:
-            gain = np.ones((len(idx), 4))
-            tau = lag.mean(axis=1) if real is not None else np.full(len(idx), sum(sim.airframe.motor_lag()) / 2.0)
-            latency = np.full(len(idx), Realism.coerce(sim.options.realism).latency_s[1] if real is not None else 0.0)
+            lag = real._base_lag[idx] if sim.any_vehicle else np.tile(sim.airframe.motor_lag(), (len(idx), 1))
+            tau = lag.mean(axis=1) + 0.5 * (np.mean(ranges.motor_tau_up_s) + np.mean(ranges.motor_tau_down_s))
+            latency = np.full(len(idx), ranges.latency_s[1])
+            self.estimator.start(idx, p, tau)
         else:
             act = real.actuation[idx]
             gain = act[:, A_GAIN0 : A_GAIN0 + 4]
             tau, latency = 0.5 * (act[:, A_TAU_UP] + act[:, A_TAU_DOWN]), act[:, A_LATENCY]
+        m, J = p[:, P_MASS], p[:, [P_IXX, P_IYY, P_IZZ]]
         delay = (1.0 - self.motor_lead) * tau + latency + 0.5 * sim.dt + 0.5 * (self.window - 1) * sim.dt
         fmax = sim.max_thrusts[idx] * gain.min(axis=1)
         hover = m * p[:, P_GRAVITY] / 4.0
