@@ -9,7 +9,7 @@ sees every step of the episode, not the last 16, so it could identify the episod
 mass and motor gains from a longer history (docs/notebook/vehicles.md, "2026-12-25 (sixteenth
 session)", has what it measured).
 
-- ``train`` (default): ``any-vehicle``'s network, with a GRU that reads the hover's observation
+- ``train`` (default): ``any-vehicle``'s network (or ``--start``'s, a pilot of the same shape), with a GRU that reads the hover's observation
   and the newest command and adds into its first layer and its action layer through weights that
   start at zero, so that round 0 flies exactly as ``any-vehicle``. ``--branch-lr-scale`` sets
   the GRU's step size against the body's (0: the body alone, the control run).
@@ -188,7 +188,7 @@ def train(args) -> None:
         sim = make_batch("hover", args.drones, realism=realism, **env)
         student = ScratchStudent(sim.obs_dim)
     else:
-        pilot = load_pilot("any-vehicle")
+        pilot = load_pilot(args.start)
         env = {k: v for k, v in pilot.env_kwargs.items() if k != "reward_variant"}
         sim = make_batch("hover", args.drones, realism=realism, **env)
         student = BranchStudent(sim.obs_dim, branch_lr_scale=args.branch_lr_scale)
@@ -250,6 +250,9 @@ def main() -> None:
     t.add_argument("--drones", type=int, default=1024)
     t.add_argument("--steps", type=int, default=500, help="steps per drone and round (one hover episode)")
     t.add_argument("--from-scratch", action="store_true")
+    t.add_argument(
+        "--start", default="any-vehicle", help="the pilot (a name or a model zip) whose network the branch joins"
+    )
     t.add_argument("--branch-lr-scale", type=float, default=1.0)
     t.add_argument("--lr", type=float, default=1e-4)
     t.add_argument("--lr-decay", type=float, default=1.0, help="the step size of round k is lr * decay**k")
@@ -261,13 +264,14 @@ def main() -> None:
     t.add_argument("--columns", type=int, default=16, help="drones per batch (each a round's whole flight)")
     t.add_argument("--nominal-share", type=float, default=0.3)
     t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--threads", type=int, default=2, help="torch's threads (1 for two runs side by side)")
     e = sub.add_parser("evaluate")
     e.add_argument("path")
     e.add_argument("--realism", default="realistic", help="a realism preset, or 'none'")
     e.add_argument("--episodes", type=int, default=100)
     args = parser.parse_args()
-    torch.set_num_threads(2)
     if args.command == "train":
+        torch.set_num_threads(args.threads)
         train(args)
         return
     pilot = RecurrentPilot(args.path)
