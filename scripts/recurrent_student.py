@@ -9,9 +9,10 @@ sees every step of the episode, not the last 16, so it could identify the episod
 mass and motor gains from a longer history (docs/notebook/vehicles.md, "2026-12-25 (sixteenth
 session)", has what it measured).
 
-- ``train`` (default): ``any-vehicle``'s network (or ``--start``'s, a pilot of the same shape), with a GRU that reads the hover's observation
-  and the newest command and adds into its first layer and its action layer through weights that
-  start at zero, so that round 0 flies exactly as ``any-vehicle``. ``--branch-lr-scale`` sets
+- ``train`` (default): ``any-vehicle``'s network (or ``--start``'s, a pilot of the same shape),
+  with a GRU that reads the hover's observation and the newest command and adds into its first
+  layer and its action layer through weights that start at zero, so that round 0 flies exactly
+  as that pilot. ``--branch-lr-scale`` sets
   the GRU's step size against the body's (0: the body alone, the control run).
 - ``train --from-scratch``: a GRU network alone on the hover's observation and the last command.
 - Every round the student flies (the first, from scratch, the teacher: DAgger), the teacher labels
