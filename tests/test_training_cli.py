@@ -456,6 +456,35 @@ def test_init_from_with_observation_filters_starts_flying_as_the_source(tmp_path
     assert input_map(other, sim) is None
 
 
+def test_init_from_with_airframe_features_starts_flying_as_the_source(tmp_path):
+    from agilequad.dynamics.vehicles import N_AIRFRAME_FEATURES as N
+    from agilequad.training.train import input_map, widened_statistics
+
+    sim, own = _widened_from_hover(tmp_path, airframe_observation=True)
+    start = sim._features_start
+    assert start == own and sim.obs_dim == own + N
+    assert np.abs(sim.obs[:, start:]).max() > 0.1  # the features are there, and weigh nothing
+    meta = {"obs_dim": own, "env_kwargs": {"action_history": 2}}
+    inputs = input_map(meta, sim)
+    np.testing.assert_array_equal(inputs[:own], np.arange(own))
+    assert (inputs[own:] == -1).all() and len(inputs) == sim.obs_dim
+    # A feature starts at mean 0 and variance 1; the source's entries keep their statistics.
+    stats = widened_statistics({"obs_rms": {"mean": [5.0] * own, "var": [4.0] * own}}, inputs, sim)["obs_rms"]
+    assert stats["mean"] == [5.0] * own + [0.0] * N and stats["var"] == [4.0] * own + [1.0] * N
+    assert input_map({"obs_dim": sim.obs_dim, "env_kwargs": {"airframe_observation": True}}, sim) is None
+
+
+def test_airframe_features_widen_a_dial_pilot_before_its_dial():
+    from agilequad.dynamics.vehicles import N_AIRFRAME_FEATURES as N
+    from agilequad.envs import make_batch
+    from agilequad.training.train import input_map
+
+    sim = make_batch("dive", 2, airframe_observation=True, aggressiveness="random")
+    own = sim.obs_dim - N
+    inputs = input_map({"obs_dim": own, "env_kwargs": {"aggressiveness": "random"}}, sim)
+    np.testing.assert_array_equal(inputs, [*range(own - 1), *[-1] * N, own - 1])
+
+
 def test_initial_action_hover_starts_the_policy_mean_at_the_vehicles_hover(tmp_path):
     import torch
 

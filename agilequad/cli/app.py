@@ -399,8 +399,9 @@ def _add_train_command(sub) -> None:
         "--init-from",
         metavar="PILOT_OR_ZIP",
         help="start from a bundled pilot's (or a model zip's) weights and observation statistics; its exploration "
-        "std too, unless --hp 'policy_kwargs={log_std_init: X, ...}' asks for another; a run that adds the dial or "
-        "more observation_history gives the new inputs a zero weight, so it starts flying as the source",
+        "std too, unless --hp 'policy_kwargs={log_std_init: X, ...}' asks for another; a run that adds the dial, "
+        "more observation_history, observation_filters or the airframe features gives the new inputs a zero weight, "
+        "so it starts flying as the source",
     )
     p.add_argument(
         "--keep-checkpoints",

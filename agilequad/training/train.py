@@ -23,6 +23,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecMonitor
 
 from agilequad import kernels
+from agilequad.dynamics.vehicles import N_AIRFRAME_FEATURES
 from agilequad.envs.actions import ACTION_MAPPING, action_to_normalised
 from agilequad.envs.options import SimOptions
 from agilequad.envs.sb3 import BatchVecNormalize, QuadRotorSB3VecEnv
@@ -696,22 +697,31 @@ def _gains_dial(meta: dict[str, Any], stage: dict[str, Any]) -> bool:
 def input_map(meta: dict[str, Any], sim, *, gains_dial: bool = False) -> np.ndarray | None:
     """Where each entry of the observation of ``sim`` (a run's batch) is in the observation of the
     pilot whose metadata is ``meta``, -1 for an entry that pilot did not have; None when they are
-    the same. Three widenings keep the pilot's flight: the dial appended (``gains_dial``), more
-    ``observation_history`` (the earlier observations the pilot lacks come after those it has)
-    and ``observation_filters`` where the pilot had none (their moving averages come after the
-    earlier observations), all before the airframe features and the dial (docs/conventions.md).
-    Otherwise also None, and the weights load as they are or not at all."""
+    the same. Four widenings keep the pilot's flight: the dial appended (``gains_dial``), more
+    ``observation_history`` (the earlier observations the pilot lacks come after those it has),
+    ``observation_filters`` where the pilot had none (their moving averages come after the
+    earlier observations) and the airframe features where the pilot had none (before its dial),
+    in the observation's order (docs/conventions.md). Otherwise also None, and the weights load
+    as they are or not at all."""
     task_dim = sim.task.obs_dim
     kw = meta.get("env_kwargs", {})
     had = int(kw.get("observation_history", 0) or 0)
     had_filters = tuple(float(t) for t in kw.get("observation_filters") or ())
     extra = task_dim * (sim.observation_history - had)
     filters = sim._features_start - sim._past_end if not had_filters else 0  # the moving averages it lacks
-    if extra < 0 or (had_filters and had_filters != sim.observation_filters) or not (extra or filters or gains_dial):
+    features = N_AIRFRAME_FEATURES if sim.airframe_observation and not kw.get("airframe_observation") else 0
+    if (
+        extra < 0
+        or (had_filters and had_filters != sim.observation_filters)
+        or not (extra or filters or features or gains_dial)
+    ):
         return None
     end = sim._past_start + task_dim * had  # the end of the pilot's earlier observations
+    own = int(meta["obs_dim"])
+    dial = own - int(kw.get("aggressiveness") is not None)  # where the pilot's dial entry is (its last), if it has one
     inputs = np.concatenate([
-        np.arange(end), np.full(extra + filters, -1), np.arange(end, int(meta["obs_dim"])), np.full(int(gains_dial), -1),
+        np.arange(end), np.full(extra + filters, -1), np.arange(end, dial), np.full(features, -1), np.arange(dial, own),
+        np.full(int(gains_dial), -1),
     ])  # fmt: skip
     return inputs if len(inputs) == sim.obs_dim else None
 
@@ -720,7 +730,8 @@ def widened_statistics(normalisation: dict, inputs: np.ndarray, sim, gains_dial:
     """The pilot's observation statistics for the widened observation of :func:`input_map`: an
     entry it lacks starts with the statistics of the same quantity now (an earlier observation's
     or a moving average's entry of the task's observation those of the task's observation, at the
-    vector's start; a moving average's command those of the newest command after it); the dial
+    vector's start; a moving average's command those of the newest command after it); an airframe
+    feature with mean 0 and variance 1 (each is of order 1: docs/conventions.md); the dial
     (``gains_dial``: the last entry) with those of U(0, 1)."""
     if "obs_rms" not in normalisation:
         return normalisation
@@ -730,6 +741,9 @@ def widened_statistics(normalisation: dict, inputs: np.ndarray, sim, gains_dial:
     now = np.where(filtered, (at - sim._past_end) % (sim.task.obs_dim + 4), (at - sim._past_start) % sim.task.obs_dim)
     same = np.where(inputs < 0, now, inputs)
     mean, var = np.asarray(rms["mean"])[same], np.asarray(rms["var"])[same]
+    feature = (inputs < 0) & (at >= sim._features_start) & (at < sim._features_start + N_AIRFRAME_FEATURES)
+    if sim.airframe_observation:
+        mean[feature], var[feature] = 0.0, 1.0
     if gains_dial:
         mean[-1], var[-1] = DIAL_STATISTICS
     return {**normalisation, "obs_rms": {**rms, "mean": mean.tolist(), "var": var.tolist()}}
