@@ -741,8 +741,8 @@ def widened_statistics(normalisation: dict, inputs: np.ndarray, sim, gains_dial:
     now = np.where(filtered, (at - sim._past_end) % (sim.task.obs_dim + 4), (at - sim._past_start) % sim.task.obs_dim)
     same = np.where(inputs < 0, now, inputs)
     mean, var = np.asarray(rms["mean"])[same], np.asarray(rms["var"])[same]
-    feature = (inputs < 0) & (at >= sim._features_start) & (at < sim._features_start + N_AIRFRAME_FEATURES)
     if sim.airframe_observation:
+        feature = (inputs < 0) & (at >= sim._features_start) & (at < sim._features_start + N_AIRFRAME_FEATURES)
         mean[feature], var[feature] = 0.0, 1.0
     if gains_dial:
         mean[-1], var[-1] = DIAL_STATISTICS
