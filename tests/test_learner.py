@@ -312,3 +312,80 @@ def test_keep_freed_memory_stops_the_page_faults_of_fresh_activations():
     }
     # Measured: 100,816 page faults with glibc's default (50 x 8 MB of 4 KB pages), 0 kept.
     assert faults["keep"] * 4 < faults["default"], faults
+
+
+class _Teacher:
+    """A stateful teacher for the anchor's tests: a fixed function of the state it is shown, and
+    a record of what it was shown."""
+
+    def __init__(self, sim) -> None:
+        self.sim, self.seen = sim, []
+
+    def __call__(self, obs):
+        self.seen.append(obs.copy())
+        low, high = self.sim.action_low, self.sim.action_high
+        return low + (high - low) * (0.5 + 0.4 * np.tanh(obs[:, 13:17]))
+
+
+def _anchored(weight, **kwargs):
+    model = _model(**kwargs)
+    model.anchor = (_Teacher(model.env.sim), weight)
+    model.collect_rollouts(model.env, model._init_callback(None), model.rollout_buffer, model.n_steps)
+    return model
+
+
+def test_the_anchor_labels_each_state_before_it_is_acted_on():
+    from agilequad.envs.actions import action_to_normalised
+
+    model = _anchored(1.0)
+    teacher, sim = model.anchor[0], model.env.sim
+    assert len(teacher.seen) == model.n_steps  # once a step: a stateful teacher sees each state once
+    for step, shown in enumerate(list(teacher.seen)):
+        assert np.allclose(shown, model.rollout_buffer.observations[step], atol=1e-6)  # no normaliser here
+        want = np.clip(action_to_normalised(teacher(shown), sim.action_low, sim.action_high), -1, 1)
+        assert np.allclose(model._anchor_labels[step], want, atol=1e-6)
+
+
+@pytest.mark.parametrize("settings", [{}, {"policy_kwargs": {"log_std_init": -0.5, "mean_grad_floor": 0.2}}])
+def test_the_anchors_gradient_is_its_squared_error_differentiated(settings):
+    model = _anchored(2.5, **settings)
+    layers = model._closed_form_layers()
+    buf = model.rollout_buffer
+    obs, actions, _, old_log_prob, advantages, returns = (
+        torch.from_numpy(buf.swap_and_flatten(getattr(buf, name).copy()))[:64] for name in FIELDS
+    )
+    labels = torch.from_numpy(buf.swap_and_flatten(model._anchor_labels))[:64]
+    args = (obs, actions, old_log_prob.flatten(), advantages.flatten(), returns.flatten(), 0.2)
+    plain, plain_row = model._gradients(layers, *args)
+    anchored, row = model._gradients(layers, *args, labels)
+    mean = model.policy.get_distribution(obs).distribution.mean
+    loss = 2.5 * ((mean - labels) ** 2).mean()
+    params = [p for p, _ in plain]
+    wanted = torch.autograd.grad(loss, params, allow_unused=True)
+    for (p, with_anchor), (_, without), want in zip(anchored, plain, wanted):
+        want = torch.zeros_like(p) if want is None else want  # the critic's and the std's: untouched
+        assert torch.allclose(with_anchor - without, want, rtol=1e-4, atol=1e-7)
+    assert torch.equal(row[:5], plain_row) and torch.isclose(row[5], loss / 2.5)
+
+
+def test_an_anchored_update_pulls_the_policy_to_its_teacher_and_saves_without_it(tmp_path):
+    model = _anchored(100.0)
+    buf = model.rollout_buffer
+    labels = torch.from_numpy(buf.swap_and_flatten(model._anchor_labels))
+    obs = torch.from_numpy(buf.swap_and_flatten(buf.observations.copy()))
+
+    def miss(parameters):
+        policy = copy.deepcopy(model.policy)
+        torch.nn.utils.vector_to_parameters(torch.nn.utils.parameters_to_vector(parameters), policy.parameters())
+        with torch.no_grad():
+            return float(((policy.get_distribution(obs).distribution.mean - labels) ** 2).mean())
+
+    before = miss(model.policy.parameters())
+    anchored, logged = _update(model, FastPPO.train)
+    teacher, model.anchor = model.anchor, None
+    plain, _ = _update(model, FastPPO.train)
+    assert miss(anchored) < 0.7 * before and miss(anchored) < 0.7 * miss(plain)
+    assert logged["anchor_mse"] > 0
+    model.anchor = teacher
+    model.save(tmp_path / "m.zip")  # the teacher (a simulator's) is not saved with the model
+    assert FastPPO.load(tmp_path / "m.zip", device="cpu").anchor is None

@@ -24,7 +24,12 @@ The gradients, for a minibatch of ``m`` samples with normalised advantages ``A``
   ``d/dlog_std = z^2 - 1``; the entropy loss adds ``-ent_coef`` to each log-std;
 - ``mean = tanh(u)``: ``du = dmean (1 - mean^2)`` (at least ``mean_grad_floor``, as the policy's
   backward has it); the hidden layers' tanh likewise, then the Linear layers' usual products;
-- value loss ``vf_coef mean((returns - v)^2)``: ``dv = 2 vf_coef (v - returns) / m``.
+- value loss ``vf_coef mean((returns - v)^2)``: ``dv = 2 vf_coef (v - returns) / m``;
+- with an anchor (:attr:`FastPPO.anchor`, a teacher and a weight w), the loss adds
+  ``w mean((mean - label)^2)`` over the minibatch's ``m x d`` entries, ``label`` the teacher's
+  normalised action on that state: ``d/dmean += 2 w (mean - label) / (m d)``. PPO then improves on
+  the flights while the teacher's answers hold the policy near what it was cloned to (the
+  behaviour-cloning term of DAPG, Rajeswaran et al. 2018), which PPO alone takes away.
 """
 
 from __future__ import annotations
@@ -44,7 +49,16 @@ BUFFER_FIELDS = ("observations", "actions", "values", "log_probs", "advantages",
 class FastPPO(PPO):
     """SB3's PPO whose update computes PPO's gradients in closed form (module docstring), and
     whose rollouts handle the few drones whose episodes ended as arrays: their time-out
-    bootstraps in one pass of the critic, their episode records without visiting every drone."""
+    bootstraps in one pass of the critic, their episode records without visiting every drone.
+
+    ``anchor``, ``(teacher, weight)`` or None: a teacher (:mod:`agilequad.training.teachers`)
+    labels every state of the rollouts, and the update adds ``weight`` times the squared distance
+    of the policy's mean to those labels to PPO's loss (module docstring)."""
+
+    anchor = None
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "anchor", "_anchor_labels"]
 
     def collect_rollouts(self, env, callback, rollout_buffer, n_rollout_steps: int) -> bool:
         """SB3's ``OnPolicyAlgorithm.collect_rollouts`` (the same steps, callbacks and buffer
@@ -56,7 +70,11 @@ class FastPPO(PPO):
         rollout_buffer.reset()
         callback.on_rollout_start()
         low, high = self.action_space.low, self.action_space.high
-        for _ in range(n_rollout_steps):
+        if self.anchor is not None:
+            self._anchor_labels = np.empty((n_rollout_steps, env.num_envs, *self.action_space.shape), np.float32)
+        for step in range(n_rollout_steps):
+            if self.anchor is not None:  # the teacher's answer on the state about to be acted on
+                self._anchor_labels[step] = self._anchor_label(env)
             with torch.no_grad():
                 actions, values, log_probs = policy(obs_as_tensor(self._last_obs, self.device))
             actions = actions.numpy()
@@ -85,6 +103,20 @@ class FastPPO(PPO):
         callback.on_rollout_end()
         return True
 
+    def _anchor_label(self, env) -> np.ndarray:
+        """The anchor's teacher's action on the state about to be acted on, normalised as the
+        policy's (by the simulator's action bounds, as the pretrain's labels)."""
+        from agilequad.envs.actions import action_to_normalised
+
+        # The state as the teacher reads it: raw, not normalised.
+        raw = env.get_original_obs() if hasattr(env, "get_original_obs") else None
+        while not hasattr(env, "sim"):  # under the normaliser and the VecMonitor
+            env = env.venv
+        sim = env.sim
+        raw = sim.obs if raw is None else raw
+        action = self.anchor[0](np.asarray(raw, np.float64))
+        return np.clip(action_to_normalised(action, sim.action_low, sim.action_high), -1.0, 1.0)
+
     def _update_info_buffer(self, infos, dones=None) -> None:
         """SB3's, visiting only the drones whose episodes ended (the only infos with records)."""
         if dones is None:
@@ -99,6 +131,8 @@ class FastPPO(PPO):
     def train(self) -> None:
         layers = self._closed_form_layers()
         if layers is None:
+            if self.anchor is not None:
+                raise ValueError("an anchor needs the closed-form update: a BoundedMeanPolicy without gSDE")
             return super().train()
         policy, buf = self.policy, self.rollout_buffer
         policy.set_training_mode(True)
@@ -109,19 +143,20 @@ class FastPPO(PPO):
                 setattr(buf, name, buf.swap_and_flatten(getattr(buf, name)))
             buf.generator_ready = True
         data = [torch.from_numpy(getattr(buf, name)) for name in BUFFER_FIELDS]
+        if self.anchor is not None:
+            data.append(torch.from_numpy(buf.swap_and_flatten(self._anchor_labels)))
         n = len(data[0])
         stats = []  # per minibatch: policy loss, value loss, entropy loss, clip fraction, approx kl
         continue_training = True
         for epoch in range(self.n_epochs):
             order = torch.from_numpy(np.random.permutation(n))  # the draws RolloutBuffer.get makes
-            obs, actions, _, old_log_prob, advantages, returns = (x.index_select(0, order) for x in data)
+            obs, actions, _, old_log_prob, advantages, returns, *labels = (x.index_select(0, order) for x in data)
             old_log_prob, advantages, returns = old_log_prob.flatten(), advantages.flatten(), returns.flatten()
             epoch_stats = []
             for start in range(0, n, self.batch_size):
                 part = slice(start, start + self.batch_size)
-                grads, row = self._gradients(
-                    layers, obs[part], actions[part], old_log_prob[part], advantages[part], returns[part], clip
-                )
+                batch = (x[part] for x in (obs, actions, old_log_prob, advantages, returns))
+                grads, row = self._gradients(layers, *batch, clip, labels[0][part] if labels else None)
                 epoch_stats.append(row)
                 if self.target_kl is not None and row[4].item() > 1.5 * self.target_kl:
                     continue_training = False
@@ -156,8 +191,9 @@ class FastPPO(PPO):
         return pi_layers, vf_layers, mean_layer, policy.value_net, bound.grad_floor
 
     @torch.no_grad()
-    def _gradients(self, layers, obs, actions, old_log_prob, advantages, returns, clip):
-        """PPO's loss gradients for one minibatch, as [(parameter, gradient)], and its logged values."""
+    def _gradients(self, layers, obs, actions, old_log_prob, advantages, returns, clip, labels=None):
+        """PPO's loss gradients for one minibatch, as [(parameter, gradient)], and its logged
+        values (with ``labels``, the anchor's term and its mean squared error last)."""
         pi_layers, vf_layers, mean_layer, value_layer, floor = layers
         log_std = self.policy.log_std
         m = len(obs)
@@ -175,6 +211,9 @@ class FastPPO(PPO):
         policy_loss = -torch.minimum(unclipped, clipped).mean()
         d_log_prob = torch.where(unclipped <= clipped, unclipped, 0.0) * (-1.0 / m)
         d_mean = d_log_prob[:, None] * z * inv_std
+        if labels is not None:
+            miss = mean - labels
+            d_mean += miss * (2.0 * self.anchor[1] / miss.numel())
         d_u = (
             d_mean * torch.clamp(1.0 - mean * mean, min=floor)
             if floor > 0
@@ -196,16 +235,16 @@ class FastPPO(PPO):
         grads += [(value_layer.weight, d_v[None, :].mm(hidden_vf[-1])), (value_layer.bias, d_v.sum().reshape(1))]
         _backward(d_v[:, None] * value_layer.weight, hidden_vf, vf_layers, grads)
         entropy_loss = -(offset + 0.5 * mean.shape[1])
-        row = torch.stack(
-            [
-                policy_loss,
-                value_loss,
-                entropy_loss,
-                ((ratio - 1).abs() > clip).float().mean(),
-                ((ratio - 1) - log_ratio).mean(),
-            ]
-        )
-        return grads, row
+        row = [
+            policy_loss,
+            value_loss,
+            entropy_loss,
+            ((ratio - 1).abs() > clip).float().mean(),
+            ((ratio - 1) - log_ratio).mean(),
+        ]
+        if labels is not None:
+            row.append((miss * miss).mean())
+        return grads, torch.stack(row)
 
     @torch.no_grad()
     def _step(self, grads) -> None:
@@ -218,7 +257,9 @@ class FastPPO(PPO):
 
     def _log(self, rows: list[list[float]], last_kl: list[float], clip: float) -> None:
         """What SB3's train() records, under the same names."""
-        policy_loss, value_loss, entropy_loss, clip_fraction, _ = np.mean(rows, axis=0)
+        policy_loss, value_loss, entropy_loss, clip_fraction, _, *anchor = np.mean(rows, axis=0)
+        if anchor:
+            self.logger.record("train/anchor_mse", anchor[0])
         last = rows[-1]
         self.logger.record("train/entropy_loss", entropy_loss)
         self.logger.record("train/policy_gradient_loss", policy_loss)
