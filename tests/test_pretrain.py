@@ -447,3 +447,43 @@ def test_the_airframe_hover_teacher_refuses_what_it_cannot_fly():
     for kwargs in ({}, {"action_mode": "command"}):
         with pytest.raises(ConfigError, match="action_mode command with error_integral"):
             make_teacher("airframe-hover", make_batch("hover", 1, **kwargs))
+
+
+def test_anchor_settings_are_checked():
+    from agilequad.training.config import check_anchor
+
+    assert check_anchor({"teacher": "airframe-hover"}) == {
+        "teacher": "airframe-hover",
+        "weight": 1.0,
+        "teacher_kwargs": {},
+    }
+    for bad, message in [
+        ({"weight": 2.0}, "anchor must be a mapping"),
+        ({"teacher": "airframe-hover", "wieght": 2.0}, "anchor must be a mapping"),
+        ({"teacher": "airframe-hover", "weight": 0}, "anchor weight must be a positive number"),
+        ({"teacher": "airframe-hover", "teacher_kwargs": [1]}, "teacher_kwargs must be a mapping"),
+    ]:
+        with pytest.raises(ConfigError, match=re.escape(message)):
+            validate({"anchor": bad})
+    with pytest.raises(ConfigError, match="anchor .* is PPO's, not SAC's"):
+        check_anchor({"teacher": "airframe-hover"}, "sac")
+
+
+def test_an_anchored_run_logs_its_teachers_distance_and_resumes_anchored(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    run = tmp_path / "run"
+    kwargs = "env_kwargs={vehicle: any, action_mode: command, control_rate_hz: 100, error_integral: true}"
+    anchor = "anchor={teacher: airframe-hover, weight: 10.0, teacher_kwargs: {estimator: true}}"
+    common = ("--hp", kwargs, "--hp", anchor, "--hp", "curriculum=[]", "--hp", "realism=realistic")
+    # 768 env-steps: three updates, the first two logged (SB3 writes an update's values at the next rollout)
+    run_cli("train", "hover", "--timesteps", 768, "--out", run, *TINY, *common, check=True)
+    run_cli("train", "--resume", run, "--timesteps", 768, *TINY[4:], check=True)
+    distances = []
+    for events in sorted((run / "tb").rglob("events*")):
+        accumulator = EventAccumulator(str(events))
+        accumulator.Reload()
+        distances += [s.value for s in accumulator.Scalars("train/anchor_mse")]
+    assert len(distances) >= 4 and all(0 < d < 4 for d in distances)  # both runs' updates anchored
+    proc = run_cli("train", "hover", "--out", tmp_path / "bad", *TINY, "--hp", "anchor={teacher: nobody}")
+    assert proc.returncode != 0 and "unknown teacher 'nobody'" in proc.stderr.strip().splitlines()[-1]

@@ -36,6 +36,8 @@ RUN_KEYS = {
     "pretrain": "behaviour cloning from a teacher before PPO: {teacher: NAME, steps: N, ...}, or a list of such stages",
     "normalize_reward": "with normalize: normalise rewards too (default true; SAC's and TD3's profiles: false)",
     "initial_action": "'hover': a new run's policy starts with its mean action at the nominal vehicle's hover (PPO)",
+    "anchor": "PPO's loss plus weight x the squared distance of the policy's mean to a teacher's actions on the "
+    "rollouts' states: {teacher: NAME, weight: W, teacher_kwargs: {...}}",
 }
 PRETRAIN_KEYS = {
     "teacher": "name of a teacher (agilequad.training.teachers.TEACHERS): ctbr-flip, airframe-hover or pilot",
@@ -60,6 +62,7 @@ __all__ = [
     "PRETRAIN_KEYS",
     "PROFILES",
     "RUN_KEYS",
+    "check_anchor",
     "check_pretrain",
     "pretrain_stages",
     "ConfigError",
@@ -189,6 +192,8 @@ def validate(config: dict[str, Any], algo: str = "ppo") -> None:
     validate_curriculum(config.get("curriculum", []))
     if "pretrain" in config:
         pretrain_stages(config["pretrain"])
+    if "anchor" in config:
+        check_anchor(config["anchor"], algo)
     try:
         Realism.coerce(config.get("realism"))
     except OptionError as exc:
@@ -217,6 +222,22 @@ def validate_curriculum(stages: Any) -> None:
         if not isinstance(stage.get("env_kwargs", {}), dict):
             raise ConfigError(f"curriculum stage {i}: env_kwargs must be a mapping, got {stage['env_kwargs']!r}")
         previous = until
+
+
+def check_anchor(spec: Any, algo: str = "ppo") -> dict[str, Any]:
+    """A profile's ``anchor`` with its defaults; a ConfigError naming the problem otherwise."""
+    if algo != "ppo":
+        raise ConfigError(f"anchor (a term of PPO's loss) is PPO's, not {algo.upper()}'s")
+    if not isinstance(spec, dict) or set(spec) - {"teacher", "weight", "teacher_kwargs"} or "teacher" not in spec:
+        raise ConfigError(
+            f"anchor must be a mapping {{teacher: NAME, weight: W, teacher_kwargs: {{...}}}}, got {spec!r}"
+        )
+    weight = spec.get("weight", 1.0)
+    if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not weight > 0:
+        raise ConfigError(f"anchor weight must be a positive number, got {weight!r}")
+    if not isinstance(spec.get("teacher_kwargs", {}), dict):
+        raise ConfigError(f"anchor teacher_kwargs must be a mapping, got {spec['teacher_kwargs']!r}")
+    return {"weight": float(weight), "teacher_kwargs": {}, **spec}
 
 
 def pretrain_stages(spec: Any) -> list[dict[str, Any]]:

@@ -46,6 +46,7 @@ from agilequad.training.config import (
     ConfigError,
     algorithm_kwargs,
     apply_overrides,
+    check_anchor,
     check_stop_rate,
     env_id_for,
     load_profile,
@@ -63,6 +64,7 @@ from agilequad.training.run_folder import (
     remove_partial_writes,
     write_failure,
 )
+from agilequad.training.teachers import make_teacher
 from agilequad.version import __version__
 
 TRAIN_EVAL_SEED = EVAL_SEED + 500_000
@@ -384,6 +386,7 @@ class TrainingRun:
         if not algorithm(algo).on_policy:  # its replay buffer starts empty: fill it again before updating
             self.model.learning_starts += done
         self.model.tensorboard_log = str(self.run_dir / "tb")
+        _set_anchor(self.model, self.venv, hp)
         self.history = _read_history(self.run_dir)
         _append_command(self.run_dir, self.request.command)
         if pretrain_left:
@@ -428,6 +431,7 @@ class TrainingRun:
                     self.model.policy.log_std.fill_(float(std))
         elif hp.get("initial_action") == "hover":
             _start_at_hover(self.model, base_env(self.venv).sim)
+        _set_anchor(self.model, self.venv, hp)
         if "pretrain" in hp:
             self._pretrain()
 
@@ -593,6 +597,14 @@ def _set_learning_rate(model: PPO, stage: dict[str, Any]) -> None:
     if rate is not None and rate != model.learning_rate:
         model.learning_rate = rate
         model._setup_lr_schedule()
+
+
+def _set_anchor(model: PPO, venv, hp: dict[str, Any]) -> None:
+    """The profile's ``anchor``: its teacher, on the run's simulator, and its weight (the teacher
+    is not saved with the model, so a resumed run makes it again)."""
+    if "anchor" in hp:
+        spec = check_anchor(hp["anchor"])
+        model.anchor = (make_teacher(spec["teacher"], base_env(venv).sim, **spec["teacher_kwargs"]), spec["weight"])
 
 
 def _start_at_hover(model: PPO, sim) -> None:
