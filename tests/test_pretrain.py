@@ -97,6 +97,33 @@ def _clone_policy():
     return ActorCriticPolicy(space, gym.spaces.Box(-1.0, 1.0, (4,), np.float32), lambda _: 1e-3)
 
 
+def test_the_smoothness_term_makes_the_fit_answer_less_to_small_changes_of_its_input():
+    from types import SimpleNamespace
+
+    from agilequad.training.pretrain import _fit
+
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal((512, 5)).astype(np.float32)
+    labels = np.tanh(3.0 * np.sin(4.0 * x[:, :4])).astype(np.float32)  # a wiggly target
+    returns, valid = np.zeros(512, np.float32), np.ones(512, bool)
+
+    def swing(smoothness):
+        policy = _clone_policy()
+        model = SimpleNamespace(policy=policy)
+        spec = check_pretrain({"teacher": "airframe-hover", "steps": 1, "batch_size": 64, "learning_rate": 3e-3,
+                               "smoothness": smoothness, "smoothness_noise": 0.2})  # fmt: skip
+        _fit(model, torch.as_tensor(x), labels, returns, valid, None, spec, 0, 30)
+        probe = torch.as_tensor(x[:128])
+        with torch.no_grad():
+            here = policy.get_distribution(probe).distribution.mean
+            there = policy.get_distribution(probe + 0.2 * torch.randn(probe.shape)).distribution.mean
+        return float(((here - there) ** 2).mean())
+
+    assert swing(10.0) < 0.5 * swing(0.0)
+    with pytest.raises(ConfigError, match="smoothness must be a number >= 0"):
+        check_pretrain({"teacher": "airframe-hover", "steps": 1, "smoothness": -1})
+
+
 def test_a_stage_too_large_for_the_memory_stops_before_it_flies(monkeypatch):
     import agilequad.training.pretrain as pretrain
 

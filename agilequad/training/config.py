@@ -51,11 +51,15 @@ PRETRAIN_KEYS = {
     "dagger_epochs": "passes over all samples after each DAgger round",
     "dagger_beta": "DAgger's beta: in round k each drone's step is the teacher's with probability beta**k (default 0)",
     "failure_weight": "weight in the action loss of the samples of episodes that failed (default 1: all alike)",
+    "smoothness": "weight of the squared change of the policy's mean when the normalised observation moves by "
+    "Gaussian noise of std smoothness_noise (CAPS's spatial term; default 0: off)",
+    "smoothness_noise": "that noise's std, in normalised observation units (default 0.05)",
     "teacher_flies_first": "true (default): the first round is the teacher's flights; false: the policy flies it too, "
     "so a stage from a trained policy starts from its own states",
 }
 PRETRAIN_DEFAULTS = {"teacher_kwargs": {}, "epochs": 20, "batch_size": 4096, "learning_rate": 1e-3,
                      "dagger_rounds": 0, "dagger_epochs": 5, "dagger_beta": 0.0, "failure_weight": 1.0,
+                     "smoothness": 0.0, "smoothness_noise": 0.05,
                      "teacher_flies_first": True}  # fmt: skip
 
 __all__ = [
@@ -276,6 +280,10 @@ def check_pretrain(spec: Any) -> dict[str, Any]:
     weight = out["failure_weight"]
     if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not weight >= 1.0:
         raise ConfigError(f"pretrain failure_weight must be a number >= 1, got {weight!r}")
+    for key in ("smoothness", "smoothness_noise"):
+        value = out[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0:
+            raise ConfigError(f"pretrain {key} must be a number >= 0, got {value!r}")
     if not isinstance(out["teacher_flies_first"], bool):
         raise ConfigError(f"pretrain teacher_flies_first must be true or false, got {out['teacher_flies_first']!r}")
     noise = out.get("action_noise")

@@ -30,6 +30,10 @@ learns first to do what the teacher does:
    1 (those of episodes a round left unfinished too): the fits lean towards the starts and
    airframes the policy or the teacher does not yet master (hard-example mining), without
    naming them.
+5. **Smoothness** (``smoothness`` λ > 0): the loss adds λ times the mean squared change of the
+   policy's mean when each normalised observation of the batch moves by Gaussian noise of std
+   ``smoothness_noise``: the spatial term of CAPS (Mysore et al. 2021), which keeps a policy's
+   answer from swinging with small changes of what it reads, the source of command chatter.
 
 PPO then trains from that policy as from any other start.
 """
@@ -246,9 +250,15 @@ def _fit(model, obs, labels, returns, valid, weights, spec, seed, epochs) -> dic
         order = torch.randperm(n, generator=gen)
         for start in range(0, n, bs):
             b = order[start : start + bs]
-            action_loss, value_loss = _losses(policy, x[b.numpy()], y[b], ret[b], mask[b], None if w is None else w[b])
+            xb = x[b.numpy()]
+            action_loss, value_loss = _losses(policy, xb, y[b], ret[b], mask[b], None if w is None else w[b])
+            loss = action_loss + 0.5 * value_loss
+            if spec["smoothness"]:
+                moved = xb + spec["smoothness_noise"] * torch.randn(xb.shape, generator=gen)
+                mean = policy.get_distribution(torch.cat([xb, moved])).distribution.mean
+                loss = loss + spec["smoothness"] * ((mean[: len(xb)] - mean[len(xb) :]) ** 2).mean()
             optimizer.zero_grad()
-            (action_loss + 0.5 * value_loss).backward()
+            loss.backward()
             torch.nn.utils.clip_grad_norm_(params, 0.5)
             optimizer.step()
     policy.set_training_mode(False)
