@@ -502,15 +502,18 @@ def test_an_anchored_run_logs_its_teachers_distance_and_resumes_anchored(tmp_pat
     run = tmp_path / "run"
     kwargs = "env_kwargs={vehicle: any, action_mode: command, control_rate_hz: 100, error_integral: true}"
     anchor = "anchor={teacher: airframe-hover, weight: 10.0, teacher_kwargs: {estimator: true}}"
-    common = ("--hp", kwargs, "--hp", anchor, "--hp", "curriculum=[]", "--hp", "realism=realistic")
+    stage = "curriculum=[{until: 512, realism: none}]"  # a stage's end makes a new env: the teacher follows
+    common = ("--hp", kwargs, "--hp", anchor, "--hp", stage, "--hp", "realism=realistic")
     # 768 env-steps: three updates, the first two logged (SB3 writes an update's values at the next rollout)
     run_cli("train", "hover", "--timesteps", 768, "--out", run, *TINY, *common, check=True)
     run_cli("train", "--resume", run, "--timesteps", 768, *TINY[4:], check=True)
-    distances = []
-    for events in sorted((run / "tb").rglob("events*")):
+    distances = []  # per events file (one per learn call), the anchor's distances it logged
+    for events in sorted((run / "tb").rglob("events*"), key=lambda f: f.stat().st_mtime):
         accumulator = EventAccumulator(str(events))
         accumulator.Reload()
-        distances += [s.value for s in accumulator.Scalars("train/anchor_mse")]
-    assert len(distances) >= 4 and all(0 < d < 4 for d in distances)  # both runs' updates anchored
+        if "train/anchor_mse" in accumulator.Tags()["scalars"]:
+            distances.append([s.value for s in accumulator.Scalars("train/anchor_mse")])
+    assert len(distances) >= 2 and len(distances[-1]) >= 2  # the resumed run's updates anchored too
+    assert all(0 < d < 4 for file in distances for d in file)
     proc = run_cli("train", "hover", "--out", tmp_path / "bad", *TINY, "--hp", "anchor={teacher: nobody}")
     assert proc.returncode != 0 and "unknown teacher 'nobody'" in proc.stderr.strip().splitlines()[-1]

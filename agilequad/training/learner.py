@@ -112,9 +112,13 @@ class FastPPO(PPO):
         raw = env.get_original_obs() if hasattr(env, "get_original_obs") else None
         while not hasattr(env, "sim"):  # under the normaliser and the VecMonitor
             env = env.venv
-        sim = env.sim
+        sim, teacher = env.sim, self.anchor[0]
+        if getattr(teacher, "sim", sim) is not sim:  # a teacher of another batch would read its own drones
+            raise ValueError(
+                "the anchor's teacher flies another simulator than the rollouts': set it again after set_env"
+            )
         raw = sim.obs if raw is None else raw
-        action = self.anchor[0](np.asarray(raw, np.float64))
+        action = teacher(np.asarray(raw, np.float64))
         return np.clip(action_to_normalised(action, sim.action_low, sim.action_high), -1.0, 1.0)
 
     def _update_info_buffer(self, infos, dones=None) -> None:

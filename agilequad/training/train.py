@@ -521,6 +521,7 @@ class TrainingRun:
         self.venv = make_train_env(self.task, self.hp, stage=self.stage, seed=self.config["seed"] + model.num_timesteps,
                                    normalisation=normalisation)  # fmt: skip
         model.set_env(self.venv)
+        _set_anchor(model, self.venv, self.hp)  # its teacher on the new stage's simulator
         _set_learning_rate(model, self.stage)
         print(f"curriculum: from step {model.num_timesteps}, training with "
               f"{env_kwargs_of({'hyperparams': self.stage})}, realism {self.stage.get('realism') or 'none'}",
