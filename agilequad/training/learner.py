@@ -104,22 +104,18 @@ class FastPPO(PPO):
         return True
 
     def _anchor_label(self, env) -> np.ndarray:
-        """The anchor's teacher's action on the state about to be acted on, normalised as the
-        policy's (by the simulator's action bounds, as the pretrain's labels)."""
-        from agilequad.envs.actions import action_to_normalised
+        """The anchor's teacher's action on the state about to be acted on, as the pretrain's labels."""
+        from agilequad.training.pretrain import teacher_labels
 
-        # The state as the teacher reads it: raw, not normalised.
-        raw = env.get_original_obs() if hasattr(env, "get_original_obs") else None
-        while not hasattr(env, "sim"):  # under the normaliser and the VecMonitor
-            env = env.venv
-        sim, teacher = env.sim, self.anchor[0]
+        sim = env
+        while not hasattr(sim, "sim"):  # under the normaliser and the VecMonitor
+            sim = sim.venv
+        sim, teacher = sim.sim, self.anchor[0]
         if getattr(teacher, "sim", sim) is not sim:  # a teacher of another batch would read its own drones
             raise ValueError(
                 "the anchor's teacher flies another simulator than the rollouts': set it again after set_env"
             )
-        raw = sim.obs if raw is None else raw
-        action = teacher(np.asarray(raw, np.float64))
-        return np.clip(action_to_normalised(action, sim.action_low, sim.action_high), -1.0, 1.0)
+        return teacher_labels(teacher, env, sim)[1]
 
     def _update_info_buffer(self, infos, dones=None) -> None:
         """SB3's, visiting only the drones whose episodes ended (the only infos with records)."""

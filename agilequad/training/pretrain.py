@@ -151,7 +151,6 @@ def _demonstrations(venv, sim, teacher, out, std, model, rng, teacher_share):
     env), and their labels, returns, flags and counts."""
     n = venv.num_envs
     rounds = len(out) // n
-    low, high = sim.action_low, sim.action_high
     gamma = model.gamma
     obs = out.reshape(rounds, n, sim.obs_dim)
     labels = np.empty((rounds, n, 4), np.float32)
@@ -161,9 +160,7 @@ def _demonstrations(venv, sim, teacher, out, std, model, rng, teacher_share):
     seen = venv.reset()
     successes = episodes = 0
     for k in range(rounds):
-        raw = venv.get_original_obs() if isinstance(venv, VecNormalize) else sim.obs
-        obs[k] = raw
-        labels[k] = np.clip(action_to_normalised(teacher(np.asarray(raw, np.float64)), low, high), -1.0, 1.0)
+        obs[k], labels[k] = teacher_labels(teacher, venv, sim)
         flown = labels[k] if teacher_share == 1.0 else _policy_mean(model, seen)
         if 0.0 < teacher_share < 1.0:
             flown = np.where((rng.random(n) < teacher_share)[:, None], labels[k], flown)
@@ -184,6 +181,14 @@ def _demonstrations(venv, sim, teacher, out, std, model, rng, teacher_share):
     failed = failed_samples(dones, won)
     labels, returns, valid, failed = (a.reshape(rounds * n, *a.shape[2:]) for a in (labels, returns, valid, failed))
     return labels, returns.astype(np.float32), valid, failed, successes, episodes
+
+
+def teacher_labels(teacher, venv, sim) -> tuple[np.ndarray, np.ndarray]:
+    """The batch's present states as the teacher reads them (raw, not normalised), and its
+    actions on them normalised as the policy's by the simulator's bounds, clipped to [-1, 1]."""
+    raw = venv.get_original_obs() if isinstance(venv, VecNormalize) else sim.obs
+    action = teacher(np.asarray(raw, np.float64))
+    return raw, np.clip(action_to_normalised(action, sim.action_low, sim.action_high), -1.0, 1.0)
 
 
 def failed_samples(dones: np.ndarray, won: np.ndarray) -> np.ndarray:
